@@ -1,0 +1,35 @@
+# Two commands set everything up: `make demo` and `make test`. Each bootstraps .venv itself.
+PYTHON ?= python3
+VENV ?= .venv
+PY := $(VENV)/bin/python
+# The Makefile pins torch first: where the machine provides a CPU wheel of this release
+# (this project's machines do), pip takes it instead of a multi-GB CUDA build.
+TORCH_VERSION ?= 2.13.0
+
+.PHONY: demo test bench lint clean
+
+$(VENV)/.installed: pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet "torch==$(TORCH_VERSION)"
+	$(PY) -m pip install --quiet -e ".[dev]"
+	touch $@
+
+demo: $(VENV)/.installed
+	$(PY) -m ccgp_torch.cli collect configs/collect/linear.yaml --out runs/demo/data
+	$(PY) -m train configs/train/exact_rbf.yaml --data runs/demo/data --out runs/demo/model
+	$(PY) -m plan configs/plan/ccgp_rrt.yaml --checkpoint runs/demo/model --out runs/demo/plan
+	@echo "demo done: open runs/demo/plan/plan.png, or view runs/demo/plan/plan.rrd with '$(VENV)/bin/rerun runs/demo/plan/plan.rrd'"
+
+test: $(VENV)/.installed
+	$(PY) -m pytest
+
+bench: $(VENV)/.installed
+	$(PY) benchmarks/pipeline.py
+
+lint: $(VENV)/.installed
+	$(VENV)/bin/ruff check .
+	$(VENV)/bin/ruff format --check .
+
+clean:
+	rm -rf runs

@@ -1,0 +1,124 @@
+"""The `ccgp` command: collect, train and plan from YAML configs.
+
+Errors of the toolkit's own families print as one readable message (no traceback unless
+--debug) and exit non-zero: 2 for a bad config, 3 when no solution was found, 1 otherwise.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from ccgp_torch.config import CollectConfig, PlanConfig, TrainConfig, load_config
+from ccgp_torch.errors import CcgpError
+
+EPILOG = """examples:
+  ccgp collect configs/collect/linear.yaml --out runs/demo/data
+  ccgp train configs/train/exact_rbf.yaml --data runs/demo/data --out runs/demo/model
+  ccgp plan configs/plan/ccgp_rrt.yaml --checkpoint runs/demo/model --out runs/demo/plan \\
+      --start 0.5 0.5 --goal 9.5 9.5 --delta 0.01 --planner RRTstar --time 2
+"""
+
+
+def _add_common(p: argparse.ArgumentParser) -> None:
+    p.add_argument("config", type=Path, help="the stage's YAML config")
+    p.add_argument("--out", type=Path, required=True, help="output directory")
+    p.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a config field, e.g. --set seed=3 or --set robot.motion_noise=0.2",
+    )
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="ccgp",
+        description="Chance-constrained motion planning with GP models of distance-to-collision.",
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("collect", help="roll out noisy robots and record (state, distance) pairs",
+                       description="Collect a dataset; an interrupted run resumes when rerun.")
+    _add_common(p)
+
+    p = sub.add_parser("train", help="fit a GP to a dataset and save a checkpoint",
+                       description="Fit GP hyperparameters; report held-out RMSE and NLL.")
+    _add_common(p)
+    p.add_argument("--data", type=Path, required=True, help="dataset directory from collect")
+
+    p = sub.add_parser("plan", help="plan a chance-constrained path with a checkpoint",
+                       description="Plan with OMPL and the CCGP validator; writes path.json, "
+                       "metrics.json, plan.rrd and plan.png.")
+    _add_common(p)
+    p.add_argument("--checkpoint", type=Path, required=True, help="checkpoint directory")
+    p.add_argument("--start", type=float, nargs=2, metavar=("X", "Y"))
+    p.add_argument("--goal", type=float, nargs=2, metavar=("X", "Y"))
+    p.add_argument("--delta", type=float, help="allowed collision probability per state")
+    p.add_argument("--planner", help="OMPL geometric planner, e.g. RRT or RRTstar")
+    p.add_argument("--time", type=float, help="planning time budget, seconds")
+    viewer = p.add_mutually_exclusive_group()
+    viewer.add_argument("--spawn", action="store_true", help="stream to a new rerun viewer")
+    viewer.add_argument("--connect", metavar="URL", help="stream to a running rerun viewer")
+    return parser
+
+
+def _flag_overrides(args: argparse.Namespace) -> list[str]:
+    """Explicit plan flags, as overrides applied after --set (so they win)."""
+    extra = []
+    for name in ("start", "goal", "delta", "planner", "time"):
+        value = getattr(args, name, None)
+        if value is not None:
+            extra.append(f"{name}={list(value) if isinstance(value, list) else value}")
+    return extra
+
+
+def _run(args: argparse.Namespace) -> None:
+    from ccgp_torch import stages  # heavy imports only once argv is valid
+
+    if args.command == "collect":
+        cfg = load_config(CollectConfig, args.config, args.overrides)
+        s = stages.run_collect(cfg, args.out)
+        print(f"collect: {s['rows']} pairs in {s['shards']} shard(s), "
+              f"{100 * s['fraction_negative']:.1f} % with d < 0, {s['wall_time_s']:.1f} s "
+              f"-> {s['out']}")
+    elif args.command == "train":
+        cfg = load_config(TrainConfig, args.config, args.overrides)
+        s = stages.run_train(cfg, args.data, args.out)
+        held = (f"held-out RMSE {s['holdout_rmse']:.3f} m, NLL {s['holdout_nll']:.3f} "
+                f"({s['holdout_rows']} pairs)" if s["holdout_rows"] else "no held-out pairs")
+        print(f"train: exact GP on {s['train_rows']} pairs, {held}, fit {s['fit_time_s']:.1f} s "
+              f"on {s['device']} -> {s['out']}")
+    else:
+        cfg = load_config(PlanConfig, args.config, args.overrides + _flag_overrides(args))
+        s = stages.run_plan(cfg, args.checkpoint, args.out, spawn=args.spawn,
+                            connect=args.connect)
+        print(f"plan: {s['planner']} solved in {s['planning_time_s']:.2f} s, length "
+              f"{s['length']:.2f} m, {s['waypoints']} waypoints, min g along the path "
+              f"{s['min_g']:.3f} >= c {s['threshold_c']:.3f} (delta {s['delta']}), "
+              f"{s['validator_stats']['edges']} edges checked -> {s['out']}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        _run(args)
+    except CcgpError as exc:
+        if args.debug:
+            raise
+        print(f"error: {exc}", file=sys.stderr)
+        return exc.exit_code
+    except KeyboardInterrupt:
+        print("interrupted; rerun the same command to resume", file=sys.stderr)
+        return 130
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,264 @@
+"""Pydantic models of every YAML file, and the one loader that reads them.
+
+Config flows one way: YAML (+ `--set a.b=value` overrides) -> a frozen, validated model ->
+plain constructor arguments. Library code never reads YAML; only `load_config` does.
+Paths inside a YAML file are resolved relative to that file.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Any, Literal, TypeVar
+
+import yaml
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationError,
+    ValidationInfo,
+    field_validator,
+    model_validator,
+)
+
+from ccgp_torch.errors import ConfigError
+
+FORMAT_VERSION = 1
+
+
+class Frozen(BaseModel):
+    """Base of all config models: immutable, unknown keys rejected."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+
+def _resolve_path(value: Path, info: ValidationInfo) -> Path:
+    """Resolve a relative path against the directory of the YAML file that names it."""
+    base = (info.context or {}).get("base_dir")
+    if base is not None and not value.is_absolute():
+        value = Path(base) / value
+    return value.resolve() if base is not None else value
+
+
+# --------------------------------------------------------------------------- worlds
+class BoxSpec(Frozen):
+    type: Literal["box"]
+    center: tuple[float, float] = Field(description="Box centre (x, y), metres.")
+    size: tuple[Annotated[float, Field(gt=0)], Annotated[float, Field(gt=0)]] = Field(
+        description="Full width and height, metres."
+    )
+
+
+class CircleSpec(Frozen):
+    type: Literal["circle"]
+    center: tuple[float, float] = Field(description="Circle centre (x, y), metres.")
+    radius: float = Field(gt=0, description="Radius, metres.")
+
+
+ObstacleSpec = Annotated[BoxSpec | CircleSpec, Field(discriminator="type")]
+
+
+class RandomObstacles(Frozen):
+    """Random obstacles added to the listed ones (the paper: 1x1 boxes, r=0.5 circles)."""
+
+    boxes: int = Field(0, ge=0, description="Number of random boxes.")
+    circles: int = Field(0, ge=0, description="Number of random circles.")
+    seed: int = Field(0, description="Seed of the world generator.")
+    box_size: float = Field(1.0, gt=0, description="Side of each random box, metres.")
+    circle_radius: float = Field(0.5, gt=0, description="Radius of each random circle, metres.")
+    center_low: float = Field(0.5, description="Lower bound of the uniform centre coordinates.")
+    center_high: float = Field(9.5, description="Upper bound of the uniform centre coordinates.")
+
+    @model_validator(mode="after")
+    def _check_range(self) -> RandomObstacles:
+        if self.center_high <= self.center_low:
+            raise ValueError("center_high must be greater than center_low")
+        return self
+
+
+class WorldConfig(Frozen):
+    """A 2D world of axis-aligned boxes and circles."""
+
+    format_version: Literal[1] = FORMAT_VERSION
+    bounds: tuple[tuple[float, float], tuple[float, float]] = Field(
+        description="[[xmin, xmax], [ymin, ymax]], metres."
+    )
+    robot_radius: float = Field(0.0, ge=0, description="Radius of the robot disc, metres.")
+    obstacles: tuple[ObstacleSpec, ...] = Field((), description="Listed obstacles.")
+    random: RandomObstacles | None = Field(None, description="Random obstacles to add.")
+
+    @field_validator("bounds")
+    @classmethod
+    def _nonempty_bounds(cls, v: tuple[tuple[float, float], ...]) -> Any:
+        for axis, (lo, hi) in zip("xy", v, strict=True):
+            if not hi > lo:
+                raise ValueError(f"{axis} bounds are empty: max {hi} must exceed min {lo}")
+        return v
+
+
+# --------------------------------------------------------------------------- robots
+class LinearRobotConfig(Frozen):
+    """The paper's 2D linear point robot: x' = x + u + m, z = x' + n, KF + LQR."""
+
+    kind: Literal["linear"] = "linear"
+    motion_noise: float = Field(0.1, gt=0, description="Variance of m per axis, m^2.")
+    observation_noise: float = Field(0.01, gt=0, description="Variance of n per axis, m^2.")
+    initial_covariance: float = Field(
+        0.0, ge=0, description="Variance of the initial state per axis, m^2."
+    )
+    state_weight: float = Field(10.0, gt=0, description="LQR state weight C (times I).")
+    control_weight: float = Field(0.1, gt=0, description="LQR control weight D (times I).")
+    control_limit: float = Field(0.75, gt=0, description="Each control component clipped to +-.")
+    goal_tolerance: float = Field(0.5, gt=0, description="Goal reached within this, metres.")
+    max_steps: int = Field(1500, gt=0, description="Steps before a rollout gives up.")
+
+
+# --------------------------------------------------------------------------- stages
+class StageConfig(Frozen):
+    """Fields every stage config has: its world and its seed."""
+
+    format_version: Literal[1] = FORMAT_VERSION
+    seed: int = Field(0, description="One seed fixes worlds, rollouts, training and planning.")
+    world: Path = Field(description="World YAML, relative to this config file.")
+
+    _resolve_world = field_validator("world")(_resolve_path)
+
+
+class CollectConfig(StageConfig):
+    robot: LinearRobotConfig = LinearRobotConfig()
+    samples: int = Field(2000, gt=0, description="State-distance pairs to collect.")
+    label_state: Literal["estimate", "true"] = Field(
+        "estimate",
+        description="Whose position labels the distance: the estimator's (the paper) or the true.",
+    )
+    line_margin: float = Field(
+        2.0, ge=0, description="Random lines' endpoints are uniform over the bounds grown by this."
+    )
+    waypoint_spacing: float = Field(0.5, gt=0, description="Spacing of the tracked waypoints, m.")
+    robots_per_batch: int = Field(100, gt=0, description="Robots rolled out at once.")
+    shard_size: int = Field(1000, gt=0, description="Pairs per dataset shard.")
+    workers: int = Field(1, ge=1, description="Processes collecting shards (1 = in process).")
+
+
+class TrainConfig(StageConfig):
+    model: Literal["exact"] = Field("exact", description="GP model.")
+    kernel: Literal["rbf"] = Field("rbf", description="Kernel: ScaleKernel(RBF with ARD).")
+    iterations: int = Field(150, gt=0, description="Adam steps on the marginal likelihood.")
+    learning_rate: float = Field(0.05, gt=0, description="Adam learning rate.")
+    holdout_fraction: float = Field(
+        0.2, ge=0, lt=1, description="Fraction of pairs held out for RMSE/NLL."
+    )
+    device: Literal["auto", "cpu", "cuda"] = Field("auto", description="Where the GP runs.")
+    dtype: Literal["float64", "float32"] = Field("float64", description="GP numerics dtype.")
+
+
+class DenseValidatorConfig(Frozen):
+    kind: Literal["dense"] = "dense"
+    spacing: float = Field(0.02, gt=0, description="Distance between checked points, metres.")
+
+
+ValidatorConfig = Annotated[DenseValidatorConfig, Field(discriminator="kind")]
+
+
+class PlanConfig(StageConfig):
+    start: tuple[float, float] = Field(description="Start state (x, y), metres.")
+    goal: tuple[float, float] = Field(description="Goal state (x, y), metres.")
+    delta: float = Field(0.05, gt=0, lt=0.5, description="Allowed P(d < 0) at every state.")
+    planner: str = Field("RRT", description="OMPL geometric planner by name (RRT, RRTstar, ...).")
+    time: float = Field(5.0, gt=0, description="Planning time budget, seconds.")
+    goal_threshold: float = Field(0.05, gt=0, description="Goal region radius, metres.")
+    range: float | None = Field(None, gt=0, description="Planner step size; None = OMPL default.")
+    validator: ValidatorConfig = DenseValidatorConfig()
+    variance: Literal["predictive", "latent"] = Field(
+        "predictive", description="V[d]: latent + noise (the paper's GPy code) or latent only."
+    )
+    device: Literal["auto", "cpu", "cuda"] = Field("cpu", description="Where prediction runs.")
+    field_resolution: int = Field(
+        120, ge=8, le=2000, description="Pixels per side of the logged g-field image."
+    )
+
+
+# --------------------------------------------------------------------------- loading
+Model = TypeVar("Model", bound=BaseModel)
+
+
+def parse_override(text: str) -> tuple[list[str], Any]:
+    """Split `a.b=value` into (["a", "b"], value), the value parsed as YAML."""
+    key, sep, raw = text.partition("=")
+    if not sep or not key:
+        raise ConfigError(f"--set {text!r}: expected key=value, e.g. --set delta=0.01")
+    try:
+        value = yaml.safe_load(raw) if raw else ""
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"--set {text!r}: the value is not valid YAML ({exc})") from None
+    return key.split("."), value
+
+
+def apply_overrides(data: dict[str, Any], overrides: list[str]) -> dict[str, Any]:
+    """Return a copy of `data` with each `a.b=value` override set (validated later)."""
+    data = dict(data)
+    for text in overrides:
+        keys, value = parse_override(text)
+        node = data
+        for key in keys[:-1]:
+            child = node.get(key)
+            child = dict(child) if isinstance(child, dict) else {}
+            node[key] = child
+            node = child
+        node[keys[-1]] = value
+    return data
+
+
+def _format_validation_error(path: Path | str, exc: ValidationError) -> str:
+    lines = [f"{path}: invalid configuration"]
+    for err in exc.errors():
+        field = ".".join(str(p) for p in err["loc"]) or "(top level)"
+        msg = err["msg"]
+        if err["type"] == "extra_forbidden":
+            msg = "unknown field (check its spelling; see the config reference in README.md)"
+        elif "input" in err and err["type"] != "missing":
+            msg = f"{msg} (got {err['input']!r})"
+        lines.append(f"  field '{field}': {msg}")
+    return "\n".join(lines)
+
+
+def read_yaml(path: Path) -> dict[str, Any]:
+    """Read a YAML mapping, or raise ConfigError naming the file."""
+    try:
+        data = yaml.safe_load(Path(path).read_text())
+    except FileNotFoundError:
+        raise ConfigError(f"{path}: file not found") from None
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{path}: not valid YAML: {exc}") from None
+    if data is None:
+        data = {}
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path}: expected a mapping of fields, got {type(data).__name__}")
+    return data
+
+
+def validate_config(
+    model: type[Model], data: dict[str, Any], source: Path | str, base_dir: Path | None
+) -> Model:
+    """Validate a mapping against a config model; errors name the source and the field."""
+    try:
+        return model.model_validate(data, context={"base_dir": base_dir})
+    except ValidationError as exc:
+        raise ConfigError(_format_validation_error(source, exc)) from None
+
+
+def load_config(model: type[Model], path: Path | str, overrides: list[str] = ()) -> Model:
+    """Read a YAML file, apply `--set` overrides, and validate it against `model`."""
+    path = Path(path)
+    data = apply_overrides(read_yaml(path), list(overrides))
+    return validate_config(model, data, path, path.resolve().parent)
+
+
+def load_world_config(path: Path | str) -> WorldConfig:
+    """Read and validate a world YAML file."""
+    return load_config(WorldConfig, path)
+
+
+def dump_config(config: BaseModel) -> str:
+    """The resolved config as YAML, as written into every run directory."""
+    return yaml.safe_dump(config.model_dump(mode="json"), sort_keys=False)

@@ -1,0 +1,108 @@
+"""The frozen posterior used at plan time: mean and variance of d(x) with all solves cached.
+
+Written by hand rather than calling GPyTorch's prediction path because it runs inside every
+OMPL callback: GPyTorch rebuilds lazy tensors and caches per call (~1 ms), while this is two
+small matmuls. tests/test_predictor.py checks it against GPyTorch's own predictions.
+
+For the exact GP with K = k(X, X) + sigma^2 I = L L^T and alpha = K^-1 (y - c):
+    E[d(x)]        = c + k(x, X) alpha
+    V_latent[d(x)] = s^2 - ||L^-1 k(X, x)||^2
+    V_pred[d(x)]   = V_latent + sigma^2          (the paper's GPy code used this one)
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import torch
+from torch import nn
+
+from ccgp_torch.gp.models import ExactGPModel
+
+VARIANCE_FLOOR = 1e-12
+
+
+class ExactPredictor(nn.Module):
+    """Mean and variance of d for batches of states, from a fitted exact RBF GP.
+
+    Args:
+        train_x: (n, D); train_y: (n,).
+        lengthscale: (D,); outputscale, noise, mean: scalars (natural units).
+        include_noise: whether `predict` adds the noise variance sigma^2 (default True).
+    """
+
+    def __init__(
+        self,
+        train_x: torch.Tensor,
+        train_y: torch.Tensor,
+        lengthscale: torch.Tensor,
+        outputscale: float,
+        noise: float,
+        mean: float,
+        include_noise: bool = True,
+    ) -> None:
+        super().__init__()
+        dtype, device = train_x.dtype, train_x.device
+        inv_ls = 1.0 / lengthscale.to(dtype=dtype, device=device).reshape(-1)
+        xs = train_x * inv_ls  # (n, D)
+        kernel = outputscale * torch.exp(-0.5 * torch.cdist(xs, xs).square())
+        eye = torch.eye(len(train_x), dtype=dtype, device=device)
+        chol = torch.linalg.cholesky(kernel + noise * eye)
+        alpha = torch.cholesky_solve((train_y - mean)[:, None], chol)[:, 0]
+        self.register_buffer("inv_lengthscale", inv_ls)
+        self.register_buffer("train_scaled", xs)
+        self.register_buffer("train_sq", xs.square().sum(-1))
+        self.register_buffer("alpha", alpha)
+        self.register_buffer("chol_inv_t", torch.linalg.solve_triangular(chol, eye, upper=False).T)
+        self.outputscale = float(outputscale)
+        self.noise = float(noise)
+        self.mean = float(mean)
+        self.include_noise = include_noise
+        self.negative_variances = 0  # count of clamped variances, reported by the stages
+
+    @classmethod
+    def from_model(cls, model: ExactGPModel, include_noise: bool = True) -> ExactPredictor:
+        """Freeze a fitted ExactGPModel (its training data and hyperparameters)."""
+        hp = model.covar_module
+        return cls(
+            model.train_inputs[0].detach(),
+            model.train_targets.detach(),
+            hp.base_kernel.lengthscale.detach(),
+            float(hp.outputscale.detach()),
+            float(model.likelihood.noise.detach().reshape(-1)[0]),
+            float(model.mean_module.constant.detach()),
+            include_noise,
+        )
+
+    @property
+    def input_dim(self) -> int:
+        return self.train_scaled.shape[-1]
+
+    def cross_kernel(self, x: torch.Tensor) -> torch.Tensor:
+        """(..., D) -> (..., n) k(x, X)."""
+        xs = x * self.inv_lengthscale
+        sq = xs.square().sum(-1, keepdim=True) + self.train_sq - 2.0 * xs @ self.train_scaled.T
+        return self.outputscale * torch.exp(-0.5 * sq.clamp_min(0.0))
+
+    @torch.no_grad()
+    def predict(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Posterior mean and variance of d at states x.
+
+        Args:
+            x: (..., D) states in the predictor's dtype and device.
+        Returns:
+            mean (...), variance (...) in metres and metres^2; variance is latent + noise when
+            include_noise, else latent; clamped at 1e-12 (with a warning) if round-off makes it
+            negative.
+        """
+        k = self.cross_kernel(x)  # (..., n)
+        mean = self.mean + k @ self.alpha
+        var = self.outputscale - (k @ self.chol_inv_t).square().sum(-1)
+        if self.include_noise:
+            var = var + self.noise
+        low = var < VARIANCE_FLOOR
+        if low.any():
+            self.negative_variances += int(low.sum())
+            warnings.warn("GP variance below 1e-12 clamped (round-off)", stacklevel=2)
+            var = var.clamp_min(VARIANCE_FLOOR)
+        return mean, var

@@ -1,0 +1,5 @@
+"""Noisy robots with their estimators and tracking controllers."""
+
+from ccgp_torch.robots.linear import LinearRobot, Rollout
+
+__all__ = ["LinearRobot", "Rollout"]

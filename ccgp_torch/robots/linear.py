@@ -1,0 +1,145 @@
+"""The paper's 2D linear point robot with a Kalman filter and an infinite-horizon LQR tracker.
+
+    x[t+1] = x[t] + u[t] + m,  m ~ N(0, q I)      (motion)
+    z[t+1] = x[t+1] + n,       n ~ N(0, r I)      (observation)
+
+The tracker follows a waypoint path: its target is the waypoint after the one nearest to the
+estimate, searching only ahead of the current target, so the target index never decreases;
+u = clip(-K (x_hat - target), +-u_max) with K from the discrete algebraic Riccati equation.
+Rollouts are batched over R robots, each with its own padded waypoint path.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+import torch
+
+from ccgp_torch.config import LinearRobotConfig
+
+
+@dataclass(frozen=True)
+class Rollout:
+    """What a batch of rollouts recorded, step-major.
+
+    Attributes:
+        true_states: (T, R, 2) x[t+1], after the step's control.
+        estimates: (T, R, 2) x_hat[t+1], the Kalman filter's posterior mean.
+        targets: (T, R, 2) the waypoint tracked during step t.
+        active: (T, R) bool, the robot was still moving during step t.
+        reached: (R,) bool, the estimate reached the goal within the tolerance.
+    """
+
+    true_states: torch.Tensor
+    estimates: torch.Tensor
+    targets: torch.Tensor
+    active: torch.Tensor
+    reached: torch.Tensor
+
+
+@dataclass(frozen=True)
+class LinearRobot:
+    """Dynamics, noise, Kalman filter and LQR of the linear robot (all isotropic, 2D)."""
+
+    motion_noise: float = 0.1
+    observation_noise: float = 0.01
+    initial_covariance: float = 0.0
+    state_weight: float = 10.0
+    control_weight: float = 0.1
+    control_limit: float = 0.75
+    goal_tolerance: float = 0.5
+    max_steps: int = 1500
+
+    state_dim = 2
+
+    @classmethod
+    def from_config(cls, config: LinearRobotConfig) -> LinearRobot:
+        return cls(**config.model_dump(exclude={"kind"}))
+
+    def lqr_gain(self) -> np.ndarray:
+        """(2, 2) K of u = -K x for A = B = I, cost sum x'Cx + u'Du (infinite horizon)."""
+        a = b = np.eye(2)
+        c, d = self.state_weight * np.eye(2), self.control_weight * np.eye(2)
+        p = scipy.linalg.solve_discrete_are(a, b, c, d)
+        return np.linalg.solve(d + b.T @ p @ b, b.T @ p @ a)
+
+    def kalman_update(self, cov: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """One predict + update of the covariance (data-independent, so shared by all robots).
+
+        Args:
+            cov: (2, 2) posterior covariance at t.
+        Returns:
+            (gain (2, 2), posterior covariance at t+1 (2, 2)).
+        """
+        eye = torch.eye(2, dtype=cov.dtype, device=cov.device)
+        prior = cov + self.motion_noise * eye
+        gain = prior @ torch.linalg.inv(prior + self.observation_noise * eye)
+        return gain, (eye - gain) @ prior
+
+    def track(
+        self,
+        waypoints: torch.Tensor,
+        lengths: torch.Tensor,
+        generator: torch.Generator,
+        max_steps: int | None = None,
+    ) -> Rollout:
+        """Roll out R noisy robots, each tracking its own waypoint path from its first waypoint.
+
+        Args:
+            waypoints: (R, W, 2) paths, padded past each path's end (padding is never used).
+            lengths: (R,) number of real waypoints of each path (>= 1).
+            generator: the source of all noise, for reproducibility.
+            max_steps: overrides the robot's step limit.
+        Returns:
+            The recorded Rollout; robots stop once their estimate is within the goal tolerance
+            of their last waypoint.
+        """
+        steps = max_steps or self.max_steps
+        kw = {"dtype": waypoints.dtype, "device": waypoints.device}
+        num, width, _ = waypoints.shape
+        rows = torch.arange(num, device=waypoints.device)
+        last = lengths - 1
+        goal = waypoints[rows, last]
+        gain_lqr = torch.as_tensor(self.lqr_gain(), **kw)
+        cov = self.initial_covariance * torch.eye(2, **kw)
+        x = waypoints[:, 0] + self.initial_covariance**0.5 * self._noise(num, generator, kw)
+        x_hat = waypoints[:, 0].clone()
+        target = torch.zeros(num, dtype=torch.long, device=waypoints.device)
+        ahead = torch.arange(width, device=waypoints.device)
+        active = torch.ones(num, dtype=torch.bool, device=waypoints.device)
+        record: dict[str, list[torch.Tensor]] = {"x": [], "x_hat": [], "w": [], "active": []}
+        for _ in range(steps):
+            # Target: the waypoint after the nearest one at or ahead of the current target.
+            dist = (waypoints - x_hat[:, None]).norm(dim=-1)  # (R, W)
+            dist = dist.masked_fill((ahead < target[:, None]) | (ahead > last[:, None]), np.inf)
+            nearest = dist.argmin(-1)
+            target = torch.maximum(target, torch.minimum(nearest + 1, last))
+            w = waypoints[rows, target]
+            u = (-(x_hat - w) @ gain_lqr.T).clamp(-self.control_limit, self.control_limit)
+            u = u * active[:, None]
+            x = x + u + active[:, None] * self.motion_noise**0.5 * self._noise(num, generator, kw)
+            z = x + self.observation_noise**0.5 * self._noise(num, generator, kw)
+            gain_kf, cov = self.kalman_update(cov)
+            prior = x_hat + u
+            x_hat = torch.where(active[:, None], prior + (z - prior) @ gain_kf.T, x_hat)
+            record["x"].append(x)
+            record["x_hat"].append(x_hat)
+            record["w"].append(w)
+            record["active"].append(active)
+            at_goal = (target == last) & ((x_hat - goal).norm(dim=-1) < self.goal_tolerance)
+            active = active & ~at_goal
+            if not active.any():
+                break
+        return Rollout(
+            true_states=torch.stack(record["x"]),
+            estimates=torch.stack(record["x_hat"]),
+            targets=torch.stack(record["w"]),
+            active=torch.stack(record["active"]),
+            reached=~active,
+        )
+
+    @staticmethod
+    def _noise(num: int, generator: torch.Generator, kw: dict) -> torch.Tensor:
+        return torch.randn(num, 2, generator=generator, **kw)

@@ -1,0 +1,252 @@
+"""The pipeline's stages: collect, train, plan, each from a validated config into a run directory.
+
+Each stage writes its resolved `config.yaml` and `metrics.json` beside its outputs and returns
+a summary dict for the CLI to print. Stages own file I/O and logging; the numerical parts
+below them take plain arguments.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from ccgp_torch.chance import g_value
+from ccgp_torch.collect import collect_dataset
+from ccgp_torch.config import (
+    CollectConfig,
+    DenseValidatorConfig,
+    PlanConfig,
+    TrainConfig,
+    dump_config,
+)
+from ccgp_torch.data import read_dataset
+from ccgp_torch.errors import CheckpointError, ConfigError, DataError, NoSolutionError
+from ccgp_torch.files import atomic_write_bytes, atomic_write_json, atomic_write_text
+from ccgp_torch.gp import ExactPredictor, fit_exact_gp, load_checkpoint, save_checkpoint
+from ccgp_torch.robots import LinearRobot
+from ccgp_torch.validators import DenseValidator, EdgeValidator, densify
+from ccgp_torch.worlds import World, load_world
+
+REPORT_SPACING = 0.005  # metres between points where the path's min g is reported
+
+
+def resolve_device(name: str) -> torch.device:
+    """'auto' -> cuda when available, else cpu; 'cuda' without CUDA is a ConfigError."""
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    if name == "cuda" and not torch.cuda.is_available():
+        raise ConfigError("field 'device': 'cuda' requested but CUDA is not available; use auto")
+    return torch.device(name)
+
+
+def _write_run_files(out: Path, config: Any, metrics: dict[str, Any]) -> None:
+    atomic_write_text(out / "config.yaml", dump_config(config))
+    atomic_write_json(out / "metrics.json", metrics)
+
+
+# --------------------------------------------------------------------------- collect
+def run_collect(config: CollectConfig, out: Path) -> dict[str, Any]:
+    """Collect the dataset into `out` (resuming from shards already there)."""
+    world = load_world(config.world)
+    robot = LinearRobot.from_config(config.robot)
+    meta = {
+        "robot": "linear",
+        "state_dim": robot.state_dim,
+        "world_hash": world.content_hash(),
+        "label_state": config.label_state,
+        "seed": config.seed,
+        "config": config.model_dump(mode="json", exclude={"world", "workers"}),
+    }
+    t0 = time.perf_counter()
+    rows = collect_dataset(
+        out,
+        robot,
+        world,
+        samples=config.samples,
+        seed=config.seed,
+        label_state=config.label_state,
+        line_margin=config.line_margin,
+        waypoint_spacing=config.waypoint_spacing,
+        robots_per_batch=config.robots_per_batch,
+        shard_size=config.shard_size,
+        workers=config.workers,
+        meta=meta,
+    )
+    data = read_dataset(out)
+    summary = {
+        "rows": len(data),
+        "shards": len(rows),
+        "fraction_negative": float((data.distances < 0).double().mean()),
+        "wall_time_s": time.perf_counter() - t0,
+        "out": str(out),
+    }
+    _write_run_files(out, config, summary)
+    return summary
+
+
+# --------------------------------------------------------------------------- train
+def _check_world(expected: str, world: World, source: str, error: type[Exception]) -> None:
+    if expected != world.content_hash():
+        raise error(
+            f"{source}: field 'world_hash' does not match the world named by the config; "
+            "use the config's world for every stage, or recollect / retrain"
+        )
+
+
+def run_train(config: TrainConfig, data_dir: Path, out: Path) -> dict[str, Any]:
+    """Fit an exact GP to the dataset, report held-out RMSE/NLL, save the checkpoint."""
+    data = read_dataset(data_dir)
+    world = load_world(config.world)
+    _check_world(data.meta.get("world_hash"), world, f"{data_dir}/meta.json", DataError)
+    n = len(data)
+    held = int(round(config.holdout_fraction * n))
+    if n - held < 2:
+        raise DataError(f"{data_dir}: {n} rows leave fewer than 2 to train on; collect more")
+    device = resolve_device(config.device)
+    dtype = getattr(torch, config.dtype)
+    torch.manual_seed(config.seed)
+    perm = torch.randperm(n, generator=torch.Generator().manual_seed(config.seed))
+    x = data.inputs[perm].to(device=device, dtype=dtype)
+    y = data.distances[perm].to(device=device, dtype=dtype)
+    t0 = time.perf_counter()
+    model, losses = fit_exact_gp(x[held:], y[held:], config.iterations, config.learning_rate)
+    fit_time = time.perf_counter() - t0
+    metrics: dict[str, Any] = {
+        "train_rows": n - held,
+        "holdout_rows": held,
+        "final_loss": losses[-1],
+        "fit_time_s": fit_time,
+        "device": str(device),
+    }
+    if held:
+        mean, var = ExactPredictor.from_model(model).predict(x[:held])
+        err = mean - y[:held]
+        metrics["holdout_rmse"] = float(err.square().mean().sqrt())
+        metrics["holdout_nll"] = float(
+            (0.5 * (err.square() / var + torch.log(2 * math.pi * var))).mean()
+        )
+    save_checkpoint(
+        out,
+        model,
+        {
+            "robot": data.meta.get("robot"),
+            "world_hash": data.meta.get("world_hash"),
+            "data_hash": data.content_hash(),
+            "metrics": metrics,
+            "train_config": config.model_dump(mode="json", exclude={"world"}),
+        },
+    )
+    _write_run_files(out, config, metrics)
+    return {**metrics, "hyperparameters": model.hyperparameters(), "out": str(out)}
+
+
+# --------------------------------------------------------------------------- plan
+def build_validator(config: DenseValidatorConfig, predictor: ExactPredictor, delta: float):
+    """The edge validator named by the plan config."""
+    return DenseValidator(predictor, delta, spacing=config.spacing)
+
+
+def g_field(validator: EdgeValidator, bounds: np.ndarray, resolution: int):
+    """g on a resolution x resolution grid over the bounds (for pictures)."""
+    from ccgp_torch.viz.rerun_log import GField
+
+    xs = np.linspace(*bounds[0], resolution)
+    ys = np.linspace(*bounds[1], resolution)
+    grid = torch.as_tensor(np.stack(np.meshgrid(xs, ys), -1), **validator.tkw)  # (H, W, 2)
+    mean, var = validator.predictor.predict(grid)
+    return GField(xs, ys, g_value(mean, var).cpu().numpy())
+
+
+def run_plan(
+    config: PlanConfig,
+    checkpoint: Path,
+    out: Path,
+    spawn: bool = False,
+    connect: str | None = None,
+) -> dict[str, Any]:
+    """Plan with the CCGP validator; write path.json, metrics.json, plan.rrd and plan.png.
+
+    Raises:
+        NoSolutionError: after writing every output, when no exact solution was found.
+    """
+    # Imported here so that collect and train never load OMPL, rerun or matplotlib.
+    from ccgp_torch.planning import plan_path
+    from ccgp_torch.viz.figures import plot_plan
+    from ccgp_torch.viz.rerun_log import log_plan, open_recording
+
+    world = load_world(config.world)
+    model, meta = load_checkpoint(checkpoint, resolve_device(config.device))
+    _check_world(meta.get("world_hash"), world, f"{checkpoint}/meta.json", CheckpointError)
+    if meta["input_dim"] != 2:
+        raise CheckpointError(
+            f"{checkpoint}/meta.json: field 'input_dim' is {meta['input_dim']}; the 2D planner "
+            "needs a model of (x, y) states"
+        )
+    predictor = ExactPredictor.from_model(model, include_noise=config.variance == "predictive")
+    validator = build_validator(config.validator, predictor, config.delta)
+    start, goal = np.asarray(config.start), np.asarray(config.goal)
+    result = plan_path(
+        validator,
+        world.bounds,
+        start,
+        goal,
+        planner=config.planner,
+        time_limit=config.time,
+        goal_threshold=config.goal_threshold,
+        step_range=config.range,
+        seed=config.seed,
+    )
+    stats = validator.stats.as_dict()
+    dense = np.zeros((0, 2))
+    dense_g = np.zeros(0)
+    if result.solved:
+        dense_t = densify(torch.as_tensor(result.states, **validator.tkw), REPORT_SPACING)
+        dense_g = g_value(*predictor.predict(dense_t)).cpu().numpy()
+        dense = dense_t.cpu().numpy()
+    min_g = float(dense_g.min()) if len(dense_g) else None
+    path_json = {
+        "states": result.states.tolist(),
+        "solved": result.solved,
+        "exact": result.exact,
+        "delta": config.delta,
+        "threshold_c": validator.c,
+        "planner": config.planner,
+        "validator": config.validator.kind,
+        "min_g": min_g,
+        "planning_time_s": result.planning_time_s,
+        "length": result.length,
+    }
+    metrics = {
+        **{k: v for k, v in path_json.items() if k != "states"},
+        "waypoints": len(result.states),
+        "tree_vertices": len(result.tree_vertices),
+        "motion_checks": result.motion_checks,
+        "validator_stats": stats,
+        "edge_time_ms": 1e3 * result.planning_time_s / max(stats["edges"], 1),
+        "negative_variances_clamped": predictor.negative_variances,
+    }
+    atomic_write_json(out / "path.json", path_json)
+    _write_run_files(out, config, metrics)
+
+    field = g_field(validator, world.bounds, config.field_resolution)
+    rec = open_recording("ccgp_plan", out / "plan.rrd", spawn=spawn, connect=connect)
+    log_plan(rec, world, field, validator.c, result.tree_vertices, result.tree_edges,
+             dense, dense_g, start, goal)
+    rec.flush()
+    title = f"{config.planner} + CCGP ({config.validator.kind}), delta = {config.delta}"
+    png = io.BytesIO()
+    plot_plan(png, world, field, validator.c, result.tree_vertices, result.tree_edges,
+              result.states, title)
+    atomic_write_bytes(out / "plan.png", png.getvalue())
+    if not result.exact:
+        raise NoSolutionError(
+            f"{config.planner} found no exact solution within {config.time} s (outputs and the "
+            f"partial tree are in {out}); raise --time, raise delta, or check the start and goal"
+        )
+    return {**metrics, "out": str(out)}

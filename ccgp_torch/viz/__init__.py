@@ -1,0 +1,1 @@
+"""Pictures of runs: rerun recordings and matplotlib figures (imported by stages only)."""

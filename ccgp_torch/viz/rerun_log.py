@@ -1,0 +1,95 @@
+"""Logging a plan to rerun: the world, the g-field, the planner tree and the path.
+
+Entity paths by meaning: `world/obstacles/*`, `world/bounds`, `gp/g_field` (an image, top row
+= largest y), `plan/tree`, `plan/path` (segments coloured by g), `plan/start`, `plan/goal`.
+The scene is static; the tree and path are logged on the `iteration` timeline at the
+planner's final state.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import rerun as rr
+
+from ccgp_torch.viz.colors import g_colors, g_norm
+from ccgp_torch.worlds import World
+
+
+@dataclass(frozen=True)
+class GField:
+    """g on a grid: values (H, W) with row i at ys[i], column j at xs[j]."""
+
+    xs: np.ndarray
+    ys: np.ndarray
+    values: np.ndarray
+
+
+def open_recording(application: str, save_path=None, spawn: bool = False, connect: str | None = None):
+    """A recording stream that saves to `save_path`, spawns a viewer, or connects to one."""
+    rec = rr.RecordingStream(application)
+    if spawn:
+        rec.spawn()
+    elif connect:
+        rec.connect_grpc(connect)
+    else:
+        rec.save(str(save_path))
+    return rec
+
+
+def log_world(rec: rr.RecordingStream, world: World) -> None:
+    (x0, x1), (y0, y1) = world.bounds
+    rec.log(
+        "world/bounds",
+        rr.LineStrips2D([[[x0, y0], [x1, y0], [x1, y1], [x0, y1], [x0, y0]]], colors=[80, 80, 80]),
+        static=True,
+    )
+    if len(world.box_centers):
+        rec.log(
+            "world/obstacles/boxes",
+            rr.Boxes2D(
+                centers=world.box_centers, half_sizes=world.box_half_sizes, colors=[60, 60, 60]
+            ),
+            static=True,
+        )
+    if len(world.circle_centers):
+        rec.log(
+            "world/obstacles/circles",
+            rr.Points2D(world.circle_centers, radii=world.circle_radii, colors=[60, 60, 60]),
+            static=True,
+        )
+
+
+def log_plan(
+    rec: rr.RecordingStream,
+    world: World,
+    field: GField,
+    c: float,
+    tree_vertices: np.ndarray,
+    tree_edges: np.ndarray,
+    path: np.ndarray,
+    path_g: np.ndarray,
+    start: np.ndarray,
+    goal: np.ndarray,
+) -> None:
+    """Log one planning run. path: (K, 2) densified path points, path_g: (K,) g there."""
+    log_world(rec, world)
+    norm = g_norm(field.values, c)
+    rec.log("gp/g_field", rr.Image(g_colors(field.values, c, norm)[::-1].copy()), static=True)
+    rec.log("plan/start", rr.Points2D([start], radii=0.12, colors=[30, 90, 230]), static=True)
+    rec.log("plan/goal", rr.Points2D([goal], radii=0.12, colors=[230, 160, 20]), static=True)
+    rec.set_time("iteration", sequence=len(tree_vertices))
+    if len(tree_edges):
+        segments = tree_vertices[tree_edges]  # (E, 2, 2)
+        rec.log("plan/tree", rr.LineStrips2D(segments, colors=[150, 150, 200], radii=0.01))
+    if len(path) >= 2:
+        seg_g = np.minimum(path_g[:-1], path_g[1:])
+        rec.log(
+            "plan/path",
+            rr.LineStrips2D(
+                np.stack([path[:-1], path[1:]], axis=1),
+                colors=g_colors(seg_g, c, norm),
+                radii=0.04,
+            ),
+        )

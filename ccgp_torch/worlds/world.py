@@ -1,0 +1,117 @@
+"""A 2D world of axis-aligned boxes and circles, and the robot disc's signed distance to it.
+
+The distance is written by hand in torch (not fcl) because it is the inner loop of data
+collection and evaluation: closed forms batched over (..., 2) points beat a per-pair library
+call by orders of magnitude. tests/test_worlds.py checks it against python-fcl.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from ccgp_torch.config import BoxSpec, CircleSpec, WorldConfig, load_world_config
+
+
+@dataclass(frozen=True)
+class World:
+    """Obstacles and bounds; all arrays float64 numpy, converted to tensors on demand.
+
+    Attributes:
+        bounds: (2, 2) [[xmin, xmax], [ymin, ymax]], metres.
+        robot_radius: radius of the robot disc, metres.
+        box_centers: (B, 2); box_half_sizes: (B, 2).
+        circle_centers: (C, 2); circle_radii: (C,).
+    """
+
+    bounds: np.ndarray
+    robot_radius: float
+    box_centers: np.ndarray
+    box_half_sizes: np.ndarray
+    circle_centers: np.ndarray
+    circle_radii: np.ndarray
+
+    @classmethod
+    def from_config(cls, config: WorldConfig) -> World:
+        """Build a world from its config, drawing the random obstacles from their seed."""
+        boxes = [o for o in config.obstacles if isinstance(o, BoxSpec)]
+        circles = [o for o in config.obstacles if isinstance(o, CircleSpec)]
+        box_c = [b.center for b in boxes]
+        box_h = [(b.size[0] / 2, b.size[1] / 2) for b in boxes]
+        circ_c = [c.center for c in circles]
+        circ_r = [c.radius for c in circles]
+        if config.random is not None:
+            r = config.random
+            rng = np.random.default_rng(r.seed)
+            box_c += rng.uniform(r.center_low, r.center_high, (r.boxes, 2)).tolist()
+            box_h += [(r.box_size / 2, r.box_size / 2)] * r.boxes
+            circ_c += rng.uniform(r.center_low, r.center_high, (r.circles, 2)).tolist()
+            circ_r += [r.circle_radius] * r.circles
+        return cls(
+            bounds=np.asarray(config.bounds, dtype=np.float64),
+            robot_radius=float(config.robot_radius),
+            box_centers=np.asarray(box_c, dtype=np.float64).reshape(-1, 2),
+            box_half_sizes=np.asarray(box_h, dtype=np.float64).reshape(-1, 2),
+            circle_centers=np.asarray(circ_c, dtype=np.float64).reshape(-1, 2),
+            circle_radii=np.asarray(circ_r, dtype=np.float64).reshape(-1),
+        )
+
+    @property
+    def num_obstacles(self) -> int:
+        return len(self.box_centers) + len(self.circle_centers)
+
+    def content_hash(self) -> str:
+        """sha256 of the world's geometry: datasets and checkpoints record it."""
+        payload = {
+            "bounds": self.bounds.tolist(),
+            "robot_radius": self.robot_radius,
+            "boxes": np.concatenate([self.box_centers, self.box_half_sizes], 1).tolist(),
+            "circles": np.concatenate([self.circle_centers, self.circle_radii[:, None]], 1).tolist(),
+        }
+        blob = json.dumps(payload, sort_keys=True).encode()
+        return hashlib.sha256(blob).hexdigest()
+
+    def in_bounds(self, points: torch.Tensor) -> torch.Tensor:
+        """(..., 2) points -> (...,) bool, True inside the closed bounds."""
+        b = torch.as_tensor(self.bounds, dtype=points.dtype, device=points.device)
+        return ((points >= b[:, 0]) & (points <= b[:, 1])).all(-1)
+
+    def signed_distance(self, points: torch.Tensor) -> torch.Tensor:
+        """Signed distance of the robot disc centred at each point to the nearest obstacle.
+
+        Box SDF: with q = |p - c| - h, d = ||max(q, 0)|| + min(max(q_x, q_y), 0): exact outside
+        (Euclidean distance) and inside (minus the distance to the nearest side). Circle:
+        ||p - c|| - r. The disc's radius is subtracted from both. Where obstacles overlap, the
+        minimum over obstacles is exact outside all of them and a lower bound on the depth inside.
+
+        Args:
+            points: (..., 2) robot centres, metres.
+        Returns:
+            (...,) signed distance, metres; +inf when the world has no obstacles.
+        """
+        kw = {"dtype": points.dtype, "device": points.device}
+        p = points.unsqueeze(-2)  # (..., 1, 2)
+        d = torch.full(points.shape[:-1], float("inf"), **kw)
+        if len(self.box_centers):
+            q = (p - torch.as_tensor(self.box_centers, **kw)).abs() - torch.as_tensor(
+                self.box_half_sizes, **kw
+            )  # (..., B, 2)
+            outside = q.clamp_min(0).norm(dim=-1)
+            inside = q.max(-1).values.clamp_max(0)
+            d = torch.minimum(d, (outside + inside).min(-1).values)
+        if len(self.circle_centers):
+            dc = (p - torch.as_tensor(self.circle_centers, **kw)).norm(dim=-1) - torch.as_tensor(
+                self.circle_radii, **kw
+            )  # (..., C)
+            d = torch.minimum(d, dc.min(-1).values)
+        return d - self.robot_radius
+
+
+def load_world(path: Path | str) -> World:
+    """Read a world YAML file (see configs/worlds/) into a World."""
+    return World.from_config(load_world_config(path))
