@@ -25,4 +25,3 @@ def g_value(mean: torch.Tensor, var: torch.Tensor) -> torch.Tensor:
 def collision_probability(mean: torch.Tensor, var: torch.Tensor) -> torch.Tensor:
     """P(d < 0) = (1 - erf(g)) / 2, elementwise."""
     return 0.5 * torch.erfc(g_value(mean, var))
-

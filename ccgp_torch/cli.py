@@ -44,18 +44,27 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")
     sub = parser.add_subparsers(dest="command", required=True)
 
-    p = sub.add_parser("collect", help="roll out noisy robots and record (state, distance) pairs",
-                       description="Collect a dataset; an interrupted run resumes when rerun.")
+    p = sub.add_parser(
+        "collect",
+        help="roll out noisy robots and record (state, distance) pairs",
+        description="Collect a dataset; an interrupted run resumes when rerun.",
+    )
     _add_common(p)
 
-    p = sub.add_parser("train", help="fit a GP to a dataset and save a checkpoint",
-                       description="Fit GP hyperparameters; report held-out RMSE and NLL.")
+    p = sub.add_parser(
+        "train",
+        help="fit a GP to a dataset and save a checkpoint",
+        description="Fit GP hyperparameters; report held-out RMSE and NLL.",
+    )
     _add_common(p)
     p.add_argument("--data", type=Path, required=True, help="dataset directory from collect")
 
-    p = sub.add_parser("plan", help="plan a chance-constrained path with a checkpoint",
-                       description="Plan with OMPL and the CCGP validator; writes path.json, "
-                       "metrics.json, plan.rrd and plan.png.")
+    p = sub.add_parser(
+        "plan",
+        help="plan a chance-constrained path with a checkpoint",
+        description="Plan with OMPL and the CCGP validator; writes path.json, "
+        "metrics.json, plan.rrd and plan.png.",
+    )
     _add_common(p)
     p.add_argument("--checkpoint", type=Path, required=True, help="checkpoint directory")
     p.add_argument("--start", type=float, nargs=2, metavar=("X", "Y"))
@@ -85,24 +94,33 @@ def _run(args: argparse.Namespace) -> None:
     if args.command == "collect":
         cfg = load_config(CollectConfig, args.config, args.overrides)
         s = stages.run_collect(cfg, args.out)
-        print(f"collect: {s['rows']} pairs in {s['shards']} shard(s), "
-              f"{100 * s['fraction_negative']:.1f} % with d < 0, {s['wall_time_s']:.1f} s "
-              f"-> {s['out']}")
+        print(
+            f"collect: {s['rows']} pairs in {s['shards']} shard(s), "
+            f"{100 * s['fraction_negative']:.1f} % with d < 0, {s['wall_time_s']:.1f} s "
+            f"-> {s['out']}"
+        )
     elif args.command == "train":
         cfg = load_config(TrainConfig, args.config, args.overrides)
         s = stages.run_train(cfg, args.data, args.out)
-        held = (f"held-out RMSE {s['holdout_rmse']:.3f} m, NLL {s['holdout_nll']:.3f} "
-                f"({s['holdout_rows']} pairs)" if s["holdout_rows"] else "no held-out pairs")
-        print(f"train: exact GP on {s['train_rows']} pairs, {held}, fit {s['fit_time_s']:.1f} s "
-              f"on {s['device']} -> {s['out']}")
+        held = (
+            f"held-out RMSE {s['holdout_rmse']:.3f} m, NLL {s['holdout_nll']:.3f} "
+            f"({s['holdout_rows']} pairs)"
+            if s["holdout_rows"]
+            else "no held-out pairs"
+        )
+        print(
+            f"train: exact GP on {s['train_rows']} pairs, {held}, fit {s['fit_time_s']:.1f} s "
+            f"on {s['device']} -> {s['out']}"
+        )
     else:
         cfg = load_config(PlanConfig, args.config, args.overrides + _flag_overrides(args))
-        s = stages.run_plan(cfg, args.checkpoint, args.out, spawn=args.spawn,
-                            connect=args.connect)
-        print(f"plan: {s['planner']} solved in {s['planning_time_s']:.2f} s, length "
-              f"{s['length']:.2f} m, {s['waypoints']} waypoints, min g along the path "
-              f"{s['min_g']:.3f} >= c {s['threshold_c']:.3f} (delta {s['delta']}), "
-              f"{s['validator_stats']['edges']} edges checked -> {s['out']}")
+        s = stages.run_plan(cfg, args.checkpoint, args.out, spawn=args.spawn, connect=args.connect)
+        print(
+            f"plan: {s['planner']} solved in {s['planning_time_s']:.2f} s, length "
+            f"{s['length']:.2f} m, {s['waypoints']} waypoints, min g along the path "
+            f"{s['min_g']:.3f} >= c {s['threshold_c']:.3f} (delta {s['delta']}), "
+            f"{s['validator_stats']['edges']} edges checked -> {s['out']}"
+        )
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -17,7 +17,10 @@ from tqdm.auto import tqdm
 
 def task_seeds(seed: int, count: int) -> list[int]:
     """`count` independent 63-bit seeds derived from one seed."""
-    return [int(s.generate_state(1, np.uint64)[0] >> 1) for s in np.random.SeedSequence(seed).spawn(count)]
+    return [
+        int(s.generate_state(1, np.uint64)[0] >> 1)
+        for s in np.random.SeedSequence(seed).spawn(count)
+    ]
 
 
 def map_tasks(
@@ -28,7 +31,9 @@ def map_tasks(
     workers == 1 runs in this process; more uses a spawn-started process pool (fork is unsafe
     with torch's and OMPL's threads).
     """
-    bar = tqdm(total=len(tasks), desc=desc, unit="task", disable=None if tasks else True, leave=False)
+    bar = tqdm(
+        total=len(tasks), desc=desc, unit="task", disable=None if tasks else True, leave=False
+    )
     results: list[Any] = [None] * len(tasks)
     if workers <= 1 or len(tasks) <= 1:
         for i, task in enumerate(tasks):

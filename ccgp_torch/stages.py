@@ -236,13 +236,31 @@ def run_plan(
 
     field = g_field(validator, world.bounds, config.field_resolution)
     rec = open_recording("ccgp_plan", out / "plan.rrd", spawn=spawn, connect=connect)
-    log_plan(rec, world, field, validator.c, result.tree_vertices, result.tree_edges,
-             dense, dense_g, start, goal)
+    log_plan(
+        rec,
+        world,
+        field,
+        validator.c,
+        result.tree_vertices,
+        result.tree_edges,
+        dense,
+        dense_g,
+        start,
+        goal,
+    )
     rec.flush()
     title = f"{config.planner} + CCGP ({config.validator.kind}), delta = {config.delta}"
     png = io.BytesIO()
-    plot_plan(png, world, field, validator.c, result.tree_vertices, result.tree_edges,
-              result.states, title)
+    plot_plan(
+        png,
+        world,
+        field,
+        validator.c,
+        result.tree_vertices,
+        result.tree_edges,
+        result.states,
+        title,
+    )
     atomic_write_bytes(out / "plan.png", png.getvalue())
     if not result.exact:
         raise NoSolutionError(

@@ -1,10 +1,10 @@
 """Checkpoint I/O: a directory of meta.json + weights.safetensors; loading never unpickles.
 
-    DIR/meta.json             format, version, package version, model, kernel, input_dim,
-                              dtype, robot, world and data hashes, hyperparameters, metrics
-    DIR/weights.safetensors   the model's state_dict + its training data ("train_inputs",
-                              "train_targets"): an exact GP reloaded without its data would
-                              predict differently (GPyTorch issues #677, #1787).
+DIR/meta.json             format, version, package version, model, kernel, input_dim,
+                          dtype, robot, world and data hashes, hyperparameters, metrics
+DIR/weights.safetensors   the model's state_dict + its training data ("train_inputs",
+                          "train_targets"): an exact GP reloaded without its data would
+                          predict differently (GPyTorch issues #677, #1787).
 """
 
 from __future__ import annotations
@@ -63,7 +63,9 @@ def read_checkpoint_meta(directory: Path | str) -> dict[str, Any]:
     try:
         meta = json.loads(path.read_text())
     except FileNotFoundError:
-        raise CheckpointError(f"{path}: missing; {directory} is not a ccgp_torch checkpoint") from None
+        raise CheckpointError(
+            f"{path}: missing; {directory} is not a ccgp_torch checkpoint"
+        ) from None
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise CheckpointError(f"{path}: not valid JSON ({exc}); retrain the model") from None
     if not isinstance(meta, dict) or meta.get("format") != CHECKPOINT_FORMAT:
@@ -99,8 +101,10 @@ def load_checkpoint(
         train_y = tensors.pop("train_targets").to(device)
     except KeyError as exc:
         raise CheckpointError(f"{path}: tensor {exc} missing") from None
-    if train_x.ndim != 2 or train_x.shape[-1] != meta.get("input_dim") or len(train_y) != len(
-        train_x
+    if (
+        train_x.ndim != 2
+        or train_x.shape[-1] != meta.get("input_dim")
+        or len(train_y) != len(train_x)
     ):
         raise CheckpointError(f"{path}: training data shapes do not match meta.json 'input_dim'")
     model, _ = build_exact_gp(train_x, train_y)

@@ -30,8 +30,12 @@ def plot_plan(
     fig, ax = plt.subplots(figsize=(6.4, 5.6), dpi=110)
     (x0, x1), (y0, y1) = world.bounds
     image = ax.imshow(
-        field.values, origin="lower", extent=(x0, x1, y0, y1), cmap=G_CMAP,
-        norm=g_norm(field.values, c), alpha=0.75,
+        field.values,
+        origin="lower",
+        extent=(x0, x1, y0, y1),
+        cmap=G_CMAP,
+        norm=g_norm(field.values, c),
+        alpha=0.75,
     )
     ax.contour(field.xs, field.ys, field.values, levels=[c], colors="k", linewidths=1.0)
     for center, half in zip(world.box_centers, world.box_half_sizes, strict=True):
@@ -46,7 +50,9 @@ def plot_plan(
         ax.plot(*path[-1], "*", color="orange", ms=12, label="goal")
         ax.legend(loc="upper right", fontsize=8)
     fig.colorbar(image, ax=ax, label="g(x) = E[d] / sqrt(2 V[d])  (black: g = c)")
-    ax.set(xlim=(x0, x1), ylim=(y0, y1), aspect="equal", title=title, xlabel="x (m)", ylabel="y (m)")
+    ax.set(
+        xlim=(x0, x1), ylim=(y0, y1), aspect="equal", title=title, xlabel="x (m)", ylabel="y (m)"
+    )
     fig.tight_layout()
     fig.savefig(out, format="png")
     plt.close(fig)

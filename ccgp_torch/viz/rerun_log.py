@@ -26,7 +26,9 @@ class GField:
     values: np.ndarray
 
 
-def open_recording(application: str, save_path=None, spawn: bool = False, connect: str | None = None):
+def open_recording(
+    application: str, save_path=None, spawn: bool = False, connect: str | None = None
+):
     """A recording stream that saves to `save_path`, spawns a viewer, or connects to one."""
     rec = rr.RecordingStream(application)
     if spawn:

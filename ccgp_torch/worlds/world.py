@@ -71,7 +71,9 @@ class World:
             "bounds": self.bounds.tolist(),
             "robot_radius": self.robot_radius,
             "boxes": np.concatenate([self.box_centers, self.box_half_sizes], 1).tolist(),
-            "circles": np.concatenate([self.circle_centers, self.circle_radii[:, None]], 1).tolist(),
+            "circles": np.concatenate(
+                [self.circle_centers, self.circle_radii[:, None]], 1
+            ).tolist(),
         }
         blob = json.dumps(payload, sort_keys=True).encode()
         return hashlib.sha256(blob).hexdigest()

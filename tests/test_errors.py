@@ -1,0 +1,124 @@
+"""Bad input gets one readable message naming the file and field, and a non-zero exit."""
+
+from __future__ import annotations
+
+import json
+import pickle
+import shutil
+
+import pytest
+
+from ccgp_torch.data import read_dataset
+from ccgp_torch.errors import CheckpointError, DataError
+from ccgp_torch.gp import load_checkpoint
+from tests.conftest import run_cli, write_yaml
+
+
+def assert_clean_error(proc, code: int, *needles: str) -> None:
+    assert proc.returncode == code, proc.stderr
+    assert "Traceback" not in proc.stderr
+    assert proc.stderr.startswith("error: ")
+    for needle in needles:
+        assert needle in proc.stderr, proc.stderr
+
+
+def test_unknown_and_out_of_range_fields_name_file_and_field(tiny_run, tmp_path):
+    cfg = tiny_run["configs"]["plan"]
+    ckpt, out = str(tiny_run["dirs"]["model"]), str(tmp_path / "p")
+    proc = run_cli("plan", str(cfg), "--checkpoint", ckpt, "--out", out, "--set", "deltaa=0.1")
+    assert_clean_error(proc, 2, str(cfg), "field 'deltaa'", "unknown field")
+    proc = run_cli("plan", str(cfg), "--checkpoint", ckpt, "--out", out, "--delta", "0.7")
+    assert_clean_error(proc, 2, "field 'delta'", "less than 0.5", "0.7")
+    proc = run_cli("plan", str(cfg), "--checkpoint", ckpt, "--out", out, "--set", "nokey")
+    assert_clean_error(proc, 2, "key=value")
+
+
+def test_bad_collect_config_and_missing_world(tiny_configs, tmp_path):
+    bad = write_yaml(tmp_path / "c.yaml", {"world": "nowhere.yaml", "samples": 0})
+    proc = run_cli("collect", str(bad), "--out", str(tmp_path / "d"))
+    assert_clean_error(proc, 2, "field 'samples'", "greater than 0")
+    bad = write_yaml(tmp_path / "c2.yaml", {"world": "nowhere.yaml"})
+    proc = run_cli("collect", str(bad), "--out", str(tmp_path / "d"))
+    assert_clean_error(proc, 2, "nowhere.yaml", "file not found")
+
+
+def test_start_in_an_obstacle_or_out_of_bounds_is_refused(tiny_run, tmp_path):
+    cfg, ckpt = str(tiny_run["configs"]["plan"]), str(tiny_run["dirs"]["model"])
+    proc = run_cli("plan", cfg, "--checkpoint", ckpt, "--out", str(tmp_path), "--start", "3", "3")
+    assert_clean_error(proc, 1, "field 'start'", "chance constraint")
+    proc = run_cli("plan", cfg, "--checkpoint", ckpt, "--out", str(tmp_path), "--goal", "9", "1")
+    assert_clean_error(proc, 1, "field 'goal'", "outside the world bounds")
+    proc = run_cli("plan", cfg, "--checkpoint", ckpt, "--out", str(tmp_path), "--planner", "RTT")
+    assert_clean_error(proc, 1, "unknown OMPL planner 'RTT'", "RRTstar")
+
+
+def test_checkpoint_from_another_world_is_refused(tiny_run, tmp_path):
+    world = tiny_run["configs"]["world"]
+    other = write_yaml(tmp_path / "worlds" / "tiny.yaml", {"bounds": [[0, 6], [0, 6]]})
+    cfg = write_yaml(
+        tmp_path / "stages" / "plan.yaml",
+        {"world": "../worlds/tiny.yaml", "start": [1, 1], "goal": [5, 5]},
+    )
+    assert other != world
+    proc = run_cli(
+        "plan",
+        str(cfg),
+        "--checkpoint",
+        str(tiny_run["dirs"]["model"]),
+        "--out",
+        str(tmp_path / "p"),
+    )
+    assert_clean_error(proc, 1, "meta.json", "world_hash")
+
+
+def test_corrupt_datasets_raise_data_error(tiny_run, tmp_path):
+    data = tmp_path / "data"
+    shutil.copytree(tiny_run["dirs"]["data"], data)
+    (data / "shard-00001.safetensors").write_bytes(b"\x00" * 40)
+    with pytest.raises(DataError, match="shard-00001.safetensors"):
+        read_dataset(data)
+    (data / "meta.json").write_text("{not json")
+    with pytest.raises(DataError, match="meta.json: not valid JSON"):
+        read_dataset(data)
+    with pytest.raises(DataError, match="no such dataset"):
+        read_dataset(tmp_path / "missing")
+    (data / "meta.json").write_text(
+        json.dumps({"format": "ccgp_dataset", "format_version": 1, "shards": []})
+    )
+    with pytest.raises(DataError, match="no rows"):
+        read_dataset(data)
+
+
+def test_corrupt_and_foreign_checkpoints_raise_checkpoint_error(tiny_run, tmp_path):
+    ckpt = tmp_path / "ckpt"
+    shutil.copytree(tiny_run["dirs"]["model"], ckpt)
+    meta = json.loads((ckpt / "meta.json").read_text())
+    (ckpt / "meta.json").write_text(json.dumps({**meta, "format_version": 99}))
+    with pytest.raises(CheckpointError, match="format_version"):
+        load_checkpoint(ckpt)
+    (ckpt / "meta.json").write_text(json.dumps({**meta, "kernel": "matern"}))
+    with pytest.raises(CheckpointError, match="field 'kernel'"):
+        load_checkpoint(ckpt)
+    (ckpt / "meta.json").write_text(json.dumps(meta))
+    weights = (ckpt / "weights.safetensors").read_bytes()
+    (ckpt / "weights.safetensors").write_bytes(weights[: len(weights) // 2])
+    with pytest.raises(CheckpointError, match="weights.safetensors"):
+        load_checkpoint(ckpt)
+
+
+class _Payload:
+    def __init__(self, marker: str) -> None:
+        self.marker = marker
+
+    def __reduce__(self):
+        return (open, (self.marker, "w"))
+
+
+def test_a_pickle_payload_is_refused_without_running(tiny_run, tmp_path):
+    ckpt = tmp_path / "ckpt"
+    shutil.copytree(tiny_run["dirs"]["model"], ckpt)
+    marker = tmp_path / "pwned"
+    (ckpt / "weights.safetensors").write_bytes(pickle.dumps(_Payload(str(marker))))
+    with pytest.raises(CheckpointError):
+        load_checkpoint(ckpt)
+    assert not marker.exists()

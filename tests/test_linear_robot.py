@@ -1,0 +1,66 @@
+"""LQR and Kalman filter against their scalar closed forms; the tracker's behaviour."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import torch
+
+from ccgp_torch.robots import LinearRobot
+
+
+def test_lqr_gain_matches_scalar_riccati():
+    robot = LinearRobot(state_weight=10.0, control_weight=0.1)
+    q, r = 10.0, 0.1
+    # A = B = 1: P = Q + P - P^2 / (R + P)  =>  P^2 - Q P - Q R = 0,  K = P / (R + P).
+    p = (q + math.sqrt(q * q + 4 * q * r)) / 2
+    np.testing.assert_allclose(robot.lqr_gain(), p / (r + p) * np.eye(2), rtol=1e-10)
+
+
+def test_kalman_covariance_converges_to_closed_form():
+    robot = LinearRobot(motion_noise=0.1, observation_noise=0.01)
+    q, r = 0.1, 0.01
+    # Posterior variance fixed point of p -> (p + q) r / (p + q + r):  p^2 + q p - q r = 0.
+    p_star = (-q + math.sqrt(q * q + 4 * q * r)) / 2
+    cov = torch.zeros(2, 2, dtype=torch.float64)
+    for _ in range(50):
+        _, cov = robot.kalman_update(cov)
+    np.testing.assert_allclose(cov.numpy(), p_star * np.eye(2), rtol=1e-10)
+
+
+def _straight(num: int, length: float, spacing: float = 0.5) -> tuple[torch.Tensor, torch.Tensor]:
+    count = int(length / spacing) + 1
+    xs = torch.linspace(0, length, count, dtype=torch.float64)
+    path = torch.stack([xs, torch.zeros_like(xs)], -1)
+    return path.expand(num, count, 2).clone(), torch.full((num,), count)
+
+
+def test_estimation_error_matches_kalman_covariance():
+    robot = LinearRobot(max_steps=30)
+    waypoints, lengths = _straight(4000, 100.0)  # long enough that no robot finishes
+    rollout = robot.track(waypoints, lengths, torch.Generator().manual_seed(0))
+    err = (rollout.estimates[-1] - rollout.true_states[-1]).numpy()  # (R, 2)
+    p_star = (-0.1 + math.sqrt(0.01 + 4 * 0.1 * 0.01)) / 2
+    np.testing.assert_allclose(np.cov(err.T), p_star * np.eye(2), atol=0.1 * p_star)
+
+
+def test_noise_free_tracker_reaches_goal_with_monotone_targets():
+    robot = LinearRobot(motion_noise=1e-12, observation_noise=1e-12)
+    waypoints, lengths = _straight(3, 6.0)
+    rollout = robot.track(waypoints, lengths, torch.Generator().manual_seed(0))
+    assert rollout.reached.all()
+    target_x = rollout.targets[..., 0][rollout.active]
+    assert torch.all(target_x.reshape(-1, 3).diff(dim=0) >= 0)
+    # Each step moves at most the control limit per axis, and the robot ends near the goal.
+    steps = rollout.true_states.diff(dim=0).abs()
+    assert steps.max() <= robot.control_limit + 1e-9
+    assert (rollout.estimates[-1] - waypoints[:, -1]).norm(dim=-1).max() < robot.goal_tolerance
+
+
+def test_rollouts_are_reproducible_from_the_generator():
+    robot = LinearRobot(max_steps=50)
+    waypoints, lengths = _straight(5, 10.0)
+    a = robot.track(waypoints, lengths, torch.Generator().manual_seed(7))
+    b = robot.track(waypoints, lengths, torch.Generator().manual_seed(7))
+    assert torch.equal(a.true_states, b.true_states)

@@ -1,0 +1,95 @@
+"""End to end through the CLI on a tiny world: collect -> train -> plan, and what it wrote."""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import subprocess
+import sys
+
+import gpytorch
+import numpy as np
+import torch
+
+from ccgp_torch.chance import g_value, threshold
+from ccgp_torch.data import read_dataset
+from ccgp_torch.gp import load_checkpoint
+from ccgp_torch.validators import densify
+from tests.conftest import run_cli
+
+
+def test_every_stage_succeeds_with_a_clean_stderr(tiny_run):
+    for name, proc in tiny_run["procs"].items():
+        assert proc.returncode == 0, f"{name} failed:\n{proc.stderr}"
+        assert "Traceback" not in proc.stderr and "leaked" not in proc.stderr, proc.stderr
+        assert proc.stdout.startswith(f"{name}:")
+
+
+def test_dataset_has_the_requested_rows_and_world(tiny_run):
+    data = read_dataset(tiny_run["dirs"]["data"])
+    assert len(data) == 400 and data.inputs.shape == (400, 2)
+    assert [s["rows"] for s in data.meta["shards"]] == [150, 150, 100]
+    assert data.meta["label_state"] == "estimate" and len(data.meta["world_hash"]) == 64
+    assert (data.distances < 0).any() and (data.distances > 0).any()
+
+
+def test_plan_is_solved_and_safe_by_gpytorchs_own_predictions(tiny_run):
+    path = json.loads((tiny_run["dirs"]["plan"] / "path.json").read_text())
+    assert path["solved"] and path["exact"] and path["planner"] == "RRT"
+    assert set(path) >= {"states", "delta", "min_g", "planning_time_s", "length"}
+    states = np.array(path["states"])
+    np.testing.assert_allclose(states[0], [0.5, 0.5])
+    assert np.linalg.norm(states[-1] - [5.5, 5.5]) <= 0.05
+    assert np.all((states >= 0) & (states <= 6))
+    np.testing.assert_allclose(
+        np.linalg.norm(np.diff(states, axis=0), axis=1).sum(), path["length"]
+    )
+    # Independent check: GPyTorch's own predictive distribution along the densified path.
+    model, _ = load_checkpoint(tiny_run["dirs"]["model"])
+    points = densify(torch.as_tensor(states), 0.005)
+    with torch.no_grad(), gpytorch.settings.max_cholesky_size(10_000):
+        pred = model.likelihood(model(points))
+    g = g_value(pred.mean, pred.variance)
+    # The dense validator checks every 2 cm; between its samples g can dip by at most a little.
+    assert float(g.min()) >= threshold(0.1) - 0.05
+    assert abs(float(g.min()) - path["min_g"]) < 1e-6
+    metrics = json.loads((tiny_run["dirs"]["plan"] / "metrics.json").read_text())
+    assert metrics["validator_stats"]["edges"] >= metrics["motion_checks"] > 0
+
+
+def test_recording_holds_the_scene_tree_and_path(tiny_run):
+    rrd = tiny_run["dirs"]["plan"] / "plan.rrd"
+    rerun = os.path.join(os.path.dirname(sys.executable), "rerun")
+    env = {**os.environ, "RERUN_TELEMETRY_ENABLED": "false"}
+    printed = subprocess.run(
+        [rerun, "rrd", "print", str(rrd)], capture_output=True, text=True, env=env, check=True
+    ).stdout
+    entities = set(re.findall(r" - (/\S+) - ", printed))
+    expected = {
+        "/world/obstacles/boxes",
+        "/world/obstacles/circles",
+        "/world/bounds",
+        "/gp/g_field",
+        "/plan/tree",
+        "/plan/path",
+        "/plan/start",
+        "/plan/goal",
+    }
+    assert expected <= entities, printed
+    assert re.search(r"/plan/path - data columns: \[[^\]]*LineStrips2D:colors", printed)
+
+
+def test_run_directories_hold_their_resolved_configs(tiny_run):
+    for d in tiny_run["dirs"].values():
+        assert (d / "config.yaml").is_file() and (d / "metrics.json").is_file()
+    assert (tiny_run["dirs"]["plan"] / "plan.png").stat().st_size > 10_000
+
+
+def test_collection_is_bit_identical_for_a_seed(tiny_run, tmp_path):
+    proc = run_cli("collect", str(tiny_run["configs"]["collect"]), "--out", str(tmp_path / "d"))
+    assert proc.returncode == 0, proc.stderr
+    for name in ("shard-00000.safetensors", "shard-00002.safetensors"):
+        assert (tmp_path / "d" / name).read_bytes() == (
+            tiny_run["dirs"]["data"] / name
+        ).read_bytes()

@@ -1,0 +1,47 @@
+"""The frozen predictor against GPyTorch's own predictions, and the checkpoint round trip."""
+
+from __future__ import annotations
+
+import gpytorch
+import pytest
+import torch
+
+from ccgp_torch.gp import ExactPredictor, fit_exact_gp, load_checkpoint, save_checkpoint
+
+
+@pytest.fixture(scope="module")
+def model():
+    g = torch.Generator().manual_seed(0)
+    x = torch.rand(300, 2, generator=g, dtype=torch.float64) * 6
+    y = (
+        torch.sin(x[:, 0])
+        + 0.5 * x[:, 1]
+        + 0.05 * torch.randn(300, generator=g, dtype=torch.float64)
+    )
+    fitted, losses = fit_exact_gp(x, y, iterations=30, learning_rate=0.1, progress=False)
+    assert losses[-1] < losses[0]
+    return fitted
+
+
+@pytest.mark.parametrize("include_noise", [True, False])
+def test_predictor_matches_gpytorch(model, include_noise):
+    x = torch.rand(7, 11, 2, dtype=torch.float64) * 7 - 0.5  # batched, some points outside data
+    mean, var = ExactPredictor.from_model(model, include_noise).predict(x)
+    flat = x.reshape(-1, 2)
+    with torch.no_grad(), gpytorch.settings.max_cholesky_size(10_000):
+        latent = model(flat)
+        dist = model.likelihood(latent) if include_noise else latent
+    assert mean.shape == var.shape == (7, 11)
+    torch.testing.assert_close(mean.reshape(-1), dist.mean, rtol=0, atol=1e-8)
+    torch.testing.assert_close(var.reshape(-1), dist.variance, rtol=0, atol=1e-8)
+
+
+def test_checkpoint_round_trip_predicts_identically(model, tmp_path):
+    save_checkpoint(tmp_path / "ckpt", model, {"robot": "linear", "world_hash": "w"})
+    loaded, meta = load_checkpoint(tmp_path / "ckpt")
+    assert meta["model"] == "exact" and meta["input_dim"] == 2 and meta["world_hash"] == "w"
+    x = torch.rand(50, 2, dtype=torch.float64) * 6
+    a = ExactPredictor.from_model(model).predict(x)
+    b = ExactPredictor.from_model(loaded).predict(x)
+    assert torch.equal(a[0], b[0]) and torch.equal(a[1], b[1])
+    assert not any(p.suffix in {".pt", ".pkl", ".pth"} for p in (tmp_path / "ckpt").iterdir())
