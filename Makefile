@@ -6,7 +6,7 @@ PY := $(VENV)/bin/python
 # (this project's machines do), pip takes it instead of a multi-GB CUDA build.
 TORCH_VERSION ?= 2.13.0
 
-.PHONY: demo test bench lint clean
+.PHONY: demo test bench docs lint clean
 
 $(VENV)/.installed: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -26,6 +26,9 @@ test: $(VENV)/.installed
 
 bench: $(VENV)/.installed
 	$(PY) benchmarks/pipeline.py
+
+docs: $(VENV)/.installed
+	$(PY) -m ccgp_torch.docs README.md
 
 lint: $(VENV)/.installed
 	$(VENV)/bin/ruff check .

@@ -7,8 +7,9 @@ Paths inside a YAML file are resolved relative to that file.
 
 from __future__ import annotations
 
+import types
 from pathlib import Path
-from typing import Annotated, Any, Literal, TypeVar
+from typing import Annotated, Any, Literal, TypeVar, Union, get_args, get_origin
 
 import yaml
 from pydantic import (
@@ -79,7 +80,7 @@ class RandomObstacles(Frozen):
 class WorldConfig(Frozen):
     """A 2D world of axis-aligned boxes and circles."""
 
-    format_version: Literal[1] = FORMAT_VERSION
+    format_version: Literal[1] = Field(FORMAT_VERSION, description="File format version.")
     bounds: tuple[tuple[float, float], tuple[float, float]] = Field(
         description="[[xmin, xmax], [ymin, ymax]], metres."
     )
@@ -100,7 +101,7 @@ class WorldConfig(Frozen):
 class LinearRobotConfig(Frozen):
     """The paper's 2D linear point robot: x' = x + u + m, z = x' + n, KF + LQR."""
 
-    kind: Literal["linear"] = "linear"
+    kind: Literal["linear"] = Field("linear", description="Robot model.")
     motion_noise: float = Field(0.1, gt=0, description="Variance of m per axis, m^2.")
     observation_noise: float = Field(0.01, gt=0, description="Variance of n per axis, m^2.")
     initial_covariance: float = Field(
@@ -117,7 +118,7 @@ class LinearRobotConfig(Frozen):
 class StageConfig(Frozen):
     """Fields every stage config has: its world and its seed."""
 
-    format_version: Literal[1] = FORMAT_VERSION
+    format_version: Literal[1] = Field(FORMAT_VERSION, description="File format version.")
     seed: int = Field(0, description="One seed fixes worlds, rollouts, training and planning.")
     world: Path = Field(description="World YAML, relative to this config file.")
 
@@ -125,7 +126,7 @@ class StageConfig(Frozen):
 
 
 class CollectConfig(StageConfig):
-    robot: LinearRobotConfig = LinearRobotConfig()
+    robot: LinearRobotConfig = Field(LinearRobotConfig(), description="The noisy robot.")
     samples: int = Field(2000, gt=0, description="State-distance pairs to collect.")
     label_state: Literal["estimate", "true"] = Field(
         "estimate",
@@ -153,7 +154,7 @@ class TrainConfig(StageConfig):
 
 
 class DenseValidatorConfig(Frozen):
-    kind: Literal["dense"] = "dense"
+    kind: Literal["dense"] = Field("dense", description="Validator: g sampled along the edge.")
     spacing: float = Field(0.02, gt=0, description="Distance between checked points, metres.")
 
 
@@ -168,7 +169,7 @@ class PlanConfig(StageConfig):
     time: float = Field(5.0, gt=0, description="Planning time budget, seconds.")
     goal_threshold: float = Field(0.05, gt=0, description="Goal region radius, metres.")
     range: float | None = Field(None, gt=0, description="Planner step size; None = OMPL default.")
-    validator: ValidatorConfig = DenseValidatorConfig()
+    validator: ValidatorConfig = Field(DenseValidatorConfig(), description="The edge check.")
     variance: Literal["predictive", "latent"] = Field(
         "predictive", description="V[d]: latent + noise (the paper's GPy code) or latent only."
     )
@@ -262,3 +263,43 @@ def load_world_config(path: Path | str) -> WorldConfig:
 def dump_config(config: BaseModel) -> str:
     """The resolved config as YAML, as written into every run directory."""
     return yaml.safe_dump(config.model_dump(mode="json"), sort_keys=False)
+
+
+def _type_name(annotation: Any) -> str:
+    """A short, readable name of a field's type for the config reference."""
+    origin, args = get_origin(annotation), get_args(annotation)
+    if origin is Literal:
+        return " or ".join(repr(a) for a in args)
+    if origin is Annotated:
+        return _type_name(args[0])
+    if origin in (Union, types.UnionType):
+        return " or ".join(_type_name(a) for a in args)
+    if origin is tuple:
+        return "[" + ", ".join("..." if a is Ellipsis else _type_name(a) for a in args) + "]"
+    if annotation is type(None):
+        return "null"
+    return getattr(annotation, "__name__", str(annotation))
+
+
+def reference_markdown() -> str:
+    """The config reference (README.md), generated from the models' fields and descriptions."""
+    sections = [
+        ("World YAML (`configs/worlds/`)", WorldConfig),
+        ("Random obstacles (`random:` in a world)", RandomObstacles),
+        ("Linear robot (`robot:` in a collect config)", LinearRobotConfig),
+        ("Collect (`configs/collect/`)", CollectConfig),
+        ("Train (`configs/train/`)", TrainConfig),
+        ("Dense validator (`validator:` in a plan config)", DenseValidatorConfig),
+        ("Plan (`configs/plan/`)", PlanConfig),
+    ]
+    out = []
+    for title, model in sections:
+        out += [f"#### {title}", "", "| field | type | default | meaning |", "|---|---|---|---|"]
+        for name, info in model.model_fields.items():
+            default = "required" if info.is_required() else f"`{info.get_default()!r}`"
+            if isinstance(info.get_default(), BaseModel):
+                default = "(table above)"
+            doc = (info.description or "").replace("|", "\\|")
+            out.append(f"| `{name}` | `{_type_name(info.annotation)}` | {default} | {doc} |")
+        out.append("")
+    return "\n".join(out)
