@@ -158,7 +158,29 @@ class DenseValidatorConfig(Frozen):
     spacing: float = Field(0.02, gt=0, description="Distance between checked points, metres.")
 
 
-ValidatorConfig = Annotated[DenseValidatorConfig, Field(discriminator="kind")]
+class ShgoValidatorConfig(Frozen):
+    kind: Literal["shgo"] = Field("shgo", description="Validator: the paper's SHGO minimum of g.")
+    n: int = Field(10, gt=0, description="SHGO sampling points per iteration.")
+    iters: int = Field(10, gt=0, description="SHGO iterations.")
+    sampling_method: Literal["sobol", "simplicial", "halton"] = Field(
+        "sobol", description="SHGO sampling method."
+    )
+
+
+class CertifiedValidatorConfig(Frozen):
+    kind: Literal["certified"] = Field(
+        "certified", description="Validator: a Lipschitz proof that g >= c on the whole edge."
+    )
+    tol: float = Field(1e-6, gt=0, description="Accepted edges have h >= -tol everywhere, metres.")
+    max_evaluations: int = Field(
+        10_000, ge=2, description="Evaluations per edge before it is rejected as undecided."
+    )
+
+
+ValidatorConfig = Annotated[
+    DenseValidatorConfig | ShgoValidatorConfig | CertifiedValidatorConfig,
+    Field(discriminator="kind"),
+]
 
 
 class PlanConfig(StageConfig):
@@ -169,7 +191,9 @@ class PlanConfig(StageConfig):
     time: float = Field(5.0, gt=0, description="Planning time budget, seconds.")
     goal_threshold: float = Field(0.05, gt=0, description="Goal region radius, metres.")
     range: float | None = Field(None, gt=0, description="Planner step size; None = OMPL default.")
-    validator: ValidatorConfig = Field(DenseValidatorConfig(), description="The edge check.")
+    validator: ValidatorConfig = Field(
+        CertifiedValidatorConfig(), description="The edge check: certified, dense or shgo."
+    )
     variance: Literal["predictive", "latent"] = Field(
         "predictive", description="V[d]: latent + noise (the paper's GPy code) or latent only."
     )
@@ -289,7 +313,9 @@ def reference_markdown() -> str:
         ("Linear robot (`robot:` in a collect config)", LinearRobotConfig),
         ("Collect (`configs/collect/`)", CollectConfig),
         ("Train (`configs/train/`)", TrainConfig),
+        ("Certified validator (`validator:` in a plan config)", CertifiedValidatorConfig),
         ("Dense validator (`validator:` in a plan config)", DenseValidatorConfig),
+        ("SHGO validator (`validator:` in a plan config)", ShgoValidatorConfig),
         ("Plan (`configs/plan/`)", PlanConfig),
     ]
     out = []

@@ -20,9 +20,9 @@ from ccgp_torch.chance import g_value
 from ccgp_torch.collect import collect_dataset
 from ccgp_torch.config import (
     CollectConfig,
-    DenseValidatorConfig,
     PlanConfig,
     TrainConfig,
+    ValidatorConfig,
     dump_config,
 )
 from ccgp_torch.data import read_dataset
@@ -30,7 +30,13 @@ from ccgp_torch.errors import CheckpointError, ConfigError, DataError, NoSolutio
 from ccgp_torch.files import atomic_write_bytes, atomic_write_json, atomic_write_text
 from ccgp_torch.gp import ExactPredictor, fit_exact_gp, load_checkpoint, save_checkpoint
 from ccgp_torch.robots import LinearRobot
-from ccgp_torch.validators import DenseValidator, EdgeValidator, densify
+from ccgp_torch.validators import (
+    CertifiedValidator,
+    DenseValidator,
+    EdgeValidator,
+    ShgoValidator,
+    densify,
+)
 from ccgp_torch.worlds import World, load_world
 
 REPORT_SPACING = 0.005  # metres between points where the path's min g is reported
@@ -147,9 +153,14 @@ def run_train(config: TrainConfig, data_dir: Path, out: Path) -> dict[str, Any]:
 
 
 # --------------------------------------------------------------------------- plan
-def build_validator(config: DenseValidatorConfig, predictor: ExactPredictor, delta: float):
-    """The edge validator named by the plan config."""
-    return DenseValidator(predictor, delta, spacing=config.spacing)
+VALIDATORS = {"dense": DenseValidator, "shgo": ShgoValidator, "certified": CertifiedValidator}
+
+
+def build_validator(
+    config: ValidatorConfig, predictor: ExactPredictor, delta: float
+) -> EdgeValidator:
+    """The edge validator named by the plan config, with its settings."""
+    return VALIDATORS[config.kind](predictor, delta, **config.model_dump(exclude={"kind"}))
 
 
 def g_field(validator: EdgeValidator, bounds: np.ndarray, resolution: int):

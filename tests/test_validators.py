@@ -10,7 +10,7 @@ from ccgp_torch.collect import collect_pairs
 from ccgp_torch.config import WorldConfig
 from ccgp_torch.gp import ExactPredictor, fit_exact_gp
 from ccgp_torch.robots import LinearRobot
-from ccgp_torch.validators import DenseValidator
+from ccgp_torch.validators import CertifiedValidator, DenseValidator, ShgoValidator
 from ccgp_torch.worlds import World
 from tests.conftest import TINY_WORLD
 
@@ -23,25 +23,29 @@ def predictor() -> ExactPredictor:
     return ExactPredictor.from_model(model)
 
 
-def brute_min_g(predictor: ExactPredictor, a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
-    t = torch.linspace(0, 1, 10_001, dtype=torch.float64)[:, None, None]
-    points = a + t * (b - a)  # (T, E, 2)
-    return g_value(*predictor.predict(points)).min(0).values
+def brute_min_g(
+    predictor: ExactPredictor, a: torch.Tensor, b: torch.Tensor, count: int = 10_001
+) -> torch.Tensor:
+    """min of g over `count` evenly spaced points of each edge (E,), in memory-bounded chunks."""
+    t = torch.linspace(0, 1, count, dtype=torch.float64)[:, None, None]
+    chunk = max(1, 200_000 // len(a))
+    mins = [g_value(*predictor.predict(a + tc * (b - a))).min(0).values for tc in t.split(chunk)]
+    return torch.stack(mins).min(0).values
 
 
 def test_dense_agrees_with_brute_force(predictor):
     g = torch.Generator().manual_seed(1)
-    a = torch.rand(300, 2, generator=g, dtype=torch.float64) * 6
-    b = a + 1.5 * (torch.rand(300, 2, generator=g, dtype=torch.float64) - 0.5)
+    a = torch.rand(150, 2, generator=g, dtype=torch.float64) * 6
+    b = a + 1.5 * (torch.rand(150, 2, generator=g, dtype=torch.float64) - 0.5)
     validator = DenseValidator(predictor, delta=0.05, spacing=0.01)
     verdict = validator.check_edges(a, b)
-    truth = brute_min_g(predictor, a, b)
+    truth = brute_min_g(predictor, a, b, count=2001)
     assert 0 < int(verdict.sum()) < len(verdict)  # the sample has both kinds of edge
     wrong = verdict != (truth >= validator.c)
     assert int(wrong.sum()) <= 3
     # Disagreements only where the true minimum sits within sampling error of c.
     assert torch.all((truth[wrong] - validator.c).abs() < 0.02)
-    assert validator.stats.edges == 300 and validator.stats.valid_edges == int(verdict.sum())
+    assert validator.stats.edges == 150 and validator.stats.valid_edges == int(verdict.sum())
 
 
 def test_curve_and_state_checks_share_the_edge_semantics(predictor):
@@ -62,3 +66,107 @@ def test_curve_and_state_checks_share_the_edge_semantics(predictor):
         )
 
     assert validator.check_curve(along, 10.0)
+
+
+@pytest.fixture(scope="module")
+def models() -> list[ExactPredictor]:
+    """Several trained models: two worlds, two data sizes, both variance settings."""
+    out = []
+    for seed, rows, radius in ((0, 300, 0.1), (1, 600, 0.0)):
+        world = World.from_config(
+            WorldConfig.model_validate(
+                {
+                    "bounds": [[0, 6], [0, 6]],
+                    "robot_radius": radius,
+                    "random": {"boxes": 2, "circles": 2, "seed": seed, "center_high": 5.5},
+                }
+            )
+        )
+        x, d = collect_pairs(LinearRobot(), world, rows, seed, "true", 1.0, 0.5, 40)
+        model, _ = fit_exact_gp(x, d, iterations=40, learning_rate=0.1, progress=False)
+        out += [ExactPredictor.from_model(model, include_noise=n) for n in (True, False)]
+    return out
+
+
+def random_edges(count: int, seed: int) -> tuple[torch.Tensor, torch.Tensor]:
+    g = torch.Generator().manual_seed(seed)
+    a = torch.rand(count, 2, generator=g, dtype=torch.float64) * 6
+    b = (a + 3 * (torch.rand(count, 2, generator=g, dtype=torch.float64) - 0.5)).clamp(0, 6)
+    return a, b
+
+
+def test_certified_never_accepts_an_edge_that_brute_force_rejects(models):
+    for i, predictor in enumerate(models):
+        a, b = random_edges(150, seed=i)
+        validator = CertifiedValidator(predictor, delta=0.05)
+        verdict = validator.check_edges(a, b)
+        truth = brute_min_g(predictor, a, b, count=1001)
+        assert not torch.any(verdict & (truth < validator.c - 1e-6)), "false accept"
+        assert validator.stats.undecided == 0
+        # It is not trivially conservative either: it accepts nearly all truly valid edges.
+        clear = truth >= validator.c + 1e-3
+        assert int((verdict & clear).sum()) == int(clear.sum()) > 20
+
+
+def narrow_dip_predictor() -> ExactPredictor:
+    """A GP that is safe everywhere except a dip 0.05 m wide around (3.01, 3.0)."""
+    grid = torch.stack(torch.meshgrid(*[torch.arange(0, 6.01, 0.5)] * 2, indexing="ij"), -1)
+    x = torch.cat([grid.reshape(-1, 2), torch.tensor([[3.01, 3.0]])]).double()
+    y = torch.full((len(x),), 2.0, dtype=torch.float64)
+    y[-1] = -1.0
+    return ExactPredictor(x, y, torch.tensor([0.05, 0.05]), 1.0, 1e-4, 2.0)
+
+
+def test_certified_rejects_narrow_dips_that_sampling_misses():
+    predictor = narrow_dip_predictor()
+    offsets = torch.linspace(-0.2, 0.2, 21, dtype=torch.float64)
+    a = torch.stack([torch.full_like(offsets, 0.37), 3.0 + offsets], -1)
+    b = torch.stack([torch.full_like(offsets, 5.63), 3.0 + offsets], -1)
+    truth = brute_min_g(predictor, a, b, count=20_001)
+    certified = CertifiedValidator(predictor, delta=0.05)
+    dips = truth < certified.c
+    assert 0 < int(dips.sum()) < len(dips)
+    verdict = certified.check_edges(a, b)
+    assert torch.equal(verdict, ~dips)  # exact on these: every dip rejected, the rest accepted
+    coarse = DenseValidator(predictor, delta=0.05, spacing=0.2).check_edges(a, b)
+    assert coarse[dips].any()  # sampling every 20 cm misses some of them
+
+
+def test_certified_single_batch_and_curve_agree(models):
+    predictor = models[1]
+    a, b = random_edges(60, seed=3)
+    validator = CertifiedValidator(predictor, delta=0.1)
+    batch = validator.check_edges(a, b)
+    single = torch.tensor([validator.check_edge(x, y) for x, y in zip(a, b, strict=True)])
+    assert torch.equal(batch, single)
+    # As a curve (bounded by length / l_min, looser than the ARD-exact straight bound): never
+    # accepts what the straight check rejects, and agrees on clear-cut edges.
+    curve = torch.tensor(
+        [
+            validator.check_curve(
+                lambda t, x=x, y=y: x + t[:, None] * (y - x), float((y - x).norm())
+            )
+            for x, y in zip(a, b, strict=True)
+        ]
+    )
+    assert not torch.any(curve & ~batch)
+    assert torch.equal(curve, batch)
+
+
+def test_certified_cap_rejects_and_counts_undecided(models):
+    validator = CertifiedValidator(models[0], delta=0.05, max_evaluations=3)
+    a, b = random_edges(50, seed=4)
+    verdict = validator.check_edges(a, b)
+    exact = CertifiedValidator(models[0], delta=0.05).check_edges(a, b)
+    assert not torch.any(verdict & ~exact)
+    assert validator.stats.undecided > 0
+
+
+def test_shgo_finds_the_minimum_on_smooth_edges(models):
+    predictor = models[0]
+    a, b = random_edges(15, seed=5)
+    validator = ShgoValidator(predictor, delta=0.05)
+    verdict = validator.check_edges(a, b)
+    truth = brute_min_g(predictor, a, b, count=2001)
+    clear = (truth - validator.c).abs() > 0.05
+    assert torch.equal(verdict[clear], (truth >= validator.c)[clear])

@@ -12,7 +12,9 @@ For the exact GP with K = k(X, X) + sigma^2 I = L L^T and alpha = K^-1 (y - c):
 
 from __future__ import annotations
 
+import math
 import warnings
+from dataclasses import dataclass
 
 import torch
 from torch import nn
@@ -20,6 +22,39 @@ from torch import nn
 from ccgp_torch.gp.models import ExactGPModel
 
 VARIANCE_FLOOR = 1e-12
+
+
+@dataclass(frozen=True)
+class LipschitzCertificate:
+    """What a model supplies so that a validator can bound h(x) = E[d] - b sqrt(V[d]) on an edge.
+
+    The argument (see CertifiedValidator): in the RKHS H of the kernel k,
+        |E[d](x) - E[d](x')|  <= ||mu - m||_H d_k(x, x'),
+        |sqrt V(x) - sqrt V(x')| <= d_k(x, x'),
+    with the kernel metric d_k(x, x') = ||k(x, .) - k(x', .)||_H. A model supplies its mean's
+    RKHS norm and an upper bound of d_k as a function of the lengthscale-scaled input distance
+    r = ||(x - x') / l||, with its inverse. For ScaleKernel(RBF) with outputscale s^2 the metric
+    is exact: d_k = s sqrt(2 (1 - exp(-r^2 / 2))) (<= s r, the linear bound, never used).
+
+    Attributes:
+        mean_rkhs_norm: ||mu - m||_H = sqrt(alpha^T K alpha) (K without the noise term).
+        outputscale: s^2 = k(x, x).
+        inv_lengthscale: (D,) 1 / l, to turn input displacements into r.
+    """
+
+    mean_rkhs_norm: float
+    outputscale: float
+    inv_lengthscale: torch.Tensor
+
+    def kernel_distance(self, r: torch.Tensor) -> torch.Tensor:
+        """d_k as a function of the scaled distance r (elementwise)."""
+        return math.sqrt(self.outputscale) * torch.sqrt(2.0 * -torch.expm1(-0.5 * r.square()))
+
+    def scaled_radius(self, d: torch.Tensor) -> torch.Tensor:
+        """The largest r with kernel_distance(r) <= d (inf where d >= s sqrt(2)), elementwise."""
+        u = d.square() / (2.0 * self.outputscale)
+        r = torch.sqrt(-2.0 * torch.log1p(-u.clamp(max=1.0)))
+        return torch.where(u >= 1.0, torch.full_like(r, math.inf), r)
 
 
 class ExactPredictor(nn.Module):
@@ -54,6 +89,7 @@ class ExactPredictor(nn.Module):
         self.register_buffer("train_sq", xs.square().sum(-1))
         self.register_buffer("alpha", alpha)
         self.register_buffer("chol_inv_t", torch.linalg.solve_triangular(chol, eye, upper=False).T)
+        self.mean_rkhs_norm = float(torch.sqrt((alpha @ kernel @ alpha).clamp_min(0.0)))
         self.outputscale = float(outputscale)
         self.noise = float(noise)
         self.mean = float(mean)
@@ -77,6 +113,10 @@ class ExactPredictor(nn.Module):
     @property
     def input_dim(self) -> int:
         return self.train_scaled.shape[-1]
+
+    def certificate(self) -> LipschitzCertificate:
+        """The constants the certified validator needs (fixed by the checkpoint)."""
+        return LipschitzCertificate(self.mean_rkhs_norm, self.outputscale, self.inv_lengthscale)
 
     def cross_kernel(self, x: torch.Tensor) -> torch.Tensor:
         """(..., D) -> (..., n) k(x, X)."""

@@ -8,7 +8,7 @@ delta: 0.05
 planner: RRT
 time: 10.0
 goal_threshold: 0.05
-validator: {kind: dense, spacing: 0.02}
+validator: {kind: certified, tol: 1.0e-6}   # or {kind: dense, spacing: 0.02}, {kind: shgo}
 variance: predictive       # latent + noise, as the paper's GPy code
 device: cpu
 field_resolution: 120
