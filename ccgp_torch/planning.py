@@ -11,7 +11,6 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-import torch
 from ompl import base as ob
 from ompl import geometric as og
 from ompl import util as ou
@@ -67,16 +66,34 @@ class CCGPMotionValidator(ob.MotionValidator):
 
     def checkMotion(self, s1: ob.State, s2: ob.State) -> bool:  # noqa: N802 (OMPL's name)
         self.calls += 1
-        a = torch.tensor([s1[i] for i in range(self.dim)], **self.validator.tkw)
-        b = torch.tensor([s2[i] for i in range(self.dim)], **self.validator.tkw)
-        return self.validator.check_edge(a, b)
+        return self.validator.check_edge(_values(s1, self.dim), _values(s2, self.dim))
+
+
+def _values(state: ob.State, dim: int) -> np.ndarray:
+    return np.array([state[i] for i in range(dim)])
 
 
 def _state_checker(validator: EdgeValidator, dim: int):
     def is_valid(state: ob.State) -> bool:
-        return validator.check_state(torch.tensor([state[i] for i in range(dim)], **validator.tkw))
+        return validator.check_state(_values(state, dim))
 
     return is_valid
+
+
+_ompl_seeded = False  # mirrors OMPL's own process-wide "sampling started" state
+
+
+def _seed_ompl(seed: int) -> None:
+    """Seed OMPL's process-wide seed generator, once per process.
+
+    OMPL derives every sampler's seed from one generator and refuses (with an error message) to
+    reseed it after sampling started; later plans in the same process are still deterministic
+    given the order in which they run. OMPL also refuses seed 0, hence the derived seed.
+    """
+    global _ompl_seeded
+    if not _ompl_seeded:
+        ou.RNG.setSeed(int(np.random.SeedSequence(seed).generate_state(1)[0]) or 1)
+        _ompl_seeded = True
 
 
 def _set_state(state: ob.State, values: np.ndarray) -> None:
@@ -88,11 +105,9 @@ def _planner_data(si: ob.SpaceInformation, planner: ob.Planner, dim: int):
     data = ob.PlannerData(si)
     planner.getPlannerData(data)
     count = data.numVertices()
-    vertices = np.array(
-        [[data.getVertex(i).getState()[j] for j in range(dim)] for i in range(count)]
-    ).reshape(-1, dim)
+    vertices = np.array([_values(data.getVertex(i).getState(), dim) for i in range(count)])
     edges = np.array([(i, j) for i in range(count) for j in data.getEdges(i)], dtype=np.int64)
-    return vertices, edges.reshape(-1, 2)
+    return vertices.reshape(-1, dim), edges.reshape(-1, 2)
 
 
 def plan_path(
@@ -115,7 +130,7 @@ def plan_path(
         start, goal: (D,) states; both must be in bounds and satisfy the chance constraint.
         planner: OMPL geometric planner by name (see `geometric_planners`).
         time_limit: seconds; goal_threshold: goal region radius; step_range: planner range.
-        seed: seeds OMPL's sampler (only the first seed set in a process takes effect).
+        seed: seeds OMPL's sampler (the first call in a process seeds it; see _seed_ompl).
     Raises:
         PlanningError: for an unknown planner, or a start or goal that is invalid.
     """
@@ -130,15 +145,14 @@ def plan_path(
             raise PlanningError(
                 f"field '{name}': {q.tolist()} lies outside the world bounds {bounds.tolist()}"
             )
-        if not validator.check_state(torch.as_tensor(q, **validator.tkw)):
+        if not validator.check_state(q):
             raise PlanningError(
                 f"field '{name}': {q.tolist()} fails the chance constraint P(d < 0) <= "
                 f"{validator.delta} (it is in or too near an obstacle); move it or raise delta"
             )
 
     ou.setLogLevel(ou.LOG_WARN)
-    # OMPL refuses seed 0; derive a nonzero 32-bit seed from the run's seed.
-    ou.RNG.setSeed(int(np.random.SeedSequence(seed).generate_state(1)[0]) or 1)
+    _seed_ompl(seed)
     space = ob.RealVectorStateSpace(dim)
     ompl_bounds = ob.RealVectorBounds(dim)
     for i, (lo, hi) in enumerate(bounds):
@@ -167,8 +181,6 @@ def plan_path(
     states = np.zeros((0, dim))
     if solved:
         path = pdef.getSolutionPath()
-        states = np.array(
-            [[path.getState(i)[j] for j in range(dim)] for i in range(path.getStateCount())]
-        ).reshape(-1, dim)
+        states = np.array([_values(path.getState(i), dim) for i in range(path.getStateCount())])
     vertices, edges = _planner_data(si, algo, dim)
     return PlanResult(states, solved, exact, elapsed, vertices, edges, motion_validator.calls)

@@ -16,7 +16,6 @@ from typing import Any
 import numpy as np
 import torch
 
-from ccgp_torch.chance import g_value
 from ccgp_torch.collect import collect_dataset
 from ccgp_torch.config import (
     CollectConfig,
@@ -169,9 +168,8 @@ def g_field(validator: EdgeValidator, bounds: np.ndarray, resolution: int):
 
     xs = np.linspace(*bounds[0], resolution)
     ys = np.linspace(*bounds[1], resolution)
-    grid = torch.as_tensor(np.stack(np.meshgrid(xs, ys), -1), **validator.tkw)  # (H, W, 2)
-    mean, var = validator.predictor.predict(grid)
-    return GField(xs, ys, g_value(mean, var).cpu().numpy())
+    grid = np.stack(np.meshgrid(xs, ys), -1).reshape(-1, 2)  # (H W, 2), row-major in y
+    return GField(xs, ys, validator.g(grid).reshape(resolution, resolution))
 
 
 def run_plan(
@@ -213,13 +211,9 @@ def run_plan(
         step_range=config.range,
         seed=config.seed,
     )
-    stats = validator.stats.as_dict()
-    dense = np.zeros((0, 2))
-    dense_g = np.zeros(0)
-    if result.solved:
-        dense_t = densify(torch.as_tensor(result.states, **validator.tkw), REPORT_SPACING)
-        dense_g = g_value(*predictor.predict(dense_t)).cpu().numpy()
-        dense = dense_t.cpu().numpy()
+    stats = validator.stats.as_dict()  # before reporting adds evaluations of its own
+    dense = densify(result.states, REPORT_SPACING) if result.solved else np.zeros((0, 2))
+    dense_g = validator.g(dense) if len(dense) else np.zeros(0)
     min_g = float(dense_g.min()) if len(dense_g) else None
     path_json = {
         "states": result.states.tolist(),

@@ -9,6 +9,10 @@ g-evaluations it spent; planners read the counters into metrics.json.
 - `DenseValidator`: g at a fixed spacing along the edge in one batch; fast, but only as good
   as its spacing (a dip narrower than the spacing is missed).
 - `CertifiedValidator`: accepts only with a proof that g >= c on the whole edge.
+
+States and edges are float64 numpy arrays: validators sit at the OMPL boundary, where each call
+holds a handful of points and numpy's per-op cost (~1 us) beats torch's (~5 us). The GP itself
+runs in numpy on the CPU and in torch on CUDA (`_predict`).
 """
 
 from __future__ import annotations
@@ -22,10 +26,10 @@ import numpy as np
 import torch
 from scipy.optimize import shgo
 
-from ccgp_torch.chance import g_value, threshold
+from ccgp_torch.chance import threshold
 from ccgp_torch.gp.predictor import ExactPredictor
 
-Interpolation = Callable[[torch.Tensor], torch.Tensor]  # (m,) t in [0, 1] -> (m, D) states
+Interpolation = Callable[[np.ndarray], np.ndarray]  # (m,) t in [0, 1] -> (m, D) states
 
 
 @dataclass
@@ -42,6 +46,11 @@ class ValidatorStats:
         return dict(vars(self))
 
 
+def straight(a: np.ndarray, b: np.ndarray) -> Interpolation:
+    """The straight edge from a (D,) to b (D,)."""
+    return lambda t: a + t[:, None] * (b - a)
+
+
 class EdgeValidator(ABC):
     """Decides states and edges against g(x) = E[d] / sqrt(2 V[d]) >= c(delta).
 
@@ -55,35 +64,45 @@ class EdgeValidator(ABC):
         self.delta = delta
         self.c = threshold(delta)
         self.stats = ValidatorStats()
-        p = next(iter(predictor.buffers()))
-        self.tkw = {"dtype": p.dtype, "device": p.device}
+        self.device = predictor.alpha.device
 
-    def g(self, x: torch.Tensor) -> torch.Tensor:
-        """(..., D) states -> (...,) g; counts the evaluations."""
-        self.stats.evaluations += x[..., 0].numel()
-        mean, var = self.predictor.predict(x.to(**self.tkw))
-        return g_value(mean, var)
+    def _predict(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(m, D) -> mean (m,), variance (m,); counts the evaluations."""
+        self.stats.evaluations += len(x)
+        if self.device.type == "cpu":
+            return self.predictor.predict_numpy(x)
+        mean, var = self.predictor.predict(torch.as_tensor(x, device=self.device))
+        return mean.cpu().numpy(), var.cpu().numpy()
 
-    def check_state(self, x: torch.Tensor) -> bool:
+    def g(self, x: np.ndarray) -> np.ndarray:
+        """(m, D) states -> (m,) g = E[d] / sqrt(2 V[d])."""
+        mean, var = self._predict(np.asarray(x, dtype=np.float64).reshape(-1, x.shape[-1]))
+        return mean / np.sqrt(2.0 * var)
+
+    def check_state(self, x: np.ndarray) -> bool:
         """(D,) state -> whether g(x) >= c."""
         self.stats.states += 1
-        return bool(self.g(x) >= self.c)
+        return bool(self.g(np.asarray(x, dtype=np.float64)[None])[0] >= self.c)
 
-    def check_edge(self, a: torch.Tensor, b: torch.Tensor) -> bool:
+    def check_edge(self, a: np.ndarray, b: np.ndarray) -> bool:
         """Whether g >= c on the whole straight edge from a (D,) to b (D,)."""
-        a, b = a.to(**self.tkw), b.to(**self.tkw)
-        return self.check_curve(lambda t: a + t[:, None] * (b - a), float((b - a).norm()))
+        a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
+        return self.check_curve(straight(a, b), float(np.linalg.norm(b - a)))
 
     def check_curve(self, interpolate: Interpolation, length: float) -> bool:
-        """Whether g >= c on the whole curve t -> interpolate(t), t in [0, 1], of `length`."""
+        """Whether g >= c on the whole curve t -> interpolate(t), t in [0, 1].
+
+        `length` bounds the curve's arc length in input space from above (the certified
+        validator's proof relies on it).
+        """
         self.stats.edges += 1
         valid = self._decide(interpolate, length)
         self.stats.valid_edges += int(valid)
         return valid
 
-    def check_edges(self, a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    def check_edges(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """(E, D), (E, D) -> (E,) bool: each straight edge checked (a loop unless overridden)."""
-        return torch.tensor([self.check_edge(ai, bi) for ai, bi in zip(a, b, strict=True)])
+        return np.array([self.check_edge(ai, bi) for ai, bi in zip(a, b, strict=True)], dtype=bool)
 
     @abstractmethod
     def _decide(self, interpolate: Interpolation, length: float) -> bool:
@@ -99,8 +118,7 @@ class DenseValidator(EdgeValidator):
 
     def _decide(self, interpolate: Interpolation, length: float) -> bool:
         count = max(2, math.ceil(length / self.spacing) + 1)
-        t = torch.linspace(0.0, 1.0, count, **self.tkw)
-        return bool(self.g(interpolate(t)).min() >= self.c)
+        return bool(self.g(interpolate(np.linspace(0.0, 1.0, count))).min() >= self.c)
 
 
 class ShgoValidator(EdgeValidator):
@@ -123,7 +141,7 @@ class ShgoValidator(EdgeValidator):
 
     def _decide(self, interpolate: Interpolation, length: float) -> bool:
         def objective(t: np.ndarray) -> float:
-            return float(self.g(interpolate(torch.as_tensor(t, **self.tkw).reshape(1)))[0])
+            return float(self.g(interpolate(np.reshape(t, 1)))[0])
 
         result = shgo(objective, [(0.0, 1.0)], **self.options)
         return bool(result.success and result.fun > self.c)
@@ -150,13 +168,17 @@ class CertifiedValidator(EdgeValidator):
     (tighter than the linear bound s r, and saturating: an h_i >= L s sqrt(2) certifies the
     whole edge).
 
-    Search. Evaluate h at both ends; then, in rounds, put one point in the middle of every
-    uncovered gap, all gaps of all edges in one batch (a Piyavskii-Shubert-style refinement:
-    points go only where the bound cannot yet decide). An edge is rejected as soon as a point
-    with h < 0 (g < c) is found, accepted when the certified intervals cover [0, 1], and
-    rejected as undecided (counted in stats.undecided, never accepted) when it would exceed
-    max_evaluations.
+    Search. Evaluate h at both ends; then, in rounds, fill every uncovered gap with evenly
+    spaced points, as many as would cover it if h there were no lower than at the gap's ends
+    (so a gap is usually closed in one round; each round is one batched GP call, whose cost at
+    large n is reading the n x n factor once). Points go only where the bound cannot yet decide,
+    as in Piyavskii-Shubert. An edge is rejected as soon as a point with h < 0 (g < c) is found,
+    accepted when the certified intervals cover [0, 1], and rejected as undecided (counted in
+    stats.undecided, never accepted) when it would exceed max_evaluations.
     """
+
+    # Cap on the points put into one gap per round; a deeper dip takes another round.
+    max_fill = 64
 
     def __init__(
         self,
@@ -170,80 +192,87 @@ class CertifiedValidator(EdgeValidator):
         self.lipschitz = self.certificate.mean_rkhs_norm + math.sqrt(2.0) * self.c
         self.tol = tol
         self.max_evaluations = max_evaluations
-        self.inv_lengthscale = self.certificate.inv_lengthscale.to(**self.tkw)
 
-    def h(self, x: torch.Tensor) -> torch.Tensor:
-        """(..., D) -> (...,) h = E[d] - sqrt(2) c sqrt(V[d]); counts the evaluations."""
-        self.stats.evaluations += x[..., 0].numel()
-        mean, var = self.predictor.predict(x)
-        return mean - math.sqrt(2.0) * self.c * var.sqrt()
+    def h(self, x: np.ndarray) -> np.ndarray:
+        """(m, D) -> (m,) h = E[d] - sqrt(2) c sqrt(V[d])."""
+        mean, var = self._predict(x)
+        return mean - math.sqrt(2.0) * self.c * np.sqrt(var)
 
     def _decide(self, interpolate: Interpolation, length: float) -> bool:
-        rho = length * float(self.inv_lengthscale.max())
-        return bool(self._decide_batch(lambda e, t: interpolate(t), torch.tensor([rho]))[0])
+        rho = np.array([length * float(self.certificate.inv_lengthscale.max())])
+        return bool(self._decide_batch(lambda ids, t: interpolate(t), rho)[0])
 
-    def check_edge(self, a: torch.Tensor, b: torch.Tensor) -> bool:
-        return bool(self.check_edges(a[None], b[None])[0])
+    def check_edge(self, a: np.ndarray, b: np.ndarray) -> bool:
+        return bool(self.check_edges(np.asarray(a)[None], np.asarray(b)[None])[0])
 
-    def check_edges(self, a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    def check_edges(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """(E, D), (E, D) straight edges -> (E,) bool, all edges refined together."""
-        a, b = a.to(**self.tkw), b.to(**self.tkw)
+        a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
         step = b - a
-        rho = (step * self.inv_lengthscale).norm(dim=-1)  # exact scaled length, ARD-aware
-        valid = self._decide_batch(lambda e, t: a[e] + t[:, None] * step[e], rho)
+        rho = np.linalg.norm(step * self.certificate.inv_lengthscale, axis=-1)  # exact, ARD
+        valid = self._decide_batch(lambda ids, t: a[ids] + t[:, None] * step[ids], rho)
         self.stats.edges += len(valid)
         self.stats.valid_edges += int(valid.sum())
         return valid
 
+    def _reach(self, h: np.ndarray, rho: np.ndarray) -> np.ndarray:
+        """Half-width in t of the interval each point certifies (shrunk against round-off)."""
+        with np.errstate(divide="ignore"):
+            r = self.certificate.scaled_radius((h + self.tol) / self.lipschitz) / rho
+        return (1.0 - 1e-9) * r
+
     def _decide_batch(
-        self, points: Callable[[torch.Tensor, torch.Tensor], torch.Tensor], rho: torch.Tensor
-    ) -> torch.Tensor:
+        self, points: Callable[[np.ndarray, np.ndarray], np.ndarray], rho: np.ndarray
+    ) -> np.ndarray:
         """Decide E edges; points(edge_ids (m,), t (m,)) -> (m, D), rho (E,) scaled lengths."""
         num = len(rho)
-        rho = rho.to(**self.tkw)
-        # One shrink factor keeps round-off in the inverse metric on the safe side.
-        safe = 1.0 - 1e-9
-        ids = torch.arange(num).repeat_interleave(2)
-        t = torch.tensor([0.0, 1.0], **self.tkw).repeat(num)
+        ids = np.repeat(np.arange(num), 2)
+        t = np.tile([0.0, 1.0], num)
         h = self.h(points(ids, t))
-        rejected = torch.zeros(num, dtype=torch.bool)
-        rejected.index_fill_(0, ids[h < 0], True)
-        spent = torch.full((num,), 2)
+        rejected = np.zeros(num, dtype=bool)
+        rejected[ids[h < 0]] = True
+        spent = np.full(num, 2)
         while True:
             keep = ~rejected[ids]
             ids, t, h = ids[keep], t[keep], h[keep]
-            order = torch.argsort(ids.to(t.dtype) * 2.0 + t)  # by edge, then by t
+            order = np.lexsort((t, ids))  # by edge, then by t
             ids, t, h = ids[order], t[order], h[order]
-            reach = safe * self.certificate.scaled_radius((h + self.tol) / self.lipschitz)
-            reach = reach / rho[ids]
-            same = ids[1:] == ids[:-1]
+            reach = self._reach(h, rho[ids])
             left, right = t[:-1] + reach[:-1], t[1:] - reach[1:]
-            gap = same & (left < right)
+            gap = (ids[1:] == ids[:-1]) & (left < right)
             if not gap.any():
-                break
+                return ~rejected
+            # Enough points to close each gap if h in it stayed at its ends' minimum.
+            width = (right - left)[gap]
+            fill = np.minimum(reach[:-1], reach[1:])[gap]
+            count = np.clip(np.ceil(width / (2.0 * fill)), 1, self.max_fill).astype(np.int64)
             gap_ids = ids[:-1][gap]
-            count = torch.bincount(gap_ids, minlength=num)
-            over = spent + count > self.max_evaluations
-            if over.any():
-                self.stats.undecided += int((over & (count > 0) & ~rejected).sum())
-                rejected |= over & (count > 0)
-                gap = gap & ~rejected[ids[:-1]]
-                gap_ids = ids[:-1][gap]
-                if not gap.any():
-                    continue
-            spent += torch.bincount(gap_ids, minlength=num)
-            new_t = 0.5 * (left[gap] + right[gap])
-            new_h = self.h(points(gap_ids, new_t))
-            rejected.index_fill_(0, gap_ids[new_h < 0], True)
-            ids, t, h = torch.cat([ids, gap_ids]), torch.cat([t, new_t]), torch.cat([h, new_h])
-        return ~rejected
+            need = np.bincount(gap_ids, weights=count, minlength=num).astype(np.int64)
+            over = (need > 0) & (spent + need > self.max_evaluations)
+            self.stats.undecided += int(over.sum())
+            rejected |= over
+            ok = ~over[gap_ids]
+            gap_ids, width, count, start = gap_ids[ok], width[ok], count[ok], left[gap][ok]
+            if not len(gap_ids):
+                continue
+            spent += np.bincount(gap_ids, weights=count, minlength=num).astype(np.int64)
+            new_ids = np.repeat(gap_ids, count)
+            # Point j of k in a gap [l, l + w] sits at l + (j + 1/2) w / k.
+            first = np.repeat(np.cumsum(count) - count, count)
+            j = np.arange(len(new_ids)) - first
+            k = np.repeat(count, count)
+            new_t = np.repeat(start, count) + (j + 0.5) * np.repeat(width, count) / k
+            new_h = self.h(points(new_ids, new_t))
+            rejected[new_ids[new_h < 0]] = True
+            ids = np.concatenate([ids, new_ids])
+            t = np.concatenate([t, new_t])
+            h = np.concatenate([h, new_h])
 
 
-def densify(states: torch.Tensor, spacing: float) -> torch.Tensor:
+def densify(states: np.ndarray, spacing: float) -> np.ndarray:
     """(K, D) polyline -> (M, D) points no more than `spacing` apart, vertices included."""
     pieces = [states[:1]]
     for a, b in zip(states[:-1], states[1:], strict=True):
-        count = max(2, math.ceil(float((b - a).norm()) / spacing) + 1)
-        t = torch.linspace(0.0, 1.0, count, dtype=states.dtype, device=states.device)[1:, None]
-        pieces.append(a + t * (b - a))
-    return torch.cat(pieces)
+        count = max(2, math.ceil(float(np.linalg.norm(b - a)) / spacing) + 1)
+        pieces.append(straight(a, b)(np.linspace(0.0, 1.0, count)[1:]))
+    return np.concatenate(pieces)

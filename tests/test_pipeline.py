@@ -47,7 +47,7 @@ def test_plan_is_solved_and_safe_by_gpytorchs_own_predictions(tiny_run):
     )
     # Independent check: GPyTorch's own predictive distribution along the densified path.
     model, _ = load_checkpoint(tiny_run["dirs"]["model"])
-    points = densify(torch.as_tensor(states), 0.005)
+    points = torch.as_tensor(densify(states, 0.005))
     with torch.no_grad(), gpytorch.settings.max_cholesky_size(10_000):
         pred = model.likelihood(model(points))
     g = g_value(pred.mean, pred.variance)

@@ -36,6 +36,15 @@ def test_predictor_matches_gpytorch(model, include_noise):
     torch.testing.assert_close(var.reshape(-1), dist.variance, rtol=0, atol=1e-8)
 
 
+def test_numpy_path_equals_torch_path(model):
+    predictor = ExactPredictor.from_model(model)
+    x = torch.rand(9, 2, dtype=torch.float64) * 6
+    mean, var = predictor.predict(x)
+    mean_np, var_np = predictor.predict_numpy(x.numpy())
+    torch.testing.assert_close(torch.as_tensor(mean_np), mean, rtol=0, atol=1e-12)
+    torch.testing.assert_close(torch.as_tensor(var_np), var, rtol=0, atol=1e-12)
+
+
 def test_checkpoint_round_trip_predicts_identically(model, tmp_path):
     save_checkpoint(tmp_path / "ckpt", model, {"robot": "linear", "world_hash": "w"})
     loaded, meta = load_checkpoint(tmp_path / "ckpt")

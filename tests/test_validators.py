@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 import torch
 
@@ -10,7 +11,7 @@ from ccgp_torch.collect import collect_pairs
 from ccgp_torch.config import WorldConfig
 from ccgp_torch.gp import ExactPredictor, fit_exact_gp
 from ccgp_torch.robots import LinearRobot
-from ccgp_torch.validators import CertifiedValidator, DenseValidator, ShgoValidator
+from ccgp_torch.validators import CertifiedValidator, DenseValidator, ShgoValidator, straight
 from ccgp_torch.worlds import World
 from tests.conftest import TINY_WORLD
 
@@ -23,20 +24,19 @@ def predictor() -> ExactPredictor:
     return ExactPredictor.from_model(model)
 
 
-def brute_min_g(
-    predictor: ExactPredictor, a: torch.Tensor, b: torch.Tensor, count: int = 10_001
-) -> torch.Tensor:
+def brute_min_g(predictor: ExactPredictor, a, b, count: int = 10_001) -> np.ndarray:
     """min of g over `count` evenly spaced points of each edge (E,), in memory-bounded chunks."""
+    a, b = torch.as_tensor(a), torch.as_tensor(b)
     t = torch.linspace(0, 1, count, dtype=torch.float64)[:, None, None]
     chunk = max(1, 200_000 // len(a))
     mins = [g_value(*predictor.predict(a + tc * (b - a))).min(0).values for tc in t.split(chunk)]
-    return torch.stack(mins).min(0).values
+    return torch.stack(mins).min(0).values.numpy()
 
 
 def test_dense_agrees_with_brute_force(predictor):
-    g = torch.Generator().manual_seed(1)
-    a = torch.rand(150, 2, generator=g, dtype=torch.float64) * 6
-    b = a + 1.5 * (torch.rand(150, 2, generator=g, dtype=torch.float64) - 0.5)
+    rng = np.random.default_rng(1)
+    a = rng.uniform(0, 6, (150, 2))
+    b = a + rng.uniform(-0.75, 0.75, (150, 2))
     validator = DenseValidator(predictor, delta=0.05, spacing=0.01)
     verdict = validator.check_edges(a, b)
     truth = brute_min_g(predictor, a, b, count=2001)
@@ -44,22 +44,21 @@ def test_dense_agrees_with_brute_force(predictor):
     wrong = verdict != (truth >= validator.c)
     assert int(wrong.sum()) <= 3
     # Disagreements only where the true minimum sits within sampling error of c.
-    assert torch.all((truth[wrong] - validator.c).abs() < 0.02)
+    assert np.all(np.abs(truth[wrong] - validator.c) < 0.02)
     assert validator.stats.edges == 150 and validator.stats.valid_edges == int(verdict.sum())
 
 
 def test_curve_and_state_checks_share_the_edge_semantics(predictor):
     validator = DenseValidator(predictor, delta=0.05, spacing=0.02)
-    a = torch.tensor([0.5, 0.5], dtype=torch.float64)
-    b = torch.tensor([5.5, 5.5], dtype=torch.float64)  # through the box at (3, 3)
+    a, b = np.array([0.5, 0.5]), np.array([5.5, 5.5])  # through the box at (3, 3)
     assert not validator.check_edge(a, b)
-    assert not validator.check_curve(lambda t: a + t[:, None] * (b - a), float((b - a).norm()))
-    assert validator.check_state(a) and not validator.check_state(torch.tensor([3.0, 3.0]))
+    assert not validator.check_curve(lambda t: a + t[:, None] * (b - a), np.hypot(5, 5))
+    assert validator.check_state(a) and not validator.check_state(np.array([3.0, 3.0]))
     # A curve that detours around the box is a different edge with the same end points.
-    detour = torch.tensor([[0.5, 0.5], [5.5, 0.5], [5.5, 5.5]], dtype=torch.float64)
+    detour = np.array([[0.5, 0.5], [5.5, 0.5], [5.5, 5.5]])
 
     def along(t):
-        return torch.where(
+        return np.where(
             t[:, None] < 0.5,
             detour[0] + 2 * t[:, None] * (detour[1] - detour[0]),
             detour[1] + (2 * t[:, None] - 1) * (detour[2] - detour[1]),
@@ -88,11 +87,10 @@ def models() -> list[ExactPredictor]:
     return out
 
 
-def random_edges(count: int, seed: int) -> tuple[torch.Tensor, torch.Tensor]:
-    g = torch.Generator().manual_seed(seed)
-    a = torch.rand(count, 2, generator=g, dtype=torch.float64) * 6
-    b = (a + 3 * (torch.rand(count, 2, generator=g, dtype=torch.float64) - 0.5)).clamp(0, 6)
-    return a, b
+def random_edges(count: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    rng = np.random.default_rng(seed)
+    a = rng.uniform(0, 6, (count, 2))
+    return a, np.clip(a + rng.uniform(-1.5, 1.5, (count, 2)), 0, 6)
 
 
 def test_certified_never_accepts_an_edge_that_brute_force_rejects(models):
@@ -101,7 +99,7 @@ def test_certified_never_accepts_an_edge_that_brute_force_rejects(models):
         validator = CertifiedValidator(predictor, delta=0.05)
         verdict = validator.check_edges(a, b)
         truth = brute_min_g(predictor, a, b, count=1001)
-        assert not torch.any(verdict & (truth < validator.c - 1e-6)), "false accept"
+        assert not np.any(verdict & (truth < validator.c - 1e-6)), "false accept"
         assert validator.stats.undecided == 0
         # It is not trivially conservative either: it accepts nearly all truly valid edges.
         clear = truth >= validator.c + 1e-3
@@ -119,15 +117,17 @@ def narrow_dip_predictor() -> ExactPredictor:
 
 def test_certified_rejects_narrow_dips_that_sampling_misses():
     predictor = narrow_dip_predictor()
-    offsets = torch.linspace(-0.2, 0.2, 21, dtype=torch.float64)
-    a = torch.stack([torch.full_like(offsets, 0.37), 3.0 + offsets], -1)
-    b = torch.stack([torch.full_like(offsets, 5.63), 3.0 + offsets], -1)
+    offsets = np.linspace(-0.2, 0.2, 21)
+    a = np.stack([np.full_like(offsets, 0.37), 3.0 + offsets], -1)
+    b = np.stack([np.full_like(offsets, 5.63), 3.0 + offsets], -1)
     truth = brute_min_g(predictor, a, b, count=20_001)
     certified = CertifiedValidator(predictor, delta=0.05)
     dips = truth < certified.c
     assert 0 < int(dips.sum()) < len(dips)
     verdict = certified.check_edges(a, b)
-    assert torch.equal(verdict, ~dips)  # exact on these: every dip rejected, the rest accepted
+    np.testing.assert_array_equal(
+        verdict, ~dips
+    )  # exact on these: every dip rejected, the rest accepted
     coarse = DenseValidator(predictor, delta=0.05, spacing=0.2).check_edges(a, b)
     assert coarse[dips].any()  # sampling every 20 cm misses some of them
 
@@ -137,20 +137,18 @@ def test_certified_single_batch_and_curve_agree(models):
     a, b = random_edges(60, seed=3)
     validator = CertifiedValidator(predictor, delta=0.1)
     batch = validator.check_edges(a, b)
-    single = torch.tensor([validator.check_edge(x, y) for x, y in zip(a, b, strict=True)])
-    assert torch.equal(batch, single)
+    single = np.array([validator.check_edge(x, y) for x, y in zip(a, b, strict=True)])
+    np.testing.assert_array_equal(batch, single)
     # As a curve (bounded by length / l_min, looser than the ARD-exact straight bound): never
     # accepts what the straight check rejects, and agrees on clear-cut edges.
-    curve = torch.tensor(
+    curve = np.array(
         [
-            validator.check_curve(
-                lambda t, x=x, y=y: x + t[:, None] * (y - x), float((y - x).norm())
-            )
+            validator.check_curve(straight(x, y), float(np.linalg.norm(y - x)))
             for x, y in zip(a, b, strict=True)
         ]
     )
-    assert not torch.any(curve & ~batch)
-    assert torch.equal(curve, batch)
+    assert not np.any(curve & ~batch)
+    np.testing.assert_array_equal(curve, batch)
 
 
 def test_certified_cap_rejects_and_counts_undecided(models):
@@ -158,7 +156,7 @@ def test_certified_cap_rejects_and_counts_undecided(models):
     a, b = random_edges(50, seed=4)
     verdict = validator.check_edges(a, b)
     exact = CertifiedValidator(models[0], delta=0.05).check_edges(a, b)
-    assert not torch.any(verdict & ~exact)
+    assert not np.any(verdict & ~exact)
     assert validator.stats.undecided > 0
 
 
@@ -168,5 +166,5 @@ def test_shgo_finds_the_minimum_on_smooth_edges(models):
     validator = ShgoValidator(predictor, delta=0.05)
     verdict = validator.check_edges(a, b)
     truth = brute_min_g(predictor, a, b, count=2001)
-    clear = (truth - validator.c).abs() > 0.05
-    assert torch.equal(verdict[clear], (truth >= validator.c)[clear])
+    clear = np.abs(truth - validator.c) > 0.05
+    np.testing.assert_array_equal(verdict[clear], (truth >= validator.c)[clear])

@@ -16,6 +16,7 @@ import math
 import warnings
 from dataclasses import dataclass
 
+import numpy as np
 import torch
 from torch import nn
 
@@ -44,17 +45,18 @@ class LipschitzCertificate:
 
     mean_rkhs_norm: float
     outputscale: float
-    inv_lengthscale: torch.Tensor
+    inv_lengthscale: np.ndarray
 
-    def kernel_distance(self, r: torch.Tensor) -> torch.Tensor:
+    def kernel_distance(self, r: np.ndarray) -> np.ndarray:
         """d_k as a function of the scaled distance r (elementwise)."""
-        return math.sqrt(self.outputscale) * torch.sqrt(2.0 * -torch.expm1(-0.5 * r.square()))
+        return math.sqrt(self.outputscale) * np.sqrt(2.0 * -np.expm1(-0.5 * np.square(r)))
 
-    def scaled_radius(self, d: torch.Tensor) -> torch.Tensor:
+    def scaled_radius(self, d: np.ndarray) -> np.ndarray:
         """The largest r with kernel_distance(r) <= d (inf where d >= s sqrt(2)), elementwise."""
-        u = d.square() / (2.0 * self.outputscale)
-        r = torch.sqrt(-2.0 * torch.log1p(-u.clamp(max=1.0)))
-        return torch.where(u >= 1.0, torch.full_like(r, math.inf), r)
+        u = np.square(d) / (2.0 * self.outputscale)
+        with np.errstate(divide="ignore"):
+            r = np.sqrt(-2.0 * np.log1p(-np.minimum(u, 1.0)))
+        return np.where(u >= 1.0, np.inf, r)
 
 
 class ExactPredictor(nn.Module):
@@ -95,6 +97,7 @@ class ExactPredictor(nn.Module):
         self.mean = float(mean)
         self.include_noise = include_noise
         self.negative_variances = 0  # count of clamped variances, reported by the stages
+        self._numpy: tuple[np.ndarray, ...] | None = None
 
     @classmethod
     def from_model(cls, model: ExactGPModel, include_noise: bool = True) -> ExactPredictor:
@@ -116,13 +119,47 @@ class ExactPredictor(nn.Module):
 
     def certificate(self) -> LipschitzCertificate:
         """The constants the certified validator needs (fixed by the checkpoint)."""
-        return LipschitzCertificate(self.mean_rkhs_norm, self.outputscale, self.inv_lengthscale)
+        inv_ls = self.inv_lengthscale.detach().cpu().numpy()
+        return LipschitzCertificate(self.mean_rkhs_norm, self.outputscale, inv_ls)
 
     def cross_kernel(self, x: torch.Tensor) -> torch.Tensor:
         """(..., D) -> (..., n) k(x, X)."""
         xs = x * self.inv_lengthscale
         sq = xs.square().sum(-1, keepdim=True) + self.train_sq - 2.0 * xs @ self.train_scaled.T
         return self.outputscale * torch.exp(-0.5 * sq.clamp_min(0.0))
+
+    def predict_numpy(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """`predict` for a small (m, D) float64 numpy batch on the CPU.
+
+        The same formulas in numpy: an OMPL callback evaluates a handful of points, where
+        torch's per-op dispatch (~5 us an op) costs more than the arithmetic and numpy's (~1 us)
+        does not. tests/test_predictor.py checks it equals `predict`.
+        """
+        if self._numpy is None:
+            self._numpy = tuple(
+                t.detach().cpu().numpy()
+                for t in (
+                    self.inv_lengthscale,
+                    self.train_scaled,
+                    self.train_sq,
+                    self.alpha,
+                    self.chol_inv_t,
+                )
+            )
+        inv_ls, train, train_sq, alpha, chol_inv_t = self._numpy
+        xs = x * inv_ls
+        sq = np.einsum("md,md->m", xs, xs)[:, None] + train_sq - 2.0 * (xs @ train.T)
+        k = self.outputscale * np.exp(-0.5 * np.maximum(sq, 0.0))
+        mean = self.mean + k @ alpha
+        v = k @ chol_inv_t
+        var = self.outputscale - np.einsum("mn,mn->m", v, v)
+        if self.include_noise:
+            var = var + self.noise
+        if var.min() < VARIANCE_FLOOR:
+            self.negative_variances += int((var < VARIANCE_FLOOR).sum())
+            warnings.warn("GP variance below 1e-12 clamped (round-off)", stacklevel=2)
+            var = np.maximum(var, VARIANCE_FLOOR)
+        return mean, var
 
     @torch.no_grad()
     def predict(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:

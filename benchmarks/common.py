@@ -1,0 +1,89 @@
+"""Shared pieces of the benchmarks: trained models, random edges, markdown tables."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from ccgp_torch.chance import g_value
+from ccgp_torch.collect import collect_pairs
+from ccgp_torch.config import WorldConfig
+from ccgp_torch.gp import ExactGPModel, ExactPredictor, fit_exact_gp
+from ccgp_torch.robots import LinearRobot
+from ccgp_torch.worlds import World, load_world
+
+DEMO_WORLD = Path(__file__).resolve().parents[1] / "configs" / "worlds" / "demo.yaml"
+
+
+def random_world(boxes: int, circles: int, seed: int, bounds=((0, 10), (0, 10))) -> World:
+    cfg = {"bounds": bounds, "random": {"boxes": boxes, "circles": circles, "seed": seed}}
+    return World.from_config(WorldConfig.model_validate(cfg))
+
+
+def demo_world() -> World:
+    return load_world(DEMO_WORLD)
+
+
+def train_model(
+    world: World, rows: int, seed: int = 0, iterations: int = 60, label_state: str = "estimate"
+) -> tuple[ExactGPModel, float]:
+    """Collect `rows` pairs in `world` and fit an exact GP; returns (model, fit seconds)."""
+    x, d = collect_pairs(LinearRobot(), world, rows, seed, label_state, 2.0, 0.5, 100)
+    t0 = time.perf_counter()
+    model, _ = fit_exact_gp(x, d, iterations=iterations, learning_rate=0.1, progress=False)
+    return model, time.perf_counter() - t0
+
+
+def random_edges(
+    world: World,
+    predictor: ExactPredictor,
+    count: int,
+    c: float,
+    max_length: float,
+    seed: int,
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """Edges as a planner proposes them: a valid start, a random end up to max_length away."""
+    g = torch.Generator().manual_seed(seed)
+    lo = torch.as_tensor(world.bounds[:, 0])
+    hi = torch.as_tensor(world.bounds[:, 1])
+    starts = []
+    while sum(len(s) for s in starts) < count:
+        a = lo + (hi - lo) * torch.rand(4 * count, 2, generator=g, dtype=torch.float64)
+        starts.append(a[g_value(*predictor.predict(a)) >= c])
+    a = torch.cat(starts)[:count]
+    angle = 2 * np.pi * torch.rand(count, generator=g, dtype=torch.float64)
+    length = max_length * torch.rand(count, generator=g, dtype=torch.float64)
+    b = a + length[:, None] * torch.stack([angle.cos(), angle.sin()], -1)
+    return a, torch.maximum(torch.minimum(b, hi), lo)
+
+
+def brute_min_g(
+    predictor: ExactPredictor, a: torch.Tensor, b: torch.Tensor, count: int
+) -> torch.Tensor:
+    """(E,) min of g over `count` evenly spaced points per edge, in memory-bounded chunks."""
+    t = torch.linspace(0, 1, count, dtype=torch.float64)
+    out = torch.empty(len(a), dtype=torch.float64)
+    per_chunk = max(1, 2_000_000 // count)
+    for i in range(0, len(a), per_chunk):
+        ai, bi = a[i : i + per_chunk], b[i : i + per_chunk]
+        mins = torch.full((len(ai),), np.inf, dtype=torch.float64)
+        for tc in t.split(max(1, 2_000_000 // len(ai))):
+            points = ai + tc[:, None, None] * (bi - ai)
+            mins = torch.minimum(mins, g_value(*predictor.predict(points)).min(0).values)
+        out[i : i + per_chunk] = mins
+    return out
+
+
+def markdown_table(rows: Sequence[dict], columns: Sequence[str]) -> str:
+    def fmt(v):
+        if isinstance(v, float):
+            return f"{v:.3g}" if abs(v) < 1000 else f"{v:.0f}"
+        return str(v)
+
+    lines = ["| " + " | ".join(columns) + " |", "|" + "---|" * len(columns)]
+    lines += ["| " + " | ".join(fmt(r.get(c, "")) for c in columns) + " |" for r in rows]
+    return "\n".join(lines)

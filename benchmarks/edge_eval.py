@@ -1,0 +1,115 @@
+"""Edge-evaluation speed of each validator on the same models and the same edges.
+
+    python benchmarks/edge_eval.py [--edges 200] [--shgo-edges 40] [--paper-stack]
+
+Models: exact GPs with n = 100, 500 and 2000 pairs collected in the demo world. Edges: a valid
+start and a random end up to 2.83 m away (OMPL's default RRT range in a 10 x 10 world), the
+same edges for every validator. Each edge is timed alone through `check_edge`, as OMPL calls
+it. `--paper-stack` adds the paper's stack: GPy's GPRegression.predict inside scipy's shgo,
+with the same hyperparameters and data (needs `pip install -e .[paper]`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import time
+
+import numpy as np
+import torch
+from common import demo_world, markdown_table, random_edges, train_model
+from scipy.optimize import shgo
+
+from ccgp_torch.chance import threshold
+from ccgp_torch.gp import ExactPredictor
+from ccgp_torch.validators import CertifiedValidator, DenseValidator, ShgoValidator
+
+DELTA = 0.05
+
+
+def time_edges(check, a: torch.Tensor, b: torch.Tensor) -> np.ndarray:
+    times = []
+    for ai, bi in zip(a, b, strict=True):
+        t0 = time.perf_counter()
+        check(ai, bi)
+        times.append(time.perf_counter() - t0)
+    return np.array(times)
+
+
+def paper_stack_checker(model, delta: float):
+    """GPy GPRegression + shgo(n=10, iters=10, sobol) on g, one GPy predict per call."""
+    import GPy
+
+    hp = model.hyperparameters()
+    x = model.train_inputs[0].numpy()
+    y = model.train_targets.numpy()[:, None] - hp["mean"]
+    kern = GPy.kern.RBF(
+        x.shape[1], variance=hp["outputscale"], lengthscale=hp["lengthscale"], ARD=True
+    )
+    gp = GPy.models.GPRegression(x, y, kern, noise_var=hp["noise"])
+    c = threshold(delta)
+
+    def check(a: torch.Tensor, b: torch.Tensor) -> bool:
+        a, b = a.numpy(), b.numpy()
+
+        def g(t: np.ndarray) -> float:
+            mean, var = gp.predict((a + t[0] * (b - a))[None])  # var includes the noise
+            return float((mean[0, 0] + hp["mean"]) / math.sqrt(2 * var[0, 0]))
+
+        res = shgo(g, [(0.0, 1.0)], n=10, iters=10, sampling_method="sobol")
+        return bool(res.success and res.fun > c)
+
+    return check
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--edges", type=int, default=200)
+    parser.add_argument("--shgo-edges", type=int, default=40, help="edges timed with shgo")
+    parser.add_argument("--sizes", type=int, nargs="+", default=[100, 500, 2000])
+    parser.add_argument("--paper-stack", action="store_true")
+    args = parser.parse_args()
+    torch.manual_seed(0)
+    world = demo_world()
+    c = threshold(DELTA)
+    rows = []
+    for n in args.sizes:
+        model, _ = train_model(world, n, seed=1)
+        predictor = ExactPredictor.from_model(model)
+        a, b = random_edges(world, predictor, args.edges, c, 2.83, seed=2)
+        validators = {
+            "certified": CertifiedValidator(predictor, DELTA),
+            "dense (2 cm)": DenseValidator(predictor, DELTA, spacing=0.02),
+            "shgo": ShgoValidator(predictor, DELTA),
+        }
+        results = {}
+        for name, v in validators.items():
+            k = args.shgo_edges if name == "shgo" else args.edges
+            times = time_edges(v.check_edge, a[:k], b[:k])
+            results[name] = (times, v.stats.evaluations / k)
+        if args.paper_stack:
+            k = args.shgo_edges
+            results["paper stack (GPy + shgo)"] = (
+                time_edges(paper_stack_checker(model, DELTA), a[:k], b[:k]),
+                float("nan"),
+            )
+        shgo_median = np.median(results["shgo"][0])
+        for name, (times, evals) in results.items():
+            rows.append(
+                {
+                    "n": n,
+                    "validator": name,
+                    "edges": len(times),
+                    "median ms": 1e3 * float(np.median(times)),
+                    "p95 ms": 1e3 * float(np.percentile(times, 95)),
+                    "g-evals / edge": evals,
+                    "speed-up vs shgo": float(shgo_median / np.median(times)),
+                }
+            )
+        print(f"n = {n} done", flush=True)
+    print()
+    print(markdown_table(rows, list(rows[0])))
+
+
+if __name__ == "__main__":
+    main()
