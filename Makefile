@@ -25,7 +25,10 @@ test: $(VENV)/.installed
 	$(PY) -m pytest
 
 bench: $(VENV)/.installed
-	$(PY) benchmarks/pipeline.py
+	$(PY) -m pip install --quiet -e ".[paper]"
+	$(PY) benchmarks/edge_eval.py --paper-stack
+	$(PY) benchmarks/validator_soundness.py
+	$(PY) benchmarks/planning.py
 
 docs: $(VENV)/.installed
 	$(PY) -m ccgp_torch.docs README.md

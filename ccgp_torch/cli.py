@@ -18,6 +18,7 @@ EPILOG = """examples:
   ccgp train configs/train/exact_rbf.yaml --data runs/demo/data --out runs/demo/model
   ccgp plan configs/plan/ccgp_rrt.yaml --checkpoint runs/demo/model --out runs/demo/plan \\
       --start 0.5 0.5 --goal 9.5 9.5 --delta 0.01 --planner RRTstar --time 2
+  ccgp info runs/demo/model
 """
 
 
@@ -75,6 +76,13 @@ def build_parser() -> argparse.ArgumentParser:
     viewer = p.add_mutually_exclusive_group()
     viewer.add_argument("--spawn", action="store_true", help="stream to a new rerun viewer")
     viewer.add_argument("--connect", metavar="URL", help="stream to a running rerun viewer")
+
+    p = sub.add_parser(
+        "info",
+        help="show what a dataset or checkpoint holds",
+        description="Validate a dataset or checkpoint directory and summarise it.",
+    )
+    p.add_argument("path", type=Path, help="a dataset or checkpoint directory")
     return parser
 
 
@@ -91,7 +99,11 @@ def _flag_overrides(args: argparse.Namespace) -> list[str]:
 def _run(args: argparse.Namespace) -> None:
     from ccgp_torch import stages  # heavy imports only once argv is valid
 
-    if args.command == "collect":
+    if args.command == "info":
+        from ccgp_torch.info import describe
+
+        print(describe(args.path))
+    elif args.command == "collect":
         cfg = load_config(CollectConfig, args.config, args.overrides)
         s = stages.run_collect(cfg, args.out)
         print(

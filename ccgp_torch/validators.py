@@ -29,6 +29,8 @@ from scipy.optimize import shgo
 from ccgp_torch.chance import threshold
 from ccgp_torch.gp.predictor import ExactPredictor
 
+NUMPY_MAX_TRAIN = 512  # above this many training points the GP runs in torch (see _predict)
+
 Interpolation = Callable[[np.ndarray], np.ndarray]  # (m,) t in [0, 1] -> (m, D) states
 
 
@@ -65,11 +67,16 @@ class EdgeValidator(ABC):
         self.c = threshold(delta)
         self.stats = ValidatorStats()
         self.device = predictor.alpha.device
+        self.use_numpy = self.device.type == "cpu" and len(predictor.alpha) <= NUMPY_MAX_TRAIN
 
     def _predict(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(m, D) -> mean (m,), variance (m,); counts the evaluations."""
+        """(m, D) -> mean (m,), variance (m,); counts the evaluations.
+
+        Small models run in numpy, where per-op overhead dominates and numpy's is lower; large
+        ones in torch, whose BLAS is faster on the (m, n) x (n, n) product that dominates there.
+        """
         self.stats.evaluations += len(x)
-        if self.device.type == "cpu":
+        if self.use_numpy:
             return self.predictor.predict_numpy(x)
         mean, var = self.predictor.predict(torch.as_tensor(x, device=self.device))
         return mean.cpu().numpy(), var.cpu().numpy()

@@ -51,10 +51,11 @@ def test_plan_is_solved_and_safe_by_gpytorchs_own_predictions(tiny_run):
     with torch.no_grad(), gpytorch.settings.max_cholesky_size(10_000):
         pred = model.likelihood(model(points))
     g = g_value(pred.mean, pred.variance)
-    # The dense validator checks every 2 cm; between its samples g can dip by at most a little.
-    assert float(g.min()) >= threshold(0.1) - 0.05
+    # Every edge was certified (the default validator), so g >= c holds between the samples too.
+    assert float(g.min()) >= threshold(0.1) - 1e-6
     assert abs(float(g.min()) - path["min_g"]) < 1e-6
     metrics = json.loads((tiny_run["dirs"]["plan"] / "metrics.json").read_text())
+    assert metrics["validator"] == "certified" and metrics["validator_stats"]["undecided"] == 0
     assert metrics["validator_stats"]["edges"] >= metrics["motion_checks"] > 0
 
 
@@ -93,3 +94,13 @@ def test_collection_is_bit_identical_for_a_seed(tiny_run, tmp_path):
         assert (tmp_path / "d" / name).read_bytes() == (
             tiny_run["dirs"]["data"] / name
         ).read_bytes()
+
+
+def test_info_describes_datasets_and_checkpoints(tiny_run, tmp_path):
+    proc = run_cli("info", str(tiny_run["dirs"]["data"]))
+    assert proc.returncode == 0 and "rows: 400 in 3 shard(s)" in proc.stdout, proc.stderr
+    proc = run_cli("info", str(tiny_run["dirs"]["model"]))
+    assert proc.returncode == 0 and "exact GP, kernel rbf" in proc.stdout, proc.stderr
+    assert "held-out: RMSE" in proc.stdout
+    proc = run_cli("info", str(tmp_path))
+    assert proc.returncode == 1 and "neither a ccgp_torch dataset nor a checkpoint" in proc.stderr

@@ -1,0 +1,90 @@
+"""Soundness of each validator against a brute-force minimum of g on every edge.
+
+    python benchmarks/validator_soundness.py [--edges 1000] [--points 100001]
+
+Models: exact GPs on 200 pairs from three random worlds (5 boxes + 5 circles each), and a
+synthetic GP with one narrow dip (0.05 m lengthscale) whose edges pass close to the dip,
+where sampling methods miss it. Truth: min of g on `--points` evenly spaced points per edge.
+A false accept is an edge a validator accepts whose brute-force minimum is below c.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+import torch
+from common import brute_min_g, markdown_table, random_edges, random_world, train_model
+
+from ccgp_torch.chance import threshold
+from ccgp_torch.gp import ExactPredictor
+from ccgp_torch.validators import CertifiedValidator, DenseValidator, ShgoValidator
+
+DELTA = 0.05
+
+
+def narrow_dip_model(count: int, seed: int):
+    """A GP safe everywhere but a 5 cm-wide dip at (3.01, 3.0); edges passing near it."""
+    grid = torch.stack(torch.meshgrid(*[torch.arange(0, 6.01, 0.5)] * 2, indexing="ij"), -1)
+    x = torch.cat([grid.reshape(-1, 2), torch.tensor([[3.01, 3.0]])]).double()
+    y = torch.full((len(x),), 2.0, dtype=torch.float64)
+    y[-1] = -1.0
+    predictor = ExactPredictor(x, y, torch.tensor([0.05, 0.05]), 1.0, 1e-4, 2.0)
+    rng = np.random.default_rng(seed)
+    angle = rng.uniform(0, np.pi, count)
+    direction = np.stack([np.cos(angle), np.sin(angle)], -1)
+    normal = np.stack([-direction[:, 1], direction[:, 0]], -1)
+    center = np.array([3.01, 3.0]) + rng.uniform(-0.25, 0.25, count)[:, None] * normal
+    before, after = rng.uniform(0.3, 1.5, count), rng.uniform(0.3, 1.5, count)
+    a = center - before[:, None] * direction
+    b = center + after[:, None] * direction
+    return predictor, a, b
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--edges", type=int, default=1000)
+    parser.add_argument("--points", type=int, default=100_001)
+    args = parser.parse_args()
+    torch.manual_seed(0)
+    c = threshold(DELTA)
+    cases = []
+    for seed in range(3):
+        world = random_world(5, 5, seed)
+        model, _ = train_model(world, 200, seed=seed)
+        predictor = ExactPredictor.from_model(model)
+        a, b = random_edges(world, predictor, args.edges, c, 2.83, seed=seed)
+        cases.append((f"random world {seed}", predictor, a.numpy(), b.numpy()))
+    cases.append(("narrow dip", *narrow_dip_model(args.edges, seed=0)))
+    rows = []
+    for name, predictor, a, b in cases:
+        t0 = time.perf_counter()
+        truth = brute_min_g(predictor, torch.as_tensor(a), torch.as_tensor(b), args.points)
+        truth = truth.numpy() >= c
+        print(f"{name}: brute force {time.perf_counter() - t0:.0f} s", flush=True)
+        validators = {
+            "certified": CertifiedValidator(predictor, DELTA),
+            "dense (2 cm)": DenseValidator(predictor, DELTA, spacing=0.02),
+            "dense (10 cm)": DenseValidator(predictor, DELTA, spacing=0.10),
+            "shgo": ShgoValidator(predictor, DELTA),
+        }
+        for vname, validator in validators.items():
+            verdict = validator.check_edges(a, b)
+            rows.append(
+                {
+                    "model": name,
+                    "validator": vname,
+                    "edges": len(a),
+                    "truly valid": int(truth.sum()),
+                    "false accepts": int((verdict & ~truth).sum()),
+                    "false rejects": int((~verdict & truth).sum()),
+                    "undecided": validator.stats.undecided,
+                }
+            )
+    print()
+    print(markdown_table(rows, list(rows[0])))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,61 @@
+"""`ccgp info PATH`: what a dataset or checkpoint directory holds, after validating it."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from ccgp_torch.data import DATASET_FORMAT, read_dataset
+from ccgp_torch.errors import CcgpError
+from ccgp_torch.gp.checkpoint import CHECKPOINT_FORMAT, load_checkpoint
+
+
+def _format_of(path: Path) -> str | None:
+    try:
+        meta = json.loads((path / "meta.json").read_text())
+    except (OSError, ValueError):
+        return None
+    return meta.get("format") if isinstance(meta, dict) else None
+
+
+def describe(path: Path) -> str:
+    """A few lines describing a dataset or checkpoint; raises the loaders' errors if invalid."""
+    kind = _format_of(path)
+    if kind == DATASET_FORMAT:
+        data = read_dataset(path)
+        m, d = data.meta, data.distances
+        return "\n".join(
+            [
+                f"{path}: ccgp_torch dataset (format version {m['format_version']})",
+                f"  rows: {len(data)} in {len(m['shards'])} shard(s), "
+                f"state dim {data.inputs.shape[1]}",
+                f"  robot: {m.get('robot')}, label_state: {m.get('label_state')}, "
+                f"seed: {m.get('seed')}",
+                f"  signed distance: min {float(d.min()):.3f} m, max {float(d.max()):.3f} m, "
+                f"{100 * float((d < 0).double().mean()):.1f} % negative",
+                f"  world hash: {m.get('world_hash')}",
+            ]
+        )
+    if kind == CHECKPOINT_FORMAT:
+        _, m = load_checkpoint(path)
+        hp = m["hyperparameters"]
+        metrics = m.get("metrics", {})
+        lines = [
+            f"{path}: ccgp_torch checkpoint (format version {m['format_version']}, "
+            f"ccgp_torch {m['package_version']})",
+            f"  model: {m['model']} GP, kernel {m['kernel']}, feature map {m['feature_map']}, "
+            f"{m['num_train']} training points, input dim {m['input_dim']}, {m['dtype']}",
+            f"  hyperparameters: lengthscale {[round(v, 4) for v in hp['lengthscale']]}, "
+            f"outputscale {hp['outputscale']:.4g}, noise {hp['noise']:.4g}, mean {hp['mean']:.4g}",
+            f"  robot: {m.get('robot')}, world hash: {m.get('world_hash')}",
+        ]
+        if "holdout_rmse" in metrics:
+            lines.append(
+                f"  held-out: RMSE {metrics['holdout_rmse']:.4f} m, "
+                f"NLL {metrics['holdout_nll']:.4f} ({metrics['holdout_rows']} pairs)"
+            )
+        return "\n".join(lines)
+    raise CcgpError(
+        f"{path}: neither a ccgp_torch dataset nor a checkpoint (no meta.json with a known "
+        "'format' field)"
+    )
