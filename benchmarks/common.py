@@ -63,19 +63,21 @@ def random_edges(
 
 def brute_min_g(
     predictor: ExactPredictor, a: torch.Tensor, b: torch.Tensor, count: int
-) -> torch.Tensor:
-    """(E,) min of g over `count` evenly spaced points per edge, in memory-bounded chunks."""
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """Min of g over `count` evenly spaced points per edge, and the largest change of g between
+    neighbouring points (both (E,)), in memory-bounded chunks."""
     t = torch.linspace(0, 1, count, dtype=torch.float64)
-    out = torch.empty(len(a), dtype=torch.float64)
+    mins = torch.full((len(a),), np.inf, dtype=torch.float64)
+    steps = torch.zeros(len(a), dtype=torch.float64)
     per_chunk = max(1, 2_000_000 // count)
     for i in range(0, len(a), per_chunk):
         ai, bi = a[i : i + per_chunk], b[i : i + per_chunk]
-        mins = torch.full((len(ai),), np.inf, dtype=torch.float64)
-        for tc in t.split(max(1, 2_000_000 // len(ai))):
-            points = ai + tc[:, None, None] * (bi - ai)
-            mins = torch.minimum(mins, g_value(*predictor.predict(points)).min(0).values)
-        out[i : i + per_chunk] = mins
-    return out
+        for tc in t.split(max(2, 2_000_000 // len(ai))):
+            g = g_value(*predictor.predict(ai + tc[:, None, None] * (bi - ai)))  # (T, E)
+            mins[i : i + per_chunk] = torch.minimum(mins[i : i + per_chunk], g.min(0).values)
+            step = g.diff(dim=0).abs().max(0).values
+            steps[i : i + per_chunk] = torch.maximum(steps[i : i + per_chunk], step)
+    return mins, steps
 
 
 def markdown_table(rows: Sequence[dict], columns: Sequence[str]) -> str:

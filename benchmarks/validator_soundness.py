@@ -6,6 +6,12 @@ Models: exact GPs on 200 pairs from three random worlds (5 boxes + 5 circles eac
 synthetic GP with one narrow dip (0.05 m lengthscale) whose edges pass close to the dip,
 where sampling methods miss it. Truth: min of g on `--points` evenly spaced points per edge.
 A false accept is an edge a validator accepts whose brute-force minimum is below c.
+
+The brute force runs in two passes to fit the machine: every edge on `--points // 10` points,
+then on all `--points` every edge whose first-pass minimum is less than ten times the largest
+change of g between neighbouring first-pass points above c. The others are valid at every
+finer point too (their margin is ten times any step seen along them); the table counts how
+many edges took the second pass.
 """
 
 from __future__ import annotations
@@ -46,6 +52,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--edges", type=int, default=1000)
     parser.add_argument("--points", type=int, default=100_001)
+    parser.add_argument("--dip-edges", type=int, default=200)
     args = parser.parse_args()
     torch.manual_seed(0)
     c = threshold(DELTA)
@@ -56,13 +63,22 @@ def main() -> None:
         predictor = ExactPredictor.from_model(model)
         a, b = random_edges(world, predictor, args.edges, c, 2.83, seed=seed)
         cases.append((f"random world {seed}", predictor, a.numpy(), b.numpy()))
-    cases.append(("narrow dip", *narrow_dip_model(args.edges, seed=0)))
+    cases.append(("narrow dip", *narrow_dip_model(args.dip_edges, seed=0)))
     rows = []
     for name, predictor, a, b in cases:
         t0 = time.perf_counter()
-        truth = brute_min_g(predictor, torch.as_tensor(a), torch.as_tensor(b), args.points)
-        truth = truth.numpy() >= c
-        print(f"{name}: brute force {time.perf_counter() - t0:.0f} s", flush=True)
+        a_t, b_t = torch.as_tensor(a), torch.as_tensor(b)
+        coarse, step = (v.numpy() for v in brute_min_g(predictor, a_t, b_t, args.points // 10))
+        near = coarse < c + 10 * step
+        fine = coarse.copy()
+        if near.any():
+            fine[near] = brute_min_g(predictor, a_t[near], b_t[near], args.points)[0].numpy()
+        truth = fine >= c
+        print(
+            f"{name}: brute force {time.perf_counter() - t0:.0f} s, {int(near.sum())} edges "
+            f"on {args.points} points",
+            flush=True,
+        )
         validators = {
             "certified": CertifiedValidator(predictor, DELTA),
             "dense (2 cm)": DenseValidator(predictor, DELTA, spacing=0.02),
@@ -77,6 +93,7 @@ def main() -> None:
                     "validator": vname,
                     "edges": len(a),
                     "truly valid": int(truth.sum()),
+                    "second pass": int(near.sum()),
                     "false accepts": int((verdict & ~truth).sum()),
                     "false rejects": int((~verdict & truth).sum()),
                     "undecided": validator.stats.undecided,

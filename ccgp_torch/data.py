@@ -11,7 +11,6 @@ and raises DataError naming the file; nothing is ever unpickled.
 from __future__ import annotations
 
 import hashlib
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -21,7 +20,7 @@ from safetensors import SafetensorError
 from safetensors.torch import load_file, safe_open, save
 
 from ccgp_torch.errors import DataError
-from ccgp_torch.files import atomic_write_bytes, atomic_write_json
+from ccgp_torch.files import atomic_write_bytes, atomic_write_json, read_meta_json
 
 DATASET_FORMAT = "ccgp_dataset"
 DATASET_VERSION = 1
@@ -91,27 +90,10 @@ def write_manifest(directory: Path, meta: dict[str, Any], shard_rows: list[int])
 
 
 def _read_manifest(directory: Path) -> dict[str, Any]:
-    path = directory / MANIFEST
-    if not directory.is_dir():
-        raise DataError(f"{directory}: no such dataset directory (run `ccgp collect` first)")
-    try:
-        meta = json.loads(path.read_text())
-    except FileNotFoundError:
-        raise DataError(
-            f"{path}: missing; {directory} is not a complete dataset (rerun `ccgp collect`, "
-            "which resumes where it stopped)"
-        ) from None
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise DataError(f"{path}: not valid JSON ({exc})") from None
-    if not isinstance(meta, dict) or meta.get("format") != DATASET_FORMAT:
-        raise DataError(f"{path}: not a ccgp_torch dataset (field 'format' is not 'ccgp_dataset')")
-    if meta.get("format_version") != DATASET_VERSION:
-        raise DataError(
-            f"{path}: field 'format_version' is {meta.get('format_version')!r}; this version of "
-            f"ccgp_torch reads version {DATASET_VERSION}: recollect the data"
-        )
+    remedy = "rerun `ccgp collect`, which resumes where it stopped"
+    meta = read_meta_json(directory, DataError, DATASET_FORMAT, DATASET_VERSION, "dataset", remedy)
     if not isinstance(meta.get("shards"), list):
-        raise DataError(f"{path}: field 'shards' must be a list")
+        raise DataError(f"{directory / MANIFEST}: field 'shards' must be a list")
     return meta
 
 

@@ -8,6 +8,8 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
+from ccgp_torch.errors import CcgpError
+
 
 def atomic_write_bytes(path: Path | str, data: bytes) -> None:
     """Write `data` to a temp file beside `path`, fsync it, then rename it over `path`."""
@@ -31,3 +33,29 @@ def atomic_write_text(path: Path | str, text: str) -> None:
 
 def atomic_write_json(path: Path | str, obj: Any) -> None:
     atomic_write_text(path, json.dumps(obj, indent=2, sort_keys=True) + "\n")
+
+
+def read_meta_json(
+    directory: Path, error: type[CcgpError], fmt: str, version: int, what: str, remedy: str
+) -> dict[str, Any]:
+    """Read DIR/meta.json of a `fmt` directory at format `version`, or raise `error`.
+
+    Each message names the file and the field, and ends with `remedy` (what to run instead).
+    """
+    path = directory / "meta.json"
+    if not directory.is_dir():
+        raise error(f"{directory}: no such {what} directory ({remedy})")
+    try:
+        meta = json.loads(path.read_text())
+    except FileNotFoundError:
+        raise error(f"{path}: missing; {directory} is not a complete {what} ({remedy})") from None
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise error(f"{path}: not valid JSON ({exc}); {remedy}") from None
+    if not isinstance(meta, dict) or meta.get("format") != fmt:
+        raise error(f"{path}: not a ccgp_torch {what} (field 'format' is not '{fmt}')")
+    if meta.get("format_version") != version:
+        raise error(
+            f"{path}: field 'format_version' is {meta.get('format_version')!r}; this version of "
+            f"ccgp_torch reads version {version}: {remedy}"
+        )
+    return meta

@@ -9,7 +9,6 @@ DIR/weights.safetensors   the model's state_dict + its training data ("train_inp
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Any
 
@@ -20,7 +19,7 @@ from safetensors.torch import load_file, save
 
 import ccgp_torch
 from ccgp_torch.errors import CheckpointError
-from ccgp_torch.files import atomic_write_bytes, atomic_write_json
+from ccgp_torch.files import atomic_write_bytes, atomic_write_json, read_meta_json
 from ccgp_torch.gp.models import ExactGPModel, build_exact_gp
 
 CHECKPOINT_FORMAT = "ccgp_checkpoint"
@@ -57,24 +56,15 @@ def save_checkpoint(directory: Path | str, model: ExactGPModel, meta: dict[str, 
 def read_checkpoint_meta(directory: Path | str) -> dict[str, Any]:
     """Read and validate meta.json of a checkpoint directory."""
     directory = Path(directory)
+    meta = read_meta_json(
+        directory,
+        CheckpointError,
+        CHECKPOINT_FORMAT,
+        CHECKPOINT_VERSION,
+        "checkpoint",
+        "retrain with `ccgp train`",
+    )
     path = directory / META
-    if not directory.is_dir():
-        raise CheckpointError(f"{directory}: no such checkpoint directory (run `ccgp train`)")
-    try:
-        meta = json.loads(path.read_text())
-    except FileNotFoundError:
-        raise CheckpointError(
-            f"{path}: missing; {directory} is not a ccgp_torch checkpoint"
-        ) from None
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise CheckpointError(f"{path}: not valid JSON ({exc}); retrain the model") from None
-    if not isinstance(meta, dict) or meta.get("format") != CHECKPOINT_FORMAT:
-        raise CheckpointError(f"{path}: not a ccgp_torch checkpoint (field 'format')")
-    if meta.get("format_version") != CHECKPOINT_VERSION:
-        raise CheckpointError(
-            f"{path}: field 'format_version' is {meta.get('format_version')!r}; this version of "
-            f"ccgp_torch reads version {CHECKPOINT_VERSION}: retrain with `ccgp train`"
-        )
     for key, allowed in SUPPORTED.items():
         if meta.get(key) not in allowed:
             raise CheckpointError(
