@@ -133,6 +133,13 @@ def _run(args: argparse.Namespace) -> None:
             f"{s['min_g']:.3f} >= c {s['threshold_c']:.3f} (delta {s['delta']}), "
             f"{s['validator_stats']['edges']} edges checked -> {s['out']}"
         )
+        if s["execution"]:
+            e = s["execution"]
+            print(
+                f"execute: {e['trials']} trials of the path with the noisy robot, "
+                f"{100 * e['success_rate']:.0f} % succeeded, {100 * e['collision_rate']:.0f} % "
+                f"collided, median clearance {e['median_min_distance']:.2f} m"
+            )
 
 
 def main(argv: list[str] | None = None) -> int:

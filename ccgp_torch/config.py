@@ -201,6 +201,15 @@ class PlanConfig(StageConfig):
     field_resolution: int = Field(
         120, ge=8, le=2000, description="Pixels per side of the logged g-field image."
     )
+    trials: int = Field(
+        100, ge=0, description="Executions of the planned path with the noisy robot (0 = none)."
+    )
+    robot: LinearRobotConfig = Field(
+        LinearRobotConfig(), description="The robot that executes the path in the trials."
+    )
+    waypoint_spacing: float = Field(
+        0.5, gt=0, description="Spacing of the waypoints the tracker follows in the trials, m."
+    )
 
 
 # --------------------------------------------------------------------------- loading

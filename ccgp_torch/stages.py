@@ -26,8 +26,10 @@ from ccgp_torch.config import (
 )
 from ccgp_torch.data import read_dataset
 from ccgp_torch.errors import CheckpointError, ConfigError, DataError, NoSolutionError
+from ccgp_torch.evaluate import execute_path
 from ccgp_torch.files import atomic_write_bytes, atomic_write_json, atomic_write_text
 from ccgp_torch.gp import ExactPredictor, fit_exact_gp, load_checkpoint, save_checkpoint
+from ccgp_torch.parallel import task_seeds
 from ccgp_torch.robots import LinearRobot
 from ccgp_torch.validators import (
     CertifiedValidator,
@@ -187,7 +189,7 @@ def run_plan(
     # Imported here so that collect and train never load OMPL, rerun or matplotlib.
     from ccgp_torch.planning import plan_path
     from ccgp_torch.viz.figures import plot_plan
-    from ccgp_torch.viz.rerun_log import log_plan, open_recording
+    from ccgp_torch.viz.rerun_log import log_plan, log_trials, open_recording
 
     world = load_world(config.world)
     model, meta = load_checkpoint(checkpoint, resolve_device(config.device))
@@ -212,6 +214,17 @@ def run_plan(
         seed=config.seed,
     )
     stats = validator.stats.as_dict()  # before reporting adds evaluations of its own
+    trials = None
+    if result.exact and config.trials:
+        robot = LinearRobot.from_config(config.robot)
+        trials = execute_path(
+            robot,
+            world,
+            result.states,
+            config.trials,
+            seed=task_seeds(config.seed, 1)[0],
+            waypoint_spacing=config.waypoint_spacing,
+        )
     dense = densify(result.states, REPORT_SPACING) if result.solved else np.zeros((0, 2))
     dense_g = validator.g(dense) if len(dense) else np.zeros(0)
     min_g = float(dense_g.min()) if len(dense_g) else None
@@ -235,6 +248,7 @@ def run_plan(
         "validator_stats": stats,
         "edge_time_ms": 1e3 * result.planning_time_s / max(stats["edges"], 1),
         "negative_variances_clamped": predictor.negative_variances,
+        "execution": trials.summary() if trials else None,
     }
     atomic_write_json(out / "path.json", path_json)
     _write_run_files(out, config, metrics)
@@ -253,8 +267,12 @@ def run_plan(
         start,
         goal,
     )
+    if trials:
+        log_trials(rec, trials.trajectories, trials.steps, trials.success)
     rec.flush()
     title = f"{config.planner} + CCGP ({config.validator.kind}), delta = {config.delta}"
+    if trials:
+        title += f"\n{100 * trials.success_rate:.0f} % of {config.trials} executions succeeded"
     png = io.BytesIO()
     plot_plan(
         png,
@@ -265,6 +283,7 @@ def run_plan(
         result.tree_edges,
         result.states,
         title,
+        trials,
     )
     atomic_write_bytes(out / "plan.png", png.getvalue())
     if not result.exact:

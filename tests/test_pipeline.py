@@ -56,6 +56,11 @@ def test_plan_is_solved_and_safe_by_gpytorchs_own_predictions(tiny_run):
     assert abs(float(g.min()) - path["min_g"]) < 1e-6
     metrics = json.loads((tiny_run["dirs"]["plan"] / "metrics.json").read_text())
     assert metrics["validator"] == "certified" and metrics["validator_stats"]["undecided"] == 0
+    execution = metrics["execution"]
+    assert execution["trials"] == 100 and 0.0 <= execution["success_rate"] <= 1.0
+    assert (
+        execution["success_rate"] + execution["collision_rate"] >= execution["reached_rate"] - 1e-9
+    )
     assert metrics["validator_stats"]["edges"] >= metrics["motion_checks"] > 0
 
 

@@ -105,3 +105,24 @@ def test_world_yaml_loads_and_bad_files_raise_config_error(tmp_path):
     (tmp_path / "broken.yaml").write_text("bounds: [[0, 1]\n")
     with pytest.raises(ConfigError, match="not valid YAML"):
         load_world(tmp_path / "broken.yaml")
+
+
+def test_segment_distance_is_the_minimum_along_the_segment():
+    g = torch.Generator().manual_seed(0)
+    a = torch.rand(500, 2, generator=g, dtype=torch.float64) * 10
+    b = a + (torch.rand(500, 2, generator=g, dtype=torch.float64) - 0.5) * 3
+    d = WORLD.segment_distance(a, b)
+    t = torch.linspace(0, 1, 20_001, dtype=torch.float64)[:, None, None]
+    brute = (
+        torch.stack([WORLD.signed_distance(a + tc * (b - a)).min(0).values for tc in t.split(2000)])
+        .min(0)
+        .values
+    )
+    assert torch.all(d <= brute + 1e-12)  # never above any sampled point
+    assert torch.all(brute - d < 2e-4)  # and within the sampling resolution of the minimum
+    assert 20 < int((d < 0).sum()) < 480
+    # A segment that passes through a box although both its ends are clear of it.
+    through = WORLD.segment_distance(
+        torch.tensor([0.5, 3.0]).double(), torch.tensor([3.5, 3.0]).double()
+    )
+    assert float(through) == pytest.approx(-0.5 - WORLD.robot_radius, abs=1e-9)

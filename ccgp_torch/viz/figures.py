@@ -11,6 +11,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.patches import Circle, Rectangle  # noqa: E402
 
+from ccgp_torch.evaluate import TrialResults  # noqa: E402
 from ccgp_torch.viz.colors import G_CMAP, g_norm  # noqa: E402
 from ccgp_torch.viz.rerun_log import GField  # noqa: E402
 from ccgp_torch.worlds import World  # noqa: E402
@@ -25,8 +26,10 @@ def plot_plan(
     tree_edges: np.ndarray,
     path: np.ndarray,
     title: str,
+    trials: TrialResults | None = None,
 ) -> None:
-    """Write a PNG to `out`: g-field (the contour g = c in black), obstacles, tree and path."""
+    """Write a PNG to `out`: g-field (the contour g = c in black), obstacles, tree, path and
+    the executed trajectories (green: success, red: failure)."""
     fig, ax = plt.subplots(figsize=(6.4, 5.6), dpi=110)
     (x0, x1), (y0, y1) = world.bounds
     image = ax.imshow(
@@ -44,6 +47,9 @@ def plot_plan(
         ax.add_patch(Circle(center, radius, color="0.25"))
     for i, j in tree_edges:
         ax.plot(*tree_vertices[[i, j]].T, color="steelblue", lw=0.4, alpha=0.6)
+    if trials is not None:
+        for track, steps, ok in zip(trials.trajectories, trials.steps, trials.success, strict=True):
+            ax.plot(*track[: steps + 1].T, color="green" if ok else "red", lw=0.5, alpha=0.35)
     if len(path):
         ax.plot(*path.T, color="navy", lw=2.0, marker="o", ms=3)
         ax.plot(*path[0], "o", color="blue", ms=8, label="start")

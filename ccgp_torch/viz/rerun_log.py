@@ -95,3 +95,24 @@ def log_plan(
                 radii=0.04,
             ),
         )
+
+
+def log_trials(
+    rec: rr.RecordingStream, trajectories: np.ndarray, steps: np.ndarray, success: np.ndarray
+) -> None:
+    """Executions: `eval/trials/<i>` whole trajectories (green: success, red: failure), and
+    the robots' positions on the `step` timeline at `eval/robots`.
+
+    Args:
+        trajectories: (N, T + 1, 2) true states; steps: (N,) steps taken; success: (N,) bool.
+    """
+    colors = np.where(success[:, None], [[40, 170, 60]], [[220, 40, 40]]).astype(np.uint8)
+    for i, (track, n) in enumerate(zip(trajectories, steps, strict=True)):
+        rec.log(
+            f"eval/trials/{i}",
+            rr.LineStrips2D([track[: n + 1]], colors=colors[i], radii=0.01),
+            static=True,
+        )
+    for t in range(trajectories.shape[1]):
+        rec.set_time("step", sequence=t)
+        rec.log("eval/robots", rr.Points2D(trajectories[:, t], colors=colors, radii=0.05))

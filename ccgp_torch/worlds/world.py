@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -96,22 +97,71 @@ class World:
         Returns:
             (...,) signed distance, metres; +inf when the world has no obstacles.
         """
-        kw = {"dtype": points.dtype, "device": points.device}
-        p = points.unsqueeze(-2)  # (..., 1, 2)
-        d = torch.full(points.shape[:-1], float("inf"), **kw)
-        if len(self.box_centers):
-            q = (p - torch.as_tensor(self.box_centers, **kw)).abs() - torch.as_tensor(
-                self.box_half_sizes, **kw
-            )  # (..., B, 2)
-            outside = q.clamp_min(0).norm(dim=-1)
-            inside = q.max(-1).values.clamp_max(0)
-            d = torch.minimum(d, (outside + inside).min(-1).values)
-        if len(self.circle_centers):
-            dc = (p - torch.as_tensor(self.circle_centers, **kw)).norm(dim=-1) - torch.as_tensor(
-                self.circle_radii, **kw
-            )  # (..., C)
-            d = torch.minimum(d, dc.min(-1).values)
+        d = torch.full(points.shape[:-1], float("inf"), dtype=points.dtype, device=points.device)
+        for per_obstacle in (self._box_sdf(points), self._circle_sdf(points)):
+            if per_obstacle.shape[-1]:
+                d = torch.minimum(d, per_obstacle.min(-1).values)
         return d - self.robot_radius
+
+    def segment_distance(
+        self, start: torch.Tensor, end: torch.Tensor, iterations: int = 60
+    ) -> torch.Tensor:
+        """The minimum of `signed_distance` over each straight segment (the swept robot disc).
+
+        Negative exactly when the disc collides somewhere on the segment, not only at its ends.
+        The signed distance to one convex obstacle is a convex function along a line, so its
+        minimum over the segment is found by a golden-section search (to (0.618)^iterations of
+        the segment's length; exact for circles through the closest point to the centre).
+
+        Args:
+            start, end: (..., 2) segment end points, metres.
+        Returns:
+            (...,) minimum signed distance along each segment, metres.
+        """
+        d = torch.full(start.shape[:-1], float("inf"), dtype=start.dtype, device=start.device)
+        if len(self.box_centers):
+            lo = torch.zeros_like(d)[..., None].expand(*d.shape, len(self.box_centers))
+            hi = torch.ones_like(lo)
+            ratio = (math.sqrt(5.0) - 1.0) / 2.0
+
+            def along(s: torch.Tensor) -> torch.Tensor:  # (..., B) -> (..., B) per-box SDF
+                p = start[..., None, :] + s[..., None] * (end - start)[..., None, :]
+                return self._box_sdf(p, pairwise=False)
+
+            for _ in range(iterations):
+                a, b = hi - ratio * (hi - lo), lo + ratio * (hi - lo)
+                left = along(a) < along(b)
+                hi, lo = torch.where(left, b, hi), torch.where(left, lo, a)
+            ends = torch.minimum(along(torch.zeros_like(lo)), along(torch.ones_like(lo)))
+            best = torch.minimum(along(0.5 * (lo + hi)), ends)
+            d = torch.minimum(d, best.min(-1).values)
+        if len(self.circle_centers):
+            c = torch.as_tensor(self.circle_centers, dtype=start.dtype, device=start.device)
+            step = (end - start)[..., None, :]  # (..., 1, 2)
+            rel = c - start[..., None, :]  # (..., C, 2)
+            length2 = step.square().sum(-1).clamp_min(1e-300)
+            s = ((rel * step).sum(-1) / length2).clamp(0.0, 1.0)  # closest point to the centre
+            p = start[..., None, :] + s[..., None] * step
+            d = torch.minimum(d, self._circle_sdf(p, pairwise=False).min(-1).values)
+        return d - self.robot_radius
+
+    def _box_sdf(self, p: torch.Tensor, pairwise: bool = True) -> torch.Tensor:
+        """Signed distance to each box: (..., 2) -> (..., B), or (..., B, 2) -> (..., B)."""
+        kw = {"dtype": p.dtype, "device": p.device}
+        if pairwise:
+            p = p.unsqueeze(-2)
+        q = (p - torch.as_tensor(self.box_centers, **kw)).abs() - torch.as_tensor(
+            self.box_half_sizes, **kw
+        )  # (..., B, 2)
+        return q.clamp_min(0).norm(dim=-1) + q.max(-1).values.clamp_max(0)
+
+    def _circle_sdf(self, p: torch.Tensor, pairwise: bool = True) -> torch.Tensor:
+        """Signed distance to each circle: (..., 2) -> (..., C), or (..., C, 2) -> (..., C)."""
+        kw = {"dtype": p.dtype, "device": p.device}
+        if pairwise:
+            p = p.unsqueeze(-2)
+        centers = torch.as_tensor(self.circle_centers, **kw)
+        return (p - centers).norm(dim=-1) - torch.as_tensor(self.circle_radii, **kw)
 
 
 def load_world(path: Path | str) -> World:

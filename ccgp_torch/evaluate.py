@@ -1,0 +1,95 @@
+"""Execution trials: run a planned path many times with the noisy robot, its estimator and tracker.
+
+A trial succeeds when the robot reaches the goal region (its own stopping rule: the estimate
+within the goal tolerance of the last waypoint) and its true state never collided, checked on
+the whole segment between consecutive true states, not only at the states.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from ccgp_torch.robots import LinearRobot
+from ccgp_torch.worlds import World
+
+
+@dataclass(frozen=True)
+class TrialResults:
+    """Per-trial outcomes of executing one path N times.
+
+    Attributes:
+        success: (N,) reached the goal with no collision.
+        reached: (N,) reached the goal region within the step limit.
+        first_collision: (N,) index of the first colliding step, -1 if none.
+        min_distance: (N,) minimum signed distance of the true trajectory (segments included), m.
+        steps: (N,) steps taken.
+        trajectories: (N, T + 1, 2) true states from the start, padded with the last state.
+    """
+
+    success: np.ndarray
+    reached: np.ndarray
+    first_collision: np.ndarray
+    min_distance: np.ndarray
+    steps: np.ndarray
+    trajectories: np.ndarray
+
+    @property
+    def success_rate(self) -> float:
+        return float(self.success.mean())
+
+    def summary(self) -> dict[str, float]:
+        return {
+            "trials": len(self.success),
+            "success_rate": self.success_rate,
+            "collision_rate": float((self.first_collision >= 0).mean()),
+            "reached_rate": float(self.reached.mean()),
+            "median_min_distance": float(np.median(self.min_distance)),
+            "median_steps": float(np.median(self.steps)),
+        }
+
+
+def waypoints_along(states: np.ndarray, spacing: float) -> np.ndarray:
+    """(K, 2) path -> (W, 2) waypoints at most `spacing` apart, the path's vertices included."""
+    pieces = [states[:1]]
+    for a, b in zip(states[:-1], states[1:], strict=True):
+        count = max(1, math.ceil(float(np.linalg.norm(b - a)) / spacing))
+        pieces.append(a + np.arange(1, count + 1)[:, None] / count * (b - a))
+    return np.concatenate(pieces)
+
+
+def execute_path(
+    robot: LinearRobot,
+    world: World,
+    states: np.ndarray,
+    trials: int,
+    seed: int,
+    waypoint_spacing: float = 0.5,
+) -> TrialResults:
+    """Execute the path `states` (K, 2) `trials` times, all trials batched in one rollout."""
+    path = torch.as_tensor(waypoints_along(np.asarray(states, dtype=np.float64), waypoint_spacing))
+    waypoints = path.expand(trials, *path.shape).contiguous()
+    lengths = torch.full((trials,), len(path))
+    rollout = robot.track(waypoints, lengths, torch.Generator().manual_seed(seed))
+    active = rollout.active  # (T, N)
+    previous = torch.cat([waypoints[None, :, 0], rollout.true_states[:-1]])
+    seg = world.segment_distance(previous, rollout.true_states)  # (T, N)
+    seg = torch.where(active, seg, torch.inf)
+    collided = seg < 0
+    first = torch.where(collided.any(0), collided.double().argmax(0), -1)
+    # Trajectories padded with the resting state once a robot has stopped.
+    steps = active.sum(0)
+    track = torch.cat([waypoints[None, :, 0], rollout.true_states])  # (T + 1, N, 2)
+    rows = torch.arange(track.shape[0])[:, None]
+    track = track[torch.minimum(rows, steps[None]), torch.arange(trials)]
+    return TrialResults(
+        success=(rollout.reached & (first < 0)).numpy(),
+        reached=rollout.reached.numpy(),
+        first_collision=first.numpy(),
+        min_distance=seg.min(0).values.numpy(),
+        steps=steps.numpy(),
+        trajectories=track.transpose(0, 1).numpy(),
+    )
