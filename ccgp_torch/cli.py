@@ -130,7 +130,8 @@ def _run(args: argparse.Namespace) -> None:
         print(
             f"plan: {s['planner']} solved in {s['planning_time_s']:.2f} s, length "
             f"{s['length']:.2f} m, {s['waypoints']} waypoints, min g along the path "
-            f"{s['min_g']:.3f} >= c {s['threshold_c']:.3f} (delta {s['delta']}), "
+            f"{s['min_g']:.3f} {'>=' if s['min_g'] >= s['threshold_c'] else '<'} c "
+            f"{s['threshold_c']:.3f} (delta {s['delta']}, {s['validator']} validator), "
             f"{s['validator_stats']['edges']} edges checked -> {s['out']}"
         )
         if s["execution"]:

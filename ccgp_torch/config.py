@@ -177,8 +177,17 @@ class CertifiedValidatorConfig(Frozen):
     )
 
 
+class GeometricValidatorConfig(Frozen):
+    kind: Literal["geometric"] = Field(
+        "geometric", description="Validator: the baselines' plain collision check, no GP."
+    )
+
+
 ValidatorConfig = Annotated[
-    DenseValidatorConfig | ShgoValidatorConfig | CertifiedValidatorConfig,
+    DenseValidatorConfig
+    | ShgoValidatorConfig
+    | CertifiedValidatorConfig
+    | GeometricValidatorConfig,
     Field(discriminator="kind"),
 ]
 
@@ -192,7 +201,8 @@ class PlanConfig(StageConfig):
     goal_threshold: float = Field(0.05, gt=0, description="Goal region radius, metres.")
     range: float | None = Field(None, gt=0, description="Planner step size; None = OMPL default.")
     validator: ValidatorConfig = Field(
-        CertifiedValidatorConfig(), description="The edge check: certified, dense or shgo."
+        CertifiedValidatorConfig(),
+        description="The edge check: certified, dense, shgo or geometric.",
     )
     variance: Literal["predictive", "latent"] = Field(
         "predictive", description="V[d]: latent + noise (the paper's GPy code) or latent only."
@@ -325,6 +335,7 @@ def reference_markdown() -> str:
         ("Certified validator (`validator:` in a plan config)", CertifiedValidatorConfig),
         ("Dense validator (`validator:` in a plan config)", DenseValidatorConfig),
         ("SHGO validator (`validator:` in a plan config)", ShgoValidatorConfig),
+        ("Geometric validator (`validator:` in a plan config)", GeometricValidatorConfig),
         ("Plan (`configs/plan/`)", PlanConfig),
     ]
     out = []

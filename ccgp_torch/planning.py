@@ -16,7 +16,7 @@ from ompl import geometric as og
 from ompl import util as ou
 
 from ccgp_torch.errors import PlanningError
-from ccgp_torch.validators import EdgeValidator
+from ccgp_torch.validators import Validator
 
 
 @dataclass(frozen=True)
@@ -56,9 +56,9 @@ def geometric_planners() -> list[str]:
 
 
 class CCGPMotionValidator(ob.MotionValidator):
-    """OMPL motion validator that asks an EdgeValidator about the whole straight edge."""
+    """OMPL motion validator that asks a Validator about the whole straight edge."""
 
-    def __init__(self, si: ob.SpaceInformation, validator: EdgeValidator, dim: int) -> None:
+    def __init__(self, si: ob.SpaceInformation, validator: Validator, dim: int) -> None:
         super().__init__(si)
         self.validator = validator
         self.dim = dim
@@ -73,7 +73,7 @@ def _values(state: ob.State, dim: int) -> np.ndarray:
     return np.array([state[i] for i in range(dim)])
 
 
-def _state_checker(validator: EdgeValidator, dim: int):
+def _state_checker(validator: Validator, dim: int):
     def is_valid(state: ob.State) -> bool:
         return validator.check_state(_values(state, dim))
 
@@ -111,7 +111,7 @@ def _planner_data(si: ob.SpaceInformation, planner: ob.Planner, dim: int):
 
 
 def plan_path(
-    validator: EdgeValidator,
+    validator: Validator,
     bounds: np.ndarray,
     start: np.ndarray,
     goal: np.ndarray,
@@ -146,10 +146,7 @@ def plan_path(
                 f"field '{name}': {q.tolist()} lies outside the world bounds {bounds.tolist()}"
             )
         if not validator.check_state(q):
-            raise PlanningError(
-                f"field '{name}': {q.tolist()} fails the chance constraint P(d < 0) <= "
-                f"{validator.delta} (it is in or too near an obstacle); move it or raise delta"
-            )
+            raise PlanningError(f"field '{name}': {q.tolist()} fails {validator.constraint}")
 
     ou.setLogLevel(ou.LOG_WARN)
     _seed_ompl(seed)

@@ -35,7 +35,9 @@ from ccgp_torch.validators import (
     CertifiedValidator,
     DenseValidator,
     EdgeValidator,
+    GeometricValidator,
     ShgoValidator,
+    Validator,
     densify,
 )
 from ccgp_torch.worlds import World, load_world
@@ -158,9 +160,11 @@ VALIDATORS = {"dense": DenseValidator, "shgo": ShgoValidator, "certified": Certi
 
 
 def build_validator(
-    config: ValidatorConfig, predictor: ExactPredictor, delta: float
-) -> EdgeValidator:
-    """The edge validator named by the plan config, with its settings."""
+    config: ValidatorConfig, predictor: ExactPredictor, delta: float, world: World
+) -> Validator:
+    """The validator named by the plan config, with its settings."""
+    if config.kind == "geometric":
+        return GeometricValidator(world)
     return VALIDATORS[config.kind](predictor, delta, **config.model_dump(exclude={"kind"}))
 
 
@@ -200,7 +204,9 @@ def run_plan(
             "needs a model of (x, y) states"
         )
     predictor = ExactPredictor.from_model(model, include_noise=config.variance == "predictive")
-    validator = build_validator(config.validator, predictor, config.delta)
+    validator = build_validator(config.validator, predictor, config.delta, world)
+    # g for the report and the pictures, counted apart from the planner's validator.
+    reporter = DenseValidator(predictor, config.delta)
     start, goal = np.asarray(config.start), np.asarray(config.goal)
     result = plan_path(
         validator,
@@ -213,7 +219,7 @@ def run_plan(
         step_range=config.range,
         seed=config.seed,
     )
-    stats = validator.stats.as_dict()  # before reporting adds evaluations of its own
+    stats = validator.stats.as_dict()
     trials = None
     if result.exact and config.trials:
         robot = LinearRobot.from_config(config.robot)
@@ -226,14 +232,14 @@ def run_plan(
             waypoint_spacing=config.waypoint_spacing,
         )
     dense = densify(result.states, REPORT_SPACING) if result.solved else np.zeros((0, 2))
-    dense_g = validator.g(dense) if len(dense) else np.zeros(0)
+    dense_g = reporter.g(dense) if len(dense) else np.zeros(0)
     min_g = float(dense_g.min()) if len(dense_g) else None
     path_json = {
         "states": result.states.tolist(),
         "solved": result.solved,
         "exact": result.exact,
         "delta": config.delta,
-        "threshold_c": validator.c,
+        "threshold_c": reporter.c,
         "planner": config.planner,
         "validator": config.validator.kind,
         "min_g": min_g,
@@ -253,13 +259,13 @@ def run_plan(
     atomic_write_json(out / "path.json", path_json)
     _write_run_files(out, config, metrics)
 
-    field = g_field(validator, world.bounds, config.field_resolution)
+    field = g_field(reporter, world.bounds, config.field_resolution)
     rec = open_recording("ccgp_plan", out / "plan.rrd", spawn=spawn, connect=connect)
     log_plan(
         rec,
         world,
         field,
-        validator.c,
+        reporter.c,
         result.tree_vertices,
         result.tree_edges,
         dense,
@@ -278,7 +284,7 @@ def run_plan(
         png,
         world,
         field,
-        validator.c,
+        reporter.c,
         result.tree_vertices,
         result.tree_edges,
         result.states,

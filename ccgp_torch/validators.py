@@ -9,6 +9,7 @@ g-evaluations it spent; planners read the counters into metrics.json.
 - `DenseValidator`: g at a fixed spacing along the edge in one batch; fast, but only as good
   as its spacing (a dip narrower than the spacing is missed).
 - `CertifiedValidator`: accepts only with a proof that g >= c on the whole edge.
+- `GeometricValidator`: the baselines' plain collision check (no uncertainty).
 
 States and edges are float64 numpy arrays: validators sit at the OMPL boundary, where each call
 holds a handful of points and numpy's per-op cost (~1 us) beats torch's (~5 us). The GP itself
@@ -28,6 +29,7 @@ from scipy.optimize import shgo
 
 from ccgp_torch.chance import threshold
 from ccgp_torch.gp.predictor import ExactPredictor
+from ccgp_torch.worlds import World
 
 NUMPY_MAX_TRAIN = 512  # above this many training points the GP runs in torch (see _predict)
 
@@ -53,7 +55,93 @@ def straight(a: np.ndarray, b: np.ndarray) -> Interpolation:
     return lambda t: a + t[:, None] * (b - a)
 
 
-class EdgeValidator(ABC):
+class Validator(ABC):
+    """What a planner asks: is a state valid, is a whole edge or curve valid. Counts its work.
+
+    Attributes:
+        constraint: the constraint in words, for error messages (with the fix for a failure).
+    """
+
+    constraint = "the validity check"
+
+    def __init__(self) -> None:
+        self.stats = ValidatorStats()
+
+    def check_state(self, x: np.ndarray) -> bool:
+        """(D,) state -> whether it is valid."""
+        self.stats.states += 1
+        return self._state_ok(np.asarray(x, dtype=np.float64))
+
+    def check_edge(self, a: np.ndarray, b: np.ndarray) -> bool:
+        """Whether the whole straight edge from a (D,) to b (D,) is valid."""
+        a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
+        return self.check_curve(straight(a, b), float(np.linalg.norm(b - a)))
+
+    def check_curve(self, interpolate: Interpolation, length: float) -> bool:
+        """Whether the whole curve t -> interpolate(t), t in [0, 1], is valid.
+
+        `length` bounds the curve's arc length in input space from above (the certified
+        validators' proofs rely on it).
+        """
+        self.stats.edges += 1
+        valid = self._decide(interpolate, length)
+        self.stats.valid_edges += int(valid)
+        return valid
+
+    def check_edges(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """(E, D), (E, D) -> (E,) bool: each straight edge checked (a loop unless overridden)."""
+        return np.array([self.check_edge(ai, bi) for ai, bi in zip(a, b, strict=True)], dtype=bool)
+
+    @abstractmethod
+    def _state_ok(self, x: np.ndarray) -> bool:
+        """The validator's own decision for one (D,) state."""
+
+    @abstractmethod
+    def _decide(self, interpolate: Interpolation, length: float) -> bool:
+        """The validator's own decision for one curve."""
+
+
+class GeometricValidator(Validator):
+    """The baselines' plain collision check: the robot disc never touches an obstacle (d >= 0).
+
+    Straight edges are exact (`World.segment_distance`). A curve is sampled at `spacing` of arc
+    length and accepted when every sample has d >= spacing / 2, which is a proof because the
+    signed distance is 1-Lipschitz.
+    """
+
+    constraint = "the collision check d >= 0 (it is inside an obstacle; move it)"
+
+    def __init__(self, world: World, spacing: float = 0.01) -> None:
+        super().__init__()
+        self.world = world
+        self.spacing = spacing
+
+    def _distance(self, x: np.ndarray) -> np.ndarray:
+        self.stats.evaluations += len(x)
+        return self.world.signed_distance(torch.as_tensor(x)).numpy()
+
+    def _state_ok(self, x: np.ndarray) -> bool:
+        return bool(self._distance(x[None])[0] >= 0)
+
+    def _decide(self, interpolate: Interpolation, length: float) -> bool:
+        count = max(2, math.ceil(length / self.spacing) + 1)
+        return bool(self._distance(interpolate(np.linspace(0, 1, count))).min() >= self.spacing / 2)
+
+    def check_edge(self, a: np.ndarray, b: np.ndarray) -> bool:
+        return bool(self.check_edges(np.asarray(a)[None], np.asarray(b)[None])[0])
+
+    def check_edges(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        self.stats.evaluations += len(a)
+        d = self.world.segment_distance(
+            torch.as_tensor(a, dtype=torch.float64), torch.as_tensor(b, dtype=torch.float64)
+        )
+        valid = d.numpy() >= 0
+        self.stats.edges += len(valid)
+        self.stats.valid_edges += int(valid.sum())
+        return valid
+
+
+class EdgeValidator(Validator):
     """Decides states and edges against g(x) = E[d] / sqrt(2 V[d]) >= c(delta).
 
     Args:
@@ -62,10 +150,14 @@ class EdgeValidator(ABC):
     """
 
     def __init__(self, predictor: ExactPredictor, delta: float) -> None:
+        super().__init__()
         self.predictor = predictor
         self.delta = delta
         self.c = threshold(delta)
-        self.stats = ValidatorStats()
+        self.constraint = (
+            f"the chance constraint P(d < 0) <= {delta} (it is in or too near an obstacle; "
+            "move it or raise delta)"
+        )
         self.device = predictor.alpha.device
         self.use_numpy = self.device.type == "cpu" and len(predictor.alpha) <= NUMPY_MAX_TRAIN
 
@@ -86,34 +178,8 @@ class EdgeValidator(ABC):
         mean, var = self._predict(np.asarray(x, dtype=np.float64).reshape(-1, x.shape[-1]))
         return mean / np.sqrt(2.0 * var)
 
-    def check_state(self, x: np.ndarray) -> bool:
-        """(D,) state -> whether g(x) >= c."""
-        self.stats.states += 1
-        return bool(self.g(np.asarray(x, dtype=np.float64)[None])[0] >= self.c)
-
-    def check_edge(self, a: np.ndarray, b: np.ndarray) -> bool:
-        """Whether g >= c on the whole straight edge from a (D,) to b (D,)."""
-        a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
-        return self.check_curve(straight(a, b), float(np.linalg.norm(b - a)))
-
-    def check_curve(self, interpolate: Interpolation, length: float) -> bool:
-        """Whether g >= c on the whole curve t -> interpolate(t), t in [0, 1].
-
-        `length` bounds the curve's arc length in input space from above (the certified
-        validator's proof relies on it).
-        """
-        self.stats.edges += 1
-        valid = self._decide(interpolate, length)
-        self.stats.valid_edges += int(valid)
-        return valid
-
-    def check_edges(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        """(E, D), (E, D) -> (E,) bool: each straight edge checked (a loop unless overridden)."""
-        return np.array([self.check_edge(ai, bi) for ai, bi in zip(a, b, strict=True)], dtype=bool)
-
-    @abstractmethod
-    def _decide(self, interpolate: Interpolation, length: float) -> bool:
-        """The validator's own decision for one curve."""
+    def _state_ok(self, x: np.ndarray) -> bool:
+        return bool(self.g(x[None])[0] >= self.c)
 
 
 class DenseValidator(EdgeValidator):

@@ -11,7 +11,13 @@ from ccgp_torch.collect import collect_pairs
 from ccgp_torch.config import WorldConfig
 from ccgp_torch.gp import ExactPredictor, fit_exact_gp
 from ccgp_torch.robots import LinearRobot
-from ccgp_torch.validators import CertifiedValidator, DenseValidator, ShgoValidator, straight
+from ccgp_torch.validators import (
+    CertifiedValidator,
+    DenseValidator,
+    GeometricValidator,
+    ShgoValidator,
+    straight,
+)
 from ccgp_torch.worlds import World
 from tests.conftest import TINY_WORLD
 
@@ -168,3 +174,26 @@ def test_shgo_finds_the_minimum_on_smooth_edges(models):
     truth = brute_min_g(predictor, a, b, count=2001)
     clear = np.abs(truth - validator.c) > 0.05
     np.testing.assert_array_equal(verdict[clear], (truth >= validator.c)[clear])
+
+
+def test_geometric_validator_matches_brute_force_collision():
+    world = World.from_config(WorldConfig.model_validate(TINY_WORLD))
+    a, b = random_edges(300, seed=6)
+    validator = GeometricValidator(world)
+    verdict = validator.check_edges(a, b)
+    t = torch.linspace(0, 1, 5001, dtype=torch.float64)[:, None, None]
+    a_t, b_t = torch.as_tensor(a), torch.as_tensor(b)
+    brute = world.signed_distance(a_t + t * (b_t - a_t)).min(0).values.numpy()
+    clear = np.abs(brute) > 1e-3
+    np.testing.assert_array_equal(verdict[clear], (brute >= 0)[clear])
+    assert 0 < verdict.sum() < len(verdict)
+    # Curves are sampled with a 1-Lipschitz margin: never accepted where brute force collides.
+    curve = np.array(
+        [
+            validator.check_curve(straight(x, y), float(np.linalg.norm(y - x)))
+            for x, y in zip(a, b, strict=True)
+        ]
+    )
+    assert not np.any(curve & (brute < 0))
+    assert validator.check_state(np.array([0.5, 0.5]))
+    assert not validator.check_state(np.array([3.0, 3.0]))
