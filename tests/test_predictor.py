@@ -6,6 +6,7 @@ import gpytorch
 import pytest
 import torch
 
+from ccgp_torch.errors import DataError
 from ccgp_torch.gp import ExactPredictor, fit_exact_gp, load_checkpoint, save_checkpoint
 
 
@@ -54,3 +55,13 @@ def test_checkpoint_round_trip_predicts_identically(model, tmp_path):
     b = ExactPredictor.from_model(loaded).predict(x)
     assert torch.equal(a[0], b[0]) and torch.equal(a[1], b[1])
     assert not any(p.suffix in {".pt", ".pkl", ".pth"} for p in (tmp_path / "ckpt").iterdir())
+
+
+def test_indefinite_kernel_gets_jitter_then_a_clear_error():
+    x = torch.zeros(5, 2, dtype=torch.float64)  # five identical states
+    y = torch.ones(5, dtype=torch.float64)
+    with pytest.warns(UserWarning, match="jitter"):
+        p = ExactPredictor(x, y, torch.ones(2), 1.0, 0.0, 0.0)  # singular: rescued by jitter
+    assert torch.isfinite(p.predict(torch.zeros(1, 2, dtype=torch.float64))[0]).all()
+    with pytest.raises(DataError, match="not positive definite"), pytest.warns(UserWarning):
+        ExactPredictor(x, y, torch.ones(2), 1.0, -0.5, 0.0)  # negative noise: hopeless

@@ -20,6 +20,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from ccgp_torch.errors import DataError
 from ccgp_torch.gp.models import ExactGPModel
 
 VARIANCE_FLOOR = 1e-12
@@ -59,6 +60,30 @@ class LipschitzCertificate:
         return np.where(u >= 1.0, np.inf, r)
 
 
+def stable_cholesky(matrix: torch.Tensor, scale: float, tries: int = 4) -> torch.Tensor:
+    """Cholesky factor of a kernel matrix, adding jitter (1e-10 .. 1e-7 times `scale`) on failure.
+
+    Raises:
+        DataError: when even the largest jitter leaves the matrix indefinite.
+    """
+    chol, info = torch.linalg.cholesky_ex(matrix)
+    jitter = 1e-10 * scale
+    eye = torch.eye(len(matrix), dtype=matrix.dtype, device=matrix.device)
+    for _ in range(tries):
+        if int(info) == 0:
+            return chol
+        warnings.warn(f"Cholesky failed; retrying with jitter {jitter:.1e}", stacklevel=3)
+        chol, info = torch.linalg.cholesky_ex(matrix + jitter * eye)
+        jitter *= 10
+    if int(info) == 0:
+        return chol
+    raise DataError(
+        f"the {len(matrix)} x {len(matrix)} kernel matrix is not positive definite even with "
+        f"jitter {jitter / 10:.1e}: the training states are (near) duplicates or the noise is "
+        "too small; collect more varied data or retrain with a larger noise"
+    )
+
+
 class ExactPredictor(nn.Module):
     """Mean and variance of d for batches of states, from a fitted exact RBF GP.
 
@@ -84,7 +109,7 @@ class ExactPredictor(nn.Module):
         xs = train_x * inv_ls  # (n, D)
         kernel = outputscale * torch.exp(-0.5 * torch.cdist(xs, xs).square())
         eye = torch.eye(len(train_x), dtype=dtype, device=device)
-        chol = torch.linalg.cholesky(kernel + noise * eye)
+        chol = stable_cholesky(kernel + noise * eye, scale=outputscale)
         alpha = torch.cholesky_solve((train_y - mean)[:, None], chol)[:, 0]
         self.register_buffer("inv_lengthscale", inv_ls)
         self.register_buffer("train_scaled", xs)
