@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -103,45 +102,53 @@ class World:
                 d = torch.minimum(d, per_obstacle.min(-1).values)
         return d - self.robot_radius
 
-    def segment_distance(
-        self, start: torch.Tensor, end: torch.Tensor, iterations: int = 60
-    ) -> torch.Tensor:
+    def segment_distance(self, start: torch.Tensor, end: torch.Tensor) -> torch.Tensor:
         """The minimum of `signed_distance` over each straight segment (the swept robot disc).
 
         Negative exactly when the disc collides somewhere on the segment, not only at its ends.
-        The signed distance to one convex obstacle is a convex function along a line, so its
-        minimum over the segment is found by a golden-section search (to (0.618)^iterations of
-        the segment's length; exact for circles through the closest point to the centre).
+        Exact, in closed form: along a line the signed distance to a box is convex and piecewise
+        linear or distance-to-a-corner, so its minimum lies at an end point, where the line
+        crosses a line x = c_x, c_x +- h_x, y = c_y, c_y +- h_y or a diagonal |x - c_x| - h_x =
+        |y - c_y| - h_y (the pieces' borders), or at a corner's projection onto the segment;
+        for a circle, at the point closest to its centre.
 
         Args:
             start, end: (..., 2) segment end points, metres.
         Returns:
             (...,) minimum signed distance along each segment, metres.
         """
-        d = torch.full(start.shape[:-1], float("inf"), dtype=start.dtype, device=start.device)
+        kw = {"dtype": start.dtype, "device": start.device}
+        d = torch.full(start.shape[:-1], float("inf"), **kw)
+        p0 = start[..., None, None, :]  # (..., 1, 1, 2)
+        step = (end - start)[..., None, None, :]
         if len(self.box_centers):
-            lo = torch.zeros_like(d)[..., None].expand(*d.shape, len(self.box_centers))
-            hi = torch.ones_like(lo)
-            ratio = (math.sqrt(5.0) - 1.0) / 2.0
-
-            def along(s: torch.Tensor) -> torch.Tensor:  # (..., B) -> (..., B) per-box SDF
-                p = start[..., None, :] + s[..., None] * (end - start)[..., None, :]
-                return self._box_sdf(p, pairwise=False)
-
-            for _ in range(iterations):
-                a, b = hi - ratio * (hi - lo), lo + ratio * (hi - lo)
-                left = along(a) < along(b)
-                hi, lo = torch.where(left, b, hi), torch.where(left, lo, a)
-            ends = torch.minimum(along(torch.zeros_like(lo)), along(torch.ones_like(lo)))
-            best = torch.minimum(along(0.5 * (lo + hi)), ends)
-            d = torch.minimum(d, best.min(-1).values)
-        if len(self.circle_centers):
-            c = torch.as_tensor(self.circle_centers, dtype=start.dtype, device=start.device)
-            step = (end - start)[..., None, :]  # (..., 1, 2)
-            rel = c - start[..., None, :]  # (..., C, 2)
+            c = torch.as_tensor(self.box_centers, **kw)[:, None, :]  # (B, 1, 2)
+            h = torch.as_tensor(self.box_half_sizes, **kw)[:, None, :]
+            signs = torch.tensor([-1.0, 0.0, 1.0], **kw)
+            # Axis-parallel borders: coordinate k equals c_k + sign * h_k.
+            lines = c + signs[:, None] * h  # (B, 3, 2)
+            s_axis = (lines - p0) / step  # (..., B, 3, 2)
+            # Diagonals a (x - c_x) + b (y - c_y) = h_x - h_y, a, b in {-1, 1}.
+            ab = torch.tensor([[1.0, -1.0], [1.0, 1.0], [-1.0, -1.0], [-1.0, 1.0]], **kw)
+            rhs = (h[..., 0] - h[..., 1]) + (ab * c).sum(-1)  # (B, 4)
+            s_diag = (rhs - (ab * p0).sum(-1)) / (ab * step).sum(-1)  # (..., B, 4)
+            corners = (
+                c + torch.tensor([[-1.0, -1.0], [-1.0, 1.0], [1.0, -1.0], [1.0, 1.0]], **kw) * h
+            )  # (B, 4, 2)
             length2 = step.square().sum(-1).clamp_min(1e-300)
-            s = ((rel * step).sum(-1) / length2).clamp(0.0, 1.0)  # closest point to the centre
-            p = start[..., None, :] + s[..., None] * step
+            s_corner = ((corners - p0) * step).sum(-1) / length2  # (..., B, 4)
+            ends = torch.tensor([0.0, 1.0], **kw).expand(*s_diag.shape[:-1], 2)
+            s = torch.cat([s_axis.flatten(-2), s_diag, s_corner, ends], -1)  # (..., B, 16)
+            s = torch.nan_to_num(s, nan=0.0, posinf=0.0, neginf=0.0).clamp(0.0, 1.0)
+            p = (p0 + s[..., None] * step).transpose(-3, -2)  # (..., 16, B, 2)
+            sdf = self._box_sdf(p, pairwise=False)  # (..., 16, B)
+            d = torch.minimum(d, sdf.flatten(-2).min(-1).values)
+        if len(self.circle_centers):
+            c = torch.as_tensor(self.circle_centers, **kw)
+            step = (end - start)[..., None, :]  # (..., 1, 2)
+            length2 = step.square().sum(-1).clamp_min(1e-300)
+            s = (((c - start[..., None, :]) * step).sum(-1) / length2).clamp(0.0, 1.0)
+            p = start[..., None, :] + s[..., None] * step  # the closest point to each centre
             d = torch.minimum(d, self._circle_sdf(p, pairwise=False).min(-1).values)
         return d - self.robot_radius
 
