@@ -10,7 +10,13 @@ import argparse
 import sys
 from pathlib import Path
 
-from ccgp_torch.config import CollectConfig, PlanConfig, TrainConfig, load_config
+from ccgp_torch.config import (
+    CollectConfig,
+    ExperimentConfig,
+    PlanConfig,
+    TrainConfig,
+    load_config,
+)
 from ccgp_torch.errors import CcgpError
 
 EPILOG = """examples:
@@ -18,6 +24,7 @@ EPILOG = """examples:
   ccgp train configs/train/exact_rbf.yaml --data runs/demo/data --out runs/demo/model
   ccgp plan configs/plan/ccgp_rrt.yaml --checkpoint runs/demo/model --out runs/demo/plan \\
       --start 0.5 0.5 --goal 9.5 9.5 --delta 0.01 --planner RRTstar --time 2
+  ccgp evaluate configs/experiments/linear_delta.yaml --out runs/linear_delta --quick
   ccgp info runs/demo/model
 """
 
@@ -78,6 +85,20 @@ def build_parser() -> argparse.ArgumentParser:
     viewer.add_argument("--connect", metavar="URL", help="stream to a running rerun viewer")
 
     p = sub.add_parser(
+        "evaluate",
+        help="run an experiment sweep and write its report",
+        description="Plan every start/goal pair with every planner and delta, execute each "
+        "path, and write results.json, report.md and success.png. An interrupted run resumes: "
+        "finished pairs are kept.",
+    )
+    _add_common(p)
+    p.add_argument("--quick", action="store_true", help="the experiment's quick size")
+    p.add_argument("--workers", type=int, help="processes (default: the config's)")
+
+    p = sub.add_parser("report", help="rewrite an experiment's report from its results")
+    p.add_argument("directory", type=Path, help="an experiment's output directory")
+
+    p = sub.add_parser(
         "info",
         help="show what a dataset or checkpoint holds",
         description="Validate a dataset or checkpoint directory and summarise it.",
@@ -103,6 +124,16 @@ def _run(args: argparse.Namespace) -> None:
         from ccgp_torch.info import describe
 
         print(describe(args.path))
+    elif args.command in ("evaluate", "report"):
+        from ccgp_torch.experiments import run_experiment
+        from ccgp_torch.report import write_report
+
+        if args.command == "evaluate":
+            cfg = load_config(ExperimentConfig, args.config, args.overrides)
+            rows = run_experiment(cfg, args.out, quick=args.quick, workers=args.workers)
+            print(f"evaluate: {len(rows)} rows -> {args.out / 'results.json'}")
+        out = args.out if args.command == "evaluate" else args.directory
+        print(f"report: {write_report(out, title=out.name)}")
     elif args.command == "collect":
         cfg = load_config(CollectConfig, args.config, args.overrides)
         s = stages.run_collect(cfg, args.out)

@@ -222,6 +222,61 @@ class PlanConfig(StageConfig):
     )
 
 
+# --------------------------------------------------------------------------- experiments
+class PlannerSpec(Frozen):
+    """One planner of an experiment: an OMPL planner with a validator, or LQG-MP."""
+
+    name: str = Field(description="Label in tables and figures, e.g. CCGP-MP.")
+    method: Literal["ompl", "lqg_mp"] = Field("ompl", description="OMPL planner or LQG-MP.")
+    planner: str = Field("RRT", description="OMPL geometric planner (for LQG-MP: candidates').")
+    validator: ValidatorConfig = Field(
+        CertifiedValidatorConfig(), description="Edge check (ignored by LQG-MP: geometric)."
+    )
+    time: float = Field(2.0, gt=0, description="Time budget per plan (per candidate), s.")
+    candidates: int = Field(100, gt=0, description="LQG-MP: RRT candidate paths.")
+
+    @property
+    def uses_delta(self) -> bool:
+        """Whether the plan depends on delta (the chance-constrained ones)."""
+        return self.method == "ompl" and self.validator.kind != "geometric"
+
+
+class ExperimentSize(Frozen):
+    pairs: int = Field(gt=0, description="Random start/goal pairs.")
+    trials: int = Field(gt=0, description="Executions per planned path.")
+    deltas: tuple[Annotated[float, Field(gt=0, lt=0.5)], ...] = Field(
+        description="Collision probabilities per state."
+    )
+    candidates: int | None = Field(None, gt=0, description="Overrides LQG-MP's candidates.")
+
+
+class ExperimentConfig(StageConfig):
+    """A sweep over start/goal pairs, delta and planners, each path executed `trials` times."""
+
+    collect: Path = Field(description="Collect config, relative to this file.")
+    train: Path = Field(description="Train config, relative to this file.")
+    planners: tuple[PlannerSpec, ...] = Field(description="The planners compared.")
+    full: ExperimentSize = Field(
+        ExperimentSize(pairs=200, trials=100, deltas=(0.01, 0.05, 0.1, 0.2)),
+        description="The paper's size.",
+    )
+    quick: ExperimentSize = Field(
+        ExperimentSize(pairs=2, trials=10, deltas=(0.05,), candidates=3),
+        description="The size --quick runs (seconds; used by the tests).",
+    )
+    min_clearance: float = Field(
+        0.5, ge=0, description="Start and goal at least this far from obstacles, metres."
+    )
+    min_separation: float = Field(5.0, ge=0, description="Start-goal distance at least, m.")
+    goal_threshold: float = Field(0.05, gt=0, description="Goal region radius for planning, m.")
+    waypoint_spacing: float = Field(0.5, gt=0, description="Tracked waypoint spacing, m.")
+    robot: LinearRobotConfig = Field(LinearRobotConfig(), description="The executing robot.")
+    workers: int = Field(1, ge=1, description="Processes running start/goal pairs.")
+
+    _resolve_collect = field_validator("collect")(_resolve_path)
+    _resolve_train = field_validator("train")(_resolve_path)
+
+
 # --------------------------------------------------------------------------- loading
 Model = TypeVar("Model", bound=BaseModel)
 
@@ -337,6 +392,9 @@ def reference_markdown() -> str:
         ("SHGO validator (`validator:` in a plan config)", ShgoValidatorConfig),
         ("Geometric validator (`validator:` in a plan config)", GeometricValidatorConfig),
         ("Plan (`configs/plan/`)", PlanConfig),
+        ("Experiment (`configs/experiments/`)", ExperimentConfig),
+        ("A planner of an experiment (`planners:`)", PlannerSpec),
+        ("An experiment's size (`full:`, `quick:`)", ExperimentSize),
     ]
     out = []
     for title, model in sections:

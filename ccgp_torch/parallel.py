@@ -24,24 +24,33 @@ def task_seeds(seed: int, count: int) -> list[int]:
 
 
 def map_tasks(
-    fn: Callable[..., Any], tasks: Sequence[tuple], workers: int = 1, desc: str = ""
+    fn: Callable[..., Any],
+    tasks: Sequence[tuple],
+    workers: int = 1,
+    desc: str = "",
+    fresh_process: bool = False,
 ) -> list[Any]:
     """Run fn(*task) for every task, in order of `tasks` in the result, with a progress bar.
 
     workers == 1 runs in this process; more uses a spawn-started process pool (fork is unsafe
-    with torch's and OMPL's threads).
+    with torch's and OMPL's threads). `fresh_process` runs every task in a new process, for
+    libraries with process-wide random state (OMPL seeds its samplers once per process), so
+    that a task's result does not depend on which tasks ran before it in the same worker.
     """
     bar = tqdm(
         total=len(tasks), desc=desc, unit="task", disable=None if tasks else True, leave=False
     )
     results: list[Any] = [None] * len(tasks)
-    if workers <= 1 or len(tasks) <= 1:
+    if not fresh_process and (workers <= 1 or len(tasks) <= 1):
         for i, task in enumerate(tasks):
             results[i] = fn(*task)
             bar.update()
-    else:
+    elif tasks:
         ctx = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+        per_child = 1 if fresh_process else None
+        with ProcessPoolExecutor(
+            max_workers=max(1, workers), mp_context=ctx, max_tasks_per_child=per_child
+        ) as pool:
             futures = {pool.submit(fn, *task): i for i, task in enumerate(tasks)}
             for future in as_completed(futures):
                 results[futures[future]] = future.result()

@@ -1,0 +1,20 @@
+# Collection in the random 10-obstacle world (for configs/experiments/linear_delta.yaml).
+format_version: 1
+seed: 0
+world: ../worlds/random10.yaml
+robot:
+  kind: linear
+  motion_noise: 0.1        # m ~ N(0, 0.1 I)
+  observation_noise: 0.01  # n ~ N(0, 0.01 I)
+  state_weight: 10.0       # LQR C = 10 I
+  control_weight: 0.1      # LQR D = 0.1 I
+  control_limit: 0.75
+  goal_tolerance: 0.5
+  max_steps: 1500
+samples: 2000
+label_state: estimate      # the paper labels distances at the estimate
+line_margin: 2.0
+waypoint_spacing: 0.5
+robots_per_batch: 100
+shard_size: 1000
+workers: 1

@@ -1,0 +1,11 @@
+# Exact GP, ScaleKernel(RBF-ARD), hyperparameters by maximising the marginal likelihood.
+format_version: 1
+seed: 0
+world: ../worlds/random10.yaml
+model: exact
+kernel: rbf
+iterations: 100
+learning_rate: 0.1
+holdout_fraction: 0.2
+device: auto
+dtype: float64

@@ -1,0 +1,75 @@
+"""Experiment sweeps: a quick run, its report, resuming, and independence from worker count."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from tests.conftest import run_cli, write_yaml
+
+PLANNERS = [
+    {"name": "CCGP-MP", "planner": "RRT", "validator": {"kind": "certified"}, "time": 3.0},
+    {"name": "RRT", "planner": "RRT", "validator": {"kind": "geometric"}, "time": 3.0},
+    {"name": "LQG-MP", "method": "lqg_mp", "planner": "RRT", "time": 0.5},
+]
+
+
+@pytest.fixture(scope="module")
+def experiment(tiny_configs, tmp_path_factory):
+    root = tiny_configs["root"]
+    cfg = write_yaml(
+        root / "stages" / "experiment.yaml",
+        {
+            "seed": 1,
+            "world": "../worlds/tiny.yaml",
+            "collect": "collect.yaml",
+            "train": "train.yaml",
+            "planners": PLANNERS,
+            "quick": {"pairs": 2, "trials": 10, "deltas": [0.1], "candidates": 2},
+            "min_clearance": 0.3,
+            "min_separation": 3.0,
+        },
+    )
+    out = tmp_path_factory.mktemp("experiment")
+    proc = run_cli("evaluate", str(cfg), "--out", str(out / "a"), "--quick", "--workers", "1")
+    return cfg, out, proc
+
+
+def _outcomes(directory):
+    rows = json.loads((directory / "results.json").read_text())
+    return [{k: v for k, v in r.items() if k != "planning_time_s"} for r in rows]
+
+
+def test_quick_experiment_writes_results_and_report(experiment):
+    _, out, proc = experiment
+    assert proc.returncode == 0, proc.stderr
+    assert "Traceback" not in proc.stderr and "leaked" not in proc.stderr
+    rows = json.loads((out / "a" / "results.json").read_text())
+    assert len(rows) == 2 * 3 and {r["planner"] for r in rows} == {"CCGP-MP", "RRT", "LQG-MP"}
+    for r in rows:
+        if r["solved"]:
+            assert r["trials"] == 10 and 0 <= r["success_rate"] <= 1 and r["length"] > 0
+    report = (out / "a" / "report.md").read_text()
+    assert "| CCGP-MP | 0.1 | 2 |" in report and "success.png" in report
+    assert (out / "a" / "success.png").stat().st_size > 5_000
+
+
+def test_resume_keeps_finished_pairs(experiment):
+    cfg, out, _ = experiment
+    cell = out / "a" / "cells" / "pair-00000.json"
+    before = cell.stat().st_mtime_ns
+    proc = run_cli("evaluate", str(cfg), "--out", str(out / "a"), "--quick")
+    assert proc.returncode == 0, proc.stderr
+    assert cell.stat().st_mtime_ns == before
+
+
+def test_numbers_do_not_depend_on_worker_count(experiment):
+    cfg, out, _ = experiment
+    # Same data and model, so only the sweep itself reruns, on two workers.
+    (out / "b").mkdir()
+    for name in ("data", "model"):
+        (out / "b" / name).symlink_to(out / "a" / name)
+    proc = run_cli("evaluate", str(cfg), "--out", str(out / "b"), "--quick", "--workers", "2")
+    assert proc.returncode == 0, proc.stderr
+    assert _outcomes(out / "a") == _outcomes(out / "b")
