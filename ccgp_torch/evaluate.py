@@ -7,12 +7,12 @@ the whole segment between consecutive true states, not only at the states.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 import torch
 
+from ccgp_torch.paths import densify
 from ccgp_torch.robots import LinearRobot
 from ccgp_torch.worlds import World
 
@@ -52,15 +52,6 @@ class TrialResults:
         }
 
 
-def waypoints_along(states: np.ndarray, spacing: float) -> np.ndarray:
-    """(K, 2) path -> (W, 2) waypoints at most `spacing` apart, the path's vertices included."""
-    pieces = [states[:1]]
-    for a, b in zip(states[:-1], states[1:], strict=True):
-        count = max(1, math.ceil(float(np.linalg.norm(b - a)) / spacing))
-        pieces.append(a + np.arange(1, count + 1)[:, None] / count * (b - a))
-    return np.concatenate(pieces)
-
-
 def execute_path(
     robot: LinearRobot,
     world: World,
@@ -70,7 +61,7 @@ def execute_path(
     waypoint_spacing: float = 0.5,
 ) -> TrialResults:
     """Execute the path `states` (K, 2) `trials` times, all trials batched in one rollout."""
-    path = torch.as_tensor(waypoints_along(np.asarray(states, dtype=np.float64), waypoint_spacing))
+    path = torch.as_tensor(densify(np.asarray(states, dtype=np.float64), waypoint_spacing))
     waypoints = path.expand(trials, *path.shape).contiguous()
     lengths = torch.full((trials,), len(path))
     rollout = robot.track(waypoints, lengths, torch.Generator().manual_seed(seed))

@@ -26,6 +26,7 @@ from ccgp_torch.config import (
 from ccgp_torch.errors import ConfigError, PlanningError
 from ccgp_torch.files import atomic_write_json
 from ccgp_torch.parallel import map_tasks, task_seeds
+from ccgp_torch.paths import path_length
 from ccgp_torch.worlds import World, load_world
 
 
@@ -120,8 +121,7 @@ def run_pair(
                     seed=seed,
                     waypoint_spacing=config.waypoint_spacing,
                 )
-                length = float(np.linalg.norm(np.diff(states, axis=0), axis=1).sum())
-                row.update(length=length, **trials.summary())
+                row.update(length=path_length(states), **trials.summary())
             rows.append(row)
     atomic_write_json(Path(out), rows)
     return rows

@@ -22,7 +22,7 @@ import numpy as np
 import torch
 from scipy.stats import norm
 
-from ccgp_torch.evaluate import waypoints_along
+from ccgp_torch.paths import densify
 from ccgp_torch.robots import LinearRobot
 from ccgp_torch.worlds import World
 
@@ -107,7 +107,7 @@ def plan_lqg_mp(
         elapsed += result.planning_time_s
         if not result.exact:
             continue
-        waypoints = waypoints_along(result.states, waypoint_spacing)
+        waypoints = densify(result.states, waypoint_spacing)
         score = path_score(world, waypoints, position_covariances(model, len(waypoints) - 1))
         scores.append(score)
         if score > best_score:

@@ -16,6 +16,7 @@ from ompl import geometric as og
 from ompl import util as ou
 
 from ccgp_torch.errors import PlanningError
+from ccgp_torch.paths import path_length
 from ccgp_torch.validators import Validator
 
 
@@ -41,9 +42,7 @@ class PlanResult:
 
     @property
     def length(self) -> float:
-        if len(self.states) < 2:
-            return 0.0
-        return float(np.linalg.norm(np.diff(self.states, axis=0), axis=1).sum())
+        return path_length(self.states)
 
 
 def geometric_planners() -> list[str]:

@@ -30,6 +30,7 @@ from ccgp_torch.evaluate import execute_path
 from ccgp_torch.files import atomic_write_bytes, atomic_write_json, atomic_write_text
 from ccgp_torch.gp import ExactPredictor, fit_exact_gp, load_checkpoint, save_checkpoint
 from ccgp_torch.parallel import task_seeds
+from ccgp_torch.paths import densify
 from ccgp_torch.robots import LinearRobot
 from ccgp_torch.validators import (
     CertifiedValidator,
@@ -38,7 +39,6 @@ from ccgp_torch.validators import (
     GeometricValidator,
     ShgoValidator,
     Validator,
-    densify,
 )
 from ccgp_torch.worlds import World, load_world
 

@@ -340,12 +340,3 @@ class CertifiedValidator(EdgeValidator):
             ids = np.concatenate([ids, new_ids])
             t = np.concatenate([t, new_t])
             h = np.concatenate([h, new_h])
-
-
-def densify(states: np.ndarray, spacing: float) -> np.ndarray:
-    """(K, D) polyline -> (M, D) points no more than `spacing` apart, vertices included."""
-    pieces = [states[:1]]
-    for a, b in zip(states[:-1], states[1:], strict=True):
-        count = max(2, math.ceil(float(np.linalg.norm(b - a)) / spacing) + 1)
-        pieces.append(straight(a, b)(np.linspace(0.0, 1.0, count)[1:]))
-    return np.concatenate(pieces)

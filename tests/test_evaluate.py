@@ -7,7 +7,8 @@ import pytest
 import torch
 
 from ccgp_torch.config import WorldConfig
-from ccgp_torch.evaluate import execute_path, waypoints_along
+from ccgp_torch.evaluate import execute_path
+from ccgp_torch.paths import densify, path_length
 from ccgp_torch.robots import LinearRobot
 from ccgp_torch.worlds import World
 
@@ -19,10 +20,11 @@ def world(*obstacles: dict) -> World:
     return World.from_config(WorldConfig.model_validate(cfg))
 
 
-def test_waypoints_keep_vertices_and_spacing():
-    w = waypoints_along(np.array([[0.0, 0.0], [2.0, 0.0], [2.0, 1.0]]), 0.5)
+def test_densify_keeps_vertices_spacing_and_length():
+    w = densify(np.array([[0.0, 0.0], [2.0, 0.0], [2.0, 1.0]]), 0.5)
     assert np.allclose(w[[0, 4, -1]], [[0, 0], [2, 0], [2, 1]])
     assert np.linalg.norm(np.diff(w, axis=0), axis=1).max() <= 0.5 + 1e-12
+    assert path_length(w) == pytest.approx(3.0) and path_length(w[:1]) == 0.0
 
 
 def test_clear_path_succeeds_and_reports_its_clearance():

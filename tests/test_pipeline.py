@@ -15,7 +15,7 @@ import torch
 from ccgp_torch.chance import g_value, threshold
 from ccgp_torch.data import read_dataset
 from ccgp_torch.gp import load_checkpoint
-from ccgp_torch.validators import densify
+from ccgp_torch.paths import densify
 from tests.conftest import run_cli
 
 
