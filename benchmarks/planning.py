@@ -14,9 +14,7 @@ the paper's Table I.
 from __future__ import annotations
 
 import argparse
-import multiprocessing
 import tempfile
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -24,6 +22,8 @@ from common import markdown_table, random_world, train_model
 
 from ccgp_torch.chance import threshold
 from ccgp_torch.gp import ExactPredictor, load_checkpoint, save_checkpoint
+from ccgp_torch.parallel import map_tasks
+from ccgp_torch.worlds import World
 
 DELTA = 0.01
 OBSTACLES = [10, 14, 18, 22, 26, 30]
@@ -53,7 +53,9 @@ def draw_pairs(predictor: ExactPredictor, count: int, seed: int) -> list[tuple]:
     return pairs
 
 
-def plan_task(checkpoint: str, validator: str, pairs: list, time_limit: float) -> list[dict]:
+def plan_task(
+    checkpoint: str, world: World, validator: str, pairs: list, time_limit: float
+) -> list[dict]:
     """Runs in a fresh process: plan every pair with one validator."""
     from pydantic import TypeAdapter
 
@@ -66,7 +68,7 @@ def plan_task(checkpoint: str, validator: str, pairs: list, time_limit: float) -
     config = TypeAdapter(ValidatorConfig).validate_python({"kind": validator})
     out = []
     for start, goal in pairs:
-        v = build_validator(config, predictor, DELTA)
+        v = build_validator(config, predictor, DELTA, world)
         r = plan_path(
             v, np.array(BOUNDS), start, goal, planner="RRT", time_limit=time_limit, seed=0
         )
@@ -87,12 +89,13 @@ def main() -> None:
     parser.add_argument("--pairs", type=int, default=10)
     parser.add_argument("--rows", type=int, default=2000)
     parser.add_argument("--time", type=float, default=60.0, help="time budget per plan, s")
-    parser.add_argument("--validators", nargs="+", default=["certified", "dense", "shgo"])
+    parser.add_argument(
+        "--validators", nargs="+", default=["certified", "dense", "shgo", "geometric"]
+    )
     parser.add_argument("--shgo-pairs", type=int, default=2, help="pairs planned with shgo")
     parser.add_argument("--obstacles", type=int, nargs="+", default=OBSTACLES)
     args = parser.parse_args()
     rows = []
-    ctx = multiprocessing.get_context("spawn")
     with tempfile.TemporaryDirectory() as tmp:
         for count in args.obstacles:
             world = random_world(count // 2, count - count // 2, seed=count, bounds=BOUNDS)
@@ -101,9 +104,9 @@ def main() -> None:
             save_checkpoint(ckpt, model, {"robot": "linear", "world_hash": world.content_hash()})
             pairs = draw_pairs(ExactPredictor.from_model(model), args.pairs, seed=count)
             for validator in args.validators:
-                with ProcessPoolExecutor(1, mp_context=ctx, max_tasks_per_child=1) as pool:
-                    chosen = pairs[: args.shgo_pairs] if validator == "shgo" else pairs
-                    res = pool.submit(plan_task, str(ckpt), validator, chosen, args.time).result()
+                chosen = pairs[: args.shgo_pairs] if validator == "shgo" else pairs
+                task = (str(ckpt), world, validator, chosen, args.time)
+                (res,) = map_tasks(plan_task, [task], fresh_process=True)
                 solved = [r for r in res if r["solved"]]
                 rows.append(
                     {
