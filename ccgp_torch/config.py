@@ -262,7 +262,7 @@ class ExperimentConfig(StageConfig):
     )
     quick: ExperimentSize = Field(
         ExperimentSize(pairs=2, trials=10, deltas=(0.05,), candidates=3),
-        description="The size --quick runs (seconds; used by the tests).",
+        description="The size --quick runs (a minute or two).",
     )
     min_clearance: float = Field(
         0.5, ge=0, description="Start and goal at least this far from obstacles, metres."

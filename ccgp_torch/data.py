@@ -17,10 +17,15 @@ from typing import Any
 
 import torch
 from safetensors import SafetensorError
-from safetensors.torch import load_file, safe_open, save
+from safetensors.torch import safe_open, save
 
 from ccgp_torch.errors import DataError
-from ccgp_torch.files import atomic_write_bytes, atomic_write_json, read_meta_json
+from ccgp_torch.files import (
+    atomic_write_bytes,
+    atomic_write_json,
+    read_meta_json,
+    read_safetensors,
+)
 
 DATASET_FORMAT = "ccgp_dataset"
 DATASET_VERSION = 1
@@ -98,12 +103,7 @@ def _read_manifest(directory: Path) -> dict[str, Any]:
 
 
 def _read_shard(path: Path, rows: Any) -> tuple[torch.Tensor, torch.Tensor]:
-    try:
-        tensors = load_file(str(path))
-    except FileNotFoundError:
-        raise DataError(f"{path}: shard listed in meta.json is missing") from None
-    except (OSError, SafetensorError, ValueError) as exc:
-        raise DataError(f"{path}: not a readable safetensors shard ({exc})") from None
+    tensors = read_safetensors(path, DataError, "a shard listed in meta.json; rerun collect")
     x, y = tensors.get("inputs"), tensors.get("distances")
     if x is None or y is None or x.ndim != 2 or y.ndim != 1 or len(x) != len(y):
         raise DataError(f"{path}: expected 'inputs' (N, D) and 'distances' (N,) tensors")

@@ -59,3 +59,16 @@ def read_meta_json(
             f"ccgp_torch reads version {version}: {remedy}"
         )
     return meta
+
+
+def read_safetensors(path: Path, error: type[CcgpError], what: str) -> dict[str, Any]:
+    """Load a safetensors file (never a pickle), or raise `error` naming the file."""
+    from safetensors import SafetensorError
+    from safetensors.torch import load_file
+
+    try:
+        return load_file(str(path))
+    except FileNotFoundError:
+        raise error(f"{path}: missing; {what}") from None
+    except (OSError, SafetensorError, ValueError) as exc:
+        raise error(f"{path}: not a readable safetensors file ({exc})") from None

@@ -14,12 +14,16 @@ from typing import Any
 
 import gpytorch
 import torch
-from safetensors import SafetensorError
-from safetensors.torch import load_file, save
+from safetensors.torch import save
 
 import ccgp_torch
 from ccgp_torch.errors import CheckpointError
-from ccgp_torch.files import atomic_write_bytes, atomic_write_json, read_meta_json
+from ccgp_torch.files import (
+    atomic_write_bytes,
+    atomic_write_json,
+    read_meta_json,
+    read_safetensors,
+)
 from ccgp_torch.gp.models import ExactGPModel, build_exact_gp
 
 CHECKPOINT_FORMAT = "ccgp_checkpoint"
@@ -80,12 +84,7 @@ def load_checkpoint(
     directory = Path(directory)
     meta = read_checkpoint_meta(directory)
     path = directory / WEIGHTS
-    try:
-        tensors = load_file(str(path))
-    except FileNotFoundError:
-        raise CheckpointError(f"{path}: missing; the checkpoint is incomplete") from None
-    except (OSError, SafetensorError, ValueError) as exc:
-        raise CheckpointError(f"{path}: not a readable safetensors file ({exc})") from None
+    tensors = read_safetensors(path, CheckpointError, "the checkpoint is incomplete; retrain")
     try:
         train_x = tensors.pop("train_inputs").to(device)
         train_y = tensors.pop("train_targets").to(device)
