@@ -14,6 +14,10 @@ from ccgp_torch.errors import DataError
 from ccgp_torch.files import atomic_write_bytes, atomic_write_json, atomic_write_text
 
 
+def _median(values: list[float]) -> float:
+    return float(np.median(values)) if values else float("nan")
+
+
 def summarise(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     """One line per (planner, delta): solved fraction, success rates, lengths, times."""
     groups: dict[tuple, list[dict]] = defaultdict(list)
@@ -34,7 +38,9 @@ def summarise(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
                 "median_length": float(np.median([r["length"] for r in solved]))
                 if solved
                 else float("nan"),
-                "median_planning_time_s": float(np.median([r["planning_time_s"] for r in group])),
+                "median_planning_time_s": _median(
+                    [r["planning_time_s"] for r in group if "error" not in r]
+                ),
             }
         )
     return sorted(out, key=lambda r: (r["delta"] is not None, r["delta"] or 0.0, r["planner"]))
@@ -106,7 +112,9 @@ def write_report(directory: Path, title: str = "Experiment") -> Path:
             f"# {title}",
             "",
             "Success = the fraction of executions (noisy robot, Kalman filter, LQR tracker) that "
-            "reach the goal without the true state's swept disc touching an obstacle. Baselines "
+            "reach the goal without the true state's swept disc touching an obstacle, over the "
+            "solved pairs. A pair whose start or goal fails the chance constraint at a δ, or "
+            "that is not solved within the time budget, counts as unsolved there. Baselines "
             "that do not use δ (RRT and RRT* with a plain collision check, LQG-MP) appear once.",
             "",
             _table(summary),

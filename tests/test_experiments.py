@@ -73,3 +73,23 @@ def test_numbers_do_not_depend_on_worker_count(experiment):
     proc = run_cli("evaluate", str(cfg), "--out", str(out / "b"), "--quick", "--workers", "2")
     assert proc.returncode == 0, proc.stderr
     assert _outcomes(out / "a") == _outcomes(out / "b")
+
+
+def test_summary_counts_refused_starts_as_unsolved():
+    from ccgp_torch.report import summarise
+
+    rows = [
+        {"pair": 0, "planner": "CCGP-MP", "delta": 0.01, "solved": False, "error": "start"},
+        {
+            "pair": 1,
+            "planner": "CCGP-MP",
+            "delta": 0.01,
+            "solved": True,
+            "planning_time_s": 0.5,
+            "success_rate": 0.9,
+            "length": 3.0,
+        },
+    ]
+    (line,) = summarise(rows)
+    assert line["solved"] == 0.5 and line["median_success"] == 0.9
+    assert line["median_planning_time_s"] == 0.5
