@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import gpytorch
+import numpy as np
 import pytest
 import torch
 
@@ -65,3 +66,17 @@ def test_indefinite_kernel_gets_jitter_then_a_clear_error():
     assert torch.isfinite(p.predict(torch.zeros(1, 2, dtype=torch.float64))[0]).all()
     with pytest.raises(DataError, match="not positive definite"), pytest.warns(UserWarning):
         ExactPredictor(x, y, torch.ones(2), 1.0, -0.5, 0.0)  # negative noise: hopeless
+
+
+def test_certificate_metric_is_the_kernel_metric(model):
+    predictor = ExactPredictor.from_model(model)
+    cert = predictor.certificate()
+    x, y = torch.rand(50, 2, dtype=torch.float64) * 6, torch.rand(50, 2, dtype=torch.float64) * 6
+    k = model.covar_module
+    with torch.no_grad():
+        kxy = k(x, y, diag=True)
+        d_k = torch.sqrt(k(x, x, diag=True) + k(y, y, diag=True) - 2 * kxy)  # from GPyTorch
+    r = ((x - y) * torch.as_tensor(cert.inv_lengthscale)).norm(dim=-1).numpy()
+    np.testing.assert_allclose(cert.kernel_distance(r), d_k.numpy(), rtol=1e-8, atol=1e-10)
+    np.testing.assert_allclose(cert.scaled_radius(cert.kernel_distance(r)), r, rtol=1e-6)
+    assert np.isinf(cert.scaled_radius(np.array([2.0 * np.sqrt(cert.outputscale)])))[0]

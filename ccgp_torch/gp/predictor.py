@@ -138,10 +138,6 @@ class ExactPredictor(nn.Module):
             include_noise,
         )
 
-    @property
-    def input_dim(self) -> int:
-        return self.train_scaled.shape[-1]
-
     def certificate(self) -> LipschitzCertificate:
         """The constants the certified validator needs (fixed by the checkpoint)."""
         inv_ls = self.inv_lengthscale.detach().cpu().numpy()

@@ -78,11 +78,6 @@ class World:
         blob = json.dumps(payload, sort_keys=True).encode()
         return hashlib.sha256(blob).hexdigest()
 
-    def in_bounds(self, points: torch.Tensor) -> torch.Tensor:
-        """(..., 2) points -> (...,) bool, True inside the closed bounds."""
-        b = torch.as_tensor(self.bounds, dtype=points.dtype, device=points.device)
-        return ((points >= b[:, 0]) & (points <= b[:, 1])).all(-1)
-
     def signed_distance(self, points: torch.Tensor) -> torch.Tensor:
         """Signed distance of the robot disc centred at each point to the nearest obstacle.
 
