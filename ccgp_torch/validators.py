@@ -74,8 +74,7 @@ class Validator(ABC):
 
     def check_edge(self, a: np.ndarray, b: np.ndarray) -> bool:
         """Whether the whole straight edge from a (D,) to b (D,) is valid."""
-        a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
-        return self.check_curve(straight(a, b), float(np.linalg.norm(b - a)))
+        return bool(self.check_edges(np.asarray(a)[None], np.asarray(b)[None])[0])
 
     def check_curve(self, interpolate: Interpolation, length: float) -> bool:
         """Whether the whole curve t -> interpolate(t), t in [0, 1], is valid.
@@ -89,8 +88,22 @@ class Validator(ABC):
         return valid
 
     def check_edges(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        """(E, D), (E, D) -> (E,) bool: each straight edge checked (a loop unless overridden)."""
-        return np.array([self.check_edge(ai, bi) for ai, bi in zip(a, b, strict=True)], dtype=bool)
+        """(E, D), (E, D) -> (E,) bool: whether each whole straight edge is valid."""
+        a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
+        valid = self._decide_edges(a, b)
+        self.stats.edges += len(valid)
+        self.stats.valid_edges += int(valid.sum())
+        return valid
+
+    def _decide_edges(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """The decisions for a batch of straight edges: one curve at a time unless batched."""
+        return np.array(
+            [
+                self._decide(straight(ai, bi), float(np.linalg.norm(bi - ai)))
+                for ai, bi in zip(a, b, strict=True)
+            ],
+            dtype=bool,
+        )
 
     @abstractmethod
     def _state_ok(self, x: np.ndarray) -> bool:
@@ -127,18 +140,9 @@ class GeometricValidator(Validator):
         count = max(2, math.ceil(length / self.spacing) + 1)
         return bool(self._distance(interpolate(np.linspace(0, 1, count))).min() >= self.spacing / 2)
 
-    def check_edge(self, a: np.ndarray, b: np.ndarray) -> bool:
-        return bool(self.check_edges(np.asarray(a)[None], np.asarray(b)[None])[0])
-
-    def check_edges(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    def _decide_edges(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         self.stats.evaluations += len(a)
-        d = self.world.segment_distance(
-            torch.as_tensor(a, dtype=torch.float64), torch.as_tensor(b, dtype=torch.float64)
-        )
-        valid = d.numpy() >= 0
-        self.stats.edges += len(valid)
-        self.stats.valid_edges += int(valid.sum())
-        return valid
+        return self.world.segment_distance(torch.as_tensor(a), torch.as_tensor(b)).numpy() >= 0
 
 
 class EdgeValidator(Validator):
@@ -275,18 +279,11 @@ class CertifiedValidator(EdgeValidator):
         rho = np.array([length * float(self.certificate.inv_lengthscale.max())])
         return bool(self._decide_batch(lambda ids, t: interpolate(t), rho)[0])
 
-    def check_edge(self, a: np.ndarray, b: np.ndarray) -> bool:
-        return bool(self.check_edges(np.asarray(a)[None], np.asarray(b)[None])[0])
-
-    def check_edges(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        """(E, D), (E, D) straight edges -> (E,) bool, all edges refined together."""
-        a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
+    def _decide_edges(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """All straight edges refined together."""
         step = b - a
         rho = np.linalg.norm(step * self.certificate.inv_lengthscale, axis=-1)  # exact, ARD
-        valid = self._decide_batch(lambda ids, t: a[ids] + t[:, None] * step[ids], rho)
-        self.stats.edges += len(valid)
-        self.stats.valid_edges += int(valid.sum())
-        return valid
+        return self._decide_batch(lambda ids, t: a[ids] + t[:, None] * step[ids], rho)
 
     def _reach(self, h: np.ndarray, rho: np.ndarray) -> np.ndarray:
         """Half-width in t of the interval each point certifies (shrunk against round-off)."""
