@@ -94,8 +94,7 @@ def run_pair(
                     result.planning_time_s,
                 )
             else:
-                # Baselines ignore delta; the chance-constrained validators get theirs.
-                validator = build_validator(spec.validator, predictor, delta or 0.05, world)
+                validator = build_validator(spec.validator, predictor, delta, world)
                 try:
                     result = plan_path(
                         validator,

@@ -160,11 +160,13 @@ VALIDATORS = {"dense": DenseValidator, "shgo": ShgoValidator, "certified": Certi
 
 
 def build_validator(
-    config: ValidatorConfig, predictor: ExactPredictor, delta: float, world: World
+    config: ValidatorConfig, predictor: ExactPredictor, delta: float | None, world: World
 ) -> Validator:
-    """The validator named by the plan config, with its settings."""
+    """The validator named by the plan config, with its settings (geometric ignores delta)."""
     if config.kind == "geometric":
         return GeometricValidator(world)
+    if delta is None:
+        raise ConfigError(f"validator '{config.kind}' needs a delta")
     return VALIDATORS[config.kind](predictor, delta, **config.model_dump(exclude={"kind"}))
 
 
