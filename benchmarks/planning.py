@@ -7,7 +7,8 @@ centres uniform in [0.5, 9.5]^2); start ~ N([-0.25, 10], 0.5^2 I), goal ~ N([11,
 redrawn until both satisfy the constraint. One exact GP per world on `--rows` pairs (60 Adam
 steps). SHGO (0.1-0.6 s an edge) plans only the first `--shgo-pairs` pairs. Every
 (world, validator) runs in a fresh process with the same OMPL seed, so validators that agree
-grow the same trees. Prints planning time, edges checked, edge time and the solved rate beside
+grow the same trees. Prints planning time, edges checked, planning time per edge ("edge ms", as
+the paper's Table I counts it) and the solved rate beside
 the paper's Table I.
 """
 

@@ -25,6 +25,7 @@ EPILOG = """examples:
   ccgp plan configs/plan/ccgp_rrt.yaml --checkpoint runs/demo/model --out runs/demo/plan \\
       --start 0.5 0.5 --goal 9.5 9.5 --delta 0.01 --planner RRTstar --time 2
   ccgp evaluate configs/experiments/linear_delta.yaml --out runs/linear_delta --quick
+  ccgp evaluate configs/experiments/density.yaml --out runs/density --backend ray
   ccgp info runs/demo/model
 """
 
@@ -94,6 +95,13 @@ def build_parser() -> argparse.ArgumentParser:
     _add_common(p)
     p.add_argument("--quick", action="store_true", help="the experiment's quick size")
     p.add_argument("--workers", type=int, help="processes (default: the config's)")
+    p.add_argument(
+        "--backend",
+        choices=["pool", "ray"],
+        default="pool",
+        help="where the pairs run: a local process pool, or Ray (pip install -e '.[ray]')",
+    )
+    p.add_argument("--address", help="Ray cluster address (default: start a local Ray instance)")
 
     p = sub.add_parser("report", help="rewrite an experiment's report from its results")
     p.add_argument("directory", type=Path, help="an experiment's output directory")
@@ -130,7 +138,14 @@ def _run(args: argparse.Namespace) -> None:
 
         if args.command == "evaluate":
             cfg = load_config(ExperimentConfig, args.config, args.overrides)
-            rows = run_experiment(cfg, args.out, quick=args.quick, workers=args.workers)
+            rows = run_experiment(
+                cfg,
+                args.out,
+                quick=args.quick,
+                workers=args.workers,
+                backend=args.backend,
+                address=args.address,
+            )
             print(f"evaluate: {len(rows)} rows -> {args.out / 'results.json'}")
         out = args.out if args.command == "evaluate" else args.directory
         print(f"report: {write_report(out, title=out.name)}")

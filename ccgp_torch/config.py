@@ -33,9 +33,11 @@ class Frozen(BaseModel):
     model_config = ConfigDict(frozen=True, extra="forbid")
 
 
-def _resolve_path(value: Path, info: ValidationInfo) -> Path:
+def _resolve_path(value: Path | None, info: ValidationInfo) -> Path | None:
     """Resolve a relative path against the directory of the YAML file that names it."""
     base = (info.context or {}).get("base_dir")
+    if value is None:
+        return None
     if base is not None and not value.is_absolute():
         value = Path(base) / value
     return value.resolve() if base is not None else value
@@ -250,12 +252,61 @@ class ExperimentSize(Frozen):
     candidates: int | None = Field(None, gt=0, description="Overrides LQG-MP's candidates.")
 
 
+class PairSampling(Frozen):
+    """Where start/goal pairs come from: uniform over the bounds, or Gaussian about a point.
+
+    Pairs are redrawn until both ends are `min_clearance` from obstacles, inside the bounds
+    and `min_separation` apart.
+    """
+
+    start_mean: tuple[float, float] | None = Field(
+        None, description="Mean of the start (x, y); null = uniform over the bounds."
+    )
+    start_std: float = Field(0.5, gt=0, description="Standard deviation of the start per axis, m.")
+    goal_mean: tuple[float, float] | None = Field(
+        None, description="Mean of the goal (x, y); null = uniform over the bounds."
+    )
+    goal_std: float = Field(0.5, gt=0, description="Standard deviation of the goal per axis, m.")
+    min_clearance: float = Field(
+        0.5, ge=0, description="Start and goal at least this far from obstacles, metres."
+    )
+    min_separation: float = Field(5.0, ge=0, description="Start-goal distance at least, m.")
+
+
+class Setup(Frozen):
+    """One world + dataset + model of an experiment (e.g. one obstacle density, one label_state).
+
+    Its data, model and cells live in `DIR/<name>/`; every setup plans the same planners.
+    """
+
+    name: str = Field(pattern=r"^[A-Za-z0-9_.-]+$", description="Directory and label.")
+    world: Path | None = Field(None, description="World YAML; null = the experiment's world.")
+    collect_set: tuple[str, ...] = Field(
+        (), description="`--set` overrides of the collect config, e.g. label_state=true."
+    )
+    train_set: tuple[str, ...] = Field((), description="`--set` overrides of the train config.")
+
+    _resolve_world = field_validator("world")(_resolve_path)
+
+
 class ExperimentConfig(StageConfig):
-    """A sweep over start/goal pairs, delta and planners, each path executed `trials` times."""
+    """A sweep over setups, start/goal pairs, delta and planners, each path executed N times.
+
+    The experiment's world (or a setup's) replaces the world named by the collect and train
+    configs, so that every stage of a setup uses one world.
+    """
 
     collect: Path = Field(description="Collect config, relative to this file.")
     train: Path = Field(description="Train config, relative to this file.")
     planners: tuple[PlannerSpec, ...] = Field(description="The planners compared.")
+    setups: tuple[Setup, ...] = Field(
+        (Setup(name="main"),), min_length=1, description="Worlds / data variants compared."
+    )
+    pair_sampling: PairSampling = Field(PairSampling(), description="Start/goal distribution.")
+    calibration: bool = Field(
+        False,
+        description="Record predicted P(d < 0) and observed collisions at every path waypoint.",
+    )
     full: ExperimentSize = Field(
         ExperimentSize(pairs=200, trials=100, deltas=(0.01, 0.05, 0.1, 0.2)),
         description="The paper's size.",
@@ -264,14 +315,18 @@ class ExperimentConfig(StageConfig):
         ExperimentSize(pairs=2, trials=10, deltas=(0.05,), candidates=3),
         description="The size --quick runs (a minute or two).",
     )
-    min_clearance: float = Field(
-        0.5, ge=0, description="Start and goal at least this far from obstacles, metres."
-    )
-    min_separation: float = Field(5.0, ge=0, description="Start-goal distance at least, m.")
     goal_threshold: float = Field(0.05, gt=0, description="Goal region radius for planning, m.")
     waypoint_spacing: float = Field(0.5, gt=0, description="Tracked waypoint spacing, m.")
     robot: LinearRobotConfig = Field(LinearRobotConfig(), description="The executing robot.")
     workers: int = Field(1, ge=1, description="Processes running start/goal pairs.")
+
+    @field_validator("setups")
+    @classmethod
+    def _unique_names(cls, v: tuple[Setup, ...]) -> tuple[Setup, ...]:
+        names = [s.name for s in v]
+        if len(set(names)) != len(names):
+            raise ValueError(f"setup names must be unique, got {names}")
+        return v
 
     _resolve_collect = field_validator("collect")(_resolve_path)
     _resolve_train = field_validator("train")(_resolve_path)
@@ -395,6 +450,8 @@ def reference_markdown() -> str:
         ("Experiment (`configs/experiments/`)", ExperimentConfig),
         ("A planner of an experiment (`planners:`)", PlannerSpec),
         ("An experiment's size (`full:`, `quick:`)", ExperimentSize),
+        ("A setup of an experiment (`setups:`)", Setup),
+        ("Start/goal sampling of an experiment (`pair_sampling:`)", PairSampling),
     ]
     out = []
     for title, model in sections:

@@ -28,6 +28,10 @@ class TrialResults:
         min_distance: (N,) minimum signed distance of the true trajectory (segments included), m.
         steps: (N,) steps taken.
         trajectories: (N, T + 1, 2) true states from the start, padded with the last state.
+        waypoints: (K, 2) the densified path the tracker followed.
+        visits: (K,) steps, over all trials, during which waypoint k was the tracked target.
+        hits: (K,) of those steps, the ones that ended with the true state in collision (d < 0
+            at the state: the event whose probability the GP predicts for input waypoint k).
     """
 
     success: np.ndarray
@@ -36,6 +40,9 @@ class TrialResults:
     min_distance: np.ndarray
     steps: np.ndarray
     trajectories: np.ndarray
+    waypoints: np.ndarray
+    visits: np.ndarray
+    hits: np.ndarray
 
     @property
     def success_rate(self) -> float:
@@ -76,6 +83,10 @@ def execute_path(
     track = torch.cat([waypoints[None, :, 0], rollout.true_states])  # (T + 1, N, 2)
     rows = torch.arange(track.shape[0])[:, None]
     track = track[torch.minimum(rows, steps[None]), torch.arange(trials)]
+    index = rollout.target_index[active]
+    in_collision = world.signed_distance(rollout.true_states[active]) < 0
+    visits = torch.bincount(index, minlength=len(path))
+    hits = torch.bincount(index, weights=in_collision.double(), minlength=len(path))
     return TrialResults(
         success=(rollout.reached & (first < 0)).numpy(),
         reached=rollout.reached.numpy(),
@@ -83,4 +94,7 @@ def execute_path(
         min_distance=seg.min(0).values.numpy(),
         steps=steps.numpy(),
         trajectories=track.transpose(0, 1).numpy(),
+        waypoints=path.numpy(),
+        visits=visits.numpy(),
+        hits=hits.long().numpy(),
     )

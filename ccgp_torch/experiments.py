@@ -1,10 +1,11 @@
-"""Experiment sweeps: start/goal pairs x delta x planners, every path executed N times.
+"""Experiment sweeps: setups x start/goal pairs x delta x planners, every path executed N times.
 
-One world, one dataset and one model per experiment (collected and trained by the stages,
-resuming from what is on disk). Each start/goal pair is an independent task run in a fresh
-process (OMPL seeds once per process), seeded from the experiment's seed and the pair's index,
-so the numbers do not depend on the number of workers; its rows are written atomically to
-`DIR/cells/pair-NNNNN.json`, and a rerun skips the pairs already there.
+A setup is one world, one dataset and one model (collected and trained by the stages, resuming
+from what is on disk in `DIR/<setup>/`). Each (setup, start/goal pair) is an independent task
+run in a fresh process (OMPL seeds once per process), seeded from the experiment's seed and the
+pair's index, so the numbers do not depend on the number of workers or the backend; its rows
+are written atomically to `DIR/<setup>/cells/pair-NNNNN.json`, and a rerun skips the pairs
+already there.
 """
 
 from __future__ import annotations
@@ -14,40 +15,58 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import torch
 
 from ccgp_torch.config import (
     CollectConfig,
     ExperimentConfig,
     ExperimentSize,
-    PlannerSpec,
+    PairSampling,
     TrainConfig,
     load_config,
 )
 from ccgp_torch.errors import ConfigError, PlanningError
 from ccgp_torch.files import atomic_write_json
-from ccgp_torch.parallel import map_tasks, task_seeds
+from ccgp_torch.parallel import Backend, map_tasks, task_seeds
 from ccgp_torch.paths import path_length
 from ccgp_torch.worlds import World, load_world
 
+MAX_DRAWS_PER_PAIR = 10_000
+
 
 def sample_pairs(
-    world: World, count: int, min_clearance: float, min_separation: float, seed: int
+    world: World, count: int, sampling: PairSampling, seed: int
 ) -> list[tuple[list[float], list[float]]]:
-    """Uniform start/goal pairs in the bounds, clear of obstacles and far enough apart."""
-    import torch
-
+    """Start/goal pairs from `sampling`, inside the bounds, clear of obstacles, far enough apart."""
     rng = np.random.default_rng(seed)
     lo, hi = world.bounds[:, 0], world.bounds[:, 1]
+
+    def draw(mean: tuple[float, float] | None, std: float) -> np.ndarray:
+        return rng.uniform(lo, hi) if mean is None else rng.normal(mean, std)
+
     pairs: list[tuple[list[float], list[float]]] = []
-    while len(pairs) < count:
-        s, g = rng.uniform(lo, hi), rng.uniform(lo, hi)
-        d = world.signed_distance(torch.as_tensor(np.stack([s, g]))).numpy()
-        if d.min() >= min_clearance and np.linalg.norm(g - s) >= min_separation:
+    for _ in range(MAX_DRAWS_PER_PAIR * count):
+        if len(pairs) == count:
+            return pairs
+        s = draw(sampling.start_mean, sampling.start_std)
+        g = draw(sampling.goal_mean, sampling.goal_std)
+        ends = np.stack([s, g])
+        if np.any(ends < lo) or np.any(ends > hi):
+            continue
+        d = world.signed_distance(torch.as_tensor(ends)).numpy()
+        if d.min() >= sampling.min_clearance and np.linalg.norm(g - s) >= sampling.min_separation:
             pairs.append((s.tolist(), g.tolist()))
-    return pairs
+    if len(pairs) == count:
+        return pairs
+    raise ConfigError(
+        f"field 'pair_sampling': drew only {len(pairs)} of {count} start/goal pairs that are "
+        "in the bounds, clear of obstacles and far enough apart; lower min_clearance or "
+        "min_separation, or move the means"
+    )
 
 
 def run_pair(
+    setup: str,
     index: int,
     start: list[float],
     goal: list[float],
@@ -58,7 +77,8 @@ def run_pair(
     size_json: str,
     out: str,
 ) -> list[dict[str, Any]]:
-    """All planners and deltas for one start/goal pair (runs in a fresh process)."""
+    """All planners and deltas for one start/goal pair of one setup (runs in a fresh process)."""
+    from ccgp_torch.chance import collision_probability
     from ccgp_torch.evaluate import execute_path
     from ccgp_torch.gp import ExactPredictor, load_checkpoint
     from ccgp_torch.lqg_mp import plan_lqg_mp
@@ -76,6 +96,7 @@ def run_pair(
     rows = []
     for spec in config.planners:
         for delta in size.deltas if spec.uses_delta else (None,):
+            row = {"setup": setup, "pair": index, "planner": spec.name, "delta": delta}
             if spec.method == "lqg_mp":
                 result = plan_lqg_mp(
                     world,
@@ -88,11 +109,8 @@ def run_pair(
                     waypoint_spacing=config.waypoint_spacing,
                     seed=seed,
                 )
-                states, solved, elapsed = (
-                    result.states,
-                    len(result.states) > 0,
-                    result.planning_time_s,
-                )
+                states = result.states
+                row.update(solved=len(states) > 0, planning_time_s=result.planning_time_s)
             else:
                 validator = build_validator(spec.validator, predictor, delta, world)
                 try:
@@ -107,11 +125,16 @@ def run_pair(
                         seed=seed,
                     )
                 except PlanningError as exc:  # e.g. a start too near an obstacle for this delta
-                    rows.append(_row(index, spec, delta, solved=False, error=str(exc)))
+                    rows.append({**row, "solved": False, "error": str(exc)})
                     continue
-                states, solved, elapsed = result.states, result.exact, result.planning_time_s
-            row = _row(index, spec, delta, solved=solved, planning_time_s=elapsed)
-            if solved:
+                states = result.states
+                row.update(
+                    solved=result.exact,
+                    planning_time_s=result.planning_time_s,
+                    edges=validator.stats.edges,
+                    edge_time_ms=validator.stats.edge_time_ms,
+                )
+            if row["solved"]:
                 trials = execute_path(
                     robot,
                     world,
@@ -121,68 +144,85 @@ def run_pair(
                     waypoint_spacing=config.waypoint_spacing,
                 )
                 row.update(length=path_length(states), **trials.summary())
+                if config.calibration:
+                    mean, var = predictor.predict_numpy(trials.waypoints)
+                    p = collision_probability(*map(torch.as_tensor, (mean, var)))
+                    row["calibration"] = {
+                        "predicted": p.tolist(),
+                        "visits": trials.visits.tolist(),
+                        "hits": trials.hits.tolist(),
+                    }
             rows.append(row)
     atomic_write_json(Path(out), rows)
     return rows
 
 
-def _row(index: int, spec: PlannerSpec, delta: float | None, **values: Any) -> dict[str, Any]:
-    return {"pair": index, "planner": spec.name, "delta": delta, **values}
+def prepare_setups(config: ExperimentConfig, out: Path) -> list[tuple[str, Path, Path]]:
+    """Collect and train every setup that lacks its data or model: (name, world, checkpoint)."""
+    from ccgp_torch.stages import run_collect, run_train
+
+    prepared = []
+    for setup in config.setups:
+        world = setup.world or config.world
+        where = [f"world={world}"]
+        collect_cfg = load_config(CollectConfig, config.collect, where + list(setup.collect_set))
+        train_cfg = load_config(TrainConfig, config.train, where + list(setup.train_set))
+        root = out / setup.name
+        if not (root / "data" / "meta.json").is_file():
+            run_collect(collect_cfg, root / "data")
+        if not (root / "model" / "meta.json").is_file():
+            run_train(train_cfg, root / "data", root / "model")
+        prepared.append((setup.name, world, root / "model"))
+    return prepared
 
 
 def run_experiment(
-    config: ExperimentConfig, out: Path, quick: bool = False, workers: int | None = None
+    config: ExperimentConfig,
+    out: Path,
+    quick: bool = False,
+    workers: int | None = None,
+    backend: Backend = "pool",
+    address: str | None = None,
 ) -> list[dict[str, Any]]:
     """Run (or resume) an experiment into `out`; returns every row."""
-    from ccgp_torch.stages import run_collect, run_train
-
     size = config.quick if quick else config.full
-    collect_cfg = load_config(CollectConfig, config.collect)
-    train_cfg = load_config(TrainConfig, config.train)
-    for name, cfg in (("collect", collect_cfg), ("train", train_cfg)):
-        if cfg.world != config.world:
-            raise ConfigError(
-                f"{getattr(config, name)}: field 'world' is {cfg.world}, but the experiment's is "
-                f"{config.world}; every stage of an experiment uses one world"
-            )
-    world = load_world(config.world)
-    if not (out / "data" / "meta.json").is_file():
-        run_collect(collect_cfg, out / "data")
-    if not (out / "model" / "meta.json").is_file():
-        run_train(train_cfg, out / "data", out / "model")
-    pairs = sample_pairs(
-        world, size.pairs, config.min_clearance, config.min_separation, config.seed
-    )
     seeds = task_seeds(config.seed, size.pairs)
-    cells = out / "cells"
-    cells.mkdir(parents=True, exist_ok=True)
     tasks, rows = [], []
-    for i, ((s, g), seed) in enumerate(zip(pairs, seeds, strict=True)):
-        path = cells / f"pair-{i:05d}.json"
-        if path.is_file():
-            rows += json.loads(path.read_text())
-            continue
-        tasks.append(
-            (
-                i,
-                s,
-                g,
-                seed,
-                str(out / "model"),
-                str(config.world),
-                config.model_dump_json(),
-                size.model_dump_json(),
-                str(path),
+    for name, world_path, checkpoint in prepare_setups(config, out):
+        world = load_world(world_path)
+        pairs = sample_pairs(world, size.pairs, config.pair_sampling, config.seed)
+        cells = out / name / "cells"
+        cells.mkdir(parents=True, exist_ok=True)
+        for i, ((s, g), seed) in enumerate(zip(pairs, seeds, strict=True)):
+            path = cells / f"pair-{i:05d}.json"
+            if path.is_file():
+                rows += json.loads(path.read_text())
+                continue
+            tasks.append(
+                (
+                    name,
+                    i,
+                    s,
+                    g,
+                    seed,
+                    str(checkpoint),
+                    str(world_path),
+                    config.model_dump_json(),
+                    size.model_dump_json(),
+                    str(path),
+                )
             )
-        )
     for result in map_tasks(
         run_pair,
         tasks,
         workers=workers or config.workers,
         desc="start/goal pairs",
         fresh_process=True,
+        backend=backend,
+        address=address,
     ):
         rows += result
-    rows.sort(key=lambda r: (r["pair"], r["planner"], r["delta"] or 0.0))
+    order = {setup.name: k for k, setup in enumerate(config.setups)}
+    rows.sort(key=lambda r: (order[r["setup"]], r["pair"], r["planner"], r["delta"] or 0.0))
     atomic_write_json(out / "results.json", rows)
     return rows

@@ -1,4 +1,11 @@
-"""`ccgp report DIR`: tables and figures of an experiment's rows (DIR/results.json)."""
+"""`ccgp report DIR`: tables and figures of an experiment's rows (DIR/results.json).
+
+Success box plots per delta and planner (the paper's Fig. 3), one line per (setup, planner,
+delta) with success, length, planning and edge time (the paper's Table I for a density sweep),
+and, when the rows carry calibration records, a reliability diagram of predicted P(d < 0)
+against the observed collision frequency at path waypoints, its expected calibration error,
+and per-state against path-level failure.
+"""
 
 from __future__ import annotations
 
@@ -13,81 +20,77 @@ import numpy as np
 from ccgp_torch.errors import DataError
 from ccgp_torch.files import atomic_write_bytes, atomic_write_json, atomic_write_text
 
+# Bin edges of predicted P(d < 0) for the reliability diagram: fine near 0, where chance-
+# constrained paths live.
+CALIBRATION_BINS = (0.0, 0.002, 0.005, 0.01, 0.02, 0.05, 0.1, 0.2, 0.3, 0.5, 1.0)
+MIN_VISITS = 10  # a waypoint's observed frequency counts in per-state figures from this many steps
+
 
 def _median(values: list[float]) -> float:
     return float(np.median(values)) if values else float("nan")
 
 
-def summarise(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    """One line per (planner, delta): solved fraction, success rates, lengths, times."""
+def _groups(rows: list[dict[str, Any]]) -> dict[tuple, list[dict[str, Any]]]:
     groups: dict[tuple, list[dict]] = defaultdict(list)
     for row in rows:
-        groups[(row["planner"], row["delta"])].append(row)
+        groups[(row.get("setup", "main"), row["planner"], row["delta"])].append(row)
+    return groups
+
+
+def _sort_key(line: dict[str, Any]) -> tuple:
+    return (line["setup"], line["delta"] is not None, line["delta"] or 0.0, line["planner"])
+
+
+def summarise(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """One line per (setup, planner, delta): solved fraction, success, lengths, times."""
     out = []
-    for (planner, delta), group in groups.items():
+    for (setup, planner, delta), group in _groups(rows).items():
         solved = [r for r in group if r["solved"]]
         success = [r["success_rate"] for r in solved]
         out.append(
             {
+                "setup": setup,
                 "planner": planner,
                 "delta": delta,
                 "pairs": len(group),
                 "solved": len(solved) / len(group),
-                "median_success": float(np.median(success)) if success else float("nan"),
+                "median_success": _median(success),
                 "mean_success": float(np.mean(success)) if success else float("nan"),
-                "median_length": float(np.median([r["length"] for r in solved]))
-                if solved
-                else float("nan"),
+                "median_length": _median([r["length"] for r in solved]),
                 "median_planning_time_s": _median(
                     [r["planning_time_s"] for r in group if "error" not in r]
                 ),
+                "median_edge_time_ms": _median(
+                    [r["edge_time_ms"] for r in group if r.get("edges")]
+                ),
             }
         )
-    return sorted(out, key=lambda r: (r["delta"] is not None, r["delta"] or 0.0, r["planner"]))
+    return sorted(out, key=_sort_key)
+
+
+def _delta_text(delta: float | None) -> str:
+    return "—" if delta is None else f"{delta:g}"
 
 
 def _table(summary: list[dict[str, Any]]) -> str:
     lines = [
-        "| planner | δ | pairs | solved | median success | mean success | median length (m) "
-        "| median planning time (s) |",
-        "|---|---|---|---|---|---|---|---|",
+        "| setup | planner | δ | pairs | solved | median success | mean success "
+        "| median length (m) | median planning time (s) | median edge time (ms) |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in summary:
-        delta = "—" if r["delta"] is None else f"{r['delta']:g}"
         lines.append(
-            f"| {r['planner']} | {delta} | {r['pairs']} | {100 * r['solved']:.0f} % | "
-            f"{100 * r['median_success']:.1f} % | {100 * r['mean_success']:.1f} % | "
-            f"{r['median_length']:.2f} | {r['median_planning_time_s']:.3f} |"
+            f"| {r['setup']} | {r['planner']} | {_delta_text(r['delta'])} | {r['pairs']} | "
+            f"{100 * r['solved']:.0f} % | {100 * r['median_success']:.1f} % | "
+            f"{100 * r['mean_success']:.1f} % | {r['median_length']:.2f} | "
+            f"{r['median_planning_time_s']:.3f} | {r['median_edge_time_ms']:.3f} |"
         )
     return "\n".join(lines)
 
 
-def success_figure(rows: list[dict[str, Any]]) -> bytes:
-    """Box plots of per-path success rates: one panel per delta, a box per planner (PNG)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
+def _figure_bytes(fig: Any) -> bytes:
     import matplotlib.pyplot as plt
 
-    deltas = sorted({r["delta"] for r in rows if r["delta"] is not None}) or [None]
-    planners = list(dict.fromkeys(r["planner"] for r in rows))
-    fig, axes = plt.subplots(
-        1, len(deltas), figsize=(3.2 * len(deltas) + 1, 3.6), dpi=110, sharey=True, squeeze=False
-    )
-    for ax, delta in zip(axes[0], deltas, strict=True):
-        data = [
-            [
-                100 * r["success_rate"]
-                for r in rows
-                if r["planner"] == p and r["solved"] and r["delta"] in (delta, None)
-            ]
-            for p in planners
-        ]
-        ax.boxplot([d or [np.nan] for d in data], showmeans=True)
-        ax.set_xticks(range(1, len(planners) + 1), planners, rotation=30, ha="right")
-        ax.set_title("δ-free" if delta is None else f"δ = {delta:g}")
-        ax.grid(axis="y", alpha=0.3)
-    axes[0][0].set_ylabel("executions without collision (%)")
     fig.tight_layout()
     buf = io.BytesIO()
     fig.savefig(buf, format="png")
@@ -95,8 +98,148 @@ def success_figure(rows: list[dict[str, Any]]) -> bytes:
     return buf.getvalue()
 
 
+def _pyplot() -> Any:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def success_figure(rows: list[dict[str, Any]]) -> bytes:
+    """Box plots of per-path success rates: a panel per delta, a box per (setup,) planner (PNG)."""
+    plt = _pyplot()
+    deltas = sorted({r["delta"] for r in rows if r["delta"] is not None}) or [None]
+    setups = list(dict.fromkeys(r.get("setup", "main") for r in rows))
+    planners = list(dict.fromkeys(r["planner"] for r in rows))
+    boxes = [(s, p) for s in setups for p in planners]
+    labels = [
+        p if len(setups) == 1 else (s if len(planners) == 1 else f"{s} {p}") for s, p in boxes
+    ]
+    width = 3.2 * len(deltas) + 0.25 * len(boxes) * len(deltas)
+    fig, axes = plt.subplots(
+        1, len(deltas), figsize=(width, 3.8), dpi=110, sharey=True, squeeze=False
+    )
+    for ax, delta in zip(axes[0], deltas, strict=True):
+        data = [
+            [
+                100 * r["success_rate"]
+                for r in rows
+                if (r.get("setup", "main"), r["planner"]) == box
+                and r["solved"]
+                and r["delta"] in (delta, None)
+            ]
+            for box in boxes
+        ]
+        ax.boxplot([d or [np.nan] for d in data], showmeans=True)
+        ax.set_xticks(range(1, len(boxes) + 1), labels, rotation=30, ha="right")
+        ax.set_title("δ-free" if delta is None else f"δ = {delta:g}")
+        ax.grid(axis="y", alpha=0.3)
+    axes[0][0].set_ylabel("executions without collision (%)")
+    return _figure_bytes(fig)
+
+
+# --------------------------------------------------------------------------- calibration
+def reliability(rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """Predicted P(d < 0) against the observed collision frequency, pooled over waypoints.
+
+    Every step of every execution is one Bernoulli observation at the waypoint it tracked; the
+    GP predicts its probability for that waypoint. Bins of predicted probability hold the
+    visit-weighted mean prediction and the observed frequency; ECE is their visit-weighted
+    mean absolute difference.
+    """
+    p = np.concatenate([r["calibration"]["predicted"] for r in rows])
+    visits = np.concatenate([r["calibration"]["visits"] for r in rows]).astype(float)
+    hits = np.concatenate([r["calibration"]["hits"] for r in rows]).astype(float)
+    which = np.clip(np.digitize(p, CALIBRATION_BINS[1:-1]), 0, len(CALIBRATION_BINS) - 2)
+    bins = []
+    for b in range(len(CALIBRATION_BINS) - 1):
+        n = visits[which == b].sum()
+        if n > 0:
+            bins.append(
+                {
+                    "low": CALIBRATION_BINS[b],
+                    "high": CALIBRATION_BINS[b + 1],
+                    "visits": int(n),
+                    "predicted": float((p * visits)[which == b].sum() / n),
+                    "observed": float(hits[which == b].sum() / n),
+                }
+            )
+    total = sum(b["visits"] for b in bins)
+    ece = sum(b["visits"] / total * abs(b["predicted"] - b["observed"]) for b in bins)
+    return {"bins": bins, "ece": float(ece), "visits": int(total)}
+
+
+def state_vs_path(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Per (setup, planner, delta): the worst state's predicted and observed failure vs the path's.
+
+    A chance constraint bounds each state's P(d < 0); the path fails if any state does, so its
+    failure rate (1 - success) is larger. Per-state figures use waypoints with >= MIN_VISITS steps.
+    """
+    out = []
+    for (setup, planner, delta), group in _groups(rows).items():
+        cal = [r for r in group if "calibration" in r]
+        if not cal:
+            continue
+        worst_pred, worst_obs = [], []
+        for r in cal:
+            c = r["calibration"]
+            visits, hits = np.asarray(c["visits"]), np.asarray(c["hits"])
+            seen = visits >= MIN_VISITS
+            worst_pred.append(float(np.max(c["predicted"])))
+            worst_obs.append(float((hits[seen] / visits[seen]).max()) if seen.any() else 0.0)
+        out.append(
+            {
+                "setup": setup,
+                "planner": planner,
+                "delta": delta,
+                "paths": len(cal),
+                "median_worst_predicted": _median(worst_pred),
+                "median_worst_observed": _median(worst_obs),
+                "mean_path_failure": float(np.mean([1 - r["success_rate"] for r in cal])),
+                "ece": reliability(cal)["ece"],
+            }
+        )
+    return sorted(out, key=_sort_key)
+
+
+def _calibration_table(lines: list[dict[str, Any]]) -> str:
+    out = [
+        "| setup | planner | δ | paths | worst state: predicted P(d<0) | worst state: observed "
+        "| path failure (1 − success) | ECE |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for r in lines:
+        out.append(
+            f"| {r['setup']} | {r['planner']} | {_delta_text(r['delta'])} | {r['paths']} | "
+            f"{100 * r['median_worst_predicted']:.2f} % | {100 * r['median_worst_observed']:.2f} % "
+            f"| {100 * r['mean_path_failure']:.1f} % | {100 * r['ece']:.2f} % |"
+        )
+    return "\n".join(out)
+
+
+def reliability_figure(per_setup: dict[str, dict[str, Any]]) -> bytes:
+    """Reliability diagram: observed frequency vs predicted P(d < 0), one line per setup."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(4.8, 4.4), dpi=110)
+    top = 0.0
+    for setup, rel in per_setup.items():
+        pred = [b["predicted"] for b in rel["bins"]]
+        obs = [b["observed"] for b in rel["bins"]]
+        top = max(top, *pred, *obs)
+        ax.plot(pred, obs, "o-", label=f"{setup} (ECE {100 * rel['ece']:.2f} %)")
+    ax.plot([0, top], [0, top], "k--", lw=1, label="perfect calibration")
+    ax.set_xlabel("predicted P(d < 0) at a waypoint")
+    ax.set_ylabel("observed frequency of d < 0")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    return _figure_bytes(fig)
+
+
+# --------------------------------------------------------------------------- the report
 def write_report(directory: Path, title: str = "Experiment") -> Path:
-    """Write DIR/report.md and DIR/success.png from DIR/results.json; returns the report."""
+    """Write DIR/report.md, DIR/summary.json and the figures from DIR/results.json."""
     path = directory / "results.json"
     try:
         rows = json.loads(path.read_text())
@@ -104,24 +247,45 @@ def write_report(directory: Path, title: str = "Experiment") -> Path:
         raise DataError(f"{path}: missing; run `ccgp evaluate` first") from None
     except ValueError as exc:
         raise DataError(f"{path}: not valid JSON ({exc})") from None
-    summary = summarise(rows)
+    summary = {"lines": summarise(rows)}
     atomic_write_bytes(directory / "success.png", success_figure(rows))
-    atomic_write_json(directory / "summary.json", summary)
-    text = "\n".join(
-        [
-            f"# {title}",
+    text = [
+        f"# {title}",
+        "",
+        "Success = the fraction of executions (noisy robot, Kalman filter, LQR tracker) that "
+        "reach the goal without the true state's swept disc touching an obstacle, over the "
+        "solved pairs. A pair whose start or goal fails the chance constraint at a δ, or "
+        "that is not solved within the time budget, counts as unsolved there. Baselines "
+        "that do not use δ (RRT and RRT* with a plain collision check, LQG-MP) appear once. "
+        "Edge time is the validator's own wall time per edge checked.",
+        "",
+        _table(summary["lines"]),
+        "",
+        "![success rates](success.png)",
+        "",
+    ]
+    calibrated = [r for r in rows if "calibration" in r]
+    if calibrated:
+        per_setup = {
+            setup: reliability([r for r in calibrated if r.get("setup", "main") == setup])
+            for setup in dict.fromkeys(r.get("setup", "main") for r in calibrated)
+        }
+        summary["reliability"] = per_setup
+        summary["state_vs_path"] = state_vs_path(calibrated)
+        atomic_write_bytes(directory / "reliability.png", reliability_figure(per_setup))
+        text += [
+            "## Calibration",
             "",
-            "Success = the fraction of executions (noisy robot, Kalman filter, LQR tracker) that "
-            "reach the goal without the true state's swept disc touching an obstacle, over the "
-            "solved pairs. A pair whose start or goal fails the chance constraint at a δ, or "
-            "that is not solved within the time budget, counts as unsolved there. Baselines "
-            "that do not use δ (RRT and RRT* with a plain collision check, LQG-MP) appear once.",
+            "Every step of every execution is one observation at the waypoint it tracked: did "
+            "the true state end the step in collision? The GP predicts that probability for "
+            "the waypoint. The diagram pools all solved paths of a setup; ECE is the "
+            "visit-weighted mean gap between predicted and observed per bin.",
             "",
-            _table(summary),
+            "![reliability diagram](reliability.png)",
             "",
-            "![success rates](success.png)",
+            _calibration_table(summary["state_vs_path"]),
             "",
         ]
-    )
-    atomic_write_text(directory / "report.md", text)
+    atomic_write_json(directory / "summary.json", summary)
+    atomic_write_text(directory / "report.md", "\n".join(text))
     return directory / "report.md"

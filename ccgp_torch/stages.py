@@ -254,7 +254,7 @@ def run_plan(
         "tree_vertices": len(result.tree_vertices),
         "motion_checks": result.motion_checks,
         "validator_stats": stats,
-        "edge_time_ms": 1e3 * result.planning_time_s / max(stats["edges"], 1),
+        "edge_time_ms": validator.stats.edge_time_ms,
         "negative_variances_clamped": predictor.negative_variances,
         "execution": trials.summary() if trials else None,
     }

@@ -19,6 +19,7 @@ runs in numpy on the CPU and in torch on CUDA (`_predict`).
 from __future__ import annotations
 
 import math
+import time
 from abc import ABC, abstractmethod
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -45,9 +46,15 @@ class ValidatorStats:
     valid_edges: int = 0
     evaluations: int = 0
     undecided: int = 0  # edges rejected because a cap on evaluations was reached
+    edge_time_s: float = 0.0  # wall time spent deciding edges and curves
 
-    def as_dict(self) -> dict[str, int]:
+    def as_dict(self) -> dict[str, float]:
         return dict(vars(self))
+
+    @property
+    def edge_time_ms(self) -> float:
+        """Mean wall time per edge, milliseconds (the paper's Table I "edge evaluation")."""
+        return 1e3 * self.edge_time_s / max(self.edges, 1)
 
 
 def straight(a: np.ndarray, b: np.ndarray) -> Interpolation:
@@ -82,18 +89,23 @@ class Validator(ABC):
         `length` bounds the curve's arc length in input space from above (the certified
         validators' proofs rely on it).
         """
-        self.stats.edges += 1
+        t0 = time.perf_counter()
         valid = self._decide(interpolate, length)
-        self.stats.valid_edges += int(valid)
+        self._count(1, int(valid), t0)
         return valid
 
     def check_edges(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """(E, D), (E, D) -> (E,) bool: whether each whole straight edge is valid."""
         a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
+        t0 = time.perf_counter()
         valid = self._decide_edges(a, b)
-        self.stats.edges += len(valid)
-        self.stats.valid_edges += int(valid.sum())
+        self._count(len(valid), int(valid.sum()), t0)
         return valid
+
+    def _count(self, edges: int, valid: int, t0: float) -> None:
+        self.stats.edges += edges
+        self.stats.valid_edges += valid
+        self.stats.edge_time_s += time.perf_counter() - t0
 
     def _decide_edges(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """The decisions for a batch of straight edges: one curve at a time unless batched."""

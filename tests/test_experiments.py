@@ -27,8 +27,8 @@ def experiment(tiny_configs, tmp_path_factory):
             "train": "train.yaml",
             "planners": PLANNERS,
             "quick": {"pairs": 2, "trials": 10, "deltas": [0.1], "candidates": 2},
-            "min_clearance": 0.3,
-            "min_separation": 3.0,
+            "pair_sampling": {"min_clearance": 0.3, "min_separation": 3.0},
+            "calibration": True,
         },
     )
     out = tmp_path_factory.mktemp("experiment")
@@ -38,7 +38,8 @@ def experiment(tiny_configs, tmp_path_factory):
 
 def _outcomes(directory):
     rows = json.loads((directory / "results.json").read_text())
-    return [{k: v for k, v in r.items() if k != "planning_time_s"} for r in rows]
+    timings = {"planning_time_s", "edge_time_ms"}
+    return [{k: v for k, v in r.items() if k not in timings} for r in rows]
 
 
 def test_quick_experiment_writes_results_and_report(experiment):
@@ -51,13 +52,13 @@ def test_quick_experiment_writes_results_and_report(experiment):
         if r["solved"]:
             assert r["trials"] == 10 and 0 <= r["success_rate"] <= 1 and r["length"] > 0
     report = (out / "a" / "report.md").read_text()
-    assert "| CCGP-MP | 0.1 | 2 |" in report and "success.png" in report
+    assert "| main | CCGP-MP | 0.1 | 2 |" in report and "success.png" in report
     assert (out / "a" / "success.png").stat().st_size > 5_000
 
 
 def test_resume_keeps_finished_pairs(experiment):
     cfg, out, _ = experiment
-    cell = out / "a" / "cells" / "pair-00000.json"
+    cell = out / "a" / "main" / "cells" / "pair-00000.json"
     before = cell.stat().st_mtime_ns
     proc = run_cli("evaluate", str(cfg), "--out", str(out / "a"), "--quick")
     assert proc.returncode == 0, proc.stderr
@@ -67,12 +68,52 @@ def test_resume_keeps_finished_pairs(experiment):
 def test_numbers_do_not_depend_on_worker_count(experiment):
     cfg, out, _ = experiment
     # Same data and model, so only the sweep itself reruns, on two workers.
-    (out / "b").mkdir()
-    for name in ("data", "model"):
-        (out / "b" / name).symlink_to(out / "a" / name)
+    _share_model(out / "a", out / "b")
     proc = run_cli("evaluate", str(cfg), "--out", str(out / "b"), "--quick", "--workers", "2")
     assert proc.returncode == 0, proc.stderr
     assert _outcomes(out / "a") == _outcomes(out / "b")
+
+
+def _share_model(source, target):
+    (target / "main").mkdir(parents=True)
+    for name in ("data", "model"):
+        (target / "main" / name).symlink_to(source / "main" / name)
+
+
+def test_ray_backend_gives_the_pool_numbers(experiment):
+    pytest.importorskip("ray")
+    cfg, out, _ = experiment
+    _share_model(out / "a", out / "ray")
+    proc = run_cli(
+        "evaluate",
+        str(cfg),
+        "--out",
+        str(out / "ray"),
+        "--quick",
+        "--backend",
+        "ray",
+        "--workers",
+        "2",
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert _outcomes(out / "a") == _outcomes(out / "ray")
+
+
+def test_calibration_records_match_the_trials(experiment):
+    _, out, _ = experiment
+    rows = [r for r in json.loads((out / "a" / "results.json").read_text()) if r["solved"]]
+    assert rows
+    for r in rows:
+        c = r["calibration"]
+        assert len(c["predicted"]) == len(c["visits"]) == len(c["hits"])
+        assert all(0 <= p <= 1 for p in c["predicted"])
+        assert all(0 <= h <= v for h, v in zip(c["hits"], c["visits"], strict=True))
+        # Every step of every trial tracks exactly one waypoint.
+        assert sum(c["visits"]) >= r["trials"] * r["median_steps"] / 2
+        if r["delta"] is not None:  # accepted by the chance constraint at every waypoint
+            assert max(c["predicted"]) <= r["delta"] + 1e-9
+    report = (out / "a" / "report.md").read_text()
+    assert "## Calibration" in report and (out / "a" / "reliability.png").is_file()
 
 
 def test_summary_counts_refused_starts_as_unsolved():

@@ -28,6 +28,7 @@ class Rollout:
         true_states: (T, R, 2) x[t+1], after the step's control.
         estimates: (T, R, 2) x_hat[t+1], the Kalman filter's posterior mean.
         targets: (T, R, 2) the waypoint tracked during step t.
+        target_index: (T, R) its index in the robot's waypoint path.
         active: (T, R) bool, the robot was still moving during step t.
         reached: (R,) bool, the estimate reached the goal within the tolerance.
     """
@@ -35,6 +36,7 @@ class Rollout:
     true_states: torch.Tensor
     estimates: torch.Tensor
     targets: torch.Tensor
+    target_index: torch.Tensor
     active: torch.Tensor
     reached: torch.Tensor
 
@@ -109,7 +111,13 @@ class LinearRobot:
         target = torch.zeros(num, dtype=torch.long, device=waypoints.device)
         ahead = torch.arange(width, device=waypoints.device)
         active = torch.ones(num, dtype=torch.bool, device=waypoints.device)
-        record: dict[str, list[torch.Tensor]] = {"x": [], "x_hat": [], "w": [], "active": []}
+        record: dict[str, list[torch.Tensor]] = {
+            "x": [],
+            "x_hat": [],
+            "w": [],
+            "i": [],
+            "active": [],
+        }
         for _ in range(steps):
             # Target: the waypoint after the nearest one at or ahead of the current target.
             dist = (waypoints - x_hat[:, None]).norm(dim=-1)  # (R, W)
@@ -127,6 +135,7 @@ class LinearRobot:
             record["x"].append(x)
             record["x_hat"].append(x_hat)
             record["w"].append(w)
+            record["i"].append(target)
             record["active"].append(active)
             at_goal = (target == last) & ((x_hat - goal).norm(dim=-1) < self.goal_tolerance)
             active = active & ~at_goal
@@ -136,6 +145,7 @@ class LinearRobot:
             true_states=torch.stack(record["x"]),
             estimates=torch.stack(record["x_hat"]),
             targets=torch.stack(record["w"]),
+            target_index=torch.stack(record["i"]),
             active=torch.stack(record["active"]),
             reached=~active,
         )

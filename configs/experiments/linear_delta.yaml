@@ -13,6 +13,5 @@ planners:
   - {name: LQG-MP, method: lqg_mp, planner: RRT, candidates: 100, time: 1.0}
 full: {pairs: 200, trials: 100, deltas: [0.01, 0.05, 0.1, 0.2]}
 quick: {pairs: 2, trials: 10, deltas: [0.05], candidates: 3}
-min_clearance: 0.5
-min_separation: 5.0
+pair_sampling: {min_clearance: 0.5, min_separation: 5.0}   # uniform over the bounds
 workers: 2

@@ -1,0 +1,6 @@
+# The paper's density study (Table I): 22 obstacles (11 boxes 1 x 1 m, 11 circles r = 0.5 m),
+# centres uniform in [0.5, 9.5]^2, bounds [-2, 12]^2, drawn from seed 22.
+format_version: 1
+bounds: [[-2.0, 12.0], [-2.0, 12.0]]
+robot_radius: 0.0
+random: {boxes: 11, circles: 11, seed: 22}
