@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+from typing import Any
 
 from ccgp_torch.config import (
     CollectConfig,
@@ -43,6 +44,27 @@ def _add_common(p: argparse.ArgumentParser) -> None:
     )
 
 
+EXAMPLES = {
+    "collect": "ccgp collect configs/collect/linear.yaml --out runs/demo/data --set samples=500",
+    "train": "ccgp train configs/train/exact_rbf.yaml --data runs/demo/data --out runs/demo/model",
+    "plan": "ccgp plan configs/plan/ccgp_rrt.yaml --checkpoint runs/demo/model "
+    "--out runs/demo/plan --delta 0.01 --spawn",
+    "evaluate": "ccgp evaluate configs/experiments/density.yaml --out runs/density --workers 2",
+    "report": "ccgp report runs/density",
+    "info": "ccgp info runs/demo/model",
+}
+
+
+def _subcommand(sub: Any, name: str, help: str, description: str) -> argparse.ArgumentParser:
+    return sub.add_parser(
+        name,
+        help=help,
+        description=description,
+        epilog=f"example:\n  {EXAMPLES[name]}",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="ccgp",
@@ -53,14 +75,16 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")
     sub = parser.add_subparsers(dest="command", required=True)
 
-    p = sub.add_parser(
+    p = _subcommand(
+        sub,
         "collect",
         help="roll out noisy robots and record (state, distance) pairs",
         description="Collect a dataset; an interrupted run resumes when rerun.",
     )
     _add_common(p)
 
-    p = sub.add_parser(
+    p = _subcommand(
+        sub,
         "train",
         help="fit a GP to a dataset and save a checkpoint",
         description="Fit GP hyperparameters; report held-out RMSE and NLL.",
@@ -68,7 +92,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_common(p)
     p.add_argument("--data", type=Path, required=True, help="dataset directory from collect")
 
-    p = sub.add_parser(
+    p = _subcommand(
+        sub,
         "plan",
         help="plan a chance-constrained path with a checkpoint",
         description="Plan with OMPL and the CCGP validator; writes path.json, "
@@ -85,7 +110,8 @@ def build_parser() -> argparse.ArgumentParser:
     viewer.add_argument("--spawn", action="store_true", help="stream to a new rerun viewer")
     viewer.add_argument("--connect", metavar="URL", help="stream to a running rerun viewer")
 
-    p = sub.add_parser(
+    p = _subcommand(
+        sub,
         "evaluate",
         help="run an experiment sweep and write its report",
         description="Plan every start/goal pair with every planner and delta, execute each "
@@ -103,10 +129,16 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--address", help="Ray cluster address (default: start a local Ray instance)")
 
-    p = sub.add_parser("report", help="rewrite an experiment's report from its results")
+    p = _subcommand(
+        sub,
+        "report",
+        help="rewrite an experiment's report from its results",
+        description="Rewrite report.md, summary.json and the figures from DIR/results.json.",
+    )
     p.add_argument("directory", type=Path, help="an experiment's output directory")
 
-    p = sub.add_parser(
+    p = _subcommand(
+        sub,
         "info",
         help="show what a dataset or checkpoint holds",
         description="Validate a dataset or checkpoint directory and summarise it.",

@@ -101,6 +101,8 @@ def collect_dataset(
     shard's fingerprint, so a rerun with another config never mixes in old shards.
     """
     out.mkdir(parents=True, exist_ok=True)
+    for stale in out.glob(".shard-*.tmp"):  # left by a run killed mid-write; never read
+        stale.unlink()
     fingerprint = hashlib.sha256(json.dumps(meta, sort_keys=True).encode()).hexdigest()
     count = math.ceil(samples / shard_size)
     rows = [min(shard_size, samples - i * shard_size) for i in range(count)]

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from ompl import base as ob
@@ -109,6 +110,22 @@ def _planner_data(si: ob.SpaceInformation, planner: ob.Planner, dim: int):
     return vertices.reshape(-1, dim), edges.reshape(-1, 2)
 
 
+def _time_budget(seconds: float, bar: Any | None) -> ob.PlannerTerminationCondition:
+    """Stop after `seconds`; with a tqdm `bar`, show the budget spent (in tenths of a second)."""
+    if bar is None:
+        return ob.timedPlannerTerminationCondition(seconds)
+    deadline = time.perf_counter() + seconds
+
+    def done() -> bool:
+        left = deadline - time.perf_counter()
+        spent = round(min(seconds, seconds - left), 1)
+        if spent > bar.n:
+            bar.update(spent - bar.n)
+        return left <= 0
+
+    return ob.PlannerTerminationCondition(done)
+
+
 def plan_path(
     validator: Validator,
     bounds: np.ndarray,
@@ -120,6 +137,7 @@ def plan_path(
     goal_threshold: float = 0.05,
     step_range: float | None = None,
     seed: int = 0,
+    progress: bool = False,
 ) -> PlanResult:
     """Plan from start to goal in the box `bounds` with CCGP state and edge validity.
 
@@ -130,6 +148,7 @@ def plan_path(
         planner: OMPL geometric planner by name (see `geometric_planners`).
         time_limit: seconds; goal_threshold: goal region radius; step_range: planner range.
         seed: seeds OMPL's sampler (the first call in a process seeds it; see _seed_ompl).
+        progress: show the spent time budget as a progress bar (on a terminal).
     Raises:
         PlanningError: for an unknown planner, or a start or goal that is invalid.
     """
@@ -171,8 +190,21 @@ def plan_path(
     algo.setProblemDefinition(pdef)
     algo.setup()
     t0 = time.perf_counter()
-    algo.solve(float(time_limit))
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(
+            total=round(time_limit, 1),
+            desc=f"{planner} time budget",
+            unit="s",
+            leave=False,
+            disable=None,
+        )
+    algo.solve(_time_budget(float(time_limit), bar))
     elapsed = time.perf_counter() - t0
+    if bar is not None:
+        bar.close()
     solved, exact = pdef.hasSolution(), pdef.hasExactSolution()
     states = np.zeros((0, dim))
     if solved:

@@ -220,6 +220,7 @@ def run_plan(
         goal_threshold=config.goal_threshold,
         step_range=config.range,
         seed=config.seed,
+        progress=True,
     )
     stats = validator.stats.as_dict()
     trials = None
