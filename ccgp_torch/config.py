@@ -142,6 +142,12 @@ class CollectConfig(StageConfig):
     shard_size: int = Field(1000, gt=0, description="Pairs per dataset shard.")
     workers: int = Field(1, ge=1, description="Processes collecting shards (1 = in process).")
 
+    @field_validator("label_state", mode="before")
+    @classmethod
+    def _yaml_true(cls, v: Any) -> Any:
+        """YAML reads an unquoted `label_state: true` as a boolean; it means the true state."""
+        return "true" if v is True else v
+
 
 class TrainConfig(StageConfig):
     model: Literal["exact"] = Field("exact", description="GP model.")
