@@ -12,7 +12,7 @@ import torch
 from ccgp_torch.chance import g_value
 from ccgp_torch.collect import collect_pairs
 from ccgp_torch.config import WorldConfig
-from ccgp_torch.gp import ExactGPModel, ExactPredictor, fit_exact_gp
+from ccgp_torch.gp import ExactGPModel, GPPredictor, fit_exact_gp
 from ccgp_torch.robots import LinearRobot
 from ccgp_torch.worlds import World, load_world
 
@@ -40,7 +40,7 @@ def train_model(
 
 def random_edges(
     world: World,
-    predictor: ExactPredictor,
+    predictor: GPPredictor,
     count: int,
     c: float,
     max_length: float,
@@ -62,7 +62,7 @@ def random_edges(
 
 
 def brute_min_g(
-    predictor: ExactPredictor, a: torch.Tensor, b: torch.Tensor, count: int
+    predictor: GPPredictor, a: torch.Tensor, b: torch.Tensor, count: int
 ) -> tuple[torch.Tensor, torch.Tensor]:
     """Min of g over `count` evenly spaced points per edge, and the largest change of g between
     neighbouring points (both (E,)), in memory-bounded chunks."""

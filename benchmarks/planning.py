@@ -22,7 +22,7 @@ import numpy as np
 from common import markdown_table, random_world, train_model
 
 from ccgp_torch.chance import threshold
-from ccgp_torch.gp import ExactPredictor, load_checkpoint, save_checkpoint
+from ccgp_torch.gp import GPPredictor, load_checkpoint, save_checkpoint
 from ccgp_torch.parallel import map_tasks
 from ccgp_torch.worlds import World
 
@@ -39,7 +39,7 @@ PAPER = {  # Table I: edge evaluation (s), planning time (min)
 BOUNDS = ((-2.0, 12.0), (-2.0, 12.0))
 
 
-def draw_pairs(predictor: ExactPredictor, count: int, seed: int) -> list[tuple]:
+def draw_pairs(predictor: GPPredictor, count: int, seed: int) -> list[tuple]:
     """Start/goal pairs around the paper's corners that satisfy the chance constraint."""
     rng = np.random.default_rng(seed)
     c = threshold(DELTA)
@@ -65,7 +65,7 @@ def plan_task(
     from ccgp_torch.stages import build_validator
 
     model, _ = load_checkpoint(checkpoint)
-    predictor = ExactPredictor.from_model(model)
+    predictor = GPPredictor.from_model(model)
     config = TypeAdapter(ValidatorConfig).validate_python({"kind": validator})
     out = []
     for start, goal in pairs:
@@ -103,7 +103,7 @@ def main() -> None:
             model, fit_s = train_model(world, args.rows, seed=count)
             ckpt = Path(tmp) / f"w{count}"
             save_checkpoint(ckpt, model, {"robot": "linear", "world_hash": world.content_hash()})
-            pairs = draw_pairs(ExactPredictor.from_model(model), args.pairs, seed=count)
+            pairs = draw_pairs(GPPredictor.from_model(model), args.pairs, seed=count)
             for validator in args.validators:
                 chosen = pairs[: args.shgo_pairs] if validator == "shgo" else pairs
                 task = (str(ckpt), world, validator, chosen, args.time)

@@ -24,7 +24,7 @@ import torch
 from common import brute_min_g, markdown_table, random_edges, random_world, train_model
 
 from ccgp_torch.chance import threshold
-from ccgp_torch.gp import ExactPredictor
+from ccgp_torch.gp import GPPredictor
 from ccgp_torch.validators import CertifiedValidator, DenseValidator, ShgoValidator
 
 DELTA = 0.05
@@ -36,7 +36,7 @@ def narrow_dip_model(count: int, seed: int):
     x = torch.cat([grid.reshape(-1, 2), torch.tensor([[3.01, 3.0]])]).double()
     y = torch.full((len(x),), 2.0, dtype=torch.float64)
     y[-1] = -1.0
-    predictor = ExactPredictor(x, y, torch.tensor([0.05, 0.05]), 1.0, 1e-4, 2.0)
+    predictor = GPPredictor.exact(x, y, torch.tensor([0.05, 0.05]), 1.0, 1e-4, 2.0)
     rng = np.random.default_rng(seed)
     angle = rng.uniform(0, np.pi, count)
     direction = np.stack([np.cos(angle), np.sin(angle)], -1)
@@ -60,7 +60,7 @@ def main() -> None:
     for seed in range(3):
         world = random_world(5, 5, seed)
         model, _ = train_model(world, 200, seed=seed)
-        predictor = ExactPredictor.from_model(model)
+        predictor = GPPredictor.from_model(model)
         a, b = random_edges(world, predictor, args.edges, c, 2.83, seed=seed)
         cases.append((f"random world {seed}", predictor, a.numpy(), b.numpy()))
     cases.append(("narrow dip", *narrow_dip_model(args.dip_edges, seed=0)))

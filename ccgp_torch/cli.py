@@ -199,8 +199,8 @@ def _run(args: argparse.Namespace) -> None:
             else "no held-out pairs"
         )
         print(
-            f"train: exact GP on {s['train_rows']} pairs, {held}, fit {s['fit_time_s']:.1f} s "
-            f"on {s['device']} -> {s['out']}"
+            f"train: {s['model']} GP on {s['train_rows']} pairs, {held}, "
+            f"fit {s['fit_time_s']:.1f} s on {s['device']} -> {s['out']}"
         )
     else:
         cfg = load_config(PlanConfig, args.config, args.overrides + _flag_overrides(args))

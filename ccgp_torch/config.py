@@ -150,15 +150,33 @@ class CollectConfig(StageConfig):
 
 
 class TrainConfig(StageConfig):
-    model: Literal["exact"] = Field("exact", description="GP model.")
+    model: Literal["exact", "sgpr", "svgp"] = Field(
+        "exact",
+        description="GP model: exact, SGPR (sparse, full batch) or SVGP (sparse, minibatches).",
+    )
     kernel: Literal["rbf"] = Field("rbf", description="Kernel: ScaleKernel(RBF with ARD).")
-    iterations: int = Field(150, gt=0, description="Adam steps on the marginal likelihood.")
-    learning_rate: float = Field(0.05, gt=0, description="Adam learning rate.")
+    inducing_points: int = Field(
+        100, gt=0, description="SGPR/SVGP: inducing points (learned; start at training states)."
+    )
+    optimizer: Literal["adam", "lbfgs"] = Field(
+        "adam", description="Adam, or L-BFGS (exact and SGPR only: full-batch objectives)."
+    )
+    iterations: int = Field(
+        150, gt=0, description="Optimiser steps (L-BFGS: at most) on the training objective."
+    )
+    learning_rate: float = Field(0.05, gt=0, description="Adam learning rate (L-BFGS step).")
+    batch_size: int = Field(1024, gt=0, description="SVGP: pairs per minibatch.")
     holdout_fraction: float = Field(
         0.2, ge=0, lt=1, description="Fraction of pairs held out for RMSE/NLL."
     )
     device: Literal["auto", "cpu", "cuda"] = Field("auto", description="Where the GP runs.")
     dtype: Literal["float64", "float32"] = Field("float64", description="GP numerics dtype.")
+
+    @model_validator(mode="after")
+    def _optimizer_fits_model(self) -> TrainConfig:
+        if self.model == "svgp" and self.optimizer == "lbfgs":
+            raise ValueError("optimizer 'lbfgs' needs a full-batch objective; use adam for svgp")
+        return self
 
 
 class DenseValidatorConfig(Frozen):

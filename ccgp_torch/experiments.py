@@ -80,7 +80,7 @@ def run_pair(
     """All planners and deltas for one start/goal pair of one setup (runs in a fresh process)."""
     from ccgp_torch.chance import collision_probability
     from ccgp_torch.evaluate import execute_path
-    from ccgp_torch.gp import ExactPredictor, load_checkpoint
+    from ccgp_torch.gp import GPPredictor, load_checkpoint
     from ccgp_torch.lqg_mp import plan_lqg_mp
     from ccgp_torch.planning import plan_path
     from ccgp_torch.robots import LinearRobot
@@ -90,7 +90,7 @@ def run_pair(
     size = ExperimentSize.model_validate_json(size_json)
     world = load_world(world_path)
     model, _ = load_checkpoint(checkpoint)
-    predictor = ExactPredictor.from_model(model)
+    predictor = GPPredictor.from_model(model)
     robot = LinearRobot.from_config(config.robot)
     s, g = np.asarray(start), np.asarray(goal)
     rows = []

@@ -28,7 +28,15 @@ from ccgp_torch.data import read_dataset
 from ccgp_torch.errors import CheckpointError, ConfigError, DataError, NoSolutionError
 from ccgp_torch.evaluate import execute_path
 from ccgp_torch.files import atomic_write_bytes, atomic_write_json, atomic_write_text
-from ccgp_torch.gp import ExactPredictor, fit_exact_gp, load_checkpoint, save_checkpoint
+from ccgp_torch.gp import (
+    GPModel,
+    GPPredictor,
+    fit_exact_gp,
+    fit_sgpr,
+    fit_svgp,
+    load_checkpoint,
+    save_checkpoint,
+)
 from ccgp_torch.parallel import task_seeds
 from ccgp_torch.paths import densify
 from ccgp_torch.robots import LinearRobot
@@ -108,8 +116,22 @@ def _check_world(expected: str, world: World, source: str, error: type[Exception
         )
 
 
+def fit_model(config: TrainConfig, x: torch.Tensor, y: torch.Tensor) -> tuple[GPModel, list]:
+    """The GP the config names, fitted to (x, y)."""
+    common = {"iterations": config.iterations, "learning_rate": config.learning_rate}
+    if config.model == "exact":
+        return fit_exact_gp(x, y, optimizer=config.optimizer, **common)
+    if config.model == "sgpr":
+        return fit_sgpr(
+            x, y, config.inducing_points, seed=config.seed, optimizer=config.optimizer, **common
+        )
+    return fit_svgp(
+        x, y, config.inducing_points, batch_size=config.batch_size, seed=config.seed, **common
+    )
+
+
 def run_train(config: TrainConfig, data_dir: Path, out: Path) -> dict[str, Any]:
-    """Fit an exact GP to the dataset, report held-out RMSE/NLL, save the checkpoint."""
+    """Fit the configured GP to the dataset, report held-out RMSE/NLL, save the checkpoint."""
     data = read_dataset(data_dir)
     world = load_world(config.world)
     _check_world(data.meta.get("world_hash"), world, f"{data_dir}/meta.json", DataError)
@@ -124,9 +146,10 @@ def run_train(config: TrainConfig, data_dir: Path, out: Path) -> dict[str, Any]:
     x = data.inputs[perm].to(device=device, dtype=dtype)
     y = data.distances[perm].to(device=device, dtype=dtype)
     t0 = time.perf_counter()
-    model, losses = fit_exact_gp(x[held:], y[held:], config.iterations, config.learning_rate)
+    model, losses = fit_model(config, x[held:], y[held:])
     fit_time = time.perf_counter() - t0
     metrics: dict[str, Any] = {
+        "model": config.model,
         "train_rows": n - held,
         "holdout_rows": held,
         "final_loss": losses[-1],
@@ -134,7 +157,7 @@ def run_train(config: TrainConfig, data_dir: Path, out: Path) -> dict[str, Any]:
         "device": str(device),
     }
     if held:
-        mean, var = ExactPredictor.from_model(model).predict(x[:held])
+        mean, var = GPPredictor.from_model(model).predict(x[:held])
         err = mean - y[:held]
         metrics["holdout_rmse"] = float(err.square().mean().sqrt())
         metrics["holdout_nll"] = float(
@@ -150,6 +173,7 @@ def run_train(config: TrainConfig, data_dir: Path, out: Path) -> dict[str, Any]:
             "metrics": metrics,
             "train_config": config.model_dump(mode="json", exclude={"world"}),
         },
+        num_train=n - held,
     )
     _write_run_files(out, config, metrics)
     return {**metrics, "hyperparameters": model.hyperparameters(), "out": str(out)}
@@ -160,7 +184,7 @@ VALIDATORS = {"dense": DenseValidator, "shgo": ShgoValidator, "certified": Certi
 
 
 def build_validator(
-    config: ValidatorConfig, predictor: ExactPredictor, delta: float | None, world: World
+    config: ValidatorConfig, predictor: GPPredictor, delta: float | None, world: World
 ) -> Validator:
     """The validator named by the plan config, with its settings (geometric ignores delta)."""
     if config.kind == "geometric":
@@ -205,7 +229,7 @@ def run_plan(
             f"{checkpoint}/meta.json: field 'input_dim' is {meta['input_dim']}; the 2D planner "
             "needs a model of (x, y) states"
         )
-    predictor = ExactPredictor.from_model(model, include_noise=config.variance == "predictive")
+    predictor = GPPredictor.from_model(model, include_noise=config.variance == "predictive")
     validator = build_validator(config.validator, predictor, config.delta, world)
     # g for the report and the pictures, counted apart from the planner's validator.
     reporter = DenseValidator(predictor, config.delta)

@@ -29,7 +29,7 @@ import torch
 from scipy.optimize import shgo
 
 from ccgp_torch.chance import threshold
-from ccgp_torch.gp.predictor import ExactPredictor
+from ccgp_torch.gp.predictor import GPPredictor
 from ccgp_torch.worlds import World
 
 NUMPY_MAX_TRAIN = 512  # above this many training points the GP runs in torch (see _predict)
@@ -165,7 +165,7 @@ class EdgeValidator(Validator):
         delta: the allowed collision probability per state, 0 < delta < 0.5.
     """
 
-    def __init__(self, predictor: ExactPredictor, delta: float) -> None:
+    def __init__(self, predictor: GPPredictor, delta: float) -> None:
         super().__init__()
         self.predictor = predictor
         self.delta = delta
@@ -201,7 +201,7 @@ class EdgeValidator(Validator):
 class DenseValidator(EdgeValidator):
     """g at points no more than `spacing` apart along the edge (both ends included)."""
 
-    def __init__(self, predictor: ExactPredictor, delta: float, spacing: float = 0.02) -> None:
+    def __init__(self, predictor: GPPredictor, delta: float, spacing: float = 0.02) -> None:
         super().__init__(predictor, delta)
         self.spacing = spacing
 
@@ -219,7 +219,7 @@ class ShgoValidator(EdgeValidator):
 
     def __init__(
         self,
-        predictor: ExactPredictor,
+        predictor: GPPredictor,
         delta: float,
         n: int = 10,
         iters: int = 10,
@@ -249,7 +249,10 @@ class CertifiedValidator(EdgeValidator):
         k - k_p positive semi-definite, so its metric d_p <= d_k; and sqrt V_lat(x) = ||phi_p(x)||
         for a feature map of k_p, so |sqrt V_lat(x) - sqrt V_lat(x')| <= d_p(x, x') <= d_k(x, x').
         The predictive sqrt(V_lat + s_n^2) is a 1-Lipschitz function of sqrt V_lat: same bound.
-    Hence |h(x) - h(x')| <= L d_k(x, x') with L = ||f||_H + sqrt(2) c, one constant per
+        Sparse models (centres = inducing points): SGPR's V_lat = <phi(x), T phi(x)> with
+        0 <= T <= I, so the same holds; an SVGP's T can exceed I by its variational
+        covariance, and the bound is L_V d_k with L_V = sqrt(max(1, lambda_max(S_w))).
+    Hence |h(x) - h(x')| <= L d_k(x, x') with L = ||f||_H + sqrt(2) c L_V, one constant per
     checkpoint. Along an edge x(t), t in [0, 1], with scaled length rho >= ||(x(t) - x(t')) / l||
     / |t - t'| (exact for a straight edge; length / l_min for a curve), a point t_i with
     h(t_i) = h_i certifies h >= -tol on |t - t_i| <= r(h_i) / rho, where r is the largest scaled
@@ -271,14 +274,15 @@ class CertifiedValidator(EdgeValidator):
 
     def __init__(
         self,
-        predictor: ExactPredictor,
+        predictor: GPPredictor,
         delta: float,
         tol: float = 1e-6,
         max_evaluations: int = 10_000,
     ) -> None:
         super().__init__(predictor, delta)
         self.certificate = predictor.certificate()
-        self.lipschitz = self.certificate.mean_rkhs_norm + math.sqrt(2.0) * self.c
+        cert = self.certificate
+        self.lipschitz = cert.mean_rkhs_norm + math.sqrt(2.0) * self.c * cert.std_lipschitz
         self.tol = tol
         self.max_evaluations = max_evaluations
 

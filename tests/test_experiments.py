@@ -11,7 +11,9 @@ from tests.conftest import run_cli, write_yaml
 PLANNERS = [
     {"name": "CCGP-MP", "planner": "RRT", "validator": {"kind": "certified"}, "time": 3.0},
     {"name": "RRT", "planner": "RRT", "validator": {"kind": "geometric"}, "time": 3.0},
-    {"name": "LQG-MP", "method": "lqg_mp", "planner": "RRT", "time": 0.5},
+    # Budgets far above what the tiny world needs: a plan that stops at its first solution is
+    # then the same however loaded the machine is (a timed-out candidate would not be).
+    {"name": "LQG-MP", "method": "lqg_mp", "planner": "RRT", "time": 5.0},
 ]
 
 

@@ -9,7 +9,7 @@ import torch
 from ccgp_torch.chance import g_value
 from ccgp_torch.collect import collect_pairs
 from ccgp_torch.config import WorldConfig
-from ccgp_torch.gp import ExactPredictor, fit_exact_gp
+from ccgp_torch.gp import GPPredictor, fit_exact_gp
 from ccgp_torch.robots import LinearRobot
 from ccgp_torch.validators import (
     CertifiedValidator,
@@ -23,14 +23,14 @@ from tests.conftest import TINY_WORLD
 
 
 @pytest.fixture(scope="module")
-def predictor() -> ExactPredictor:
+def predictor() -> GPPredictor:
     world = World.from_config(WorldConfig.model_validate(TINY_WORLD))
     x, d = collect_pairs(LinearRobot(), world, 300, 0, "estimate", 1.0, 0.5, 40)
     model, _ = fit_exact_gp(x, d, iterations=40, learning_rate=0.1, progress=False)
-    return ExactPredictor.from_model(model)
+    return GPPredictor.from_model(model)
 
 
-def brute_min_g(predictor: ExactPredictor, a, b, count: int = 10_001) -> np.ndarray:
+def brute_min_g(predictor: GPPredictor, a, b, count: int = 10_001) -> np.ndarray:
     """min of g over `count` evenly spaced points of each edge (E,), in memory-bounded chunks."""
     a, b = torch.as_tensor(a), torch.as_tensor(b)
     t = torch.linspace(0, 1, count, dtype=torch.float64)[:, None, None]
@@ -74,7 +74,7 @@ def test_curve_and_state_checks_share_the_edge_semantics(predictor):
 
 
 @pytest.fixture(scope="module")
-def models() -> list[ExactPredictor]:
+def models() -> list[GPPredictor]:
     """Several trained models: two worlds, two data sizes, both variance settings."""
     out = []
     for seed, rows, radius in ((0, 300, 0.1), (1, 600, 0.0)):
@@ -89,7 +89,7 @@ def models() -> list[ExactPredictor]:
         )
         x, d = collect_pairs(LinearRobot(), world, rows, seed, "true", 1.0, 0.5, 40)
         model, _ = fit_exact_gp(x, d, iterations=40, learning_rate=0.1, progress=False)
-        out += [ExactPredictor.from_model(model, include_noise=n) for n in (True, False)]
+        out += [GPPredictor.from_model(model, include_noise=n) for n in (True, False)]
     return out
 
 
@@ -112,13 +112,13 @@ def test_certified_never_accepts_an_edge_that_brute_force_rejects(models):
         assert int((verdict & clear).sum()) == int(clear.sum()) > 20
 
 
-def narrow_dip_predictor() -> ExactPredictor:
+def narrow_dip_predictor() -> GPPredictor:
     """A GP that is safe everywhere except a dip 0.05 m wide around (3.01, 3.0)."""
     grid = torch.stack(torch.meshgrid(*[torch.arange(0, 6.01, 0.5)] * 2, indexing="ij"), -1)
     x = torch.cat([grid.reshape(-1, 2), torch.tensor([[3.01, 3.0]])]).double()
     y = torch.full((len(x),), 2.0, dtype=torch.float64)
     y[-1] = -1.0
-    return ExactPredictor(x, y, torch.tensor([0.05, 0.05]), 1.0, 1e-4, 2.0)
+    return GPPredictor.exact(x, y, torch.tensor([0.05, 0.05]), 1.0, 1e-4, 2.0)
 
 
 def test_certified_rejects_narrow_dips_that_sampling_misses():

@@ -2,9 +2,10 @@
 
 DIR/meta.json             format, version, package version, model, kernel, input_dim,
                           dtype, robot, world and data hashes, hyperparameters, metrics
-DIR/weights.safetensors   the model's state_dict + its training data ("train_inputs",
-                          "train_targets"): an exact GP reloaded without its data would
-                          predict differently (GPyTorch issues #677, #1787).
+DIR/weights.safetensors   the model's state_dict + (exact, SGPR) its training data
+                          ("train_inputs", "train_targets"): an exact GP reloaded without
+                          its data would predict differently (GPyTorch issues #677, #1787).
+                          An SVGP needs only its inducing points and q(u).
 """
 
 from __future__ import annotations
@@ -24,37 +25,78 @@ from ccgp_torch.files import (
     read_meta_json,
     read_safetensors,
 )
-from ccgp_torch.gp.models import ExactGPModel, build_exact_gp
+from ccgp_torch.gp.models import (
+    GPModel,
+    SGPRModel,
+    SVGPModel,
+    build_exact_gp,
+    build_sgpr,
+    build_svgp,
+)
 
 CHECKPOINT_FORMAT = "ccgp_checkpoint"
 CHECKPOINT_VERSION = 1
 META, WEIGHTS = "meta.json", "weights.safetensors"
-SUPPORTED = {"model": {"exact"}, "kernel": {"rbf"}, "feature_map": {"identity"}}
+SUPPORTED = {"model": {"exact", "sgpr", "svgp"}, "kernel": {"rbf"}, "feature_map": {"identity"}}
+INDUCING = {"sgpr": "covar_module.inducing_points", "svgp": "variational_strategy.inducing_points"}
 
 
-def save_checkpoint(directory: Path | str, model: ExactGPModel, meta: dict[str, Any]) -> None:
-    """Write a fitted exact GP and its metadata (weights first, then meta.json, both atomic)."""
+def model_kind(model: GPModel) -> str:
+    """'exact', 'sgpr' or 'svgp'."""
+    if isinstance(model, SVGPModel):
+        return "svgp"
+    return "sgpr" if isinstance(model, SGPRModel) else "exact"
+
+
+def save_checkpoint(
+    directory: Path | str, model: GPModel, meta: dict[str, Any], num_train: int | None = None
+) -> None:
+    """Write a fitted GP and its metadata (weights first, then meta.json, both atomic).
+
+    `num_train` records the training set size of an SVGP (which does not keep its data).
+    """
     directory = Path(directory)
-    tensors = {k: v.detach().contiguous() for k, v in model.state_dict().items()}
-    tensors["train_inputs"] = model.train_inputs[0].detach().contiguous()
-    tensors["train_targets"] = model.train_targets.detach().contiguous()
+    kind = model_kind(model)
+    tensors = _unique_state(model)
+    if kind != "svgp":
+        tensors["train_inputs"] = model.train_inputs[0].detach().contiguous()
+        tensors["train_targets"] = model.train_targets.detach().contiguous()
+        num_train = len(tensors["train_targets"])
     tensors = {k: v.cpu() for k, v in tensors.items()}
+    states = tensors["train_inputs"] if kind != "svgp" else tensors[INDUCING[kind]]
     atomic_write_bytes(directory / WEIGHTS, save(tensors))
     full = {
         "format": CHECKPOINT_FORMAT,
         "format_version": CHECKPOINT_VERSION,
         "package_version": ccgp_torch.__version__,
-        "model": "exact",
+        "model": kind,
         "kernel": "rbf",
         "feature_map": "identity",
-        "input_dim": int(tensors["train_inputs"].shape[-1]),
-        "num_train": int(tensors["train_inputs"].shape[0]),
-        "dtype": str(tensors["train_inputs"].dtype).removeprefix("torch."),
+        "input_dim": int(states.shape[-1]),
+        "num_train": int(num_train or 0),
+        "num_inducing": int(tensors[INDUCING[kind]].shape[0]) if kind != "exact" else None,
+        "dtype": str(states.dtype).removeprefix("torch."),
         "hyperparameters": model.hyperparameters(),
         "library_versions": {"torch": torch.__version__, "gpytorch": gpytorch.__version__},
         **meta,
     }
     atomic_write_json(directory / META, full)
+
+
+def _aliases(model: GPModel) -> set[str]:
+    """state_dict keys that name a tensor already named by an earlier key (SGPR's kernel holds
+    the likelihood too); they are saved once, under the first name."""
+    seen, aliases = set(), set()
+    for key, value in model.state_dict().items():
+        if value.data_ptr() in seen:
+            aliases.add(key)
+        seen.add(value.data_ptr())
+    return aliases
+
+
+def _unique_state(model: GPModel) -> dict[str, torch.Tensor]:
+    aliases = _aliases(model)
+    return {k: v.detach().contiguous() for k, v in model.state_dict().items() if k not in aliases}
 
 
 def read_checkpoint_meta(directory: Path | str) -> dict[str, Any]:
@@ -79,27 +121,42 @@ def read_checkpoint_meta(directory: Path | str) -> dict[str, Any]:
 
 def load_checkpoint(
     directory: Path | str, device: str | torch.device = "cpu"
-) -> tuple[ExactGPModel, dict[str, Any]]:
+) -> tuple[GPModel, dict[str, Any]]:
     """Rebuild the model from a checkpoint directory, strictly; returns (model in eval, meta)."""
     directory = Path(directory)
     meta = read_checkpoint_meta(directory)
+    kind = meta["model"]
     path = directory / WEIGHTS
     tensors = read_safetensors(path, CheckpointError, "the checkpoint is incomplete; retrain")
     try:
-        train_x = tensors.pop("train_inputs").to(device)
-        train_y = tensors.pop("train_targets").to(device)
+        inducing = tensors[INDUCING[kind]].to(device) if kind != "exact" else None
+        if kind != "svgp":
+            train_x = tensors.pop("train_inputs").to(device)
+            train_y = tensors.pop("train_targets").to(device)
     except KeyError as exc:
         raise CheckpointError(f"{path}: tensor {exc} missing") from None
+    states = inducing if kind == "svgp" else train_x
     if (
-        train_x.ndim != 2
-        or train_x.shape[-1] != meta.get("input_dim")
-        or len(train_y) != len(train_x)
+        states.ndim != 2
+        or states.shape[-1] != meta.get("input_dim")
+        or (kind != "svgp" and len(train_y) != len(train_x))
+        or (inducing is not None and inducing.shape[-1] != states.shape[-1])
     ):
-        raise CheckpointError(f"{path}: training data shapes do not match meta.json 'input_dim'")
-    model, _ = build_exact_gp(train_x, train_y)
+        raise CheckpointError(f"{path}: tensor shapes do not match meta.json 'input_dim'")
+    if kind == "exact":
+        model, _ = build_exact_gp(train_x, train_y)
+    elif kind == "sgpr":
+        model = build_sgpr(train_x, train_y, inducing)
+    else:
+        model = build_svgp(inducing)
     try:
-        model.load_state_dict({k: v.to(train_x) for k, v in tensors.items()}, strict=True)
+        result = model.load_state_dict({k: v.to(states) for k, v in tensors.items()}, strict=False)
+        if not set(result.missing_keys) <= _aliases(model) or result.unexpected_keys:
+            raise RuntimeError(
+                f"missing {sorted(set(result.missing_keys) - _aliases(model))}, "
+                f"unexpected {result.unexpected_keys}"
+            )
     except RuntimeError as exc:
-        raise CheckpointError(f"{path}: weights do not match an exact RBF GP ({exc})") from None
+        raise CheckpointError(f"{path}: weights do not match a {kind} RBF GP ({exc})") from None
     model.eval()
     return model, meta

@@ -1,18 +1,82 @@
-"""Fit GP hyperparameters by maximising the exact marginal likelihood (one plain Adam loop)."""
+"""Fit GP hyperparameters: the exact marginal likelihood (exact GP), Titsias' collapsed bound
+(SGPR) or the minibatch ELBO (SVGP), each in one plain optimiser loop (Adam, or L-BFGS for the
+full-batch objectives)."""
 
 from __future__ import annotations
+
+from collections.abc import Callable
 
 import gpytorch
 import torch
 from linear_operator.utils.errors import NotPSDError
 from tqdm.auto import tqdm
 
-from ccgp_torch.errors import DataError
-from ccgp_torch.gp.models import ExactGPModel, build_exact_gp
+from ccgp_torch.errors import ConfigError, DataError
+from ccgp_torch.gp.models import (
+    ExactGPModel,
+    GPModel,
+    SGPRModel,
+    SVGPModel,
+    build_exact_gp,
+    build_sgpr,
+    build_svgp,
+)
 
 # Exact GPs here are small enough for a Cholesky; above GPyTorch's default of 800 points it
 # would switch to CG/Lanczos approximations, which neither the fit nor the predictor wants.
 MAX_CHOLESKY = 100_000
+
+
+def _initialize(model: GPModel, train_y: torch.Tensor) -> None:
+    """Start from the data's scale (lengthscale 1, outputscale var(y), noise var(y) / 100,
+    mean mean(y)), so that the fit does not depend on units."""
+    var = float(train_y.var()) if len(train_y) > 1 else 1.0
+    model.mean_module.constant.data.fill_(float(train_y.mean()))
+    model.rbf.outputscale = max(var, 1e-6)
+    model.rbf.base_kernel.lengthscale = 1.0
+    model.likelihood.noise = max(var / 100, 2e-4)
+
+
+def _optimise(
+    parameters: list[torch.nn.Parameter],
+    loss_fn: Callable[[int], torch.Tensor],
+    iterations: int,
+    learning_rate: float,
+    optimizer: str,
+    desc: str,
+    progress: bool,
+) -> list[float]:
+    """Minimise loss_fn(step) with Adam (`iterations` steps) or L-BFGS (`iterations` at most)."""
+    losses: list[float] = []
+    bar = tqdm(total=iterations, desc=desc, leave=False, disable=None if progress else True)
+
+    def closure() -> torch.Tensor:
+        opt.zero_grad()
+        try:
+            loss = loss_fn(len(losses))
+        except NotPSDError as exc:
+            raise DataError(
+                f"the kernel matrix is not positive definite even with jitter ({exc}); remove "
+                "duplicate states, collect more data, or raise the noise floor"
+            ) from None
+        loss.backward()
+        losses.append(loss.item())
+        bar.update()
+        bar.set_postfix(loss=f"{losses[-1]:.4f}")
+        return loss
+
+    with gpytorch.settings.max_cholesky_size(MAX_CHOLESKY):
+        if optimizer == "lbfgs":
+            opt = torch.optim.LBFGS(
+                parameters, lr=learning_rate, max_iter=iterations, line_search_fn="strong_wolfe"
+            )
+            opt.step(closure)
+        else:
+            opt = torch.optim.Adam(parameters, lr=learning_rate)
+            for _ in range(iterations):
+                opt.step(closure)
+    bar.close()
+    return losses
 
 
 def fit_exact_gp(
@@ -21,46 +85,96 @@ def fit_exact_gp(
     iterations: int = 150,
     learning_rate: float = 0.05,
     progress: bool = True,
+    optimizer: str = "adam",
 ) -> tuple[ExactGPModel, list[float]]:
-    """Fit ScaleKernel(RBF) + Gaussian noise to (train_x, train_y).
+    """Fit ScaleKernel(RBF) + Gaussian noise to (train_x (n, D), train_y (n,)).
 
-    Hyperparameters start from the data's scale (lengthscale 1, outputscale var(y),
-    noise var(y) / 100, mean mean(y)) so that the fit does not depend on units.
-
-    Args:
-        train_x: (n, D); train_y: (n,), both in the dtype and on the device to train in.
     Returns:
         The model in eval mode and the negative marginal log likelihood per iteration.
     """
     model, likelihood = build_exact_gp(train_x, train_y)
-    var = float(train_y.var()) if len(train_y) > 1 else 1.0
-    model.initialize(
-        **{
-            "mean_module.constant": float(train_y.mean()),
-            "covar_module.outputscale": max(var, 1e-6),
-            "covar_module.base_kernel.lengthscale": 1.0,
-            "likelihood.noise": max(var / 100, 2e-4),
-        }
-    )
+    _initialize(model, train_y)
     model.train()
     mll = gpytorch.mlls.ExactMarginalLogLikelihood(likelihood, model)
-    optimizer = torch.optim.Adam(model.parameters(), lr=learning_rate)
-    losses: list[float] = []
-    bar = tqdm(range(iterations), desc="train GP", leave=False, disable=None if progress else True)
-    with gpytorch.settings.max_cholesky_size(MAX_CHOLESKY):
-        for _ in bar:
-            optimizer.zero_grad()
-            try:
-                loss = -mll(model(train_x), train_y)
-            except NotPSDError as exc:
-                raise DataError(
-                    f"the kernel matrix of {len(train_y)} training points is not positive "
-                    f"definite even with jitter ({exc}); remove duplicate states, collect more "
-                    "data, or raise the noise floor"
-                ) from None
-            loss.backward()
-            optimizer.step()
-            losses.append(loss.item())
-            bar.set_postfix(loss=f"{losses[-1]:.4f}")
+    losses = _optimise(
+        list(model.parameters()),
+        lambda _: -mll(model(train_x), train_y),
+        iterations,
+        learning_rate,
+        optimizer,
+        "train exact GP",
+        progress,
+    )
+    model.eval()
+    return model, losses
+
+
+def initial_inducing_points(train_x: torch.Tensor, count: int, seed: int) -> torch.Tensor:
+    """`count` distinct training states drawn without replacement (the inducing points' start)."""
+    if count > len(train_x):
+        raise ConfigError(
+            f"field 'inducing_points': {count} inducing points but only {len(train_x)} training "
+            "pairs; lower inducing_points or collect more"
+        )
+    perm = torch.randperm(len(train_x), generator=torch.Generator().manual_seed(seed))
+    return train_x[perm[:count].to(train_x.device)].clone()
+
+
+def fit_sgpr(
+    train_x: torch.Tensor,
+    train_y: torch.Tensor,
+    inducing_points: int = 100,
+    iterations: int = 150,
+    learning_rate: float = 0.05,
+    seed: int = 0,
+    progress: bool = True,
+    optimizer: str = "adam",
+) -> tuple[SGPRModel, list[float]]:
+    """Fit SGPR hyperparameters and inducing points on Titsias' collapsed bound (full batch)."""
+    model = build_sgpr(train_x, train_y, initial_inducing_points(train_x, inducing_points, seed))
+    _initialize(model, train_y)
+    model.train()
+    mll = gpytorch.mlls.ExactMarginalLogLikelihood(model.likelihood, model)
+    losses = _optimise(
+        list(model.parameters()),
+        lambda _: -mll(model(train_x), train_y),
+        iterations,
+        learning_rate,
+        optimizer,
+        "train SGPR",
+        progress,
+    )
+    model.eval()
+    return model, losses
+
+
+def fit_svgp(
+    train_x: torch.Tensor,
+    train_y: torch.Tensor,
+    inducing_points: int = 256,
+    iterations: int = 2000,
+    learning_rate: float = 0.01,
+    batch_size: int = 1024,
+    seed: int = 0,
+    progress: bool = True,
+) -> tuple[SVGPModel, list[float]]:
+    """Fit an SVGP on the ELBO with minibatches of `batch_size` pairs (Adam, `iterations` steps).
+
+    Minibatches are drawn with a generator seeded by `seed`, so the fit is reproducible.
+    """
+    model = build_svgp(initial_inducing_points(train_x, inducing_points, seed))
+    _initialize(model, train_y)
+    model.train()
+    elbo = gpytorch.mlls.VariationalELBO(model.likelihood, model, num_data=len(train_y))
+    generator = torch.Generator().manual_seed(seed)
+    size = min(batch_size, len(train_y))
+
+    def loss(_: int) -> torch.Tensor:
+        batch = torch.randint(len(train_y), (size,), generator=generator).to(train_x.device)
+        return -elbo(model(train_x[batch]), train_y[batch])
+
+    losses = _optimise(
+        list(model.parameters()), loss, iterations, learning_rate, "adam", "train SVGP", progress
+    )
     model.eval()
     return model, losses

@@ -1,4 +1,5 @@
-"""GPyTorch models of d(x): an exact GP with a constant mean and ScaleKernel(RBF-ARD)."""
+"""GPyTorch models of d(x), all with a constant mean and ScaleKernel(RBF-ARD): an exact GP,
+SGPR (collapsed sparse, m inducing points) and SVGP (stochastic variational, minibatches)."""
 
 from __future__ import annotations
 
@@ -29,14 +30,12 @@ class ExactGPModel(gpytorch.models.ExactGP):
     def forward(self, x: torch.Tensor) -> gpytorch.distributions.MultivariateNormal:
         return gpytorch.distributions.MultivariateNormal(self.mean_module(x), self.covar_module(x))
 
+    @property
+    def rbf(self) -> gpytorch.kernels.ScaleKernel:
+        return self.covar_module
+
     def hyperparameters(self) -> dict[str, float | list[float]]:
-        """The fitted hyperparameters in natural units, for metadata and reports."""
-        return {
-            "mean": float(self.mean_module.constant.detach()),
-            "lengthscale": self.covar_module.base_kernel.lengthscale.detach().reshape(-1).tolist(),
-            "outputscale": float(self.covar_module.outputscale.detach()),
-            "noise": float(self.likelihood.noise.detach().reshape(-1)[0]),
-        }
+        return _hyperparameters(self, self.likelihood)
 
 
 def build_exact_gp(
@@ -46,3 +45,102 @@ def build_exact_gp(
     likelihood = gpytorch.likelihoods.GaussianLikelihood()
     model = ExactGPModel(train_x, train_y, likelihood)
     return model.to(train_x), likelihood.to(train_x)
+
+
+class SGPRModel(gpytorch.models.ExactGP):
+    """Titsias' sparse GP regression (SGPR): the RBF kernel through m learned inducing points.
+
+    GPyTorch's InducingPointKernel trains on the collapsed variational bound; at prediction it
+    uses the Nystrom kernel with a FITC-like diagonal correction (or, without it, the SoR
+    predictive, whose variance vanishes away from the inducing points). The frozen predictor
+    uses the posterior that the bound optimises, Titsias' q(f) (the DTC predictive), which keeps
+    the prior variance away from the inducing points (see GPPredictor.sgpr).
+    """
+
+    def __init__(
+        self,
+        train_x: torch.Tensor,
+        train_y: torch.Tensor,
+        likelihood: gpytorch.likelihoods.GaussianLikelihood,
+        inducing_points: torch.Tensor,
+    ) -> None:
+        super().__init__(train_x, train_y, likelihood)
+        self.mean_module = gpytorch.means.ConstantMean()
+        rbf = gpytorch.kernels.ScaleKernel(
+            gpytorch.kernels.RBFKernel(ard_num_dims=train_x.shape[-1])
+        )
+        self.covar_module = gpytorch.kernels.InducingPointKernel(
+            rbf, inducing_points.clone(), likelihood
+        )
+
+    def forward(self, x: torch.Tensor) -> gpytorch.distributions.MultivariateNormal:
+        return gpytorch.distributions.MultivariateNormal(self.mean_module(x), self.covar_module(x))
+
+    @property
+    def rbf(self) -> gpytorch.kernels.ScaleKernel:
+        return self.covar_module.base_kernel
+
+    @property
+    def inducing_points(self) -> torch.Tensor:
+        return self.covar_module.inducing_points
+
+    def hyperparameters(self) -> dict[str, float | list[float]]:
+        return _hyperparameters(self, self.likelihood)
+
+
+class SVGPModel(gpytorch.models.ApproximateGP):
+    """Stochastic variational GP (Hensman et al.): m inducing points, whitened q(u) = N(m, S),
+    trained on minibatches, so its cost per step does not grow with the dataset."""
+
+    def __init__(self, inducing_points: torch.Tensor) -> None:
+        m, dim = inducing_points.shape
+        distribution = gpytorch.variational.CholeskyVariationalDistribution(m)
+        strategy = gpytorch.variational.VariationalStrategy(
+            self, inducing_points.clone(), distribution, learn_inducing_locations=True
+        )
+        super().__init__(strategy)
+        self.mean_module = gpytorch.means.ConstantMean()
+        self.covar_module = gpytorch.kernels.ScaleKernel(
+            gpytorch.kernels.RBFKernel(ard_num_dims=dim)
+        )
+        self.likelihood = gpytorch.likelihoods.GaussianLikelihood()
+
+    def forward(self, x: torch.Tensor) -> gpytorch.distributions.MultivariateNormal:
+        return gpytorch.distributions.MultivariateNormal(self.mean_module(x), self.covar_module(x))
+
+    @property
+    def rbf(self) -> gpytorch.kernels.ScaleKernel:
+        return self.covar_module
+
+    @property
+    def inducing_points(self) -> torch.Tensor:
+        return self.variational_strategy.inducing_points
+
+    def hyperparameters(self) -> dict[str, float | list[float]]:
+        return _hyperparameters(self, self.likelihood)
+
+
+GPModel = ExactGPModel | SGPRModel | SVGPModel
+
+
+def _hyperparameters(model: GPModel, likelihood: gpytorch.likelihoods.GaussianLikelihood) -> dict:
+    """The fitted hyperparameters in natural units, for metadata and reports."""
+    return {
+        "mean": float(model.mean_module.constant.detach()),
+        "lengthscale": model.rbf.base_kernel.lengthscale.detach().reshape(-1).tolist(),
+        "outputscale": float(model.rbf.outputscale.detach()),
+        "noise": float(likelihood.noise.detach().reshape(-1)[0]),
+    }
+
+
+def build_sgpr(
+    train_x: torch.Tensor, train_y: torch.Tensor, inducing_points: torch.Tensor
+) -> SGPRModel:
+    """An untrained SGPR on (train_x, train_y) with the given initial inducing points."""
+    likelihood = gpytorch.likelihoods.GaussianLikelihood().to(train_x)
+    return SGPRModel(train_x, train_y, likelihood, inducing_points).to(train_x)
+
+
+def build_svgp(inducing_points: torch.Tensor) -> SVGPModel:
+    """An untrained SVGP with the given initial inducing points, in their dtype and device."""
+    return SVGPModel(inducing_points).to(inducing_points)

@@ -2,12 +2,15 @@
 
 Written by hand rather than calling GPyTorch's prediction path because it runs inside every
 OMPL callback: GPyTorch rebuilds lazy tensors and caches per call (~1 ms), while this is two
-small matmuls. tests/test_predictor.py checks it against GPyTorch's own predictions.
+small matmuls. tests/test_predictor.py checks it against GPyTorch's own predictions (and SGPR
+against the exact GP when its inducing points are the training states).
 
 For the exact GP with K = k(X, X) + sigma^2 I = L L^T and alpha = K^-1 (y - c):
     E[d(x)]        = c + k(x, X) alpha
     V_latent[d(x)] = s^2 - ||L^-1 k(X, x)||^2
     V_pred[d(x)]   = V_latent + sigma^2          (the paper's GPy code used this one)
+Sparse models have the same form over m inducing points, plus one more m x m term (O(m^2)
+per state); see GPPredictor.
 """
 
 from __future__ import annotations
@@ -21,7 +24,7 @@ import torch
 from torch import nn
 
 from ccgp_torch.errors import DataError
-from ccgp_torch.gp.models import ExactGPModel
+from ccgp_torch.gp.models import GPModel, SGPRModel, SVGPModel
 
 VARIANCE_FLOOR = 1e-12
 
@@ -35,18 +38,23 @@ class LipschitzCertificate:
         |sqrt V(x) - sqrt V(x')| <= d_k(x, x'),
     with the kernel metric d_k(x, x') = ||k(x, .) - k(x', .)||_H. A model supplies its mean's
     RKHS norm and an upper bound of d_k as a function of the lengthscale-scaled input distance
-    r = ||(x - x') / l||, with its inverse. For ScaleKernel(RBF) with outputscale s^2 the metric
-    is exact: d_k = s sqrt(2 (1 - exp(-r^2 / 2))) (<= s r, the linear bound, never used).
+    r = ||(x - x') / l||, with its inverse. (Sparse models: the same with the inducing points
+    as centres; the sqrt V bound holds with constant std_lipschitz.) For ScaleKernel(RBF) with
+    outputscale s^2 the metric is exact: d_k = s sqrt(2 (1 - exp(-r^2 / 2))) (<= s r, the
+    linear bound, never used).
 
     Attributes:
         mean_rkhs_norm: ||mu - m||_H = sqrt(alpha^T K alpha) (K without the noise term).
         outputscale: s^2 = k(x, x).
         inv_lengthscale: (D,) 1 / l, to turn input displacements into r.
+        std_lipschitz: L_V with |sqrt V(x) - sqrt V(x')| <= L_V d_k(x, x') (1 unless an SVGP's
+            variational covariance exceeds the prior somewhere).
     """
 
     mean_rkhs_norm: float
     outputscale: float
     inv_lengthscale: np.ndarray
+    std_lipschitz: float = 1.0
 
     def kernel_distance(self, r: np.ndarray) -> np.ndarray:
         """d_k as a function of the scaled distance r (elementwise)."""
@@ -84,17 +92,79 @@ def stable_cholesky(matrix: torch.Tensor, scale: float, tries: int = 4) -> torch
     )
 
 
-class ExactPredictor(nn.Module):
-    """Mean and variance of d for batches of states, from a fitted exact RBF GP.
+def rbf_kernel(a: torch.Tensor, b: torch.Tensor, inv_ls: torch.Tensor, s2: float) -> torch.Tensor:
+    """(n, D), (m, D) -> (n, m) s^2 exp(-||(a - b) / l||^2 / 2)."""
+    return s2 * torch.exp(-0.5 * torch.cdist(a * inv_ls, b * inv_ls).square())
+
+
+def _inverse_factor(matrix: torch.Tensor, scale: float) -> tuple[torch.Tensor, torch.Tensor]:
+    """(L, F = L^-T) for matrix = L L^T, so that k^T matrix^-1 k = ||k F||^2 (k a row)."""
+    chol = stable_cholesky(matrix, scale)
+    eye = torch.eye(len(matrix), dtype=matrix.dtype, device=matrix.device)
+    return chol, torch.linalg.solve_triangular(chol, eye, upper=False).T
+
+
+class GPPredictor(nn.Module):
+    """Mean and variance of d for batches of states, from a fitted RBF GP (exact or sparse).
+
+    Every model here has a posterior of one form, over centres C (training states for the
+    exact GP, inducing points for SGPR and SVGP):
+        E[d(x)]        = c + k(x, C) alpha
+        V_latent[d(x)] = s^2 - ||k(x, C) F||^2 + ||k(x, C) G||^2     (G absent for exact)
+    Build one with `exact`, `sgpr`, `svgp`, or `from_model`.
 
     Args:
-        train_x: (n, D); train_y: (n,).
+        centers: (m, D); alpha: (m,); var_factor F: (m, m); var_extra G: (m, m) or None.
         lengthscale: (D,); outputscale, noise, mean: scalars (natural units).
+        mean_rkhs_norm: ||k(., C) alpha||_H = sqrt(alpha^T k(C, C) alpha).
+        std_lipschitz: a bound of sqrt(V) 's Lipschitz constant in the kernel metric (1 when
+            the posterior covariance is dominated by the prior; see `svgp`).
         include_noise: whether `predict` adds the noise variance sigma^2 (default True).
+        kind: "exact", "sgpr" or "svgp", for messages.
     """
 
     def __init__(
         self,
+        centers: torch.Tensor,
+        alpha: torch.Tensor,
+        var_factor: torch.Tensor,
+        var_extra: torch.Tensor | None,
+        lengthscale: torch.Tensor,
+        outputscale: float,
+        noise: float,
+        mean: float,
+        mean_rkhs_norm: float,
+        std_lipschitz: float = 1.0,
+        include_noise: bool = True,
+        kind: str = "exact",
+    ) -> None:
+        super().__init__()
+        dtype, device = centers.dtype, centers.device
+        inv_ls = 1.0 / lengthscale.to(dtype=dtype, device=device).reshape(-1)
+        xs = centers * inv_ls
+        self.register_buffer("inv_lengthscale", inv_ls)
+        self.register_buffer("train_scaled", xs)
+        self.register_buffer("train_sq", xs.square().sum(-1))
+        self.register_buffer("alpha", alpha)
+        self.register_buffer("chol_inv_t", var_factor)
+        self.register_buffer("var_extra", var_extra)
+        self.mean_rkhs_norm = float(mean_rkhs_norm)
+        self.std_lipschitz = float(std_lipschitz)
+        self.outputscale = float(outputscale)
+        self.noise = float(noise)
+        self.mean = float(mean)
+        self.include_noise = include_noise
+        self.kind = kind
+        self.negative_variances = 0  # count of clamped variances, reported by the stages
+        self._numpy: tuple[np.ndarray | None, ...] | None = None
+
+    @staticmethod
+    def _rkhs_norm(alpha: torch.Tensor, kernel: torch.Tensor) -> float:
+        return float(torch.sqrt((alpha @ kernel @ alpha).clamp_min(0.0)))
+
+    @classmethod
+    def exact(
+        cls,
         train_x: torch.Tensor,
         train_y: torch.Tensor,
         lengthscale: torch.Tensor,
@@ -102,46 +172,140 @@ class ExactPredictor(nn.Module):
         noise: float,
         mean: float,
         include_noise: bool = True,
-    ) -> None:
-        super().__init__()
-        dtype, device = train_x.dtype, train_x.device
-        inv_ls = 1.0 / lengthscale.to(dtype=dtype, device=device).reshape(-1)
-        xs = train_x * inv_ls  # (n, D)
-        kernel = outputscale * torch.exp(-0.5 * torch.cdist(xs, xs).square())
-        eye = torch.eye(len(train_x), dtype=dtype, device=device)
-        chol = stable_cholesky(kernel + noise * eye, scale=outputscale)
+    ) -> GPPredictor:
+        """The exact GP: K = k(X, X) + sigma^2 I = L L^T, alpha = K^-1 (y - c), F = L^-T."""
+        inv_ls = 1.0 / lengthscale.to(train_x).reshape(-1)
+        kernel = rbf_kernel(train_x, train_x, inv_ls, outputscale)
+        eye = torch.eye(len(train_x), dtype=train_x.dtype, device=train_x.device)
+        chol, factor = _inverse_factor(kernel + noise * eye, outputscale)
         alpha = torch.cholesky_solve((train_y - mean)[:, None], chol)[:, 0]
-        self.register_buffer("inv_lengthscale", inv_ls)
-        self.register_buffer("train_scaled", xs)
-        self.register_buffer("train_sq", xs.square().sum(-1))
-        self.register_buffer("alpha", alpha)
-        self.register_buffer("chol_inv_t", torch.linalg.solve_triangular(chol, eye, upper=False).T)
-        self.mean_rkhs_norm = float(torch.sqrt((alpha @ kernel @ alpha).clamp_min(0.0)))
-        self.outputscale = float(outputscale)
-        self.noise = float(noise)
-        self.mean = float(mean)
-        self.include_noise = include_noise
-        self.negative_variances = 0  # count of clamped variances, reported by the stages
-        self._numpy: tuple[np.ndarray, ...] | None = None
+        norm = cls._rkhs_norm(alpha, kernel)
+        return cls(
+            train_x,
+            alpha,
+            factor,
+            None,
+            lengthscale,
+            outputscale,
+            noise,
+            mean,
+            norm,
+            include_noise=include_noise,
+        )
 
     @classmethod
-    def from_model(cls, model: ExactGPModel, include_noise: bool = True) -> ExactPredictor:
-        """Freeze a fitted ExactGPModel (its training data and hyperparameters)."""
-        hp = model.covar_module
+    def sgpr(
+        cls,
+        train_x: torch.Tensor,
+        train_y: torch.Tensor,
+        inducing: torch.Tensor,
+        lengthscale: torch.Tensor,
+        outputscale: float,
+        noise: float,
+        mean: float,
+        include_noise: bool = True,
+    ) -> GPPredictor:
+        """Titsias' variational posterior q(f) (the DTC predictive), with Z the inducing points:
+            A = K_ZZ + K_ZX K_XZ / sigma^2,  alpha = A^-1 K_ZX (y - c) / sigma^2,
+            V = s^2 - k_xZ K_ZZ^-1 k_Zx + k_xZ A^-1 k_Zx,
+        so F = chol(K_ZZ)^-T and G = chol(A)^-T. With Z = X it is the exact GP.
+        """
+        inv_ls = 1.0 / lengthscale.to(train_x).reshape(-1)
+        k_zz = rbf_kernel(inducing, inducing, inv_ls, outputscale)
+        k_zx = rbf_kernel(inducing, train_x, inv_ls, outputscale)
+        chol_z, f = _inverse_factor(k_zz, outputscale)
+        # A from the factored K_ZZ (jitter included, if any), so that 0 <= M = K_ZZ^-1 - A^-1.
+        chol_a, g = _inverse_factor(chol_z @ chol_z.T + k_zx @ k_zx.T / noise, outputscale)
+        alpha = torch.cholesky_solve((k_zx @ (train_y - mean))[:, None], chol_a)[:, 0] / noise
+        norm = cls._rkhs_norm(alpha, k_zz)
         return cls(
-            model.train_inputs[0].detach(),
-            model.train_targets.detach(),
+            inducing,
+            alpha,
+            f,
+            g,
+            lengthscale,
+            outputscale,
+            noise,
+            mean,
+            norm,
+            include_noise=include_noise,
+            kind="sgpr",
+        )
+
+    @classmethod
+    def svgp(
+        cls,
+        inducing: torch.Tensor,
+        whitened_mean: torch.Tensor,
+        whitened_chol: torch.Tensor,
+        lengthscale: torch.Tensor,
+        outputscale: float,
+        noise: float,
+        mean: float,
+        include_noise: bool = True,
+        jitter: float = 0.0,
+    ) -> GPPredictor:
+        """The whitened SVGP posterior, K_ZZ + jitter I = L L^T (GPyTorch's jitter, so that this
+        is the trained model's posterior), q(v) = N(m_w, S_w = R R^T), u = L v:
+            alpha = L^-T m_w,  V = s^2 - ||k_xZ L^-T||^2 + ||k_xZ L^-T R||^2,
+        so F = L^-T and G = L^-T R. Its posterior covariance exceeds the prior where S_w has
+        eigenvalues above 1, so sqrt(V) is sqrt(max(1, lambda_max(S_w)))-Lipschitz in the
+        kernel metric (1 for the exact GP and SGPR); jitter only shrinks the L^-T k_Zx term.
+        """
+        inv_ls = 1.0 / lengthscale.to(inducing).reshape(-1)
+        k_zz = rbf_kernel(inducing, inducing, inv_ls, outputscale)
+        eye = torch.eye(len(inducing), dtype=inducing.dtype, device=inducing.device)
+        _, f = _inverse_factor(k_zz + jitter * eye, outputscale)
+        alpha = f @ whitened_mean
+        cov = whitened_chol @ whitened_chol.T
+        top = float(torch.linalg.eigvalsh(cov).max())
+        norm = cls._rkhs_norm(alpha, k_zz)
+        return cls(
+            inducing,
+            alpha,
+            f,
+            f @ whitened_chol,
+            lengthscale,
+            outputscale,
+            noise,
+            mean,
+            norm,
+            std_lipschitz=math.sqrt(max(1.0, top)),
+            include_noise=include_noise,
+            kind="svgp",
+        )
+
+    @classmethod
+    def from_model(cls, model: GPModel, include_noise: bool = True) -> GPPredictor:
+        """Freeze a fitted ExactGPModel, SGPRModel or SVGPModel."""
+        hp = model.rbf
+        args = (
             hp.base_kernel.lengthscale.detach(),
             float(hp.outputscale.detach()),
             float(model.likelihood.noise.detach().reshape(-1)[0]),
             float(model.mean_module.constant.detach()),
             include_noise,
         )
+        if isinstance(model, SVGPModel):
+            q = model.variational_strategy._variational_distribution
+            return cls.svgp(
+                model.inducing_points.detach(),
+                q.variational_mean.detach(),
+                torch.tril(q.chol_variational_covar.detach()),
+                *args,
+                jitter=model.variational_strategy.jitter_val,
+            )
+        train = (model.train_inputs[0].detach(), model.train_targets.detach())
+        if isinstance(model, SGPRModel):
+            return cls.sgpr(*train, model.inducing_points.detach(), *args)
+        return cls.exact(*train, *args)
 
     def certificate(self) -> LipschitzCertificate:
         """The constants the certified validator needs (fixed by the checkpoint)."""
         inv_ls = self.inv_lengthscale.detach().cpu().numpy()
-        return LipschitzCertificate(self.mean_rkhs_norm, self.outputscale, inv_ls)
+        return LipschitzCertificate(
+            self.mean_rkhs_norm, self.outputscale, inv_ls, self.std_lipschitz
+        )
 
     def cross_kernel(self, x: torch.Tensor) -> torch.Tensor:
         """(..., D) -> (..., n) k(x, X)."""
@@ -158,22 +322,26 @@ class ExactPredictor(nn.Module):
         """
         if self._numpy is None:
             self._numpy = tuple(
-                t.detach().cpu().numpy()
+                None if t is None else t.detach().cpu().numpy()
                 for t in (
                     self.inv_lengthscale,
                     self.train_scaled,
                     self.train_sq,
                     self.alpha,
                     self.chol_inv_t,
+                    self.var_extra,
                 )
             )
-        inv_ls, train, train_sq, alpha, chol_inv_t = self._numpy
+        inv_ls, train, train_sq, alpha, chol_inv_t, extra = self._numpy
         xs = x * inv_ls
         sq = np.einsum("md,md->m", xs, xs)[:, None] + train_sq - 2.0 * (xs @ train.T)
         k = self.outputscale * np.exp(-0.5 * np.maximum(sq, 0.0))
         mean = self.mean + k @ alpha
         v = k @ chol_inv_t
         var = self.outputscale - np.einsum("mn,mn->m", v, v)
+        if extra is not None:
+            w = k @ extra
+            var = var + np.einsum("mn,mn->m", w, w)
         if self.include_noise:
             var = var + self.noise
         if var.min() < VARIANCE_FLOOR:
@@ -196,6 +364,8 @@ class ExactPredictor(nn.Module):
         k = self.cross_kernel(x)  # (..., n)
         mean = self.mean + k @ self.alpha
         var = self.outputscale - (k @ self.chol_inv_t).square().sum(-1)
+        if self.var_extra is not None:
+            var = var + (k @ self.var_extra).square().sum(-1)
         if self.include_noise:
             var = var + self.noise
         low = var < VARIANCE_FLOOR
