@@ -31,6 +31,17 @@ EPILOG = """examples:
 """
 
 
+def _add_parallel(p: argparse.ArgumentParser, what: str) -> None:
+    p.add_argument("--workers", type=int, help="processes (default: the config's)")
+    p.add_argument(
+        "--backend",
+        choices=["pool", "ray"],
+        default="pool",
+        help=f"where the {what} run: a local process pool, or Ray (pip install -e '.[ray]')",
+    )
+    p.add_argument("--address", help="Ray cluster address (default: start a local Ray instance)")
+
+
 def _add_common(p: argparse.ArgumentParser) -> None:
     p.add_argument("config", type=Path, help="the stage's YAML config")
     p.add_argument("--out", type=Path, required=True, help="output directory")
@@ -82,6 +93,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Collect a dataset; an interrupted run resumes when rerun.",
     )
     _add_common(p)
+    _add_parallel(p, "shards")
 
     p = _subcommand(
         sub,
@@ -120,14 +132,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _add_common(p)
     p.add_argument("--quick", action="store_true", help="the experiment's quick size")
-    p.add_argument("--workers", type=int, help="processes (default: the config's)")
-    p.add_argument(
-        "--backend",
-        choices=["pool", "ray"],
-        default="pool",
-        help="where the pairs run: a local process pool, or Ray (pip install -e '.[ray]')",
-    )
-    p.add_argument("--address", help="Ray cluster address (default: start a local Ray instance)")
+    _add_parallel(p, "start/goal pairs")
 
     p = _subcommand(
         sub,
@@ -183,7 +188,9 @@ def _run(args: argparse.Namespace) -> None:
         print(f"report: {write_report(out, title=out.name)}")
     elif args.command == "collect":
         cfg = load_config(CollectConfig, args.config, args.overrides)
-        s = stages.run_collect(cfg, args.out)
+        if args.workers:
+            cfg = cfg.model_copy(update={"workers": args.workers})
+        s = stages.run_collect(cfg, args.out, backend=args.backend, address=args.address)
         print(
             f"collect: {s['rows']} pairs in {s['shards']} shard(s), "
             f"{100 * s['fraction_negative']:.1f} % with d < 0, {s['wall_time_s']:.1f} s "

@@ -17,7 +17,7 @@ from pathlib import Path
 import torch
 
 from ccgp_torch.data import shard_is_complete, shard_name, write_manifest, write_shard
-from ccgp_torch.parallel import map_tasks, task_seeds
+from ccgp_torch.parallel import Backend, map_tasks, task_seeds
 from ccgp_torch.robots import LinearRobot
 from ccgp_torch.worlds import World
 
@@ -94,6 +94,8 @@ def collect_dataset(
     shard_size: int,
     workers: int,
     meta: dict,
+    backend: Backend = "pool",
+    address: str | None = None,
 ) -> list[int]:
     """Collect `samples` pairs into the dataset directory `out`; returns the rows per shard.
 
@@ -116,6 +118,6 @@ def collect_dataset(
         (out / shard_name(i), fingerprint, n, s, robot, world, opts)
         for i, (n, s) in enumerate(zip(rows, task_seeds(seed, count), strict=True))
     ]
-    map_tasks(_collect_shard, tasks, workers=workers, desc="collect shards")
+    map_tasks(_collect_shard, tasks, workers, "collect shards", backend=backend, address=address)
     write_manifest(out, meta, rows)
     return rows

@@ -37,7 +37,7 @@ from ccgp_torch.gp import (
     load_checkpoint,
     save_checkpoint,
 )
-from ccgp_torch.parallel import task_seeds
+from ccgp_torch.parallel import Backend, task_seeds
 from ccgp_torch.paths import densify
 from ccgp_torch.robots import LinearRobot
 from ccgp_torch.validators import (
@@ -68,8 +68,11 @@ def _write_run_files(out: Path, config: Any, metrics: dict[str, Any]) -> None:
 
 
 # --------------------------------------------------------------------------- collect
-def run_collect(config: CollectConfig, out: Path) -> dict[str, Any]:
-    """Collect the dataset into `out` (resuming from shards already there)."""
+def run_collect(
+    config: CollectConfig, out: Path, backend: Backend = "pool", address: str | None = None
+) -> dict[str, Any]:
+    """Collect the dataset into `out` (resuming from shards already there); shards run on the
+    local pool (config.workers processes) or on Ray."""
     world = load_world(config.world)
     robot = LinearRobot.from_config(config.robot)
     meta = {
@@ -94,6 +97,8 @@ def run_collect(config: CollectConfig, out: Path) -> dict[str, Any]:
         shard_size=config.shard_size,
         workers=config.workers,
         meta=meta,
+        backend=backend,
+        address=address,
     )
     data = read_dataset(out)
     summary = {

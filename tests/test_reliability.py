@@ -130,3 +130,21 @@ def test_planning_time_budget_bar_shows_the_time_spent():
     assert 0.3 <= time.perf_counter() - t0 < 1.0
     bar.close()
     assert abs(bar.n - 0.3) < 1e-9 and "0.3/0.3" in out.getvalue()
+
+
+def test_collection_on_ray_writes_the_pool_shards(tiny_configs, tmp_path):
+    import pytest
+
+    pytest.importorskip("ray")
+    cfg = write_yaml(
+        tmp_path / "collect.yaml",
+        {"seed": 2, "world": str(tiny_configs["world"]), "samples": 900, "shard_size": 300},
+    )
+    pool = run_cli("collect", str(cfg), "--out", str(tmp_path / "pool"), "--workers", "2")
+    ray = run_cli(
+        "collect", str(cfg), "--out", str(tmp_path / "ray"), "--backend", "ray", "--workers", "2"
+    )
+    assert pool.returncode == 0 and ray.returncode == 0, ray.stderr
+    for i in range(3):
+        name = f"shard-{i:05d}.safetensors"
+        assert _sha(tmp_path / "pool" / name) == _sha(tmp_path / "ray" / name)
