@@ -229,6 +229,11 @@ def run_plan(
     world = load_world(config.world)
     model, meta = load_checkpoint(checkpoint, resolve_device(config.device))
     _check_world(meta.get("world_hash"), world, f"{checkpoint}/meta.json", CheckpointError)
+    if meta.get("robot") != config.robot.kind:
+        raise CheckpointError(
+            f"{checkpoint}/meta.json: field 'robot' is {meta.get('robot')!r}, but the plan "
+            f"config's robot is {config.robot.kind!r}; train a model for this robot"
+        )
     if meta["input_dim"] != 2:
         raise CheckpointError(
             f"{checkpoint}/meta.json: field 'input_dim' is {meta['input_dim']}; the 2D planner "

@@ -71,6 +71,16 @@ def test_checkpoint_from_another_world_is_refused(tiny_run, tmp_path):
     assert_clean_error(proc, 1, "meta.json", "world_hash")
 
 
+def test_checkpoint_of_another_robot_is_refused(tiny_run, tmp_path):
+    ckpt = tmp_path / "ckpt"
+    shutil.copytree(tiny_run["dirs"]["model"], ckpt)
+    meta = json.loads((ckpt / "meta.json").read_text())
+    (ckpt / "meta.json").write_text(json.dumps({**meta, "robot": "dubins"}))
+    cfg = str(tiny_run["configs"]["plan"])
+    proc = run_cli("plan", cfg, "--checkpoint", str(ckpt), "--out", str(tmp_path / "p"))
+    assert_clean_error(proc, 1, "meta.json", "field 'robot' is 'dubins'", "'linear'")
+
+
 def test_corrupt_datasets_raise_data_error(tiny_run, tmp_path):
     data = tmp_path / "data"
     shutil.copytree(tiny_run["dirs"]["data"], data)
