@@ -58,7 +58,17 @@ class CircleSpec(Frozen):
     radius: float = Field(gt=0, description="Radius, metres.")
 
 
-ObstacleSpec = Annotated[BoxSpec | CircleSpec, Field(discriminator="type")]
+class MeshSpec(Frozen):
+    """A mesh (STL, OBJ, PLY, ...) cut at the robot's height: walls, furniture, a scan."""
+
+    type: Literal["mesh"]
+    path: Path = Field(description="Mesh file, relative to the world YAML.")
+    height: float = Field(0.25, description="Height of the horizontal cut the robot sees, m.")
+
+    _resolve = field_validator("path")(_resolve_path)
+
+
+ObstacleSpec = Annotated[BoxSpec | CircleSpec | MeshSpec, Field(discriminator="type")]
 
 
 class RandomObstacles(Frozen):
@@ -463,6 +473,7 @@ def reference_markdown() -> str:
     sections = [
         ("World YAML (`configs/worlds/`)", WorldConfig),
         ("Random obstacles (`random:` in a world)", RandomObstacles),
+        ("Mesh obstacle (`{type: mesh, ...}` in `obstacles:`)", MeshSpec),
         ("Linear robot (`robot:` in a collect config)", LinearRobotConfig),
         ("Collect (`configs/collect/`)", CollectConfig),
         ("Train (`configs/train/`)", TrainConfig),

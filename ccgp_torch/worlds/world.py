@@ -1,4 +1,5 @@
-"""A 2D world of axis-aligned boxes and circles, and the robot disc's signed distance to it.
+"""A 2D world of boxes, circles and meshes (their cross-sections), and the robot disc's signed
+distance to it.
 
 The distance is written by hand in torch (not fcl) because it is the inner loop of data
 collection and evaluation: closed forms batched over (..., 2) points beat a per-pair library
@@ -9,13 +10,15 @@ from __future__ import annotations
 
 import hashlib
 import json
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 import torch
 
-from ccgp_torch.config import BoxSpec, CircleSpec, WorldConfig, load_world_config
+from ccgp_torch.config import BoxSpec, CircleSpec, MeshSpec, WorldConfig, load_world_config
+from ccgp_torch.worlds.mesh import cross_section, ring_edges
+from ccgp_torch.worlds.polygons import polygon_sdf, polygon_segment_distance
 
 
 @dataclass(frozen=True)
@@ -27,6 +30,8 @@ class World:
         robot_radius: radius of the robot disc, metres.
         box_centers: (B, 2); box_half_sizes: (B, 2).
         circle_centers: (C, 2); circle_radii: (C,).
+        edges: (E, 2, 2) polygon edges of the meshes' cross-sections; edge_groups: (E,) which
+            mesh body (one region, even-odd rule) each edge bounds.
     """
 
     bounds: np.ndarray
@@ -35,6 +40,8 @@ class World:
     box_half_sizes: np.ndarray
     circle_centers: np.ndarray
     circle_radii: np.ndarray
+    edges: np.ndarray = field(default_factory=lambda: np.zeros((0, 2, 2)))
+    edge_groups: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
 
     @classmethod
     def from_config(cls, config: WorldConfig) -> World:
@@ -45,6 +52,12 @@ class World:
         box_h = [(b.size[0] / 2, b.size[1] / 2) for b in boxes]
         circ_c = [c.center for c in circles]
         circ_r = [c.radius for c in circles]
+        meshes = [  # one polygon group per body of each mesh
+            ring_edges(body)
+            for o in config.obstacles
+            if isinstance(o, MeshSpec)
+            for body in cross_section(o.path, o.height)
+        ]
         if config.random is not None:
             r = config.random
             rng = np.random.default_rng(r.seed)
@@ -59,11 +72,25 @@ class World:
             box_half_sizes=np.asarray(box_h, dtype=np.float64).reshape(-1, 2),
             circle_centers=np.asarray(circ_c, dtype=np.float64).reshape(-1, 2),
             circle_radii=np.asarray(circ_r, dtype=np.float64).reshape(-1),
+            edges=np.concatenate([np.zeros((0, 2, 2)), *meshes]),
+            edge_groups=np.concatenate(
+                [np.zeros(0, dtype=np.int64)]
+                + [np.full(len(e), i, dtype=np.int64) for i, e in enumerate(meshes)]
+            ),
         )
 
     @property
+    def num_bodies(self) -> int:
+        return int(self.edge_groups.max()) + 1 if len(self.edge_groups) else 0
+
+    @property
     def num_obstacles(self) -> int:
-        return len(self.box_centers) + len(self.circle_centers)
+        return len(self.box_centers) + len(self.circle_centers) + self.num_bodies
+
+    def _mesh_args(self, like: torch.Tensor) -> tuple:
+        kw = {"dtype": like.dtype, "device": like.device}
+        edges = torch.as_tensor(self.edges, **kw)
+        return edges, torch.as_tensor(self.edge_groups, device=like.device), self.num_bodies
 
     def content_hash(self) -> str:
         """sha256 of the world's geometry: datasets and checkpoints record it."""
@@ -75,6 +102,9 @@ class World:
                 [self.circle_centers, self.circle_radii[:, None]], 1
             ).tolist(),
         }
+        if len(self.edges):
+            payload["edges"] = self.edges.round(12).tolist()
+            payload["edge_groups"] = self.edge_groups.tolist()
         blob = json.dumps(payload, sort_keys=True).encode()
         return hashlib.sha256(blob).hexdigest()
 
@@ -92,8 +122,9 @@ class World:
             (...,) signed distance, metres; +inf when the world has no obstacles.
         """
         d = torch.full(points.shape[:-1], float("inf"), dtype=points.dtype, device=points.device)
-        for per_obstacle in (self._box_sdf(points), self._circle_sdf(points)):
-            if per_obstacle.shape[-1]:
+        meshes = polygon_sdf(points, *self._mesh_args(points)) if self.num_bodies else None
+        for per_obstacle in (self._box_sdf(points), self._circle_sdf(points), meshes):
+            if per_obstacle is not None and per_obstacle.shape[-1]:
                 d = torch.minimum(d, per_obstacle.min(-1).values)
         return d - self.robot_radius
 
@@ -145,6 +176,9 @@ class World:
             s = (((c - start[..., None, :]) * step).sum(-1) / length2).clamp(0.0, 1.0)
             p = start[..., None, :] + s[..., None] * step  # the closest point to each centre
             d = torch.minimum(d, self._circle_sdf(p, pairwise=False).min(-1).values)
+        if self.num_bodies:
+            meshes = polygon_segment_distance(start, end, *self._mesh_args(start))
+            d = torch.minimum(d, meshes.min(-1).values)
         return d - self.robot_radius
 
     def _box_sdf(self, p: torch.Tensor, pairwise: bool = True) -> torch.Tensor:
