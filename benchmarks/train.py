@@ -4,8 +4,9 @@
 
 Data: noisy rollouts of the linear robot in configs/worlds/random10.yaml (the collect stage's
 `collect_pairs`), with 2000 held-out pairs drawn from the same rollouts. Case syntax:
-`exact:N`, `sgpr:N:M`, `svgp:N:M` (N training pairs, M inducing points). Iterations: exact and
-SGPR 100 Adam steps (lr 0.1); SVGP `--svgp-steps` minibatch steps of 1024 (lr 0.02). The issue's
+`exact:N`, `exact_lbfgs:N`, `sgpr:N:M`, `svgp:N:M` (N training pairs, M inducing points).
+Iterations: exact and SGPR 100 Adam steps (lr 0.1); exact_lbfgs at most 30 L-BFGS steps (strong
+Wolfe line search); SVGP `--svgp-steps` minibatch steps of 1024 (lr 0.02). The issue's
 CPU targets: exact n = 2000 under 10 s, SGPR on 10^5 under 60 s, SVGP on 10^6 under 10 min.
 """
 
@@ -27,7 +28,8 @@ from ccgp_torch.worlds import load_world
 WORLD = Path(__file__).resolve().parents[1] / "configs" / "worlds" / "random10.yaml"
 DEFAULT_CASES = [
     "exact:2000",
-    "exact:5000",
+    "exact_lbfgs:2000",
+    "exact_lbfgs:5000",
     "sgpr:10000:100",
     "sgpr:10000:500",
     "sgpr:100000:100",
@@ -64,6 +66,8 @@ def main() -> None:
         t0 = time.perf_counter()
         if kind == "exact":
             model, _ = fit_exact_gp(xs, ds, 100, 0.1, progress=False)
+        elif kind == "exact_lbfgs":
+            model, _ = fit_exact_gp(xs, ds, 30, 0.5, progress=False, optimizer="lbfgs")
         elif kind == "sgpr":
             model, _ = fit_sgpr(xs, ds, m, 100, 0.1, progress=False)
         else:

@@ -126,6 +126,38 @@ class LinearRobotConfig(Frozen):
     max_steps: int = Field(1500, gt=0, description="Steps before a rollout gives up.")
 
 
+class DubinsRobotConfig(Frozen):
+    """The paper's Dubins car: velocity motion model with noisy controls, EKF, LQR tracker."""
+
+    kind: Literal["dubins"] = Field("dubins", description="Robot model.")
+    dt: float = Field(0.05, gt=0, description="Time step, s (the paper's code: 1/20).")
+    speed: float = Field(0.5, gt=0, description="Constant forward speed v, m/s.")
+    turning_radius: float = Field(
+        0.5, gt=0, description="Minimum turning radius; the tracker clips |w| to speed / this."
+    )
+    control_noise: tuple[float, float, float] = Field(
+        (0.1, 0.1, 0.030461741978670857),
+        description="Variances of the noise on (v, w, final rotation gamma) per step; the "
+        "paper's code: (0.1, 0.1, (10 deg)^2).",
+    )
+    observation_noise: tuple[float, float, float] = Field(
+        (0.1, 0.1, 0.007615435494667714),
+        description="Variances of the (x, y, theta) observation noise; (0.1, 0.1, (5 deg)^2).",
+    )
+    lateral_weight: float = Field(10.0, gt=0, description="LQR weight of the cross-track error.")
+    heading_weight: float = Field(1.0, gt=0, description="LQR weight of the heading error.")
+    control_weight: float = Field(0.1, gt=0, description="LQR weight of the turn-rate change.")
+    goal_tolerance: float = Field(0.3, gt=0, description="Goal reached within this, metres.")
+    max_steps: int = Field(4000, gt=0, description="Steps before a rollout gives up.")
+
+    @field_validator("control_noise", "observation_noise")
+    @classmethod
+    def _nonnegative(cls, v: tuple[float, ...]) -> tuple[float, ...]:
+        if min(v) < 0:
+            raise ValueError(f"variances must be >= 0, got {v}")
+        return v
+
+
 # --------------------------------------------------------------------------- stages
 class StageConfig(Frozen):
     """Fields every stage config has: its world and its seed."""

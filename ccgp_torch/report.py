@@ -107,8 +107,14 @@ def _pyplot() -> Any:
     return plt
 
 
-def success_figure(rows: list[dict[str, Any]]) -> bytes:
-    """Box plots of per-path success rates: a panel per delta, a box per (setup,) planner (PNG)."""
+def box_figure(
+    rows: list[dict[str, Any]],
+    key: str = "success_rate",
+    scale: float = 100.0,
+    ylabel: str = "executions without collision (%)",
+) -> bytes:
+    """Box plots of a per-path value (success rate by default) over the solved pairs: a panel
+    per delta, a box per (setup,) planner (PNG)."""
     plt = _pyplot()
     deltas = sorted({r["delta"] for r in rows if r["delta"] is not None}) or [None]
     setups = list(dict.fromkeys(r.get("setup", "main") for r in rows))
@@ -124,7 +130,7 @@ def success_figure(rows: list[dict[str, Any]]) -> bytes:
     for ax, delta in zip(axes[0], deltas, strict=True):
         data = [
             [
-                100 * r["success_rate"]
+                scale * r[key]
                 for r in rows
                 if (r.get("setup", "main"), r["planner"]) == box
                 and r["solved"]
@@ -136,7 +142,7 @@ def success_figure(rows: list[dict[str, Any]]) -> bytes:
         ax.set_xticks(range(1, len(boxes) + 1), labels, rotation=30, ha="right")
         ax.set_title("δ-free" if delta is None else f"δ = {delta:g}")
         ax.grid(axis="y", alpha=0.3)
-    axes[0][0].set_ylabel("executions without collision (%)")
+    axes[0][0].set_ylabel(ylabel)
     return _figure_bytes(fig)
 
 
@@ -248,7 +254,9 @@ def write_report(directory: Path, title: str = "Experiment") -> Path:
     except ValueError as exc:
         raise DataError(f"{path}: not valid JSON ({exc})") from None
     summary = {"lines": summarise(rows)}
-    atomic_write_bytes(directory / "success.png", success_figure(rows))
+    atomic_write_bytes(directory / "success.png", box_figure(rows))
+    lengths = box_figure(rows, "length", 1.0, "path length (m)")
+    atomic_write_bytes(directory / "lengths.png", lengths)
     text = [
         f"# {title}",
         "",
@@ -262,6 +270,8 @@ def write_report(directory: Path, title: str = "Experiment") -> Path:
         _table(summary["lines"]),
         "",
         "![success rates](success.png)",
+        "",
+        "![path lengths](lengths.png)",
         "",
     ]
     calibrated = [r for r in rows if "calibration" in r]
