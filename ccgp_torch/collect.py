@@ -14,11 +14,13 @@ import json
 import math
 from pathlib import Path
 
+import numpy as np
 import torch
 
 from ccgp_torch.data import shard_is_complete, shard_name, write_manifest, write_shard
 from ccgp_torch.parallel import Backend, map_tasks, task_seeds
-from ccgp_torch.robots import LinearRobot
+from ccgp_torch.robots import DubinsRobot, Robot
+from ccgp_torch.robots.dubins import dubins_curve
 from ccgp_torch.worlds import World
 
 
@@ -41,8 +43,27 @@ def random_lines(
     return waypoints, lengths
 
 
+def random_dubins_curves(
+    world: World, count: int, margin: float, robot: DubinsRobot, generator: torch.Generator
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """Dubins curves between random poses (positions uniform over the bounds grown by `margin`,
+    headings uniform), sampled v dt apart: (count, W, 3) padded with each curve's end, (count,)."""
+    b = torch.as_tensor(world.bounds, dtype=torch.float64)
+    lo, hi = b[:, 0] - margin, b[:, 1] + margin
+    u = torch.rand(count, 2, 3, generator=generator, dtype=torch.float64)
+    ends = torch.cat([lo + (hi - lo) * u[..., :2], (2 * u[..., 2:] - 1) * math.pi], -1)
+    curves = [
+        dubins_curve(e[0].numpy(), e[1].numpy(), robot.turning_radius, robot.speed * robot.dt)
+        for e in ends
+    ]
+    lengths = torch.tensor([len(c) for c in curves])
+    width = int(lengths.max())
+    padded = np.stack([np.concatenate([c, np.repeat(c[-1:], width - len(c), 0)]) for c in curves])
+    return torch.as_tensor(padded), lengths
+
+
 def collect_pairs(
-    robot: LinearRobot,
+    robot: Robot,
     world: World,
     rows: int,
     seed: int,
@@ -51,28 +72,32 @@ def collect_pairs(
     waypoint_spacing: float,
     robots_per_batch: int,
 ) -> tuple[torch.Tensor, torch.Tensor]:
-    """Roll out batches of robots until `rows` pairs are collected.
+    """Roll out batches of robots until `rows` pairs are collected: the linear robot along
+    random straight lines (`waypoint_spacing` apart), the Dubins car along Dubins curves
+    between random poses.
 
     Returns:
-        inputs (rows, 2) target waypoints, distances (rows,) signed distance at the label state.
+        inputs (rows, D) target waypoints (D = 3 for the car: x, y, theta), distances (rows,)
+        signed distance at the label state's position.
     """
     generator = torch.Generator().manual_seed(seed)
     inputs, distances, total = [], [], 0
     while total < rows:
-        waypoints, lengths = random_lines(
-            world, robots_per_batch, line_margin, waypoint_spacing, generator
-        )
-        rollout = robot.track(waypoints, lengths, generator)
+        if isinstance(robot, DubinsRobot):
+            paths = random_dubins_curves(world, robots_per_batch, line_margin, robot, generator)
+        else:
+            paths = random_lines(world, robots_per_batch, line_margin, waypoint_spacing, generator)
+        rollout = robot.track(*paths, generator)
         states = rollout.estimates if label_state == "estimate" else rollout.true_states
         mask = rollout.active  # (T, R)
         inputs.append(rollout.targets[mask])
-        distances.append(world.signed_distance(states[mask]))
+        distances.append(world.signed_distance(states[mask][:, :2]))
         total += int(mask.sum())
     return torch.cat(inputs)[:rows], torch.cat(distances)[:rows]
 
 
 def _collect_shard(
-    path: Path, fingerprint: str, rows: int, seed: int, robot: LinearRobot, world: World, opts: dict
+    path: Path, fingerprint: str, rows: int, seed: int, robot: Robot, world: World, opts: dict
 ) -> int:
     if not shard_is_complete(path, fingerprint, rows):
         x, d = collect_pairs(robot, world, rows, seed, **opts)
@@ -82,7 +107,7 @@ def _collect_shard(
 
 def collect_dataset(
     out: Path,
-    robot: LinearRobot,
+    robot: Robot,
     world: World,
     *,
     samples: int,

@@ -158,6 +158,9 @@ class DubinsRobotConfig(Frozen):
         return v
 
 
+RobotConfig = Annotated[LinearRobotConfig | DubinsRobotConfig, Field(discriminator="kind")]
+
+
 # --------------------------------------------------------------------------- stages
 class StageConfig(Frozen):
     """Fields every stage config has: its world and its seed."""
@@ -170,7 +173,7 @@ class StageConfig(Frozen):
 
 
 class CollectConfig(StageConfig):
-    robot: LinearRobotConfig = Field(LinearRobotConfig(), description="The noisy robot.")
+    robot: RobotConfig = Field(LinearRobotConfig(), description="The noisy robot (linear, dubins).")
     samples: int = Field(2000, gt=0, description="State-distance pairs to collect.")
     label_state: Literal["estimate", "true"] = Field(
         "estimate",
@@ -197,6 +200,11 @@ class TrainConfig(StageConfig):
         description="GP model: exact, SGPR (sparse, full batch) or SVGP (sparse, minibatches).",
     )
     kernel: Literal["rbf"] = Field("rbf", description="Kernel: ScaleKernel(RBF with ARD).")
+    feature_map: Literal["auto", "identity", "se2"] = Field(
+        "auto",
+        description="GP inputs: the state, or (x, y, cos theta, sin theta) for (x, y, theta); "
+        "auto = se2 for the Dubins car.",
+    )
     inducing_points: int = Field(
         100, gt=0, description="SGPR/SVGP: inducing points (learned; start at training states)."
     )
@@ -261,8 +269,12 @@ ValidatorConfig = Annotated[
 
 
 class PlanConfig(StageConfig):
-    start: tuple[float, float] = Field(description="Start state (x, y), metres.")
-    goal: tuple[float, float] = Field(description="Goal state (x, y), metres.")
+    start: tuple[float, float] | tuple[float, float, float] = Field(
+        description="Start state: (x, y) m, or (x, y, theta) m, rad for the Dubins car."
+    )
+    goal: tuple[float, float] | tuple[float, float, float] = Field(
+        description="Goal state, as the start."
+    )
     delta: float = Field(0.05, gt=0, lt=0.5, description="Allowed P(d < 0) at every state.")
     planner: str = Field("RRT", description="OMPL geometric planner by name (RRT, RRTstar, ...).")
     time: float = Field(5.0, gt=0, description="Planning time budget, seconds.")
@@ -282,12 +294,23 @@ class PlanConfig(StageConfig):
     trials: int = Field(
         100, ge=0, description="Executions of the planned path with the noisy robot (0 = none)."
     )
-    robot: LinearRobotConfig = Field(
+    robot: RobotConfig = Field(
         LinearRobotConfig(), description="The robot that executes the path in the trials."
     )
     waypoint_spacing: float = Field(
         0.5, gt=0, description="Spacing of the waypoints the tracker follows in the trials, m."
     )
+
+    @model_validator(mode="after")
+    def _states_fit_the_robot(self) -> PlanConfig:
+        dim = 3 if self.robot.kind == "dubins" else 2
+        for name in ("start", "goal"):
+            if len(getattr(self, name)) != dim:
+                raise ValueError(
+                    f"{name} needs {dim} values for the {self.robot.kind} robot "
+                    f"({'x, y, theta' if dim == 3 else 'x, y'})"
+                )
+        return self
 
 
 # --------------------------------------------------------------------------- experiments
@@ -383,7 +406,7 @@ class ExperimentConfig(StageConfig):
     )
     goal_threshold: float = Field(0.05, gt=0, description="Goal region radius for planning, m.")
     waypoint_spacing: float = Field(0.5, gt=0, description="Tracked waypoint spacing, m.")
-    robot: LinearRobotConfig = Field(LinearRobotConfig(), description="The executing robot.")
+    robot: RobotConfig = Field(LinearRobotConfig(), description="The executing robot.")
     workers: int = Field(1, ge=1, description="Processes running start/goal pairs.")
 
     @field_validator("setups")
@@ -507,6 +530,7 @@ def reference_markdown() -> str:
         ("Random obstacles (`random:` in a world)", RandomObstacles),
         ("Mesh obstacle (`{type: mesh, ...}` in `obstacles:`)", MeshSpec),
         ("Linear robot (`robot:` in a collect config)", LinearRobotConfig),
+        ("Dubins car (`robot: {kind: dubins, ...}`)", DubinsRobotConfig),
         ("Collect (`configs/collect/`)", CollectConfig),
         ("Train (`configs/train/`)", TrainConfig),
         ("Certified validator (`validator:` in a plan config)", CertifiedValidatorConfig),

@@ -13,7 +13,8 @@ import numpy as np
 import torch
 
 from ccgp_torch.paths import densify
-from ccgp_torch.robots import LinearRobot
+from ccgp_torch.robots import DubinsRobot, Robot
+from ccgp_torch.robots.dubins import dubins_reference
 from ccgp_torch.worlds import World
 
 
@@ -28,7 +29,7 @@ class TrialResults:
         min_distance: (N,) minimum signed distance of the true trajectory (segments included), m.
         steps: (N,) steps taken.
         trajectories: (N, T + 1, 2) true states from the start, padded with the last state.
-        waypoints: (K, 2) the densified path the tracker followed.
+        waypoints: (K, D) the reference path the tracker followed (see reference_path).
         visits: (K,) steps, over all trials, during which waypoint k was the tracked target.
         hits: (K,) of those steps, the ones that ended with the true state in collision (d < 0
             at the state: the event whose probability the GP predicts for input waypoint k).
@@ -59,32 +60,42 @@ class TrialResults:
         }
 
 
+def reference_path(robot: Robot, states: np.ndarray, waypoint_spacing: float) -> np.ndarray:
+    """What the robot's tracker follows along planned waypoints (K, D): the polyline every
+    `waypoint_spacing` for the linear robot, the Dubins curves every v dt for the car."""
+    states = np.asarray(states, dtype=np.float64)
+    if isinstance(robot, DubinsRobot):
+        return dubins_reference(states, robot.turning_radius, robot.speed * robot.dt)
+    return densify(states, waypoint_spacing)
+
+
 def execute_path(
-    robot: LinearRobot,
+    robot: Robot,
     world: World,
     states: np.ndarray,
     trials: int,
     seed: int,
     waypoint_spacing: float = 0.5,
 ) -> TrialResults:
-    """Execute the path `states` (K, 2) `trials` times, all trials batched in one rollout."""
-    path = torch.as_tensor(densify(np.asarray(states, dtype=np.float64), waypoint_spacing))
+    """Execute the path `states` (K, D) `trials` times, all trials batched in one rollout."""
+    path = torch.as_tensor(reference_path(robot, states, waypoint_spacing))
     waypoints = path.expand(trials, *path.shape).contiguous()
     lengths = torch.full((trials,), len(path))
     rollout = robot.track(waypoints, lengths, torch.Generator().manual_seed(seed))
     active = rollout.active  # (T, N)
-    previous = torch.cat([waypoints[None, :, 0], rollout.true_states[:-1]])
-    seg = world.segment_distance(previous, rollout.true_states)  # (T, N)
+    true_xy = rollout.true_states[..., :2]
+    previous = torch.cat([waypoints[None, :, 0, :2], true_xy[:-1]])
+    seg = world.segment_distance(previous, true_xy)  # (T, N)
     seg = torch.where(active, seg, torch.inf)
     collided = seg < 0
     first = torch.where(collided.any(0), collided.double().argmax(0), -1)
     # Trajectories padded with the resting state once a robot has stopped.
     steps = active.sum(0)
-    track = torch.cat([waypoints[None, :, 0], rollout.true_states])  # (T + 1, N, 2)
+    track = torch.cat([waypoints[None, :, 0, :2], true_xy])  # (T + 1, N, 2)
     rows = torch.arange(track.shape[0])[:, None]
     track = track[torch.minimum(rows, steps[None]), torch.arange(trials)]
     index = rollout.target_index[active]
-    in_collision = world.signed_distance(rollout.true_states[active]) < 0
+    in_collision = world.signed_distance(true_xy[active]) < 0
     visits = torch.bincount(index, minlength=len(path))
     hits = torch.bincount(index, weights=in_collision.double(), minlength=len(path))
     return TrialResults(

@@ -83,7 +83,7 @@ def run_pair(
     from ccgp_torch.gp import GPPredictor, load_checkpoint
     from ccgp_torch.lqg_mp import plan_lqg_mp
     from ccgp_torch.planning import plan_path
-    from ccgp_torch.robots import LinearRobot
+    from ccgp_torch.robots import make_robot
     from ccgp_torch.stages import build_validator
 
     config = ExperimentConfig.model_validate_json(config_json)
@@ -91,7 +91,7 @@ def run_pair(
     world = load_world(world_path)
     model, _ = load_checkpoint(checkpoint)
     predictor = GPPredictor.from_model(model)
-    robot = LinearRobot.from_config(config.robot)
+    robot = make_robot(config.robot)
     s, g = np.asarray(start), np.asarray(goal)
     rows = []
     for spec in config.planners:

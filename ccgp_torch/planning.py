@@ -7,6 +7,7 @@ interpreter exit.
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 from typing import Any
@@ -31,6 +32,7 @@ class PlanResult:
         planning_time_s: wall time of `solve`.
         tree_vertices: (V, D) planner data vertices; tree_edges: (E, 2) vertex index pairs.
         motion_checks: checkMotion calls made by OMPL.
+        length: of the path in the plane (Dubins curves: their arc length), metres.
     """
 
     states: np.ndarray
@@ -40,10 +42,7 @@ class PlanResult:
     tree_vertices: np.ndarray
     tree_edges: np.ndarray
     motion_checks: int
-
-    @property
-    def length(self) -> float:
-        return path_length(self.states)
+    length: float
 
 
 def geometric_planners() -> list[str]:
@@ -55,27 +54,72 @@ def geometric_planners() -> list[str]:
     )
 
 
-class CCGPMotionValidator(ob.MotionValidator):
-    """OMPL motion validator that asks a Validator about the whole straight edge."""
+BOUNDS_SPACING = 0.02  # metres between the points of a Dubins curve checked against the bounds
 
-    def __init__(self, si: ob.SpaceInformation, validator: Validator, dim: int) -> None:
+
+class StateIO:
+    """Reads and writes OMPL states as (D,) arrays: R^n, or (x, y, theta) of a Dubins space."""
+
+    def __init__(self, dim: int, turning_radius: float | None = None) -> None:
+        self.dim, self.turning_radius = dim, turning_radius
+        self.dubins = turning_radius is not None
+
+    def get(self, state: ob.State) -> np.ndarray:
+        if self.dubins:
+            return np.array([state.getX(), state.getY(), state.getYaw()])
+        return np.array([state[i] for i in range(self.dim)])
+
+    def put(self, state: ob.State, values: np.ndarray) -> None:
+        if self.dubins:
+            state.setX(float(values[0]))
+            state.setY(float(values[1]))
+            state.setYaw(float(values[2]))
+        else:
+            for i, v in enumerate(values):
+                state[i] = float(v)
+
+
+class CCGPMotionValidator(ob.MotionValidator):
+    """OMPL motion validator that asks a Validator about the whole edge: straight in R^n, the
+    Dubins curve (the space's own interpolation) in a Dubins space."""
+
+    def __init__(
+        self, si: ob.SpaceInformation, validator: Validator, io: StateIO, bounds: np.ndarray
+    ) -> None:
         super().__init__(si)
         self.validator = validator
-        self.dim = dim
+        self.bounds = bounds
+        self.io = io
+        self.space = si.getStateSpace()
         self.calls = 0
+        # |d theta / ds| <= 1 / rho on a Dubins curve, so (x, y, theta) moves at most
+        # sqrt(1 + 1 / rho^2) per metre of arc: the length bound the certified validator needs.
+        self.stretch = math.sqrt(1.0 + 1.0 / io.turning_radius**2) if io.dubins else 1.0
 
     def checkMotion(self, s1: ob.State, s2: ob.State) -> bool:  # noqa: N802 (OMPL's name)
         self.calls += 1
-        return self.validator.check_edge(_values(s1, self.dim), _values(s2, self.dim))
+        if not self.io.dubins:
+            return self.validator.check_edge(self.io.get(s1), self.io.get(s2))
+        scratch = self.space.allocState()
+
+        def curve(t: np.ndarray) -> np.ndarray:
+            out = np.empty((len(t), 3))
+            for i, ti in enumerate(t):
+                self.space.interpolate(s1, s2, float(ti), scratch)
+                out[i] = self.io.get(scratch)
+            return out
+
+        length = self.space.distance(s1, s2)
+        # OMPL checks the bounds at states only; a Dubins curve can leave them in between.
+        xy = curve(np.linspace(0.0, 1.0, max(2, math.ceil(length / BOUNDS_SPACING) + 1)))[:, :2]
+        if np.any(xy < self.bounds[:, 0]) or np.any(xy > self.bounds[:, 1]):
+            return False
+        return self.validator.check_curve(curve, self.stretch * length)
 
 
-def _values(state: ob.State, dim: int) -> np.ndarray:
-    return np.array([state[i] for i in range(dim)])
-
-
-def _state_checker(validator: Validator, dim: int):
+def _state_checker(validator: Validator, io: StateIO):
     def is_valid(state: ob.State) -> bool:
-        return validator.check_state(_values(state, dim))
+        return validator.check_state(io.get(state))
 
     return is_valid
 
@@ -96,18 +140,13 @@ def _seed_ompl(seed: int) -> None:
         _ompl_seeded = True
 
 
-def _set_state(state: ob.State, values: np.ndarray) -> None:
-    for i, v in enumerate(values):
-        state[i] = float(v)
-
-
-def _planner_data(si: ob.SpaceInformation, planner: ob.Planner, dim: int):
+def _planner_data(si: ob.SpaceInformation, planner: ob.Planner, io: StateIO):
     data = ob.PlannerData(si)
     planner.getPlannerData(data)
     count = data.numVertices()
-    vertices = np.array([_values(data.getVertex(i).getState(), dim) for i in range(count)])
+    vertices = np.array([io.get(data.getVertex(i).getState()) for i in range(count)])
     edges = np.array([(i, j) for i in range(count) for j in data.getEdges(i)], dtype=np.int64)
-    return vertices.reshape(-1, dim), edges.reshape(-1, 2)
+    return vertices.reshape(-1, io.dim), edges.reshape(-1, 2)
 
 
 def _time_budget(seconds: float, bar: Any | None) -> ob.PlannerTerminationCondition:
@@ -138,6 +177,7 @@ def plan_path(
     step_range: float | None = None,
     seed: int = 0,
     progress: bool = False,
+    turning_radius: float | None = None,
 ) -> PlanResult:
     """Plan from start to goal in the box `bounds` with CCGP state and edge validity.
 
@@ -149,17 +189,20 @@ def plan_path(
         time_limit: seconds; goal_threshold: goal region radius; step_range: planner range.
         seed: seeds OMPL's sampler (the first call in a process seeds it; see _seed_ompl).
         progress: show the spent time budget as a progress bar (on a terminal).
+        turning_radius: plan in OMPL's DubinsStateSpace with this minimum turning radius:
+            states are (x, y, theta), `bounds` bound (x, y), edges are Dubins curves.
     Raises:
         PlanningError: for an unknown planner, or a start or goal that is invalid.
     """
-    dim = len(bounds)
+    dubins = turning_radius is not None
+    io = StateIO(3 if dubins else len(bounds), turning_radius)
     if planner not in geometric_planners():
         raise PlanningError(
             f"field 'planner': unknown OMPL planner {planner!r}; "
             f"choose one of {', '.join(geometric_planners())}"
         )
     for name, q in (("start", start), ("goal", goal)):
-        if np.any(q < bounds[:, 0]) or np.any(q > bounds[:, 1]):
+        if np.any(q[:2] < bounds[:2, 0]) or np.any(q[: len(bounds)] > bounds[:, 1]):
             raise PlanningError(
                 f"field '{name}': {q.tolist()} lies outside the world bounds {bounds.tolist()}"
             )
@@ -168,20 +211,20 @@ def plan_path(
 
     ou.setLogLevel(ou.LOG_WARN)
     _seed_ompl(seed)
-    space = ob.RealVectorStateSpace(dim)
-    ompl_bounds = ob.RealVectorBounds(dim)
+    space = ob.DubinsStateSpace(turning_radius) if dubins else ob.RealVectorStateSpace(len(bounds))
+    ompl_bounds = ob.RealVectorBounds(len(bounds))
     for i, (lo, hi) in enumerate(bounds):
         ompl_bounds.setLow(i, float(lo))
         ompl_bounds.setHigh(i, float(hi))
     space.setBounds(ompl_bounds)
     si = ob.SpaceInformation(space)
-    si.setStateValidityChecker(_state_checker(validator, dim))
-    motion_validator = CCGPMotionValidator(si, validator, dim)
+    si.setStateValidityChecker(_state_checker(validator, io))
+    motion_validator = CCGPMotionValidator(si, validator, io, np.asarray(bounds))
     si.setMotionValidator(motion_validator)
     si.setup()
     s, g = space.allocState(), space.allocState()
-    _set_state(s, start)
-    _set_state(g, goal)
+    io.put(s, start)
+    io.put(g, goal)
     pdef = ob.ProblemDefinition(si)
     pdef.setStartAndGoalStates(s, g, goal_threshold)
     algo = getattr(og, planner)(si)
@@ -206,9 +249,11 @@ def plan_path(
     if bar is not None:
         bar.close()
     solved, exact = pdef.hasSolution(), pdef.hasExactSolution()
-    states = np.zeros((0, dim))
+    states, length = np.zeros((0, io.dim)), 0.0
     if solved:
         path = pdef.getSolutionPath()
-        states = np.array([_values(path.getState(i), dim) for i in range(path.getStateCount())])
-    vertices, edges = _planner_data(si, algo, dim)
-    return PlanResult(states, solved, exact, elapsed, vertices, edges, motion_validator.calls)
+        states = np.array([io.get(path.getState(i)) for i in range(path.getStateCount())])
+        length = float(path.length()) if dubins else path_length(states)
+    vertices, edges = _planner_data(si, algo, io)
+    calls = motion_validator.calls
+    return PlanResult(states, solved, exact, elapsed, vertices, edges, calls, length)

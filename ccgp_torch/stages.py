@@ -26,7 +26,7 @@ from ccgp_torch.config import (
 )
 from ccgp_torch.data import read_dataset
 from ccgp_torch.errors import CheckpointError, ConfigError, DataError, NoSolutionError
-from ccgp_torch.evaluate import execute_path
+from ccgp_torch.evaluate import execute_path, reference_path
 from ccgp_torch.files import atomic_write_bytes, atomic_write_json, atomic_write_text
 from ccgp_torch.gp import (
     GPModel,
@@ -37,9 +37,9 @@ from ccgp_torch.gp import (
     load_checkpoint,
     save_checkpoint,
 )
+from ccgp_torch.gp.features import apply_features, resolve_feature_map
 from ccgp_torch.parallel import Backend, task_seeds
-from ccgp_torch.paths import densify
-from ccgp_torch.robots import LinearRobot
+from ccgp_torch.robots import make_robot
 from ccgp_torch.validators import (
     CertifiedValidator,
     DenseValidator,
@@ -74,9 +74,9 @@ def run_collect(
     """Collect the dataset into `out` (resuming from shards already there); shards run on the
     local pool (config.workers processes) or on Ray."""
     world = load_world(config.world)
-    robot = LinearRobot.from_config(config.robot)
+    robot = make_robot(config.robot)
     meta = {
-        "robot": "linear",
+        "robot": config.robot.kind,
         "state_dim": robot.state_dim,
         "world_hash": world.content_hash(),
         "label_state": config.label_state,
@@ -150,8 +150,14 @@ def run_train(config: TrainConfig, data_dir: Path, out: Path) -> dict[str, Any]:
     perm = torch.randperm(n, generator=torch.Generator().manual_seed(config.seed))
     x = data.inputs[perm].to(device=device, dtype=dtype)
     y = data.distances[perm].to(device=device, dtype=dtype)
+    features = resolve_feature_map(config.feature_map, data.meta.get("robot"))
+    if features == "se2" and x.shape[-1] != 3:
+        raise DataError(
+            f"{data_dir}: field 'feature_map' se2 needs (x, y, theta) states, the dataset's "
+            f"have {x.shape[-1]} dimensions"
+        )
     t0 = time.perf_counter()
-    model, losses = fit_model(config, x[held:], y[held:])
+    model, losses = fit_model(config, apply_features(features, x[held:]), y[held:])
     fit_time = time.perf_counter() - t0
     metrics: dict[str, Any] = {
         "model": config.model,
@@ -162,7 +168,7 @@ def run_train(config: TrainConfig, data_dir: Path, out: Path) -> dict[str, Any]:
         "device": str(device),
     }
     if held:
-        mean, var = GPPredictor.from_model(model).predict(x[:held])
+        mean, var = GPPredictor.from_model(model, feature_map=features).predict(x[:held])
         err = mean - y[:held]
         metrics["holdout_rmse"] = float(err.square().mean().sqrt())
         metrics["holdout_nll"] = float(
@@ -173,6 +179,8 @@ def run_train(config: TrainConfig, data_dir: Path, out: Path) -> dict[str, Any]:
         model,
         {
             "robot": data.meta.get("robot"),
+            "feature_map": features,
+            "state_dim": int(x.shape[-1]),
             "world_hash": data.meta.get("world_hash"),
             "data_hash": data.content_hash(),
             "metrics": metrics,
@@ -199,14 +207,25 @@ def build_validator(
     return VALIDATORS[config.kind](predictor, delta, **config.model_dump(exclude={"kind"}))
 
 
-def g_field(validator: EdgeValidator, bounds: np.ndarray, resolution: int):
-    """g on a resolution x resolution grid over the bounds (for pictures)."""
+FIELD_HEADINGS = 8  # a car's g-field picture shows the worst of this many headings
+
+
+def g_field(validator: EdgeValidator, bounds: np.ndarray, resolution: int, state_dim: int = 2):
+    """g on a resolution x resolution grid over the bounds (for pictures); for (x, y, theta)
+    states the minimum over FIELD_HEADINGS headings."""
     from ccgp_torch.viz.rerun_log import GField
 
     xs = np.linspace(*bounds[0], resolution)
     ys = np.linspace(*bounds[1], resolution)
     grid = np.stack(np.meshgrid(xs, ys), -1).reshape(-1, 2)  # (H W, 2), row-major in y
-    return GField(xs, ys, validator.g(grid).reshape(resolution, resolution))
+    if state_dim == 2:
+        g = validator.g(grid)
+    else:
+        headings = np.linspace(-np.pi, np.pi, FIELD_HEADINGS, endpoint=False)
+        g = np.min(
+            [validator.g(np.column_stack([grid, np.full(len(grid), h)])) for h in headings], 0
+        )
+    return GField(xs, ys, g.reshape(resolution, resolution))
 
 
 def run_plan(
@@ -234,12 +253,18 @@ def run_plan(
             f"{checkpoint}/meta.json: field 'robot' is {meta.get('robot')!r}, but the plan "
             f"config's robot is {config.robot.kind!r}; train a model for this robot"
         )
-    if meta["input_dim"] != 2:
+    robot = make_robot(config.robot)
+    state_dim = meta.get("state_dim", meta["input_dim"])
+    if state_dim != robot.state_dim:
         raise CheckpointError(
-            f"{checkpoint}/meta.json: field 'input_dim' is {meta['input_dim']}; the 2D planner "
-            "needs a model of (x, y) states"
+            f"{checkpoint}/meta.json: field 'state_dim' is {state_dim}; the {config.robot.kind} "
+            f"robot's states have {robot.state_dim}"
         )
-    predictor = GPPredictor.from_model(model, include_noise=config.variance == "predictive")
+    predictor = GPPredictor.from_model(
+        model,
+        include_noise=config.variance == "predictive",
+        feature_map=meta.get("feature_map", "identity"),
+    )
     validator = build_validator(config.validator, predictor, config.delta, world)
     # g for the report and the pictures, counted apart from the planner's validator.
     reporter = DenseValidator(predictor, config.delta)
@@ -255,11 +280,11 @@ def run_plan(
         step_range=config.range,
         seed=config.seed,
         progress=True,
+        turning_radius=getattr(robot, "turning_radius", None),
     )
     stats = validator.stats.as_dict()
     trials = None
     if result.exact and config.trials:
-        robot = LinearRobot.from_config(config.robot)
         trials = execute_path(
             robot,
             world,
@@ -268,7 +293,11 @@ def run_plan(
             seed=task_seeds(config.seed, 1)[0],
             waypoint_spacing=config.waypoint_spacing,
         )
-    dense = densify(result.states, REPORT_SPACING) if result.solved else np.zeros((0, 2))
+    dense = (
+        reference_path(robot, result.states, REPORT_SPACING)
+        if result.solved
+        else np.zeros((0, robot.state_dim))
+    )
     dense_g = reporter.g(dense) if len(dense) else np.zeros(0)
     min_g = float(dense_g.min()) if len(dense_g) else None
     path_json = {
@@ -296,19 +325,19 @@ def run_plan(
     atomic_write_json(out / "path.json", path_json)
     _write_run_files(out, config, metrics)
 
-    field = g_field(reporter, world.bounds, config.field_resolution)
+    field = g_field(reporter, world.bounds, config.field_resolution, robot.state_dim)
     rec = open_recording("ccgp_plan", out / "plan.rrd", spawn=spawn, connect=connect)
     log_plan(
         rec,
         world,
         field,
         reporter.c,
-        result.tree_vertices,
+        result.tree_vertices[:, :2],  # pictures are in the plane (a car's heading dropped)
         result.tree_edges,
-        dense,
+        dense[:, :2],
         dense_g,
-        start,
-        goal,
+        start[:2],
+        goal[:2],
     )
     if trials:
         log_trials(rec, trials.trajectories, trials.steps, trials.success)
@@ -322,9 +351,9 @@ def run_plan(
         world,
         field,
         reporter.c,
-        result.tree_vertices,
+        result.tree_vertices[:, :2],
         result.tree_edges,
-        result.states,
+        dense[:, :2],
         title,
         trials,
     )

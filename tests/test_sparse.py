@@ -99,7 +99,7 @@ def test_sgpr_predictor_is_gpytorch_mean_with_the_variational_variance(sgpr):
     )
     far = torch.tensor([[50.0, 50.0]], dtype=torch.float64)
     assert float(GPPredictor.from_model(sgpr, False).predict(far)[1]) == pytest.approx(
-        float(hp.outputscale)
+        float(hp.outputscale.detach())
     )
 
 
@@ -125,7 +125,7 @@ def _inflated(svgp) -> GPPredictor:
         q.variational_mean.detach(),
         chol,
         hp.base_kernel.lengthscale.detach(),
-        float(hp.outputscale),
+        float(hp.outputscale.detach()),
         p.noise,
         p.mean,
     )

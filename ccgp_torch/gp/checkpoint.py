@@ -37,7 +37,11 @@ from ccgp_torch.gp.models import (
 CHECKPOINT_FORMAT = "ccgp_checkpoint"
 CHECKPOINT_VERSION = 1
 META, WEIGHTS = "meta.json", "weights.safetensors"
-SUPPORTED = {"model": {"exact", "sgpr", "svgp"}, "kernel": {"rbf"}, "feature_map": {"identity"}}
+SUPPORTED = {
+    "model": {"exact", "sgpr", "svgp"},
+    "kernel": {"rbf"},
+    "feature_map": {"identity", "se2"},
+}
 INDUCING = {"sgpr": "covar_module.inducing_points", "svgp": "variational_strategy.inducing_points"}
 
 

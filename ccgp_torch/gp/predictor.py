@@ -24,6 +24,7 @@ import torch
 from torch import nn
 
 from ccgp_torch.errors import DataError
+from ccgp_torch.gp.features import apply_features, state_scales
 from ccgp_torch.gp.models import GPModel, SGPRModel, SVGPModel
 
 VARIANCE_FLOOR = 1e-12
@@ -46,7 +47,8 @@ class LipschitzCertificate:
     Attributes:
         mean_rkhs_norm: ||mu - m||_H = sqrt(alpha^T K alpha) (K without the noise term).
         outputscale: s^2 = k(x, x).
-        inv_lengthscale: (D,) 1 / l, to turn input displacements into r.
+        inv_lengthscale: (D,) per state coordinate, so that r <= ||dx * inv_lengthscale|| (1 / l
+            for the identity feature map; see gp/features.py).
         std_lipschitz: L_V with |sqrt V(x) - sqrt V(x')| <= L_V d_k(x, x') (1 unless an SVGP's
             variational covariance exceeds the prior somewhere).
     """
@@ -121,6 +123,7 @@ class GPPredictor(nn.Module):
             the posterior covariance is dominated by the prior; see `svgp`).
         include_noise: whether `predict` adds the noise variance sigma^2 (default True).
         kind: "exact", "sgpr" or "svgp", for messages.
+        feature_map: applied to states before the kernel (gp/features.py).
     """
 
     def __init__(
@@ -137,6 +140,7 @@ class GPPredictor(nn.Module):
         std_lipschitz: float = 1.0,
         include_noise: bool = True,
         kind: str = "exact",
+        feature_map: str = "identity",
     ) -> None:
         super().__init__()
         dtype, device = centers.dtype, centers.device
@@ -155,6 +159,7 @@ class GPPredictor(nn.Module):
         self.mean = float(mean)
         self.include_noise = include_noise
         self.kind = kind
+        self.feature_map = feature_map
         self.negative_variances = 0  # count of clamped variances, reported by the stages
         self._numpy: tuple[np.ndarray | None, ...] | None = None
 
@@ -276,8 +281,17 @@ class GPPredictor(nn.Module):
         )
 
     @classmethod
-    def from_model(cls, model: GPModel, include_noise: bool = True) -> GPPredictor:
-        """Freeze a fitted ExactGPModel, SGPRModel or SVGPModel."""
+    def from_model(
+        cls, model: GPModel, include_noise: bool = True, feature_map: str = "identity"
+    ) -> GPPredictor:
+        """Freeze a fitted ExactGPModel, SGPRModel or SVGPModel (trained on `feature_map`'s
+        features of the states)."""
+        predictor = cls._from_model(model, include_noise)
+        predictor.feature_map = feature_map
+        return predictor
+
+    @classmethod
+    def _from_model(cls, model: GPModel, include_noise: bool) -> GPPredictor:
         hp = model.rbf
         args = (
             hp.base_kernel.lengthscale.detach(),
@@ -302,7 +316,7 @@ class GPPredictor(nn.Module):
 
     def certificate(self) -> LipschitzCertificate:
         """The constants the certified validator needs (fixed by the checkpoint)."""
-        inv_ls = self.inv_lengthscale.detach().cpu().numpy()
+        inv_ls = state_scales(self.feature_map, self.inv_lengthscale.detach().cpu().numpy())
         return LipschitzCertificate(
             self.mean_rkhs_norm, self.outputscale, inv_ls, self.std_lipschitz
         )
@@ -333,7 +347,7 @@ class GPPredictor(nn.Module):
                 )
             )
         inv_ls, train, train_sq, alpha, chol_inv_t, extra = self._numpy
-        xs = x * inv_ls
+        xs = apply_features(self.feature_map, x) * inv_ls
         sq = np.einsum("md,md->m", xs, xs)[:, None] + train_sq - 2.0 * (xs @ train.T)
         k = self.outputscale * np.exp(-0.5 * np.maximum(sq, 0.0))
         mean = self.mean + k @ alpha
@@ -361,7 +375,7 @@ class GPPredictor(nn.Module):
             include_noise, else latent; clamped at 1e-12 (with a warning) if round-off makes it
             negative.
         """
-        k = self.cross_kernel(x)  # (..., n)
+        k = self.cross_kernel(apply_features(self.feature_map, x))  # (..., n)
         mean = self.mean + k @ self.alpha
         var = self.outputscale - (k @ self.chol_inv_t).square().sum(-1)
         if self.var_extra is not None:

@@ -59,6 +59,7 @@ class DubinsRobot:
     max_steps: int = 4000
 
     state_dim = 3
+    search_window = 64  # poses ahead of the current target that the tracker searches
 
     @classmethod
     def from_config(cls, config: DubinsRobotConfig) -> DubinsRobot:
@@ -159,11 +160,13 @@ class DubinsRobot:
             max_steps: overrides the robot's step limit.
         Returns:
             The Rollout (states (T, R, 3)); a car stops once its target is its last pose and its
-            estimated position is within the goal tolerance of it.
+            estimated position is within the goal tolerance of it, or after 1.5 W + 100 steps.
         """
-        steps = max_steps or self.max_steps
         kw = {"dtype": references.dtype, "device": references.device}
         num, width, _ = references.shape
+        # At speed v the car passes one pose a step: past 1.5 W + 100 steps it is lost (e.g.
+        # circling a goal it overshot), so the rollout stops there too.
+        steps = min(max_steps or self.max_steps, int(1.5 * width) + 100)
         rows = torch.arange(num, device=references.device)
         last = lengths - 1
         goal = references[rows, last, :2]
@@ -177,14 +180,15 @@ class DubinsRobot:
         x = references[:, 0].clone()
         mean, cov = x.clone(), torch.zeros(num, 3, 3, **kw)
         target = torch.zeros(num, dtype=torch.long, device=references.device)
-        ahead = torch.arange(width, device=references.device)
+        ahead = torch.arange(min(width, self.search_window), device=references.device)
         active = torch.ones(num, dtype=torch.bool, device=references.device)
         speed = torch.full((num,), self.speed, **kw)
         record: dict[str, list[torch.Tensor]] = {"x": [], "m": [], "w": [], "i": [], "a": []}
         for _ in range(steps):
-            dist = (references[..., :2] - mean[:, None, :2]).norm(dim=-1)  # (R, W)
-            dist = dist.masked_fill((ahead < target[:, None]) | (ahead > last[:, None]), np.inf)
-            target = torch.maximum(target, dist.argmin(-1))
+            # Search a window of poses ahead of the target (a step covers about one pose).
+            window = torch.minimum(target[:, None] + ahead, last[:, None])  # (R, K)
+            dist = (references[rows[:, None], window, :2] - mean[:, None, :2]).norm(dim=-1)
+            target = window[rows, dist.argmin(-1)]
             ref = references[rows, target]
             d = mean[:, :2] - ref[:, :2]
             lateral = -torch.sin(ref[:, 2]) * d[:, 0] + torch.cos(ref[:, 2]) * d[:, 1]
@@ -215,3 +219,28 @@ class DubinsRobot:
             active=torch.stack(record["a"]),
             reached=~active,
         )
+
+
+def dubins_curve(start: np.ndarray, goal: np.ndarray, turning_radius: float, spacing: float):
+    """(n, 3) poses along the shortest Dubins curve (OMPL) from start to goal, `spacing` apart."""
+    from ompl import base as ob
+
+    space = ob.DubinsStateSpace(turning_radius)
+    a, b, c = space.allocState(), space.allocState(), space.allocState()
+    for state, pose in ((a, start), (b, goal)):
+        state.setX(float(pose[0]))
+        state.setY(float(pose[1]))
+        state.setYaw(float(pose[2]))
+    count = max(2, math.ceil(space.distance(a, b) / spacing) + 1)
+    out = np.empty((count, 3))
+    for i, t in enumerate(np.linspace(0.0, 1.0, count)):
+        space.interpolate(a, b, float(t), c)
+        out[i] = c.getX(), c.getY(), c.getYaw()
+    return out
+
+
+def dubins_reference(states: np.ndarray, turning_radius: float, spacing: float) -> np.ndarray:
+    """(K, 3) waypoints -> (W, 3) poses along the Dubins curves between them, `spacing` apart."""
+    pairs = zip(states[:-1], states[1:], strict=True)
+    parts = [dubins_curve(a, b, turning_radius, spacing) for a, b in pairs]
+    return np.concatenate([parts[0], *[p[1:] for p in parts[1:]]]) if parts else states

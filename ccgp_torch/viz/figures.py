@@ -9,6 +9,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib.collections import LineCollection  # noqa: E402
 from matplotlib.patches import Circle, Rectangle  # noqa: E402
 
 from ccgp_torch.evaluate import TrialResults  # noqa: E402
@@ -45,6 +46,8 @@ def plot_plan(
         ax.add_patch(Rectangle(center - half, *(2 * half), color="0.25"))
     for center, radius in zip(world.circle_centers, world.circle_radii, strict=True):
         ax.add_patch(Circle(center, radius, color="0.25"))
+    if len(world.edges):  # mesh cross-sections: their outlines
+        ax.add_collection(LineCollection(world.edges, colors="0.25", linewidths=1.2))
     for i, j in tree_edges:
         ax.plot(*tree_vertices[[i, j]].T, color="steelblue", lw=0.4, alpha=0.6)
     if trials is not None:

@@ -61,6 +61,12 @@ def log_world(rec: rr.RecordingStream, world: World) -> None:
             rr.Points2D(world.circle_centers, radii=world.circle_radii, colors=[60, 60, 60]),
             static=True,
         )
+    if len(world.edges):
+        rec.log(
+            "world/obstacles/meshes",
+            rr.LineStrips2D(list(world.edges), colors=[60, 60, 60]),
+            static=True,
+        )
 
 
 def log_plan(

@@ -1,0 +1,109 @@
+"""The Dubins car through the pipeline: collect, train on (x, y, cos, sin) features, plan in
+OMPL's DubinsStateSpace, execute; and the certified validator on Dubins curves."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from ccgp_torch.gp import GPPredictor, load_checkpoint
+from ccgp_torch.planning import StateIO
+from ccgp_torch.robots.dubins import dubins_curve
+from ccgp_torch.validators import CertifiedValidator
+from tests.conftest import run_cli, write_yaml
+
+
+@pytest.fixture(scope="module")
+def dubins_run(tiny_configs, tmp_path_factory):
+    root, out = tiny_configs["root"], tmp_path_factory.mktemp("dubins")
+    common = {"seed": 4, "world": "../worlds/tiny.yaml"}
+    robot = {"kind": "dubins"}
+    collect = write_yaml(
+        root / "stages" / "dubins_collect.yaml",
+        {
+            **common,
+            "robot": robot,
+            "samples": 600,
+            "label_state": "true",
+            "line_margin": 0.0,
+            "robots_per_batch": 20,
+            "shard_size": 300,
+        },
+    )
+    train = write_yaml(
+        root / "stages" / "dubins_train.yaml",
+        {**common, "iterations": 40, "learning_rate": 0.1},
+    )
+    plan = write_yaml(
+        root / "stages" / "dubins_plan.yaml",
+        {
+            **common,
+            "robot": robot,
+            "start": [0.5, 0.5, 0.0],
+            "goal": [5.5, 5.5, 1.57],
+            "delta": 0.1,
+            "time": 20.0,
+            "goal_threshold": 0.3,
+            "trials": 10,
+            "field_resolution": 16,
+        },
+    )
+    procs = [
+        run_cli("collect", str(collect), "--out", str(out / "data")),
+        run_cli("train", str(train), "--data", str(out / "data"), "--out", str(out / "model")),
+        run_cli("plan", str(plan), "--checkpoint", str(out / "model"), "--out", str(out / "plan")),
+    ]
+    return out, procs
+
+
+def test_dubins_pipeline_plans_and_executes_in_bounds(dubins_run):
+    out, procs = dubins_run
+    for proc in procs:
+        assert proc.returncode == 0, proc.stderr
+    _, meta = load_checkpoint(out / "model")
+    assert meta["feature_map"] == "se2" and meta["input_dim"] == 4 and meta["state_dim"] == 3
+    path = json.loads((out / "plan" / "path.json").read_text())
+    states = np.array(path["states"])
+    assert states.shape[1] == 3 and path["exact"] and path["min_g"] >= path["threshold_c"]
+    dense = np.concatenate(
+        [dubins_curve(a, b, 0.5, 0.01) for a, b in zip(states[:-1], states[1:], strict=True)]
+    )
+    assert np.all(dense[:, :2] >= 0) and np.all(dense[:, :2] <= 6)  # the curves stay in bounds
+    execution = json.loads((out / "plan" / "metrics.json").read_text())["execution"]
+    assert execution["trials"] == 10
+
+
+def test_certified_is_sound_on_dubins_curves(dubins_run):
+    from ompl import base as ob
+
+    out, _ = dubins_run
+    model, meta = load_checkpoint(out / "model")
+    predictor = GPPredictor.from_model(model, feature_map=meta["feature_map"])
+    validator = CertifiedValidator(predictor, delta=0.1)
+    space = ob.DubinsStateSpace(0.5)
+    s1, s2, scratch = space.allocState(), space.allocState(), space.allocState()
+    io = StateIO(3, 0.5)
+    stretch = np.sqrt(1 + 1 / 0.5**2)  # the (x, y, theta) length bound of CCGPMotionValidator
+    rng = np.random.default_rng(0)
+    accepted = rejected = 0
+    for _ in range(60):
+        a = np.r_[rng.uniform(0, 6, 2), rng.uniform(-np.pi, np.pi)]
+        b = np.r_[np.clip(a[:2] + rng.uniform(-1.5, 1.5, 2), 0, 6), rng.uniform(-np.pi, np.pi)]
+        io.put(s1, a)
+        io.put(s2, b)
+
+        def curve(t):
+            out = np.empty((len(t), 3))
+            for i, ti in enumerate(t):
+                space.interpolate(s1, s2, float(ti), scratch)
+                out[i] = io.get(scratch)
+            return out
+
+        verdict = validator.check_curve(curve, stretch * space.distance(s1, s2))
+        truth = float(validator.g(dubins_curve(a, b, 0.5, 0.002)).min()) >= validator.c
+        assert not (verdict and not truth)  # never accepts a curve that dips below c
+        accepted += verdict
+        rejected += not verdict
+    assert accepted > 5 and rejected > 5
