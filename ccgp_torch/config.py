@@ -348,14 +348,18 @@ class PairSampling(Frozen):
     and `min_separation` apart.
     """
 
-    start_mean: tuple[float, float] | None = Field(
-        None, description="Mean of the start (x, y); null = uniform over the bounds."
+    start_mean: tuple[float, float] | tuple[float, float, float] | None = Field(
+        None,
+        description="Mean of the start (x, y) (a car's heading, if given, is used as is); "
+        "null = uniform over the bounds.",
     )
-    start_std: float = Field(0.5, gt=0, description="Standard deviation of the start per axis, m.")
-    goal_mean: tuple[float, float] | None = Field(
-        None, description="Mean of the goal (x, y); null = uniform over the bounds."
+    start_std: float = Field(
+        0.5, ge=0, description="Standard deviation of the start per axis, m (0: fixed)."
     )
-    goal_std: float = Field(0.5, gt=0, description="Standard deviation of the goal per axis, m.")
+    goal_mean: tuple[float, float] | tuple[float, float, float] | None = Field(
+        None, description="Mean of the goal, as the start's."
+    )
+    goal_std: float = Field(0.5, ge=0, description="Standard deviation of the goal per axis, m.")
     min_clearance: float = Field(
         0.5, ge=0, description="Start and goal at least this far from obstacles, metres."
     )
@@ -395,6 +399,9 @@ class ExperimentConfig(StageConfig):
     calibration: bool = Field(
         False,
         description="Record predicted P(d < 0) and observed collisions at every path waypoint.",
+    )
+    record_min_distances: bool = Field(
+        False, description="Record every execution's minimum signed distance (a histogram)."
     )
     full: ExperimentSize = Field(
         ExperimentSize(pairs=200, trials=100, deltas=(0.01, 0.05, 0.1, 0.2)),

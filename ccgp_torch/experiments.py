@@ -35,14 +35,19 @@ MAX_DRAWS_PER_PAIR = 10_000
 
 
 def sample_pairs(
-    world: World, count: int, sampling: PairSampling, seed: int
+    world: World, count: int, sampling: PairSampling, seed: int, state_dim: int = 2
 ) -> list[tuple[list[float], list[float]]]:
-    """Start/goal pairs from `sampling`, inside the bounds, clear of obstacles, far enough apart."""
+    """Start/goal pairs from `sampling`, inside the bounds, clear of obstacles, far enough apart;
+    for (x, y, theta) states (state_dim 3) with headings uniform in [-pi, pi) unless given."""
     rng = np.random.default_rng(seed)
     lo, hi = world.bounds[:, 0], world.bounds[:, 1]
 
-    def draw(mean: tuple[float, float] | None, std: float) -> np.ndarray:
-        return rng.uniform(lo, hi) if mean is None else rng.normal(mean, std)
+    def draw(mean: tuple[float, ...] | None, std: float) -> np.ndarray:
+        xy = rng.uniform(lo, hi) if mean is None else rng.normal(mean[:2], std)
+        if state_dim == 2:
+            return xy
+        heading = mean[2] if mean is not None and len(mean) == 3 else rng.uniform(-np.pi, np.pi)
+        return np.r_[xy, heading]
 
     pairs: list[tuple[list[float], list[float]]] = []
     for _ in range(MAX_DRAWS_PER_PAIR * count):
@@ -50,11 +55,14 @@ def sample_pairs(
             return pairs
         s = draw(sampling.start_mean, sampling.start_std)
         g = draw(sampling.goal_mean, sampling.goal_std)
-        ends = np.stack([s, g])
+        ends = np.stack([s, g])[:, :2]
         if np.any(ends < lo) or np.any(ends > hi):
             continue
         d = world.signed_distance(torch.as_tensor(ends)).numpy()
-        if d.min() >= sampling.min_clearance and np.linalg.norm(g - s) >= sampling.min_separation:
+        if (
+            d.min() >= sampling.min_clearance
+            and np.linalg.norm(ends[1] - ends[0]) >= sampling.min_separation
+        ):
             pairs.append((s.tolist(), g.tolist()))
     if len(pairs) == count:
         return pairs
@@ -89,8 +97,8 @@ def run_pair(
     config = ExperimentConfig.model_validate_json(config_json)
     size = ExperimentSize.model_validate_json(size_json)
     world = load_world(world_path)
-    model, _ = load_checkpoint(checkpoint)
-    predictor = GPPredictor.from_model(model)
+    model, meta = load_checkpoint(checkpoint)
+    predictor = GPPredictor.from_model(model, feature_map=meta.get("feature_map", "identity"))
     robot = make_robot(config.robot)
     s, g = np.asarray(start), np.asarray(goal)
     rows = []
@@ -123,12 +131,14 @@ def run_pair(
                         time_limit=spec.time,
                         goal_threshold=config.goal_threshold,
                         seed=seed,
+                        turning_radius=getattr(robot, "turning_radius", None),
                     )
                 except PlanningError as exc:  # e.g. a start too near an obstacle for this delta
                     rows.append({**row, "solved": False, "error": str(exc)})
                     continue
                 states = result.states
                 row.update(
+                    length=result.length,
                     solved=result.exact,
                     planning_time_s=result.planning_time_s,
                     edges=validator.stats.edges,
@@ -143,7 +153,10 @@ def run_pair(
                     seed=seed,
                     waypoint_spacing=config.waypoint_spacing,
                 )
-                row.update(length=path_length(states), **trials.summary())
+                row.setdefault("length", path_length(states))
+                row.update(**trials.summary())
+                if config.record_min_distances:
+                    row["min_distances"] = trials.min_distance.tolist()
                 if config.calibration:
                     mean, var = predictor.predict_numpy(trials.waypoints)
                     p = collision_probability(*map(torch.as_tensor, (mean, var)))
@@ -190,7 +203,8 @@ def run_experiment(
     tasks, rows = [], []
     for name, world_path, checkpoint in prepare_setups(config, out):
         world = load_world(world_path)
-        pairs = sample_pairs(world, size.pairs, config.pair_sampling, config.seed)
+        state_dim = 3 if config.robot.kind == "dubins" else 2
+        pairs = sample_pairs(world, size.pairs, config.pair_sampling, config.seed, state_dim)
         cells = out / name / "cells"
         cells.mkdir(parents=True, exist_ok=True)
         for i, ((s, g), seed) in enumerate(zip(pairs, seeds, strict=True)):

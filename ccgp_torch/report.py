@@ -243,6 +243,22 @@ def reliability_figure(per_setup: dict[str, dict[str, Any]]) -> bytes:
     return _figure_bytes(fig)
 
 
+def min_distance_figure(rows: list[dict[str, Any]]) -> bytes:
+    """Histograms of the executions' minimum signed distance, one per (setup, planner, delta)."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(6.4, 3.8), dpi=110)
+    for (setup, planner, delta), group in _groups(rows).items():
+        values = np.concatenate([r["min_distances"] for r in group if "min_distances" in r])
+        label = f"{planner}" + ("" if delta is None else f", δ = {delta:g}")
+        label += f": {100 * np.mean(values < 0):.1f} % below 0"
+        ax.hist(values, bins=40, alpha=0.5, label=label if setup == "main" else f"{setup} {label}")
+    ax.axvline(0.0, color="k", lw=1)
+    ax.set_xlabel("minimum signed distance of an execution (m)")
+    ax.set_ylabel("executions")
+    ax.legend(fontsize=8)
+    return _figure_bytes(fig)
+
+
 # --------------------------------------------------------------------------- the report
 def write_report(directory: Path, title: str = "Experiment") -> Path:
     """Write DIR/report.md, DIR/summary.json and the figures from DIR/results.json."""
@@ -274,6 +290,10 @@ def write_report(directory: Path, title: str = "Experiment") -> Path:
         "![path lengths](lengths.png)",
         "",
     ]
+    with_distances = [r for r in rows if "min_distances" in r]
+    if with_distances:
+        atomic_write_bytes(directory / "min_distance.png", min_distance_figure(with_distances))
+        text += ["![minimum distances](min_distance.png)", ""]
     calibrated = [r for r in rows if "calibration" in r]
     if calibrated:
         per_setup = {

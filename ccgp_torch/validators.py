@@ -143,7 +143,7 @@ class GeometricValidator(Validator):
 
     def _distance(self, x: np.ndarray) -> np.ndarray:
         self.stats.evaluations += len(x)
-        return self.world.signed_distance(torch.as_tensor(x)).numpy()
+        return self.world.signed_distance(torch.as_tensor(x[..., :2])).numpy()  # (x, y[, theta])
 
     def _state_ok(self, x: np.ndarray) -> bool:
         return bool(self._distance(x[None])[0] >= 0)
