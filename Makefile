@@ -29,6 +29,8 @@ bench: $(VENV)/.installed
 	$(PY) benchmarks/edge_eval.py --paper-stack
 	$(PY) benchmarks/validator_soundness.py
 	$(PY) benchmarks/planning.py
+	$(PY) benchmarks/train.py
+	$(PY) benchmarks/collect.py
 
 docs: $(VENV)/.installed
 	$(PY) -m ccgp_torch.docs README.md
