@@ -180,6 +180,11 @@ def prepare_setups(config: ExperimentConfig, out: Path) -> list[tuple[str, Path,
         where = [f"world={world}"]
         collect_cfg = load_config(CollectConfig, config.collect, where + list(setup.collect_set))
         train_cfg = load_config(TrainConfig, config.train, where + list(setup.train_set))
+        if collect_cfg.robot.kind != config.robot.kind:
+            raise ConfigError(
+                f"{config.collect}: field 'robot.kind' is {collect_cfg.robot.kind!r}, but the "
+                f"experiment's robot is {config.robot.kind!r}; collect with the executing robot"
+            )
         root = out / setup.name
         if not (root / "data" / "meta.json").is_file():
             run_collect(collect_cfg, root / "data")

@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from tests.conftest import run_cli, write_yaml
+from tests.conftest import REPO, run_cli, write_yaml
 
 PLANNERS = [
     {"name": "CCGP-MP", "planner": "RRT", "validator": {"kind": "certified"}, "time": 3.0},
@@ -165,3 +165,21 @@ def test_setups_override_the_stage_configs(tiny_configs):
 
     cfg = load_config(CollectConfig, tiny_configs["collect"], ["label_state=true"])
     assert cfg.label_state == "true"  # YAML's boolean true means the true state here
+
+
+@pytest.mark.parametrize(
+    "path", sorted((REPO / "configs" / "experiments").glob("*.yaml")), ids=lambda p: p.stem
+)
+def test_shipped_experiments_and_their_stage_configs_validate(path):
+    """Every shipped experiment, with each setup's world and overrides, loads (no stale field)."""
+    from ccgp_torch.config import CollectConfig, ExperimentConfig, TrainConfig, load_config
+    from ccgp_torch.worlds import load_world
+
+    config = load_config(ExperimentConfig, path)
+    assert config.quick.pairs <= 2 and config.quick.trials <= 20  # a quick run stays quick
+    for setup in config.setups:
+        world = setup.world or config.world
+        load_world(world)
+        collect = load_config(CollectConfig, config.collect, [f"world={world}", *setup.collect_set])
+        assert collect.robot.kind == config.robot.kind
+        load_config(TrainConfig, config.train, [f"world={world}", *setup.train_set])

@@ -92,21 +92,36 @@ def fit_exact_gp(
     Returns:
         The model in eval mode and the negative marginal log likelihood per iteration.
     """
-    model, likelihood = build_exact_gp(train_x, train_y)
+    model, _ = build_exact_gp(train_x, train_y)
+    losses = _fit_full_batch(model, train_y, iterations, learning_rate, optimizer, progress)
+    return model, losses
+
+
+def _fit_full_batch(
+    model: ExactGPModel | SGPRModel,
+    train_y: torch.Tensor,
+    iterations: int,
+    learning_rate: float,
+    optimizer: str,
+    progress: bool,
+) -> list[float]:
+    """Maximise the marginal likelihood of an ExactGP-style model on all its data (SGPR: the
+    collapsed bound, which GPyTorch adds as the inducing kernel's loss term); leaves it in eval."""
     _initialize(model, train_y)
     model.train()
-    mll = gpytorch.mlls.ExactMarginalLogLikelihood(likelihood, model)
+    mll = gpytorch.mlls.ExactMarginalLogLikelihood(model.likelihood, model)
+    train_x = model.train_inputs[0]
     losses = _optimise(
         list(model.parameters()),
         lambda _: -mll(model(train_x), train_y),
         iterations,
         learning_rate,
         optimizer,
-        "train exact GP",
+        "train SGPR" if isinstance(model, SGPRModel) else "train exact GP",
         progress,
     )
     model.eval()
-    return model, losses
+    return losses
 
 
 def initial_inducing_points(train_x: torch.Tensor, count: int, seed: int) -> torch.Tensor:
@@ -132,19 +147,7 @@ def fit_sgpr(
 ) -> tuple[SGPRModel, list[float]]:
     """Fit SGPR hyperparameters and inducing points on Titsias' collapsed bound (full batch)."""
     model = build_sgpr(train_x, train_y, initial_inducing_points(train_x, inducing_points, seed))
-    _initialize(model, train_y)
-    model.train()
-    mll = gpytorch.mlls.ExactMarginalLogLikelihood(model.likelihood, model)
-    losses = _optimise(
-        list(model.parameters()),
-        lambda _: -mll(model(train_x), train_y),
-        iterations,
-        learning_rate,
-        optimizer,
-        "train SGPR",
-        progress,
-    )
-    model.eval()
+    losses = _fit_full_batch(model, train_y, iterations, learning_rate, optimizer, progress)
     return model, losses
 
 
