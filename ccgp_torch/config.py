@@ -416,6 +416,12 @@ class ExperimentConfig(StageConfig):
     robot: RobotConfig = Field(LinearRobotConfig(), description="The executing robot.")
     workers: int = Field(1, ge=1, description="Processes running start/goal pairs.")
 
+    @model_validator(mode="after")
+    def _lqg_mp_is_linear(self) -> ExperimentConfig:
+        if self.robot.kind != "linear" and any(p.method == "lqg_mp" for p in self.planners):
+            raise ValueError("LQG-MP is implemented for the linear robot only")
+        return self
+
     @field_validator("setups")
     @classmethod
     def _unique_names(cls, v: tuple[Setup, ...]) -> tuple[Setup, ...]:
