@@ -472,7 +472,7 @@ def _format_validation_error(path: Path | str, exc: ValidationError) -> str:
         msg = err["msg"]
         if err["type"] == "extra_forbidden":
             msg = "unknown field (check its spelling; see the config reference in README.md)"
-        elif "input" in err and err["type"] != "missing":
+        elif "input" in err and err["type"] != "missing" and err["loc"]:
             msg = f"{msg} (got {err['input']!r})"
         lines.append(f"  field '{field}': {msg}")
     return "\n".join(lines)
