@@ -30,6 +30,7 @@ from ccgp_torch.data import read_dataset
 from ccgp_torch.errors import CheckpointError, ConfigError, DataError
 from ccgp_torch.gp import load_checkpoint
 from ccgp_torch.worlds import World
+from tests.test_errors import _Payload
 
 SETTINGS = settings(
     max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
@@ -225,16 +226,6 @@ def test_checkpoint_meta_with_wrong_values_raises_checkpoint_error(
         (ckpt / "meta.json").write_text(json.dumps({**meta, key: value}))
         with contextlib.suppress(CheckpointError):
             load_checkpoint(ckpt)
-
-
-class _Payload:
-    """Unpickling this creates `marker`: proof that a loader ran code."""
-
-    def __init__(self, marker: str) -> None:
-        self.marker = marker
-
-    def __reduce__(self):
-        return (open, (self.marker, "w"))
 
 
 def test_a_torch_save_payload_as_a_dataset_shard_is_refused_without_running(
