@@ -1,8 +1,9 @@
-"""OMPL glue: the state space, the CCGP motion validator, planners by name, path extraction.
+"""OMPL glue: the state space (R^n, or Dubins for the car), the CCGP motion validator, planners
+by name, path extraction.
 
-This is the only module that imports OMPL. Every OMPL object lives inside `plan_path` and is
-released before it returns (only numpy arrays leave it), so nanobind finds nothing leaked at
-interpreter exit.
+Besides robots/dubins.dubins_curve (which samples a Dubins curve), this is the only module that
+imports OMPL. Every OMPL object lives inside `plan_path` and is released before it returns (only
+numpy arrays leave it), so nanobind finds nothing leaked at interpreter exit.
 """
 
 from __future__ import annotations
