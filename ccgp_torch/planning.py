@@ -93,9 +93,6 @@ class CCGPMotionValidator(ob.MotionValidator):
         self.io = io
         self.space = si.getStateSpace()
         self.calls = 0
-        # |d theta / ds| <= 1 / rho on a Dubins curve, so (x, y, theta) moves at most
-        # sqrt(1 + 1 / rho^2) per metre of arc: the length bound the certified validator needs.
-        self.stretch = math.sqrt(1.0 + 1.0 / io.turning_radius**2) if io.dubins else 1.0
 
     def checkMotion(self, s1: ob.State, s2: ob.State) -> bool:  # noqa: N802 (OMPL's name)
         self.calls += 1
@@ -115,7 +112,7 @@ class CCGPMotionValidator(ob.MotionValidator):
         xy = curve(np.linspace(0.0, 1.0, max(2, math.ceil(length / BOUNDS_SPACING) + 1)))[:, :2]
         if np.any(xy < self.bounds[:, 0]) or np.any(xy > self.bounds[:, 1]):
             return False
-        return self.validator.check_curve(curve, self.stretch * length)
+        return self.validator.check_curve(curve, length, turn_rate=1.0 / self.io.turning_radius)
 
 
 def _state_checker(validator: Validator, io: StateIO):

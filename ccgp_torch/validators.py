@@ -83,14 +83,18 @@ class Validator(ABC):
         """Whether the whole straight edge from a (D,) to b (D,) is valid."""
         return bool(self.check_edges(np.asarray(a)[None], np.asarray(b)[None])[0])
 
-    def check_curve(self, interpolate: Interpolation, length: float) -> bool:
+    def check_curve(
+        self, interpolate: Interpolation, length: float, turn_rate: float | None = None
+    ) -> bool:
         """Whether the whole curve t -> interpolate(t), t in [0, 1], is valid.
 
-        `length` bounds the curve's arc length in input space from above (the certified
-        validators' proofs rely on it).
+        `length` bounds the curve's arc length from above, and the curve must move at constant
+        speed in t (the certified validator's proof relies on both). Without `turn_rate` the
+        length is of the whole state; with it (states (x, y, theta)) the length is of the
+        planar path and |d theta / d arc length| <= turn_rate (a Dubins curve: 1 / rho).
         """
         t0 = time.perf_counter()
-        valid = self._decide(interpolate, length)
+        valid = self._decide(interpolate, length, turn_rate)
         self._count(1, int(valid), t0)
         return valid
 
@@ -122,7 +126,9 @@ class Validator(ABC):
         """The validator's own decision for one (D,) state."""
 
     @abstractmethod
-    def _decide(self, interpolate: Interpolation, length: float) -> bool:
+    def _decide(
+        self, interpolate: Interpolation, length: float, turn_rate: float | None = None
+    ) -> bool:
         """The validator's own decision for one curve."""
 
 
@@ -148,7 +154,9 @@ class GeometricValidator(Validator):
     def _state_ok(self, x: np.ndarray) -> bool:
         return bool(self._distance(x[None])[0] >= 0)
 
-    def _decide(self, interpolate: Interpolation, length: float) -> bool:
+    def _decide(
+        self, interpolate: Interpolation, length: float, turn_rate: float | None = None
+    ) -> bool:
         count = max(2, math.ceil(length / self.spacing) + 1)
         return bool(self._distance(interpolate(np.linspace(0, 1, count))).min() >= self.spacing / 2)
 
@@ -206,7 +214,9 @@ class DenseValidator(EdgeValidator):
         super().__init__(predictor, delta)
         self.spacing = spacing
 
-    def _decide(self, interpolate: Interpolation, length: float) -> bool:
+    def _decide(
+        self, interpolate: Interpolation, length: float, turn_rate: float | None = None
+    ) -> bool:
         count = max(2, math.ceil(length / self.spacing) + 1)
         return bool(self.g(interpolate(np.linspace(0.0, 1.0, count))).min() >= self.c)
 
@@ -229,7 +239,9 @@ class ShgoValidator(EdgeValidator):
         super().__init__(predictor, delta)
         self.options = {"n": n, "iters": iters, "sampling_method": sampling_method}
 
-    def _decide(self, interpolate: Interpolation, length: float) -> bool:
+    def _decide(
+        self, interpolate: Interpolation, length: float, turn_rate: float | None = None
+    ) -> bool:
         def objective(t: np.ndarray) -> float:
             return float(self.g(interpolate(np.reshape(t, 1)))[0])
 
@@ -255,7 +267,9 @@ class CertifiedValidator(EdgeValidator):
         covariance, and the bound is L_V d_k with L_V = sqrt(max(1, lambda_max(S_w))).
     Hence |h(x) - h(x')| <= L d_k(x, x') with L = ||f||_H + sqrt(2) c L_V, one constant per
     checkpoint. Along an edge x(t), t in [0, 1], with scaled length rho >= ||(x(t) - x(t')) / l||
-    / |t - t'| (exact for a straight edge; length / l_min for a curve), a point t_i with
+    / |t - t'| (exact for a straight edge; length / l_min for a constant-speed curve, and
+    length sqrt(1 / l_xy^2 + (turn_rate / l_theta)^2) for a planar curve whose heading turns at
+    most turn_rate per metre, as a Dubins curve does), a point t_i with
     h(t_i) = h_i certifies h >= -tol on |t - t_i| <= r(h_i) / rho, where r is the largest scaled
     distance with d_k(r) <= (h_i + tol) / L; for RBF d_k(r) = s sqrt(2 (1 - exp(-r^2/2))) exactly
     (tighter than the linear bound s r, and saturating: an h_i >= L s sqrt(2) certifies the
@@ -292,8 +306,15 @@ class CertifiedValidator(EdgeValidator):
         mean, var = self._predict(x)
         return mean - math.sqrt(2.0) * self.c * np.sqrt(var)
 
-    def _decide(self, interpolate: Interpolation, length: float) -> bool:
-        rho = np.array([length * float(self.certificate.inv_lengthscale.max())])
+    def _decide(
+        self, interpolate: Interpolation, length: float, turn_rate: float | None = None
+    ) -> bool:
+        scales = self.certificate.inv_lengthscale
+        if turn_rate is None:
+            speed = float(scales.max())
+        else:  # r^2 <= (s_xy |d xy|)^2 + (s_theta |d theta|)^2 per unit of arc length
+            speed = math.hypot(float(scales[:2].max()), float(scales[2]) * turn_rate)
+        rho = np.array([length * speed])
         return bool(self._decide_batch(lambda ids, t: interpolate(t), rho)[0])
 
     def _decide_edges(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:

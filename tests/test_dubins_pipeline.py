@@ -85,7 +85,6 @@ def test_certified_is_sound_on_dubins_curves(dubins_run):
     space = ob.DubinsStateSpace(0.5)
     s1, s2, scratch = space.allocState(), space.allocState(), space.allocState()
     io = StateIO(3, 0.5)
-    stretch = np.sqrt(1 + 1 / 0.5**2)  # the (x, y, theta) length bound of CCGPMotionValidator
     rng = np.random.default_rng(0)
     accepted = rejected = 0
     for _ in range(60):
@@ -101,7 +100,7 @@ def test_certified_is_sound_on_dubins_curves(dubins_run):
                 out[i] = io.get(scratch)
             return out
 
-        verdict = validator.check_curve(curve, stretch * space.distance(s1, s2))
+        verdict = validator.check_curve(curve, space.distance(s1, s2), turn_rate=1 / 0.5)
         truth = float(validator.g(dubins_curve(a, b, 0.5, 0.002)).min()) >= validator.c
         assert not (verdict and not truth)  # never accepts a curve that dips below c
         accepted += verdict
