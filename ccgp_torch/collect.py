@@ -73,8 +73,8 @@ def collect_pairs(
     robots_per_batch: int,
 ) -> tuple[torch.Tensor, torch.Tensor]:
     """Roll out batches of robots until `rows` pairs are collected: the linear robot along
-    random straight lines (`waypoint_spacing` apart), the Dubins car along Dubins curves
-    between random poses.
+    random straight lines (waypoints `waypoint_spacing` apart, a pair per step), the Dubins car
+    along Dubins curves between random poses (a pair every `waypoint_spacing` of travel).
 
     Returns:
         inputs (rows, D) target waypoints (D = 3 for the car: x, y, theta), distances (rows,)
@@ -90,6 +90,11 @@ def collect_pairs(
         rollout = robot.track(*paths, generator)
         states = rollout.estimates if label_state == "estimate" else rollout.true_states
         mask = rollout.active  # (T, R)
+        if isinstance(robot, DubinsRobot):
+            # The car moves v dt (2.5 cm) a step: keep one step per `waypoint_spacing` of path,
+            # so that `rows` pairs cover whole curves rather than their first metre.
+            stride = max(1, round(waypoint_spacing / (robot.speed * robot.dt)))
+            mask = mask & (torch.arange(len(mask)) % stride == 0)[:, None]
         inputs.append(rollout.targets[mask])
         distances.append(world.signed_distance(states[mask][:, :2]))
         total += int(mask.sum())
