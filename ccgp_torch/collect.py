@@ -85,16 +85,15 @@ def collect_pairs(
     while total < rows:
         if isinstance(robot, DubinsRobot):
             paths = random_dubins_curves(world, robots_per_batch, line_margin, robot, generator)
-        else:
-            paths = random_lines(world, robots_per_batch, line_margin, waypoint_spacing, generator)
-        rollout = robot.track(*paths, generator)
-        states = rollout.estimates if label_state == "estimate" else rollout.true_states
-        mask = rollout.active  # (T, R)
-        if isinstance(robot, DubinsRobot):
             # The car moves v dt (2.5 cm) a step: keep one step per `waypoint_spacing` of path,
             # so that `rows` pairs cover whole curves rather than their first metre.
             stride = max(1, round(waypoint_spacing / (robot.speed * robot.dt)))
-            mask = mask & (torch.arange(len(mask)) % stride == 0)[:, None]
+        else:
+            paths = random_lines(world, robots_per_batch, line_margin, waypoint_spacing, generator)
+            stride = 1
+        rollout = robot.track(*paths, generator)
+        states = rollout.estimates if label_state == "estimate" else rollout.true_states
+        mask = rollout.active & (torch.arange(len(rollout.active)) % stride == 0)[:, None]
         inputs.append(rollout.targets[mask])
         distances.append(world.signed_distance(states[mask][:, :2]))
         total += int(mask.sum())

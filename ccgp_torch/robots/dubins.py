@@ -24,7 +24,7 @@ import scipy.linalg
 import torch
 
 from ccgp_torch.config import DubinsRobotConfig
-from ccgp_torch.robots.linear import Rollout
+from ccgp_torch.robots.linear import Rollout, RolloutRecorder
 
 
 def wrap_angle(a: torch.Tensor) -> torch.Tensor:
@@ -183,7 +183,7 @@ class DubinsRobot:
         ahead = torch.arange(min(width, self.search_window), device=references.device)
         active = torch.ones(num, dtype=torch.bool, device=references.device)
         speed = torch.full((num,), self.speed, **kw)
-        record: dict[str, list[torch.Tensor]] = {"x": [], "m": [], "w": [], "i": [], "a": []}
+        record = RolloutRecorder()
         for _ in range(steps):
             # Search a window of poses ahead of the target (a step covers about one pose).
             window = torch.minimum(target[:, None] + ahead, last[:, None])  # (R, K)
@@ -202,23 +202,12 @@ class DubinsRobot:
             new_mean, new_cov = self.ekf_step(mean, cov, speed, w, z)
             mean = torch.where(active[:, None], new_mean, mean)
             cov = torch.where(active[:, None, None], new_cov, cov)
-            record["x"].append(x)
-            record["m"].append(mean)
-            record["w"].append(ref)
-            record["i"].append(target)
-            record["a"].append(active)
+            record.add(x, mean, ref, target, active)
             at_goal = (target == last) & ((mean[:, :2] - goal).norm(dim=-1) < self.goal_tolerance)
             active = active & ~at_goal
             if not active.any():
                 break
-        return Rollout(
-            true_states=torch.stack(record["x"]),
-            estimates=torch.stack(record["m"]),
-            targets=torch.stack(record["w"]),
-            target_index=torch.stack(record["i"]),
-            active=torch.stack(record["a"]),
-            reached=~active,
-        )
+        return record.rollout(active)
 
 
 def dubins_curve(start: np.ndarray, goal: np.ndarray, turning_radius: float, spacing: float):

@@ -41,6 +41,21 @@ class Rollout:
     reached: torch.Tensor
 
 
+class RolloutRecorder:
+    """Collects each step's tensors during a rollout; `rollout` stacks them step-major."""
+
+    def __init__(self) -> None:
+        self.steps: list[tuple[torch.Tensor, ...]] = []
+
+    def add(self, true_state, estimate, target, target_index, active) -> None:
+        self.steps.append((true_state, estimate, target, target_index, active))
+
+    def rollout(self, active: torch.Tensor) -> Rollout:
+        """The Rollout; robots still `active` after the last step did not reach the goal."""
+        x, x_hat, w, index, was_active = (torch.stack(t) for t in zip(*self.steps, strict=True))
+        return Rollout(x, x_hat, w, index, was_active, reached=~active)
+
+
 @dataclass(frozen=True)
 class LinearRobot:
     """Dynamics, noise, Kalman filter and LQR of the linear robot (all isotropic, 2D)."""
@@ -111,13 +126,7 @@ class LinearRobot:
         target = torch.zeros(num, dtype=torch.long, device=waypoints.device)
         ahead = torch.arange(width, device=waypoints.device)
         active = torch.ones(num, dtype=torch.bool, device=waypoints.device)
-        record: dict[str, list[torch.Tensor]] = {
-            "x": [],
-            "x_hat": [],
-            "w": [],
-            "i": [],
-            "active": [],
-        }
+        record = RolloutRecorder()
         for _ in range(steps):
             # Target: the waypoint after the nearest one at or ahead of the current target.
             dist = (waypoints - x_hat[:, None]).norm(dim=-1)  # (R, W)
@@ -132,23 +141,12 @@ class LinearRobot:
             gain_kf, cov = self.kalman_update(cov)
             prior = x_hat + u
             x_hat = torch.where(active[:, None], prior + (z - prior) @ gain_kf.T, x_hat)
-            record["x"].append(x)
-            record["x_hat"].append(x_hat)
-            record["w"].append(w)
-            record["i"].append(target)
-            record["active"].append(active)
+            record.add(x, x_hat, w, target, active)
             at_goal = (target == last) & ((x_hat - goal).norm(dim=-1) < self.goal_tolerance)
             active = active & ~at_goal
             if not active.any():
                 break
-        return Rollout(
-            true_states=torch.stack(record["x"]),
-            estimates=torch.stack(record["x_hat"]),
-            targets=torch.stack(record["w"]),
-            target_index=torch.stack(record["i"]),
-            active=torch.stack(record["active"]),
-            reached=~active,
-        )
+        return record.rollout(active)
 
     @staticmethod
     def _noise(num: int, generator: torch.Generator, kw: dict) -> torch.Tensor:
