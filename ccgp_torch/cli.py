@@ -214,7 +214,8 @@ def _run(args: argparse.Namespace) -> None:
         s = stages.run_plan(cfg, args.checkpoint, args.out, spawn=args.spawn, connect=args.connect)
         print(
             f"plan: {s['planner']} solved in {s['planning_time_s']:.2f} s, length "
-            f"{s['length']:.2f} m, {s['waypoints']} waypoints, min g along the path "
+            f"{s['length']:.2f} {'rad' if cfg.robot.kind == 'arm' else 'm'}, "
+            f"{s['waypoints']} waypoints, min g along the path "
             f"{s['min_g']:.3f} {'>=' if s['min_g'] >= s['threshold_c'] else '<'} c "
             f"{s['threshold_c']:.3f} (delta {s['delta']}, {s['validator']} validator), "
             f"{s['validator_stats']['edges']} edges checked -> {s['out']}"

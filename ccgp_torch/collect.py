@@ -1,7 +1,8 @@
-"""Collection: noisy rollouts along random straight lines -> (state, signed distance) pairs.
+"""Collection: noisy rollouts along random paths -> (state, signed distance) pairs.
 
-The paper's data: lines with endpoints uniform over the world bounds grown by `line_margin`,
-tracked by the noisy closed loop ignoring collisions. Each step gives one pair: the waypoint
+The paper's data: lines with endpoints uniform over the world bounds grown by `line_margin`
+(the car: Dubins curves; an arm: lines in joint space), tracked by the noisy closed loop
+ignoring collisions. Each step gives one pair: the waypoint
 the robot was sent to, and the signed distance at where it ended up (its estimate or its
 true state, `label_state`). Shards are independent seeded tasks, written atomically; a rerun
 keeps the shards already on disk.
@@ -14,57 +15,17 @@ import json
 import math
 from pathlib import Path
 
-import numpy as np
 import torch
 
 from ccgp_torch.data import shard_is_complete, shard_name, write_manifest, write_shard
 from ccgp_torch.parallel import Backend, map_tasks, task_seeds
-from ccgp_torch.robots import DubinsRobot, Robot
-from ccgp_torch.robots.dubins import dubins_curve
-from ccgp_torch.worlds import World
-
-
-def random_lines(
-    world: World, count: int, margin: float, spacing: float, generator: torch.Generator
-) -> tuple[torch.Tensor, torch.Tensor]:
-    """Straight-line waypoint paths with endpoints uniform over the bounds grown by `margin`.
-
-    Returns:
-        waypoints (count, W, 2) padded with each line's goal, and lengths (count,).
-    """
-    b = torch.as_tensor(world.bounds, dtype=torch.float64)
-    lo, hi = b[:, 0] - margin, b[:, 1] + margin
-    ends = lo + (hi - lo) * torch.rand(count, 2, 2, generator=generator, dtype=torch.float64)
-    start, goal = ends[:, 0], ends[:, 1]
-    lengths = ((goal - start).norm(dim=-1) / spacing).ceil().long().clamp_min(1) + 1
-    width = int(lengths.max())
-    frac = torch.arange(width, dtype=torch.float64) / (lengths[:, None] - 1)  # (count, W)
-    waypoints = start[:, None] + frac.clamp_max(1.0)[..., None] * (goal - start)[:, None]
-    return waypoints, lengths
-
-
-def random_dubins_curves(
-    world: World, count: int, margin: float, robot: DubinsRobot, generator: torch.Generator
-) -> tuple[torch.Tensor, torch.Tensor]:
-    """Dubins curves between random poses (positions uniform over the bounds grown by `margin`,
-    headings uniform), sampled v dt apart: (count, W, 3) padded with each curve's end, (count,)."""
-    b = torch.as_tensor(world.bounds, dtype=torch.float64)
-    lo, hi = b[:, 0] - margin, b[:, 1] + margin
-    u = torch.rand(count, 2, 3, generator=generator, dtype=torch.float64)
-    ends = torch.cat([lo + (hi - lo) * u[..., :2], (2 * u[..., 2:] - 1) * math.pi], -1)
-    curves = [
-        dubins_curve(e[0].numpy(), e[1].numpy(), robot.turning_radius, robot.speed * robot.dt)
-        for e in ends
-    ]
-    lengths = torch.tensor([len(c) for c in curves])
-    width = int(lengths.max())
-    padded = np.stack([np.concatenate([c, np.repeat(c[-1:], width - len(c), 0)]) for c in curves])
-    return torch.as_tensor(padded), lengths
+from ccgp_torch.robots import Robot
+from ccgp_torch.worlds import Scene, World
 
 
 def collect_pairs(
     robot: Robot,
-    world: World,
+    world: World | Scene,
     rows: int,
     seed: int,
     label_state: str,
@@ -72,36 +33,32 @@ def collect_pairs(
     waypoint_spacing: float,
     robots_per_batch: int,
 ) -> tuple[torch.Tensor, torch.Tensor]:
-    """Roll out batches of robots until `rows` pairs are collected: the linear robot along
-    random straight lines (waypoints `waypoint_spacing` apart, a pair per step), the Dubins car
-    along Dubins curves between random poses (a pair every `waypoint_spacing` of travel).
+    """Roll out batches of robots along the robot's `training_paths` until `rows` pairs are
+    collected: the linear robot and the arm along random straight lines (waypoints
+    `waypoint_spacing` apart, a pair per step), the Dubins car along Dubins curves between random
+    poses (a pair every `waypoint_spacing` of travel).
 
     Returns:
-        inputs (rows, D) target waypoints (D = 3 for the car: x, y, theta), distances (rows,)
-        signed distance at the label state's position.
+        inputs (rows, D) target waypoints (D = 3 for the car: x, y, theta; the joint angles for
+        an arm), distances (rows,) the robot's signed distance at the label state.
     """
     generator = torch.Generator().manual_seed(seed)
     inputs, distances, total = [], [], 0
     while total < rows:
-        if isinstance(robot, DubinsRobot):
-            paths = random_dubins_curves(world, robots_per_batch, line_margin, robot, generator)
-            # The car moves v dt (2.5 cm) a step: keep one step per `waypoint_spacing` of path,
-            # so that `rows` pairs cover whole curves rather than their first metre.
-            stride = max(1, round(waypoint_spacing / (robot.speed * robot.dt)))
-        else:
-            paths = random_lines(world, robots_per_batch, line_margin, waypoint_spacing, generator)
-            stride = 1
+        *paths, stride = robot.training_paths(
+            world, robots_per_batch, line_margin, waypoint_spacing, generator
+        )
         rollout = robot.track(*paths, generator)
         states = rollout.estimates if label_state == "estimate" else rollout.true_states
         mask = rollout.active & (torch.arange(len(rollout.active)) % stride == 0)[:, None]
         inputs.append(rollout.targets[mask])
-        distances.append(world.signed_distance(states[mask][:, :2]))
+        distances.append(robot.clearance(world, states[mask]))
         total += int(mask.sum())
     return torch.cat(inputs)[:rows], torch.cat(distances)[:rows]
 
 
 def _collect_shard(
-    path: Path, fingerprint: str, rows: int, seed: int, robot: Robot, world: World, opts: dict
+    path: Path, fingerprint: str, rows: int, seed: int, robot: Robot, world: World | Scene, opts
 ) -> int:
     if not shard_is_complete(path, fingerprint, rows):
         x, d = collect_pairs(robot, world, rows, seed, **opts)
@@ -112,7 +69,7 @@ def _collect_shard(
 def collect_dataset(
     out: Path,
     robot: Robot,
-    world: World,
+    world: World | Scene,
     *,
     samples: int,
     seed: int,

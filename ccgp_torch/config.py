@@ -109,6 +109,53 @@ class WorldConfig(Frozen):
         return v
 
 
+# --------------------------------------------------------------------------- 3D scenes
+class Box3Spec(Frozen):
+    type: Literal["box"]
+    center: tuple[float, float, float] = Field(description="Box centre (x, y, z), metres.")
+    size: tuple[
+        Annotated[float, Field(gt=0)], Annotated[float, Field(gt=0)], Annotated[float, Field(gt=0)]
+    ] = Field(description="Full extents along x, y, z, metres.")
+
+
+class SphereSpec(Frozen):
+    type: Literal["sphere"]
+    center: tuple[float, float, float] = Field(description="Sphere centre (x, y, z), metres.")
+    radius: float = Field(gt=0, description="Radius, metres.")
+
+
+class RandomScene(Frozen):
+    """Random boxes and spheres added to a scene's listed obstacles, centres uniform in a box."""
+
+    boxes: int = Field(0, ge=0, description="Number of random boxes.")
+    spheres: int = Field(0, ge=0, description="Number of random spheres.")
+    seed: int = Field(0, description="Seed of the scene generator.")
+    box_size: float = Field(0.3, gt=0, description="Side of each random (cube) box, metres.")
+    sphere_radius: float = Field(0.15, gt=0, description="Radius of each random sphere, metres.")
+    center_low: tuple[float, float, float] = Field(description="Lower corner of the centres.")
+    center_high: tuple[float, float, float] = Field(description="Upper corner of the centres.")
+    min_base_clearance: float = Field(
+        0.3, ge=0, description="Random obstacles keep this far from the robot base, metres."
+    )
+
+    @model_validator(mode="after")
+    def _check_range(self) -> RandomScene:
+        if any(h <= lo for lo, h in zip(self.center_low, self.center_high, strict=True)):
+            raise ValueError("center_high must exceed center_low on every axis")
+        return self
+
+
+class SceneConfig(Frozen):
+    """A 3D world of boxes and spheres, for robot arms (`kind: scene` tells it from a 2D world)."""
+
+    format_version: Literal[1] = Field(FORMAT_VERSION, description="File format version.")
+    kind: Literal["scene"] = Field(description="Marks a 3D scene.")
+    obstacles: tuple[Annotated[Box3Spec | SphereSpec, Field(discriminator="type")], ...] = Field(
+        (), description="Listed obstacles."
+    )
+    random: RandomScene | None = Field(None, description="Random obstacles to add.")
+
+
 # --------------------------------------------------------------------------- robots
 class LinearRobotConfig(Frozen):
     """The paper's 2D linear point robot: x' = x + u + m, z = x' + n, KF + LQR."""
@@ -158,7 +205,35 @@ class DubinsRobotConfig(Frozen):
         return v
 
 
-RobotConfig = Annotated[LinearRobotConfig | DubinsRobotConfig, Field(discriminator="kind")]
+class ArmRobotConfig(Frozen):
+    """A serial arm from a URDF, in joint space: q' = q + u + m, z = q' + n, KF + LQR (the
+    linear robot's model per joint); its collision geometry is the URDF's primitives."""
+
+    kind: Literal["arm"] = Field("arm", description="Robot model.")
+    urdf: str = Field(
+        "planar_arm_3.urdf",
+        description="URDF file: a path, or a name shipped in ccgp_torch/robots/urdf "
+        "(planar_arm_3.urdf, arm_7dof.urdf).",
+    )
+    end_link: str | None = Field(None, description="Last link of the chain; null = the URDF's.")
+    motion_noise: float = Field(1e-3, gt=0, description="Variance of m per joint, rad^2.")
+    observation_noise: float = Field(1e-4, gt=0, description="Variance of n per joint, rad^2.")
+    initial_covariance: float = Field(
+        0.0, ge=0, description="Variance of the initial joint angles, rad^2."
+    )
+    state_weight: float = Field(10.0, gt=0, description="LQR state weight C (times I).")
+    control_weight: float = Field(0.1, gt=0, description="LQR control weight D (times I).")
+    control_limit: float = Field(0.1, gt=0, description="Each joint step clipped to +-, rad.")
+    goal_tolerance: float = Field(0.05, gt=0, description="Goal reached within this, rad.")
+    max_steps: int = Field(1500, gt=0, description="Steps before a rollout gives up.")
+    check_spacing: float = Field(
+        0.02, gt=0, description="Largest joint step between checked configurations on a motion."
+    )
+
+
+RobotConfig = Annotated[
+    LinearRobotConfig | DubinsRobotConfig | ArmRobotConfig, Field(discriminator="kind")
+]
 
 
 # --------------------------------------------------------------------------- stages
@@ -199,11 +274,15 @@ class TrainConfig(StageConfig):
         "exact",
         description="GP model: exact, SGPR (sparse, full batch) or SVGP (sparse, minibatches).",
     )
-    kernel: Literal["rbf"] = Field("rbf", description="Kernel: ScaleKernel(RBF with ARD).")
+    kernel: Literal["rbf", "fk"] = Field(
+        "rbf",
+        description="ScaleKernel(RBF with ARD) on the GP inputs, or the forward-kinematics kernel "
+        "(an arm's: an isotropic RBF on its links' control points, Das & Yip).",
+    )
     feature_map: Literal["auto", "identity", "se2"] = Field(
         "auto",
         description="GP inputs: the state, or (x, y, cos theta, sin theta) for (x, y, theta); "
-        "auto = se2 for the Dubins car.",
+        "auto = se2 for the Dubins car (ignored by kernel fk).",
     )
     inducing_points: int = Field(
         100, gt=0, description="SGPR/SVGP: inducing points (learned; start at training states)."
@@ -269,12 +348,12 @@ ValidatorConfig = Annotated[
 
 
 class PlanConfig(StageConfig):
-    start: tuple[float, float] | tuple[float, float, float] = Field(
-        description="Start state: (x, y) m, or (x, y, theta) m, rad for the Dubins car."
+    start: tuple[float, ...] = Field(
+        description="Start state: (x, y) m; (x, y, theta) m, rad for the Dubins car; the joint "
+        "angles, rad, for an arm.",
+        min_length=1,
     )
-    goal: tuple[float, float] | tuple[float, float, float] = Field(
-        description="Goal state, as the start."
-    )
+    goal: tuple[float, ...] = Field(description="Goal state, as the start.", min_length=1)
     delta: float = Field(0.05, gt=0, lt=0.5, description="Allowed P(d < 0) at every state.")
     planner: str = Field("RRT", description="OMPL geometric planner by name (RRT, RRTstar, ...).")
     time: float = Field(5.0, gt=0, description="Planning time budget, seconds.")
@@ -303,6 +382,8 @@ class PlanConfig(StageConfig):
 
     @model_validator(mode="after")
     def _states_fit_the_robot(self) -> PlanConfig:
+        if self.robot.kind == "arm":  # its joint count is the URDF's: checked by `ccgp plan`
+            return self
         dim = 3 if self.robot.kind == "dubins" else 2
         for name in ("start", "goal"):
             if len(getattr(self, name)) != dim:
@@ -418,6 +499,11 @@ class ExperimentConfig(StageConfig):
 
     @model_validator(mode="after")
     def _lqg_mp_is_linear(self) -> ExperimentConfig:
+        if self.robot.kind == "arm":
+            raise ValueError(
+                "experiments sample start/goal positions in the plane: they run the linear "
+                "robot and the Dubins car; plan an arm with `ccgp plan`"
+            )
         if self.robot.kind != "linear" and any(p.method == "lqg_mp" for p in self.planners):
             raise ValueError("LQG-MP is implemented for the linear robot only")
         return self
@@ -510,9 +596,11 @@ def load_config(model: type[Model], path: Path | str, overrides: list[str] = ())
     return validate_config(model, data, path, path.resolve().parent)
 
 
-def load_world_config(path: Path | str) -> WorldConfig:
-    """Read and validate a world YAML file."""
-    return load_config(WorldConfig, path)
+def load_world_config(path: Path | str) -> WorldConfig | SceneConfig:
+    """Read and validate a world YAML file: a 2D world, or a 3D scene (`kind: scene`)."""
+    path = Path(path)
+    model = SceneConfig if read_yaml(path).get("kind") == "scene" else WorldConfig
+    return load_config(model, path)
 
 
 def dump_config(config: BaseModel) -> str:
@@ -544,6 +632,9 @@ def reference_markdown() -> str:
         ("Mesh obstacle (`{type: mesh, ...}` in `obstacles:`)", MeshSpec),
         ("Linear robot (`robot:` in a collect config)", LinearRobotConfig),
         ("Dubins car (`robot: {kind: dubins, ...}`)", DubinsRobotConfig),
+        ("3D scene (`kind: scene` world YAML, for arms)", SceneConfig),
+        ("Random obstacles of a scene (`random:` in a scene)", RandomScene),
+        ("Arm (`robot: {kind: arm, ...}`)", ArmRobotConfig),
         ("Collect (`configs/collect/`)", CollectConfig),
         ("Train (`configs/train/`)", TrainConfig),
         ("Certified validator (`validator:` in a plan config)", CertifiedValidatorConfig),

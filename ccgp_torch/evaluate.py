@@ -2,7 +2,8 @@
 
 A trial succeeds when the robot reaches the goal region (its own stopping rule: the estimate
 within the goal tolerance of the last waypoint) and its true state never collided, checked on
-the whole segment between consecutive true states, not only at the states.
+the whole segment between consecutive true states, not only at the states (exactly for the
+planar robots; for an arm at configurations at most `check_spacing` apart).
 """
 
 from __future__ import annotations
@@ -12,10 +13,8 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from ccgp_torch.paths import densify
-from ccgp_torch.robots import DubinsRobot, Robot
-from ccgp_torch.robots.dubins import dubins_reference
-from ccgp_torch.worlds import World
+from ccgp_torch.robots import Robot
+from ccgp_torch.worlds import Scene, World
 
 
 @dataclass(frozen=True)
@@ -28,8 +27,8 @@ class TrialResults:
         first_collision: (N,) index of the first colliding step, -1 if none.
         min_distance: (N,) minimum signed distance of the true trajectory (segments included), m.
         steps: (N,) steps taken.
-        trajectories: (N, T + 1, 2) true states from the start, padded with the last state.
-        waypoints: (K, D) the reference path the tracker followed (see reference_path).
+        trajectories: (N, T + 1, D) true states from the start, padded with the last state.
+        waypoints: (K, D) the reference path the tracker followed (robot.reference_path).
         visits: (K,) steps, over all trials, during which waypoint k was the tracked target.
         hits: (K,) of those steps, the ones that ended with the true state in collision (d < 0
             at the state: the event whose probability the GP predicts for input waypoint k).
@@ -60,42 +59,33 @@ class TrialResults:
         }
 
 
-def reference_path(robot: Robot, states: np.ndarray, waypoint_spacing: float) -> np.ndarray:
-    """What the robot's tracker follows along planned waypoints (K, D): the polyline every
-    `waypoint_spacing` for the linear robot, the Dubins curves every v dt for the car."""
-    states = np.asarray(states, dtype=np.float64)
-    if isinstance(robot, DubinsRobot):
-        return dubins_reference(states, robot.turning_radius, robot.speed * robot.dt)
-    return densify(states, waypoint_spacing)
-
-
 def execute_path(
     robot: Robot,
-    world: World,
+    world: World | Scene,
     states: np.ndarray,
     trials: int,
     seed: int,
     waypoint_spacing: float = 0.5,
 ) -> TrialResults:
     """Execute the path `states` (K, D) `trials` times, all trials batched in one rollout."""
-    path = torch.as_tensor(reference_path(robot, states, waypoint_spacing))
+    path = torch.as_tensor(robot.reference_path(states, waypoint_spacing))
     waypoints = path.expand(trials, *path.shape).contiguous()
     lengths = torch.full((trials,), len(path))
     rollout = robot.track(waypoints, lengths, torch.Generator().manual_seed(seed))
     active = rollout.active  # (T, N)
-    true_xy = rollout.true_states[..., :2]
-    previous = torch.cat([waypoints[None, :, 0, :2], true_xy[:-1]])
-    seg = world.segment_distance(previous, true_xy)  # (T, N)
-    seg = torch.where(active, seg, torch.inf)
+    true = rollout.true_states
+    previous = torch.cat([waypoints[None, :, 0], true[:-1]])
+    seg = torch.full(active.shape, torch.inf, dtype=true.dtype)
+    seg[active] = robot.swept_clearance(world, previous[active], true[active])
     collided = seg < 0
     first = torch.where(collided.any(0), collided.double().argmax(0), -1)
     # Trajectories padded with the resting state once a robot has stopped.
     steps = active.sum(0)
-    track = torch.cat([waypoints[None, :, 0, :2], true_xy])  # (T + 1, N, 2)
+    track = torch.cat([waypoints[None, :, 0], true])  # (T + 1, N, D)
     rows = torch.arange(track.shape[0])[:, None]
     track = track[torch.minimum(rows, steps[None]), torch.arange(trials)]
     index = rollout.target_index[active]
-    in_collision = world.signed_distance(true_xy[active]) < 0
+    in_collision = robot.clearance(world, true[active]) < 0
     visits = torch.bincount(index, minlength=len(path))
     hits = torch.bincount(index, weights=in_collision.double(), minlength=len(path))
     return TrialResults(

@@ -98,7 +98,7 @@ def run_pair(
     size = ExperimentSize.model_validate_json(size_json)
     world = load_world(world_path)
     model, meta = load_checkpoint(checkpoint)
-    predictor = GPPredictor.from_model(model, feature_map=meta.get("feature_map", "identity"))
+    predictor = GPPredictor.from_checkpoint(model, meta)
     robot = make_robot(config.robot)
     s, g = np.asarray(start), np.asarray(goal)
     rows = []
@@ -120,7 +120,7 @@ def run_pair(
                 states = result.states
                 row.update(solved=len(states) > 0, planning_time_s=result.planning_time_s)
             else:
-                validator = build_validator(spec.validator, predictor, delta, world)
+                validator = build_validator(spec.validator, predictor, delta, world, robot)
                 try:
                     result = plan_path(
                         validator,
@@ -131,7 +131,7 @@ def run_pair(
                         time_limit=spec.time,
                         goal_threshold=config.goal_threshold,
                         seed=seed,
-                        turning_radius=getattr(robot, "turning_radius", None),
+                        turning_radius=robot.turning_radius,
                     )
                 except PlanningError as exc:  # e.g. a start too near an obstacle for this delta
                     rows.append({**row, "solved": False, "error": str(exc)})

@@ -96,7 +96,7 @@ def plan_lqg_mp(
     best, best_score, scores, elapsed = None, -1.0, [], 0.0
     for _ in range(candidates):
         result = plan_path(
-            GeometricValidator(world),
+            GeometricValidator(world, robot),
             world.bounds,
             start,
             goal,

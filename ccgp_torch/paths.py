@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import torch
 
 
 def path_length(states: np.ndarray) -> float:
@@ -21,3 +22,23 @@ def densify(states: np.ndarray, spacing: float) -> np.ndarray:
         count = max(1, math.ceil(float(np.linalg.norm(b - a)) / spacing))
         pieces.append(a + np.arange(1, count + 1)[:, None] / count * (b - a))
     return np.concatenate(pieces)
+
+
+def random_lines(
+    bounds: np.ndarray, count: int, margin: float, spacing: float, generator: torch.Generator
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """Straight-line waypoint paths with endpoints uniform over the (D, 2) bounds grown by
+    `margin`, waypoints `spacing` apart.
+
+    Returns:
+        waypoints (count, W, D) padded with each line's goal, and lengths (count,).
+    """
+    b = torch.as_tensor(bounds, dtype=torch.float64)
+    lo, hi = b[:, 0] - margin, b[:, 1] + margin
+    ends = lo + (hi - lo) * torch.rand(count, 2, len(b), generator=generator, dtype=torch.float64)
+    start, goal = ends[:, 0], ends[:, 1]
+    lengths = ((goal - start).norm(dim=-1) / spacing).ceil().long().clamp_min(1) + 1
+    width = int(lengths.max())
+    frac = torch.arange(width, dtype=torch.float64) / (lengths[:, None] - 1)  # (count, W)
+    waypoints = start[:, None] + frac.clamp_max(1.0)[..., None] * (goal - start)[:, None]
+    return waypoints, lengths

@@ -26,7 +26,7 @@ from ccgp_torch.config import (
 )
 from ccgp_torch.data import read_dataset
 from ccgp_torch.errors import CheckpointError, ConfigError, DataError, NoSolutionError
-from ccgp_torch.evaluate import execute_path, reference_path
+from ccgp_torch.evaluate import execute_path
 from ccgp_torch.files import atomic_write_bytes, atomic_write_json, atomic_write_text
 from ccgp_torch.gp import (
     GPModel,
@@ -37,9 +37,9 @@ from ccgp_torch.gp import (
     load_checkpoint,
     save_checkpoint,
 )
-from ccgp_torch.gp.features import apply_features, resolve_feature_map
+from ccgp_torch.gp.features import feature_map, resolve_feature_map
 from ccgp_torch.parallel import Backend, task_seeds
-from ccgp_torch.robots import make_robot
+from ccgp_torch.robots import Robot, make_robot
 from ccgp_torch.validators import (
     CertifiedValidator,
     DenseValidator,
@@ -48,9 +48,9 @@ from ccgp_torch.validators import (
     ShgoValidator,
     Validator,
 )
-from ccgp_torch.worlds import World, load_world
+from ccgp_torch.worlds import Scene, World, load_world
 
-REPORT_SPACING = 0.005  # metres between points where the path's min g is reported
+REPORT_SPACING = 0.005  # metres (an arm: rad) between points where the path's min g is reported
 
 
 def resolve_device(name: str) -> torch.device:
@@ -78,6 +78,7 @@ def run_collect(
     meta = {
         "robot": config.robot.kind,
         "state_dim": robot.state_dim,
+        **({"kinematics": robot.kinematics} if robot.kinematics else {}),
         "world_hash": world.content_hash(),
         "label_state": config.label_state,
         "seed": config.seed,
@@ -122,8 +123,12 @@ def _check_world(expected: str, world: World, source: str, error: type[Exception
 
 
 def fit_model(config: TrainConfig, x: torch.Tensor, y: torch.Tensor) -> tuple[GPModel, list]:
-    """The GP the config names, fitted to (x, y)."""
-    common = {"iterations": config.iterations, "learning_rate": config.learning_rate}
+    """The GP the config names, fitted to (x, y) (x: the feature map's features)."""
+    common = {
+        "iterations": config.iterations,
+        "learning_rate": config.learning_rate,
+        "ard": config.kernel == "rbf",
+    }
     if config.model == "exact":
         return fit_exact_gp(x, y, optimizer=config.optimizer, **common)
     if config.model == "sgpr":
@@ -150,17 +155,24 @@ def run_train(config: TrainConfig, data_dir: Path, out: Path) -> dict[str, Any]:
     perm = torch.randperm(n, generator=torch.Generator().manual_seed(config.seed))
     x = data.inputs[perm].to(device=device, dtype=dtype)
     y = data.distances[perm].to(device=device, dtype=dtype)
-    features = resolve_feature_map(config.feature_map, data.meta.get("robot"))
-    if features == "se2" and x.shape[-1] != 3:
+    name = resolve_feature_map(config.feature_map, config.kernel, data.meta.get("robot"))
+    if name == "se2" and x.shape[-1] != 3:
         raise DataError(
             f"{data_dir}: field 'feature_map' se2 needs (x, y, theta) states, the dataset's "
             f"have {x.shape[-1]} dimensions"
         )
+    if name == "fk" and data.meta.get("robot") != "arm":
+        raise DataError(
+            f"{data_dir}: field 'kernel' fk needs an arm's dataset, this one is the "
+            f"{data.meta.get('robot')} robot's; use kernel rbf"
+        )
+    features = feature_map(name, data.meta)
     t0 = time.perf_counter()
-    model, losses = fit_model(config, apply_features(features, x[held:]), y[held:])
+    model, losses = fit_model(config, features(x[held:]), y[held:])
     fit_time = time.perf_counter() - t0
     metrics: dict[str, Any] = {
         "model": config.model,
+        "kernel": config.kernel,
         "train_rows": n - held,
         "holdout_rows": held,
         "final_loss": losses[-1],
@@ -179,7 +191,8 @@ def run_train(config: TrainConfig, data_dir: Path, out: Path) -> dict[str, Any]:
         model,
         {
             "robot": data.meta.get("robot"),
-            "feature_map": features,
+            "kernel": config.kernel,
+            **features.meta(),
             "state_dim": int(x.shape[-1]),
             "world_hash": data.meta.get("world_hash"),
             "data_hash": data.content_hash(),
@@ -197,11 +210,15 @@ VALIDATORS = {"dense": DenseValidator, "shgo": ShgoValidator, "certified": Certi
 
 
 def build_validator(
-    config: ValidatorConfig, predictor: GPPredictor, delta: float | None, world: World
+    config: ValidatorConfig,
+    predictor: GPPredictor,
+    delta: float | None,
+    world: World | Scene,
+    robot: Robot,
 ) -> Validator:
     """The validator named by the plan config, with its settings (geometric ignores delta)."""
     if config.kind == "geometric":
-        return GeometricValidator(world)
+        return GeometricValidator(world, robot)
     if delta is None:
         raise ConfigError(f"validator '{config.kind}' needs a delta")
     return VALIDATORS[config.kind](predictor, delta, **config.model_dump(exclude={"kind"}))
@@ -260,18 +277,20 @@ def run_plan(
             f"{checkpoint}/meta.json: field 'state_dim' is {state_dim}; the {config.robot.kind} "
             f"robot's states have {robot.state_dim}"
         )
-    predictor = GPPredictor.from_model(
-        model,
-        include_noise=config.variance == "predictive",
-        feature_map=meta.get("feature_map", "identity"),
-    )
-    validator = build_validator(config.validator, predictor, config.delta, world)
+    for name in ("start", "goal"):
+        if len(getattr(config, name)) != robot.state_dim:
+            raise ConfigError(
+                f"field '{name}': {len(getattr(config, name))} values, but the "
+                f"{config.robot.kind} robot's states have {robot.state_dim}"
+            )
+    predictor = GPPredictor.from_checkpoint(model, meta, config.variance == "predictive")
+    validator = build_validator(config.validator, predictor, config.delta, world, robot)
     # g for the report and the pictures, counted apart from the planner's validator.
     reporter = DenseValidator(predictor, config.delta)
     start, goal = np.asarray(config.start), np.asarray(config.goal)
     result = plan_path(
         validator,
-        world.bounds,
+        robot.state_bounds(world),
         start,
         goal,
         planner=config.planner,
@@ -280,7 +299,7 @@ def run_plan(
         step_range=config.range,
         seed=config.seed,
         progress=True,
-        turning_radius=getattr(robot, "turning_radius", None),
+        turning_radius=robot.turning_radius,
     )
     stats = validator.stats.as_dict()
     trials = None
@@ -294,7 +313,7 @@ def run_plan(
             waypoint_spacing=config.waypoint_spacing,
         )
     dense = (
-        reference_path(robot, result.states, REPORT_SPACING)
+        robot.reference_path(result.states, REPORT_SPACING)
         if result.solved
         else np.zeros((0, robot.state_dim))
     )
@@ -325,38 +344,23 @@ def run_plan(
     atomic_write_json(out / "path.json", path_json)
     _write_run_files(out, config, metrics)
 
-    field = g_field(reporter, world.bounds, config.field_resolution, robot.state_dim)
-    rec = open_recording("ccgp_plan", out / "plan.rrd", spawn=spawn, connect=connect)
-    log_plan(
-        rec,
-        world,
-        field,
-        reporter.c,
-        result.tree_vertices[:, :2],  # pictures are in the plane (a car's heading dropped)
-        result.tree_edges,
-        dense[:, :2],
-        dense_g,
-        start[:2],
-        goal[:2],
-    )
-    if trials:
-        log_trials(rec, trials.trajectories, trials.steps, trials.success)
-    rec.flush()
     title = f"{config.planner} + CCGP ({config.validator.kind}), delta = {config.delta}"
     if trials:
         title += f"\n{100 * trials.success_rate:.0f} % of {config.trials} executions succeeded"
+    rec = open_recording("ccgp_plan", out / "plan.rrd", spawn=spawn, connect=connect)
     png = io.BytesIO()
-    plot_plan(
-        png,
-        world,
-        field,
-        reporter.c,
-        result.tree_vertices[:, :2],
-        result.tree_edges,
-        dense[:, :2],
-        title,
-        trials,
-    )
+    if isinstance(world, Scene):
+        _arm_pictures(rec, png, world, robot, dense, dense_g, reporter.c, title, trials)
+    else:
+        field = g_field(reporter, world.bounds, config.field_resolution, robot.state_dim)
+        # Pictures are in the plane (a car's heading dropped).
+        tree = (result.tree_vertices[:, :2], result.tree_edges)
+        log_plan(rec, world, field, reporter.c, *tree, dense[:, :2], dense_g, start[:2], goal[:2])
+        if trials:
+            tracks = trials.trajectories[..., :2]
+            log_trials(rec, tracks, trials.steps, trials.success)
+        plot_plan(png, world, field, reporter.c, *tree, dense[:, :2], title, trials)
+    rec.flush()
     atomic_write_bytes(out / "plan.png", png.getvalue())
     if not result.exact:
         raise NoSolutionError(
@@ -364,3 +368,20 @@ def run_plan(
             f"partial tree are in {out}); raise --time, raise delta, or check the start and goal"
         )
     return {**metrics, "out": str(out)}
+
+
+def _arm_pictures(rec, png, scene, robot, dense, dense_g, c, title, trials) -> None:
+    """An arm's plan.rrd (3D) and plan.png (top and side views)."""
+    from ccgp_torch.viz.figures import plot_arm_plan
+    from ccgp_torch.viz.rerun_log import log_arm_plan
+
+    frames = robot.joint_positions(dense) if len(dense) else np.zeros((0, 1, 3))
+    tips = success = None
+    if trials:
+        tips = [
+            robot.joint_positions(t[: n + 1])[:, -1]
+            for t, n in zip(trials.trajectories, trials.steps, strict=True)
+        ]
+        success = trials.success
+    log_arm_plan(rec, scene, frames, dense_g, c, tips, success)
+    plot_arm_plan(png, scene, frames, dense_g, c, title, tips, success)

@@ -23,6 +23,7 @@ import time
 from abc import ABC, abstractmethod
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 import torch
@@ -30,7 +31,10 @@ from scipy.optimize import shgo
 
 from ccgp_torch.chance import threshold
 from ccgp_torch.gp.predictor import GPPredictor
-from ccgp_torch.worlds import World
+from ccgp_torch.worlds import Scene, World
+
+if TYPE_CHECKING:
+    from ccgp_torch.robots import Robot
 
 NUMPY_MAX_TRAIN = 512  # above this many training points the GP runs in torch (see _predict)
 
@@ -133,23 +137,24 @@ class Validator(ABC):
 
 
 class GeometricValidator(Validator):
-    """The baselines' plain collision check: the robot disc never touches an obstacle (d >= 0).
+    """The baselines' plain collision check: the robot never touches an obstacle (d >= 0).
 
-    Straight edges are exact (`World.segment_distance`). A curve is sampled at `spacing` of arc
-    length and accepted when every sample has d >= spacing / 2, which is a proof because the
-    signed distance is 1-Lipschitz.
+    Straight edges use the robot's `swept_clearance` (exact for the planar robots). A curve is
+    sampled at `spacing` of arc length and accepted when every sample has d >= spacing / 2,
+    which is a proof because a planar robot's signed distance is 1-Lipschitz in its position.
     """
 
     constraint = "the collision check d >= 0 (it is inside an obstacle; move it)"
 
-    def __init__(self, world: World, spacing: float = 0.01) -> None:
+    def __init__(self, world: World | Scene, robot: Robot, spacing: float = 0.01) -> None:
         super().__init__()
         self.world = world
+        self.robot = robot
         self.spacing = spacing
 
     def _distance(self, x: np.ndarray) -> np.ndarray:
         self.stats.evaluations += len(x)
-        return self.world.signed_distance(torch.as_tensor(x[..., :2])).numpy()  # (x, y[, theta])
+        return self.robot.clearance(self.world, torch.as_tensor(x)).numpy()
 
     def _state_ok(self, x: np.ndarray) -> bool:
         return bool(self._distance(x[None])[0] >= 0)
@@ -162,7 +167,8 @@ class GeometricValidator(Validator):
 
     def _decide_edges(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         self.stats.evaluations += len(a)
-        return self.world.segment_distance(torch.as_tensor(a), torch.as_tensor(b)).numpy() >= 0
+        d = self.robot.swept_clearance(self.world, torch.as_tensor(a), torch.as_tensor(b))
+        return d.numpy() >= 0
 
 
 class EdgeValidator(Validator):

@@ -179,7 +179,7 @@ def test_shgo_finds_the_minimum_on_smooth_edges(models):
 def test_geometric_validator_matches_brute_force_collision():
     world = World.from_config(WorldConfig.model_validate(TINY_WORLD))
     a, b = random_edges(300, seed=6)
-    validator = GeometricValidator(world)
+    validator = GeometricValidator(world, LinearRobot())
     verdict = validator.check_edges(a, b)
     t = torch.linspace(0, 1, 5001, dtype=torch.float64)[:, None, None]
     a_t, b_t = torch.as_tensor(a), torch.as_tensor(b)

@@ -39,8 +39,8 @@ CHECKPOINT_VERSION = 1
 META, WEIGHTS = "meta.json", "weights.safetensors"
 SUPPORTED = {
     "model": {"exact", "sgpr", "svgp"},
-    "kernel": {"rbf"},
-    "feature_map": {"identity", "se2"},
+    "kernel": {"rbf", "fk"},
+    "feature_map": {"identity", "se2", "fk"},
 }
 INDUCING = {"sgpr": "covar_module.inducing_points", "svgp": "variational_strategy.inducing_points"}
 
@@ -120,6 +120,13 @@ def read_checkpoint_meta(directory: Path | str) -> dict[str, Any]:
             raise CheckpointError(
                 f"{path}: field '{key}' is {meta.get(key)!r}; supported: {sorted(allowed)}"
             )
+    kinematics = meta.get("kinematics")
+    if meta["feature_map"] == "fk" and not (
+        isinstance(kinematics, dict)
+        and isinstance(kinematics.get("urdf"), str)
+        and isinstance(kinematics.get("end_link"), str)
+    ):
+        raise CheckpointError(f"{path}: field 'kinematics' (the arm's urdf and end_link) missing")
     return meta
 
 
@@ -147,12 +154,13 @@ def load_checkpoint(
         or (inducing is not None and inducing.shape[-1] != states.shape[-1])
     ):
         raise CheckpointError(f"{path}: tensor shapes do not match meta.json 'input_dim'")
+    ard = meta["kernel"] == "rbf"  # the FK kernel has one lengthscale
     if kind == "exact":
-        model, _ = build_exact_gp(train_x, train_y)
+        model, _ = build_exact_gp(train_x, train_y, ard)
     elif kind == "sgpr":
-        model = build_sgpr(train_x, train_y, inducing)
+        model = build_sgpr(train_x, train_y, inducing, ard)
     else:
-        model = build_svgp(inducing)
+        model = build_svgp(inducing, ard)
     try:
         result = model.load_state_dict({k: v.to(states) for k, v in tensors.items()}, strict=False)
         if not set(result.missing_keys) <= _aliases(model) or result.unexpected_keys:
@@ -161,6 +169,8 @@ def load_checkpoint(
                 f"unexpected {result.unexpected_keys}"
             )
     except RuntimeError as exc:
-        raise CheckpointError(f"{path}: weights do not match a {kind} RBF GP ({exc})") from None
+        raise CheckpointError(
+            f"{path}: weights do not match a {kind} GP with kernel {meta['kernel']} ({exc})"
+        ) from None
     model.eval()
     return model, meta

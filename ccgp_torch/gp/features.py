@@ -2,10 +2,18 @@
 
     identity: x -> x
     se2:      (x, y, theta) -> (x, y, cos theta, sin theta)    (the paper's Dubins-car inputs)
+    fk:       q -> the stacked world positions of an arm's link frames (the forward-kinematics
+              kernel of Das & Yip is an RBF on these; gp/fk_kernel.py is the same as a kernel)
 
-Both are 1-Lipschitz per coordinate group, which the certified validator relies on: with
-feature lengthscales l, the scaled feature distance is at most ||dx * state_scales(1 / l)||
-(for se2: |d cos|^2 + |d sin|^2 = (2 sin(d theta / 2))^2 <= d theta^2).
+The certified validator needs, for each map, per-state-coordinate scales s with
+||(f(x) - f(x')) / l|| <= ||(x - x') * s|| along straight motions (`state_scales`):
+    identity: s = 1 / l.
+    se2:      |d cos|^2 + |d sin|^2 = (2 sin(d theta / 2))^2 <= d theta^2, so s_theta is the
+              larger of the two angle features' 1 / l.
+    fk:       rotating joint j by dq_j moves a frame origin p by at most R_jp |dq_j|, R_jp the
+              summed link offsets from joint j to p (independent of the configuration); by
+              Minkowski and Cauchy-Schwarz ||dP|| <= sum_j R_j |dq_j| <= sqrt(J) ||dq * R||
+              with R_j = sqrt(sum_p R_jp^2), so s = sqrt(J) R / l (revolute joints only).
 """
 
 from __future__ import annotations
@@ -15,27 +23,103 @@ from typing import Any
 import numpy as np
 import torch
 
-FEATURE_MAPS = ("identity", "se2")
+from ccgp_torch.errors import CheckpointError
+
+FEATURE_MAPS = ("identity", "se2", "fk")
 
 
-def apply_features(name: str, x: Any) -> Any:
-    """(..., D) states (torch or numpy) -> (..., F) GP inputs."""
-    if name == "identity":
+class FeatureMap:
+    """x (..., D) -> (..., F), torch or numpy; `name` and `meta()` go into the checkpoint."""
+
+    name = "identity"
+
+    def __call__(self, x: Any) -> Any:
         return x
-    xp = torch if isinstance(x, torch.Tensor) else np
-    theta = x[..., 2:3]
-    return xp.concatenate([x[..., :2], xp.cos(theta), xp.sin(theta)], -1)
 
-
-def state_scales(name: str, inv_lengthscale: np.ndarray) -> np.ndarray:
-    """Per-state-coordinate bound of the scaled feature distance (see the module docstring)."""
-    if name == "identity":
+    def state_scales(self, inv_lengthscale: np.ndarray) -> np.ndarray:
+        """(F,) or (1,) feature 1 / l -> (D,) scales s (see the module docstring)."""
         return inv_lengthscale
-    return np.array([inv_lengthscale[0], inv_lengthscale[1], inv_lengthscale[2:4].max()])
+
+    def meta(self) -> dict[str, Any]:
+        return {"feature_map": self.name}
 
 
-def resolve_feature_map(name: str, robot: str | None) -> str:
-    """'auto' -> se2 for the Dubins car, identity otherwise."""
+class SE2Features(FeatureMap):
+    name = "se2"
+
+    def __call__(self, x: Any) -> Any:
+        xp = torch if isinstance(x, torch.Tensor) else np
+        theta = x[..., 2:3]
+        return xp.concatenate([x[..., :2], xp.cos(theta), xp.sin(theta)], -1)
+
+    def state_scales(self, inv_lengthscale: np.ndarray) -> np.ndarray:
+        inv = np.broadcast_to(inv_lengthscale, (4,))
+        return np.array([inv[0], inv[1], inv[2:4].max()])
+
+
+class ForwardKinematicsFeatures(FeatureMap):
+    """An arm's link-frame origins, base to tip, from its URDF (pytorch_kinematics, float64)."""
+
+    name = "fk"
+
+    def __init__(self, urdf_text: str, end_link: str) -> None:
+        from ccgp_torch.robots.arm import ArmRobot
+
+        self.urdf_text, self.end_link = urdf_text, end_link
+        self.arm = ArmRobot(urdf_text, end_link)
+
+    def __call__(self, x: Any) -> Any:
+        if isinstance(x, torch.Tensor):
+            flat = x.reshape(-1, x.shape[-1])
+            origins = torch.stack([m[:, :3, 3] for m in self.arm.frames(flat).values()], 1)
+            return origins.to(x.dtype).reshape(*x.shape[:-1], -1)
+        return self(torch.as_tensor(np.asarray(x, dtype=np.float64))).numpy()
+
+    def reach(self) -> np.ndarray:
+        """(J,) R_j = sqrt(sum_p R_jp^2) of the module docstring."""
+        q = torch.zeros(1, self.arm.state_dim, dtype=torch.float64)
+        frames = self.arm.frames(q)  # base to tip
+        types = [self.arm.chain.find_frame(name).joint.joint_type for name in frames]
+        if any(t not in ("fixed", "revolute") for t in types):
+            raise CheckpointError("the fk certificate covers revolute joints only")
+        origins = torch.stack([m[0, :3, 3] for m in frames.values()]).numpy()
+        offsets = np.linalg.norm(np.diff(origins, axis=0), axis=1)  # fixed link offsets
+        along = np.concatenate([[0.0], np.cumsum(offsets)])  # summed offsets to each frame
+        moved = [i for i, t in enumerate(types) if t == "revolute"]  # frame each joint turns
+        reach = np.clip(along[None, :] - along[moved][:, None], 0.0, None)  # (J, F)
+        return np.sqrt(np.square(reach).sum(1))
+
+    def state_scales(self, inv_lengthscale: np.ndarray) -> np.ndarray:
+        reach = self.reach()
+        return np.sqrt(len(reach)) * reach * float(np.max(inv_lengthscale))
+
+    def meta(self) -> dict[str, Any]:
+        return {
+            "feature_map": self.name,
+            "kinematics": {"urdf": self.urdf_text, "end_link": self.end_link},
+        }
+
+
+def feature_map(name: str, meta: dict[str, Any] | None = None) -> FeatureMap:
+    """The map `name`; fk reads its arm from `meta['kinematics']` (a dataset or checkpoint's).
+
+    Raises:
+        CheckpointError: fk without kinematics in `meta`.
+    """
+    if name == "identity":
+        return FeatureMap()
+    if name == "se2":
+        return SE2Features()
+    kinematics = (meta or {}).get("kinematics")
+    if name != "fk" or not isinstance(kinematics, dict):
+        raise CheckpointError(f"feature map {name!r} needs the arm's 'kinematics' in meta.json")
+    return ForwardKinematicsFeatures(kinematics["urdf"], kinematics["end_link"])
+
+
+def resolve_feature_map(name: str, kernel: str, robot: str | None) -> str:
+    """'auto' -> se2 for the Dubins car, identity otherwise; the fk kernel always uses fk."""
+    if kernel == "fk":
+        return "fk"
     if name != "auto":
         return name
     return "se2" if robot == "dubins" else "identity"

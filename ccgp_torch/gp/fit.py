@@ -86,13 +86,15 @@ def fit_exact_gp(
     learning_rate: float = 0.05,
     progress: bool = True,
     optimizer: str = "adam",
+    ard: bool = True,
 ) -> tuple[ExactGPModel, list[float]]:
-    """Fit ScaleKernel(RBF) + Gaussian noise to (train_x (n, D), train_y (n,)).
+    """Fit ScaleKernel(RBF) + Gaussian noise to (train_x (n, D), train_y (n,)); `ard`: one
+    lengthscale per input.
 
     Returns:
         The model in eval mode and the negative marginal log likelihood per iteration.
     """
-    model, _ = build_exact_gp(train_x, train_y)
+    model, _ = build_exact_gp(train_x, train_y, ard)
     losses = _fit_full_batch(model, train_y, iterations, learning_rate, optimizer, progress)
     return model, losses
 
@@ -144,9 +146,11 @@ def fit_sgpr(
     seed: int = 0,
     progress: bool = True,
     optimizer: str = "adam",
+    ard: bool = True,
 ) -> tuple[SGPRModel, list[float]]:
     """Fit SGPR hyperparameters and inducing points on Titsias' collapsed bound (full batch)."""
-    model = build_sgpr(train_x, train_y, initial_inducing_points(train_x, inducing_points, seed))
+    start = initial_inducing_points(train_x, inducing_points, seed)
+    model = build_sgpr(train_x, train_y, start, ard)
     losses = _fit_full_batch(model, train_y, iterations, learning_rate, optimizer, progress)
     return model, losses
 
@@ -160,12 +164,13 @@ def fit_svgp(
     batch_size: int = 1024,
     seed: int = 0,
     progress: bool = True,
+    ard: bool = True,
 ) -> tuple[SVGPModel, list[float]]:
     """Fit an SVGP on the ELBO with minibatches of `batch_size` pairs (Adam, `iterations` steps).
 
     Minibatches are drawn with a generator seeded by `seed`, so the fit is reproducible.
     """
-    model = build_svgp(initial_inducing_points(train_x, inducing_points, seed))
+    model = build_svgp(initial_inducing_points(train_x, inducing_points, seed), ard)
     _initialize(model, train_y)
     model.train()
     elbo = gpytorch.mlls.VariationalELBO(model.likelihood, model, num_data=len(train_y))

@@ -11,13 +11,10 @@ A kernel of a feature map is positive semi-definite whenever the base kernel is.
 
 from __future__ import annotations
 
-from importlib import resources
 from pathlib import Path
 
 import gpytorch
 import torch
-
-URDF_DIR = resources.files("ccgp_torch") / "robots" / "urdf"
 
 
 def load_serial_chain(urdf: str | Path, end_link: str, dtype: torch.dtype = torch.float64):
@@ -25,9 +22,9 @@ def load_serial_chain(urdf: str | Path, end_link: str, dtype: torch.dtype = torc
     ccgp_torch/robots/urdf, e.g. 'planar_arm_3.urdf')."""
     import pytorch_kinematics as pk
 
-    path = Path(urdf)
-    text = path.read_text() if path.is_file() else (URDF_DIR / str(urdf)).read_text()
-    return pk.build_serial_chain_from_urdf(text, end_link).to(dtype=dtype)
+    from ccgp_torch.robots.arm import read_urdf
+
+    return pk.build_serial_chain_from_urdf(read_urdf(urdf), end_link).to(dtype=dtype)
 
 
 class ControlPoints(torch.nn.Module):

@@ -1,5 +1,8 @@
-"""GPyTorch models of d(x), all with a constant mean and ScaleKernel(RBF-ARD): an exact GP,
-SGPR (collapsed sparse, m inducing points) and SVGP (stochastic variational, minibatches)."""
+"""GPyTorch models of d(x), all with a constant mean and ScaleKernel(RBF): an exact GP, SGPR
+(collapsed sparse, m inducing points) and SVGP (stochastic variational, minibatches).
+
+The RBF has one lengthscale per input (ARD) by default; `ard=False` gives one for all inputs,
+which the forward-kinematics kernel uses on an arm's control points (gp/features.py)."""
 
 from __future__ import annotations
 
@@ -20,12 +23,11 @@ class ExactGPModel(gpytorch.models.ExactGP):
         train_x: torch.Tensor,
         train_y: torch.Tensor,
         likelihood: gpytorch.likelihoods.GaussianLikelihood,
+        ard: bool = True,
     ) -> None:
         super().__init__(train_x, train_y, likelihood)
         self.mean_module = gpytorch.means.ConstantMean()
-        self.covar_module = gpytorch.kernels.ScaleKernel(
-            gpytorch.kernels.RBFKernel(ard_num_dims=train_x.shape[-1])
-        )
+        self.covar_module = scaled_rbf(train_x.shape[-1], ard)
 
     def forward(self, x: torch.Tensor) -> gpytorch.distributions.MultivariateNormal:
         return gpytorch.distributions.MultivariateNormal(self.mean_module(x), self.covar_module(x))
@@ -38,12 +40,19 @@ class ExactGPModel(gpytorch.models.ExactGP):
         return _hyperparameters(self, self.likelihood)
 
 
+def scaled_rbf(dim: int, ard: bool) -> gpytorch.kernels.ScaleKernel:
+    """ScaleKernel(RBF) on `dim` inputs, one lengthscale per input when `ard`."""
+    return gpytorch.kernels.ScaleKernel(
+        gpytorch.kernels.RBFKernel(ard_num_dims=dim if ard else None)
+    )
+
+
 def build_exact_gp(
-    train_x: torch.Tensor, train_y: torch.Tensor
+    train_x: torch.Tensor, train_y: torch.Tensor, ard: bool = True
 ) -> tuple[ExactGPModel, gpytorch.likelihoods.GaussianLikelihood]:
     """An untrained exact GP on (train_x, train_y), in their dtype and on their device."""
     likelihood = gpytorch.likelihoods.GaussianLikelihood()
-    model = ExactGPModel(train_x, train_y, likelihood)
+    model = ExactGPModel(train_x, train_y, likelihood, ard)
     return model.to(train_x), likelihood.to(train_x)
 
 
@@ -63,14 +72,12 @@ class SGPRModel(gpytorch.models.ExactGP):
         train_y: torch.Tensor,
         likelihood: gpytorch.likelihoods.GaussianLikelihood,
         inducing_points: torch.Tensor,
+        ard: bool = True,
     ) -> None:
         super().__init__(train_x, train_y, likelihood)
         self.mean_module = gpytorch.means.ConstantMean()
-        rbf = gpytorch.kernels.ScaleKernel(
-            gpytorch.kernels.RBFKernel(ard_num_dims=train_x.shape[-1])
-        )
         self.covar_module = gpytorch.kernels.InducingPointKernel(
-            rbf, inducing_points.clone(), likelihood
+            scaled_rbf(train_x.shape[-1], ard), inducing_points.clone(), likelihood
         )
 
     def forward(self, x: torch.Tensor) -> gpytorch.distributions.MultivariateNormal:
@@ -92,7 +99,7 @@ class SVGPModel(gpytorch.models.ApproximateGP):
     """Stochastic variational GP (Hensman et al.): m inducing points, whitened q(u) = N(m, S),
     trained on minibatches, so its cost per step does not grow with the dataset."""
 
-    def __init__(self, inducing_points: torch.Tensor) -> None:
+    def __init__(self, inducing_points: torch.Tensor, ard: bool = True) -> None:
         m, dim = inducing_points.shape
         distribution = gpytorch.variational.CholeskyVariationalDistribution(m)
         strategy = gpytorch.variational.VariationalStrategy(
@@ -100,9 +107,7 @@ class SVGPModel(gpytorch.models.ApproximateGP):
         )
         super().__init__(strategy)
         self.mean_module = gpytorch.means.ConstantMean()
-        self.covar_module = gpytorch.kernels.ScaleKernel(
-            gpytorch.kernels.RBFKernel(ard_num_dims=dim)
-        )
+        self.covar_module = scaled_rbf(dim, ard)
         self.likelihood = gpytorch.likelihoods.GaussianLikelihood()
 
     def forward(self, x: torch.Tensor) -> gpytorch.distributions.MultivariateNormal:
@@ -134,13 +139,13 @@ def _hyperparameters(model: GPModel, likelihood: gpytorch.likelihoods.GaussianLi
 
 
 def build_sgpr(
-    train_x: torch.Tensor, train_y: torch.Tensor, inducing_points: torch.Tensor
+    train_x: torch.Tensor, train_y: torch.Tensor, inducing_points: torch.Tensor, ard: bool = True
 ) -> SGPRModel:
     """An untrained SGPR on (train_x, train_y) with the given initial inducing points."""
     likelihood = gpytorch.likelihoods.GaussianLikelihood().to(train_x)
-    return SGPRModel(train_x, train_y, likelihood, inducing_points).to(train_x)
+    return SGPRModel(train_x, train_y, likelihood, inducing_points, ard).to(train_x)
 
 
-def build_svgp(inducing_points: torch.Tensor) -> SVGPModel:
+def build_svgp(inducing_points: torch.Tensor, ard: bool = True) -> SVGPModel:
     """An untrained SVGP with the given initial inducing points, in their dtype and device."""
-    return SVGPModel(inducing_points).to(inducing_points)
+    return SVGPModel(inducing_points, ard).to(inducing_points)

@@ -24,7 +24,8 @@ import torch
 from torch import nn
 
 from ccgp_torch.errors import DataError
-from ccgp_torch.gp.features import apply_features, state_scales
+from ccgp_torch.gp.features import FeatureMap
+from ccgp_torch.gp.features import feature_map as named_feature_map
 from ccgp_torch.gp.models import GPModel, SGPRModel, SVGPModel
 
 VARIANCE_FLOOR = 1e-12
@@ -123,7 +124,7 @@ class GPPredictor(nn.Module):
             the posterior covariance is dominated by the prior; see `svgp`).
         include_noise: whether `predict` adds the noise variance sigma^2 (default True).
         kind: "exact", "sgpr" or "svgp", for messages.
-        feature_map: applied to states before the kernel (gp/features.py).
+        feature_map: applied to states before the kernel (gp/features.py; a name or a map).
     """
 
     def __init__(
@@ -140,7 +141,7 @@ class GPPredictor(nn.Module):
         std_lipschitz: float = 1.0,
         include_noise: bool = True,
         kind: str = "exact",
-        feature_map: str = "identity",
+        feature_map: str | FeatureMap = "identity",
     ) -> None:
         super().__init__()
         dtype, device = centers.dtype, centers.device
@@ -159,7 +160,7 @@ class GPPredictor(nn.Module):
         self.mean = float(mean)
         self.include_noise = include_noise
         self.kind = kind
-        self.feature_map = feature_map
+        self.feature_map = _as_feature_map(feature_map)
         self.negative_variances = 0  # count of clamped variances, reported by the stages
         self._numpy: tuple[np.ndarray | None, ...] | None = None
 
@@ -282,13 +283,19 @@ class GPPredictor(nn.Module):
 
     @classmethod
     def from_model(
-        cls, model: GPModel, include_noise: bool = True, feature_map: str = "identity"
+        cls, model: GPModel, include_noise: bool = True, feature_map: str | FeatureMap = "identity"
     ) -> GPPredictor:
         """Freeze a fitted ExactGPModel, SGPRModel or SVGPModel (trained on `feature_map`'s
         features of the states)."""
         predictor = cls._from_model(model, include_noise)
-        predictor.feature_map = feature_map
+        predictor.feature_map = _as_feature_map(feature_map)
         return predictor
+
+    @classmethod
+    def from_checkpoint(cls, model: GPModel, meta: dict, include_noise: bool = True) -> GPPredictor:
+        """Freeze a model loaded by `load_checkpoint`, with the feature map its meta names."""
+        features = named_feature_map(meta.get("feature_map", "identity"), meta)
+        return cls.from_model(model, include_noise, features)
 
     @classmethod
     def _from_model(cls, model: GPModel, include_noise: bool) -> GPPredictor:
@@ -316,7 +323,7 @@ class GPPredictor(nn.Module):
 
     def certificate(self) -> LipschitzCertificate:
         """The constants the certified validator needs (fixed by the checkpoint)."""
-        inv_ls = state_scales(self.feature_map, self.inv_lengthscale.detach().cpu().numpy())
+        inv_ls = self.feature_map.state_scales(self.inv_lengthscale.detach().cpu().numpy())
         return LipschitzCertificate(
             self.mean_rkhs_norm, self.outputscale, inv_ls, self.std_lipschitz
         )
@@ -347,7 +354,7 @@ class GPPredictor(nn.Module):
                 )
             )
         inv_ls, train, train_sq, alpha, chol_inv_t, extra = self._numpy
-        xs = apply_features(self.feature_map, x) * inv_ls
+        xs = self.feature_map(x) * inv_ls
         sq = np.einsum("md,md->m", xs, xs)[:, None] + train_sq - 2.0 * (xs @ train.T)
         k = self.outputscale * np.exp(-0.5 * np.maximum(sq, 0.0))
         mean = self.mean + k @ alpha
@@ -375,7 +382,7 @@ class GPPredictor(nn.Module):
             include_noise, else latent; clamped at 1e-12 (with a warning) if round-off makes it
             negative.
         """
-        k = self.cross_kernel(apply_features(self.feature_map, x))  # (..., n)
+        k = self.cross_kernel(self.feature_map(x))  # (..., n)
         mean = self.mean + k @ self.alpha
         var = self.outputscale - (k @ self.chol_inv_t).square().sum(-1)
         if self.var_extra is not None:
@@ -388,3 +395,7 @@ class GPPredictor(nn.Module):
             warnings.warn("GP variance below 1e-12 clamped (round-off)", stacklevel=2)
             var = var.clamp_min(VARIANCE_FLOOR)
         return mean, var
+
+
+def _as_feature_map(value: str | FeatureMap) -> FeatureMap:
+    return value if isinstance(value, FeatureMap) else named_feature_map(value)

@@ -1,15 +1,23 @@
-"""Noisy robots with their estimators and tracking controllers."""
+"""Noisy robots with their estimators and tracking controllers.
 
-from ccgp_torch.config import DubinsRobotConfig, LinearRobotConfig
+Every robot answers the same questions, so that collection, planning and execution never ask
+which robot it is: `state_dim`, `turning_radius` (None: straight edges in R^n),
+`state_bounds(world)`, `clearance(world, states)`, `swept_clearance(world, a, b)`,
+`footprint(states)`, `reference_path(states, spacing)`, `training_paths(...)` and `track(...)`.
+"""
+
+from ccgp_torch.config import ArmRobotConfig, DubinsRobotConfig, LinearRobotConfig
+from ccgp_torch.robots.arm import ArmRobot
 from ccgp_torch.robots.dubins import DubinsRobot
 from ccgp_torch.robots.linear import LinearRobot, Rollout
 
-Robot = LinearRobot | DubinsRobot
+Robot = LinearRobot | DubinsRobot | ArmRobot
+ROBOTS = {"linear": LinearRobot, "dubins": DubinsRobot, "arm": ArmRobot}
 
 
-def make_robot(config: LinearRobotConfig | DubinsRobotConfig) -> Robot:
+def make_robot(config: LinearRobotConfig | DubinsRobotConfig | ArmRobotConfig) -> Robot:
     """The robot a config describes."""
-    return (DubinsRobot if config.kind == "dubins" else LinearRobot).from_config(config)
+    return ROBOTS[config.kind].from_config(config)
 
 
-__all__ = ["DubinsRobot", "LinearRobot", "Robot", "Rollout", "make_robot"]
+__all__ = ["ArmRobot", "DubinsRobot", "LinearRobot", "Robot", "Rollout", "make_robot"]

@@ -25,6 +25,8 @@ import torch
 
 from ccgp_torch.config import DubinsRobotConfig
 from ccgp_torch.robots.linear import Rollout, RolloutRecorder
+from ccgp_torch.robots.planar import PlanarRobot
+from ccgp_torch.worlds import World
 
 
 def wrap_angle(a: torch.Tensor) -> torch.Tensor:
@@ -44,7 +46,7 @@ def _dsinc(u: torch.Tensor) -> torch.Tensor:
 
 
 @dataclass(frozen=True)
-class DubinsRobot:
+class DubinsRobot(PlanarRobot):
     """Dynamics, noise, EKF and tracker of the Dubins car (see the module docstring)."""
 
     dt: float = 0.05
@@ -64,6 +66,41 @@ class DubinsRobot:
     @classmethod
     def from_config(cls, config: DubinsRobotConfig) -> DubinsRobot:
         return cls(**config.model_dump(exclude={"kind"}))
+
+    def reference_path(self, states: np.ndarray, spacing: float) -> np.ndarray:
+        """What the tracker follows along planned waypoints (K, 3): the Dubins curves between
+        them, every v dt (`spacing` is the linear robot's; the car's is set by its speed)."""
+        return dubins_reference(
+            np.asarray(states, dtype=np.float64), self.turning_radius, self.step
+        )
+
+    def training_paths(
+        self, world: World, count: int, margin: float, spacing: float, generator: torch.Generator
+    ) -> tuple[torch.Tensor, torch.Tensor, int]:
+        """Collection paths: Dubins curves between random poses (positions uniform over the bounds
+        grown by `margin`, headings uniform), v dt apart, padded with each curve's end.
+
+        The car moves v dt (2.5 cm) a step, so the stride keeps one pair per `spacing` of path:
+        a dataset then covers whole curves rather than their first metre.
+        """
+        b = torch.as_tensor(world.bounds, dtype=torch.float64)
+        lo, hi = b[:, 0] - margin, b[:, 1] + margin
+        u = torch.rand(count, 2, 3, generator=generator, dtype=torch.float64)
+        ends = torch.cat([lo + (hi - lo) * u[..., :2], (2 * u[..., 2:] - 1) * math.pi], -1)
+        curves = [
+            dubins_curve(e[0].numpy(), e[1].numpy(), self.turning_radius, self.step) for e in ends
+        ]
+        lengths = torch.tensor([len(c) for c in curves])
+        width = int(lengths.max())
+        padded = np.stack(
+            [np.concatenate([c, np.repeat(c[-1:], width - len(c), 0)]) for c in curves]
+        )
+        return torch.as_tensor(padded), lengths, max(1, round(spacing / self.step))
+
+    @property
+    def step(self) -> float:
+        """Distance travelled per time step, v dt, metres."""
+        return self.speed * self.dt
 
     @property
     def max_turn_rate(self) -> float:

@@ -18,6 +18,9 @@ import scipy.linalg
 import torch
 
 from ccgp_torch.config import LinearRobotConfig
+from ccgp_torch.paths import densify, random_lines
+from ccgp_torch.robots.planar import PlanarRobot
+from ccgp_torch.worlds import World
 
 
 @dataclass(frozen=True)
@@ -57,8 +60,9 @@ class RolloutRecorder:
 
 
 @dataclass(frozen=True)
-class LinearRobot:
-    """Dynamics, noise, Kalman filter and LQR of the linear robot (all isotropic, 2D)."""
+class LinearRobot(PlanarRobot):
+    """Dynamics, noise, Kalman filter and LQR of the linear robot (all isotropic; 2D for the
+    point robot, one dimension per joint inside ArmRobot)."""
 
     motion_noise: float = 0.1
     observation_noise: float = 0.01
@@ -68,17 +72,18 @@ class LinearRobot:
     control_limit: float = 0.75
     goal_tolerance: float = 0.5
     max_steps: int = 1500
+    state_dim: int = 2
 
-    state_dim = 2
+    turning_radius = None  # plans in R^n (straight edges)
 
     @classmethod
     def from_config(cls, config: LinearRobotConfig) -> LinearRobot:
         return cls(**config.model_dump(exclude={"kind"}))
 
     def lqr_gain(self) -> np.ndarray:
-        """(2, 2) K of u = -K x for A = B = I, cost sum x'Cx + u'Du (infinite horizon)."""
-        a = b = np.eye(2)
-        c, d = self.state_weight * np.eye(2), self.control_weight * np.eye(2)
+        """(D, D) K of u = -K x for A = B = I, cost sum x'Cx + u'Du (infinite horizon)."""
+        a = b = np.eye(self.state_dim)
+        c, d = self.state_weight * a, self.control_weight * a
         p = scipy.linalg.solve_discrete_are(a, b, c, d)
         return np.linalg.solve(d + b.T @ p @ b, b.T @ p @ a)
 
@@ -86,11 +91,11 @@ class LinearRobot:
         """One predict + update of the covariance (data-independent, so shared by all robots).
 
         Args:
-            cov: (2, 2) posterior covariance at t.
+            cov: (D, D) posterior covariance at t.
         Returns:
-            (gain (2, 2), posterior covariance at t+1 (2, 2)).
+            (gain (D, D), posterior covariance at t+1 (D, D)).
         """
-        eye = torch.eye(2, dtype=cov.dtype, device=cov.device)
+        eye = torch.eye(self.state_dim, dtype=cov.dtype, device=cov.device)
         prior = cov + self.motion_noise * eye
         gain = prior @ torch.linalg.inv(prior + self.observation_noise * eye)
         return gain, (eye - gain) @ prior
@@ -105,7 +110,7 @@ class LinearRobot:
         """Roll out R noisy robots, each tracking its own waypoint path from its first waypoint.
 
         Args:
-            waypoints: (R, W, 2) paths, padded past each path's end (padding is never used).
+            waypoints: (R, W, D) paths, padded past each path's end (padding is never used).
             lengths: (R,) number of real waypoints of each path (>= 1).
             generator: the source of all noise, for reproducibility.
             max_steps: overrides the robot's step limit.
@@ -120,7 +125,7 @@ class LinearRobot:
         last = lengths - 1
         goal = waypoints[rows, last]
         gain_lqr = torch.as_tensor(self.lqr_gain(), **kw)
-        cov = self.initial_covariance * torch.eye(2, **kw)
+        cov = self.initial_covariance * torch.eye(self.state_dim, **kw)
         x = waypoints[:, 0] + self.initial_covariance**0.5 * self._noise(num, generator, kw)
         x_hat = waypoints[:, 0].clone()
         target = torch.zeros(num, dtype=torch.long, device=waypoints.device)
@@ -148,6 +153,16 @@ class LinearRobot:
                 break
         return record.rollout(active)
 
-    @staticmethod
-    def _noise(num: int, generator: torch.Generator, kw: dict) -> torch.Tensor:
-        return torch.randn(num, 2, generator=generator, **kw)
+    def _noise(self, num: int, generator: torch.Generator, kw: dict) -> torch.Tensor:
+        return torch.randn(num, self.state_dim, generator=generator, **kw)
+
+    def reference_path(self, states: np.ndarray, spacing: float) -> np.ndarray:
+        """What the tracker follows along planned waypoints (K, D): the polyline, densified."""
+        return densify(np.asarray(states, dtype=np.float64), spacing)
+
+    def training_paths(
+        self, world: World, count: int, margin: float, spacing: float, generator: torch.Generator
+    ) -> tuple[torch.Tensor, torch.Tensor, int]:
+        """Collection paths: random straight lines over the bounds grown by `margin`, with
+        waypoints `spacing` apart; a pair is recorded every step (stride 1)."""
+        return (*random_lines(self.state_bounds(world), count, margin, spacing, generator), 1)

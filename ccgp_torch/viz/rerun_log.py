@@ -3,7 +3,7 @@
 Entity paths by meaning: `world/obstacles/*`, `world/bounds`, `gp/g_field` (an image, top row
 = largest y), `plan/tree`, `plan/path` (segments coloured by g), `plan/start`, `plan/goal`.
 The scene is static; the tree and path are logged on the `iteration` timeline at the
-planner's final state.
+planner's final state. An arm's plan is logged in 3D instead (`log_arm_plan`).
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ import numpy as np
 import rerun as rr
 
 from ccgp_torch.viz.colors import g_colors, g_norm
-from ccgp_torch.worlds import World
+from ccgp_torch.worlds import Scene, World
 
 
 @dataclass(frozen=True)
@@ -122,3 +122,57 @@ def log_trials(
     for t in range(trajectories.shape[1]):
         rec.set_time("step", sequence=t)
         rec.log("eval/robots", rr.Points2D(trajectories[:, t], colors=colors, radii=0.05))
+
+
+def log_arm_plan(
+    rec: rr.RecordingStream,
+    scene: Scene,
+    frames: np.ndarray,
+    path_g: np.ndarray,
+    c: float,
+    trial_tips: list[np.ndarray] | None = None,
+    trial_success: np.ndarray | None = None,
+) -> None:
+    """Log an arm's plan in 3D: `world/obstacles/*`, the tip's path coloured by g at
+    `plan/tip_path`, the arm itself at `plan/arm` on the `waypoint` timeline, and executed tip
+    paths at `eval/trials/<i>` (green: success, red: failure).
+
+    Args:
+        frames: (K, F, 3) link-frame origins along the densified path; path_g: (K,) g there.
+        trial_tips: per trial, (T, 3) tip positions; trial_success: (N,) bool.
+    """
+    gray = [60, 60, 60]
+    if len(scene.box_centers):
+        rec.log(
+            "world/obstacles/boxes",
+            rr.Boxes3D(centers=scene.box_centers, half_sizes=scene.box_sizes / 2, colors=gray),
+            static=True,
+        )
+    if len(scene.sphere_centers):
+        rec.log(
+            "world/obstacles/spheres",
+            rr.Ellipsoids3D(
+                centers=scene.sphere_centers,
+                half_sizes=np.repeat(scene.sphere_radii[:, None], 3, 1),
+                colors=gray,
+            ),
+            static=True,
+        )
+    norm = g_norm(path_g, c)
+    tips = frames[:, -1]
+    if len(tips) >= 2:
+        seg_g = np.minimum(path_g[:-1], path_g[1:])
+        rec.log(
+            "plan/tip_path",
+            rr.LineStrips3D(
+                np.stack([tips[:-1], tips[1:]], 1), colors=g_colors(seg_g, c, norm), radii=0.01
+            ),
+            static=True,
+        )
+    colors = g_colors(path_g, c, norm)
+    for k, links in enumerate(frames):
+        rec.set_time("waypoint", sequence=k)
+        rec.log("plan/arm", rr.LineStrips3D([links], colors=colors[k], radii=0.03))
+    for i, tip in enumerate(trial_tips or []):
+        color = [40, 170, 60] if trial_success[i] else [220, 40, 40]
+        rec.log(f"eval/trials/{i}", rr.LineStrips3D([tip], colors=color, radii=0.004), static=True)

@@ -16,9 +16,17 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from ccgp_torch.config import BoxSpec, CircleSpec, MeshSpec, WorldConfig, load_world_config
+from ccgp_torch.config import (
+    BoxSpec,
+    CircleSpec,
+    MeshSpec,
+    SceneConfig,
+    WorldConfig,
+    load_world_config,
+)
 from ccgp_torch.worlds.mesh import cross_section, ring_edges
 from ccgp_torch.worlds.polygons import polygon_sdf, polygon_segment_distance
+from ccgp_torch.worlds.scene import Scene
 
 
 @dataclass(frozen=True)
@@ -200,6 +208,9 @@ class World:
         return (p - centers).norm(dim=-1) - torch.as_tensor(self.circle_radii, **kw)
 
 
-def load_world(path: Path | str) -> World:
-    """Read a world YAML file (see configs/worlds/) into a World."""
-    return World.from_config(load_world_config(path))
+def load_world(path: Path | str) -> World | Scene:
+    """Read a world YAML file (see configs/worlds/): a 2D World, or a 3D Scene for arms."""
+    config = load_world_config(path)
+    return (
+        Scene.from_config(config) if isinstance(config, SceneConfig) else World.from_config(config)
+    )

@@ -1,0 +1,265 @@
+"""A serial arm from a URDF, noisy in joint space, in a 3D Scene of boxes and spheres.
+
+    q[t+1] = q[t] + u[t] + m,  m ~ N(0, q I)      (each joint moves by its command, plus noise)
+    z[t+1] = q[t+1] + n,       n ~ N(0, r I)      (joint encoders)
+
+a Kalman filter and an LQR tracker in joint space: the linear robot's model with one dimension
+per joint (LinearRobot does the rollouts). Kinematics are pytorch_kinematics' (batched); the
+collision geometry is the URDF's box, cylinder and sphere primitives, and the signed distance
+between them and the obstacles is python-fcl's (minus the penetration depth when they overlap;
+its GJK is accurate to about 1e-4 m on cylinders, far below the data's noise).
+"""
+
+from __future__ import annotations
+
+from importlib import resources
+from pathlib import Path
+
+import fcl
+import numpy as np
+import torch
+
+from ccgp_torch.config import ArmRobotConfig
+from ccgp_torch.errors import ConfigError
+from ccgp_torch.paths import densify, random_lines
+from ccgp_torch.robots.linear import LinearRobot, Rollout
+from ccgp_torch.worlds.scene import Scene
+
+URDF_DIR = resources.files("ccgp_torch") / "robots" / "urdf"
+
+
+def read_urdf(urdf: str | Path) -> str:
+    """The text of a URDF: a file path, or the name of one shipped in ccgp_torch/robots/urdf."""
+    path = Path(urdf)
+    if path.is_file():
+        return path.read_text()
+    shipped = URDF_DIR / str(urdf)
+    if shipped.is_file():
+        return shipped.read_text()
+    names = sorted(p.name for p in URDF_DIR.iterdir() if p.name.endswith(".urdf"))
+    raise ConfigError(
+        f"field 'robot.urdf': {urdf!r} is neither a file nor a shipped URDF ({', '.join(names)})"
+    )
+
+
+def distance_request() -> fcl.DistanceRequest:
+    """Signed distance by FCL's own GJK/EPA (GST_INDEP: ~3x closer to the truth on cylinders
+    than libccd, 1e-4 m against 4e-4 m in tests/test_arm.py, at the same cost)."""
+    return fcl.DistanceRequest(
+        enable_signed_distance=True, gjk_solver_type=fcl.GJKSolverType.GST_INDEP
+    )
+
+
+def _matrix(xyz, rpy) -> np.ndarray:
+    """4 x 4 transform of a URDF origin (roll-pitch-yaw: R = Rz(yaw) Ry(pitch) Rx(roll))."""
+    r, p, y = rpy
+    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
+    out = np.eye(4)
+    out[:3, :3] = [
+        [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+        [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+        [-sp, cp * sr, cp * cr],
+    ]
+    out[:3, 3] = xyz
+    return out
+
+
+def collision_shapes(urdf_text: str, links: list[str]) -> list[tuple[str, object, np.ndarray]]:
+    """(link, fcl geometry, 4 x 4 pose in the link frame) of every collision primitive.
+
+    Raises:
+        ConfigError: for collision geometry other than box, cylinder and sphere (meshes).
+    """
+    from pytorch_kinematics.urdf_parser_py.urdf import URDF, Box, Cylinder, Sphere
+
+    robot = URDF.from_xml_string(urdf_text)
+    shapes = []
+    for link in robot.links:
+        if link.name not in links:
+            continue
+        for collision in link.collisions:
+            geometry, origin = collision.geometry, collision.origin
+            if isinstance(geometry, Box):
+                shape = fcl.Box(*geometry.size)
+            elif isinstance(geometry, Cylinder):
+                shape = fcl.Cylinder(geometry.radius, geometry.length)
+            elif isinstance(geometry, Sphere):
+                shape = fcl.Sphere(geometry.radius)
+            else:
+                raise ConfigError(
+                    f"field 'robot.urdf': link {link.name!r} has {type(geometry).__name__} "
+                    "collision geometry; only box, cylinder and sphere are supported"
+                )
+            xyz = origin.xyz if origin is not None else (0, 0, 0)
+            rpy = origin.rpy if origin is not None else (0, 0, 0)
+            shapes.append((link.name, shape, _matrix(xyz, rpy)))
+    return shapes
+
+
+def _bounding_radius(shape) -> float:
+    """Radius of a sphere about the shape's centre that encloses it."""
+    if isinstance(shape, fcl.Box):
+        return float(np.linalg.norm(shape.side)) / 2
+    if isinstance(shape, fcl.Cylinder):
+        return float(np.hypot(shape.radius, shape.lz / 2))
+    return float(shape.radius)
+
+
+def _leaf_link(urdf_text: str) -> str:
+    """The URDF's last link: the one no joint has as its parent (the first, if several)."""
+    from pytorch_kinematics.urdf_parser_py.urdf import URDF
+
+    robot = URDF.from_xml_string(urdf_text)
+    parents = {j.parent for j in robot.joints}
+    return next(link.name for link in robot.links if link.name not in parents)
+
+
+class ArmRobot:
+    """The arm's kinematics, collision geometry and joint-space noisy closed loop.
+
+    Args:
+        urdf_text: the URDF; end_link: the chain's last link (None: the URDF's leaf link).
+        check_spacing: largest joint step between the configurations checked on a motion, rad.
+        joint_settings: the joint-space LinearRobot's noise, weights and limits.
+    """
+
+    turning_radius = None  # plans in R^J (straight edges in joint space)
+
+    def __init__(
+        self,
+        urdf_text: str,
+        end_link: str | None = None,
+        check_spacing: float = 0.02,
+        **joint_settings: float,
+    ) -> None:
+        import pytorch_kinematics as pk
+
+        self.urdf_text = urdf_text
+        self.end_link = end_link or _leaf_link(urdf_text)
+        try:
+            chain = pk.build_serial_chain_from_urdf(urdf_text, self.end_link)
+        except Exception as exc:  # pk raises bare KeyError/ValueError for a bad URDF or link
+            raise ConfigError(
+                f"field 'robot.urdf': no serial chain to link {self.end_link!r}: {exc!r}"
+            ) from None
+        self.chain = chain.to(dtype=torch.float64)
+        self.state_dim = len(self.chain.get_joint_parameter_names())
+        self.check_spacing = check_spacing
+        self.joint_settings = joint_settings
+        self.joints = LinearRobot(state_dim=self.state_dim, **joint_settings)
+        self.shapes = collision_shapes(urdf_text, self.chain.get_link_names())
+        self.shape_radii = np.array([_bounding_radius(s) for _, s, _ in self.shapes])
+
+    @classmethod
+    def from_config(cls, config: ArmRobotConfig) -> ArmRobot:
+        settings = config.model_dump(exclude={"kind", "urdf", "end_link", "check_spacing"})
+        return cls(read_urdf(config.urdf), config.end_link, config.check_spacing, **settings)
+
+    def __reduce__(self):  # pickled as its arguments (pytorch_kinematics chains and fcl do not)
+        args = (self.urdf_text, self.end_link, self.check_spacing)
+        return _rebuild, (args, self.joint_settings)
+
+    def __repr__(self) -> str:
+        return f"ArmRobot({self.end_link!r}, {self.state_dim} joints)"
+
+    # ------------------------------------------------------------------ kinematics
+    @property
+    def kinematics(self) -> dict[str, str]:
+        """The URDF and end link, recorded in datasets so that the fk kernel can rebuild them."""
+        return {"urdf": self.urdf_text, "end_link": self.end_link}
+
+    def frames(self, q: torch.Tensor) -> dict[str, torch.Tensor]:
+        """(N, J) -> link name -> (N, 4, 4) world transforms (float64)."""
+        fk = self.chain.forward_kinematics(q.to(torch.float64), end_only=False)
+        return {name: t.get_matrix() for name, t in fk.items()}
+
+    def joint_positions(self, states: np.ndarray) -> np.ndarray:
+        """(..., J) -> (..., F, 3) every link frame's origin (base to tip), for pictures."""
+        states = np.asarray(states, dtype=np.float64)
+        q = torch.as_tensor(states.reshape(-1, self.state_dim))
+        origins = [m[:, :3, 3] for m in self.frames(q).values()]
+        return torch.stack(origins, 1).numpy().reshape(*states.shape[:-1], -1, 3)
+
+    # ------------------------------------------------------------------ the robot protocol
+    def state_bounds(self, world: Scene) -> np.ndarray:
+        """(J, 2) the joint limits."""
+        low, high = self.chain.get_joint_limits()
+        return np.column_stack([low, high]).astype(np.float64)
+
+    def clearance(self, world: Scene, states: torch.Tensor) -> torch.Tensor:
+        """(..., J) configurations -> (...) signed distance between the arm's collision geometry
+        and the nearest obstacle (python-fcl; +inf in an empty scene).
+
+        Pairs are visited in order of a bounding-sphere lower bound and skipped once the bound
+        exceeds the best distance found: the result is the minimum over all pairs, exactly.
+        """
+        shape = states.shape[:-1]
+        q = states.reshape(-1, self.state_dim)
+        out = np.full(len(q), np.inf)
+        if world.num_obstacles == 0 or not self.shapes or len(q) == 0:
+            return torch.as_tensor(out).reshape(shape)
+        frames = self.frames(q)
+        poses = np.stack(
+            [frames[link].numpy() @ local for link, _, local in self.shapes], 1
+        )  # (N, S, 4, 4)
+        centers, radii = world.bounding_spheres()
+        gap = np.linalg.norm(poses[:, :, None, :3, 3] - centers, axis=-1)
+        bound = gap - self.shape_radii[:, None] - radii  # (N, S, O) lower bounds
+        obstacles = world.collision_objects()
+        links = [fcl.CollisionObject(s) for _, s, _ in self.shapes]
+        request = distance_request()
+        flat = bound.reshape(len(q), -1)
+        order = np.argsort(flat, axis=1)
+        num_obstacles = len(obstacles)
+        for n in range(len(q)):
+            best = np.inf
+            for pair in order[n]:
+                if flat[n, pair] >= best:
+                    break
+                s, o = divmod(int(pair), num_obstacles)
+                pose = poses[n, s]
+                links[s].setTransform(fcl.Transform(pose[:3, :3], pose[:3, 3]))
+                best = min(
+                    best, fcl.distance(links[s], obstacles[o], request, fcl.DistanceResult())
+                )
+            out[n] = best
+        return torch.as_tensor(out).reshape(shape)
+
+    def swept_clearance(self, world: Scene, start: torch.Tensor, end: torch.Tensor):
+        """(..., J) twice -> (...) minimum clearance over configurations along each straight
+        joint-space motion, at most `check_spacing` apart (sampled: not a proof between them)."""
+        step = float((end - start).abs().max()) if start.numel() else 0.0
+        count = max(2, int(np.ceil(step / self.check_spacing)) + 1)
+        t = torch.linspace(0.0, 1.0, count, dtype=start.dtype)[:, None, None]
+        flat_a, flat_b = start.reshape(1, -1, self.state_dim), end.reshape(1, -1, self.state_dim)
+        d = self.clearance(world, flat_a + t * (flat_b - flat_a))  # (count, N)
+        return d.min(0).values.reshape(start.shape[:-1])
+
+    def footprint(self, states: np.ndarray) -> np.ndarray:
+        """(..., J) -> (..., 2) the tip's position in the plane, for pictures."""
+        return self.joint_positions(states)[..., -1, :2]
+
+    def reference_path(self, states: np.ndarray, spacing: float) -> np.ndarray:
+        """The joint-space polyline through planned waypoints (K, J), densified."""
+        return densify(np.asarray(states, dtype=np.float64), spacing)
+
+    def training_paths(
+        self, world: Scene, count: int, margin: float, spacing: float, generator: torch.Generator
+    ) -> tuple[torch.Tensor, torch.Tensor, int]:
+        """Collection paths: random straight joint-space lines within the joint limits
+        (`margin` is ignored: a joint cannot pass its limits), a pair every step."""
+        return (*random_lines(self.state_bounds(world), count, 0.0, spacing, generator), 1)
+
+    def track(
+        self,
+        waypoints: torch.Tensor,
+        lengths: torch.Tensor,
+        generator: torch.Generator,
+        max_steps: int | None = None,
+    ) -> Rollout:
+        """Roll out R noisy arms along joint-space waypoint paths (LinearRobot.track)."""
+        return self.joints.track(waypoints, lengths, generator, max_steps)
+
+
+def _rebuild(args: tuple, joint_settings: dict) -> ArmRobot:
+    return ArmRobot(*args, **joint_settings)

@@ -1,0 +1,34 @@
+"""What the two planar robots share: their states start with a position (x, y) in a 2D World."""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from ccgp_torch.worlds import World
+
+
+class PlanarRobot:
+    """Distances and pictures of a robot disc whose state starts with its position (x, y).
+
+    Every robot answers these (and `reference_path`, `training_paths`, `track`, `state_dim`,
+    `turning_radius`), so that collection, planning and execution never ask which robot it is.
+    """
+
+    kinematics = None  # an arm's URDF and end link, recorded in datasets (see ArmRobot)
+
+    def state_bounds(self, world: World) -> np.ndarray:
+        """(2, 2) the world's bounds: the states are positions."""
+        return world.bounds
+
+    def clearance(self, world: World, states: torch.Tensor) -> torch.Tensor:
+        """(..., D) states -> (...) signed distance of the robot disc at their positions."""
+        return world.signed_distance(states[..., :2])
+
+    def swept_clearance(self, world: World, start: torch.Tensor, end: torch.Tensor):
+        """(..., D) twice -> (...) minimum signed distance along each straight motion (exact)."""
+        return world.segment_distance(start[..., :2], end[..., :2])
+
+    def footprint(self, states: np.ndarray) -> np.ndarray:
+        """(..., D) -> (..., 2) where the robot is in the plane, for pictures."""
+        return np.asarray(states)[..., :2]

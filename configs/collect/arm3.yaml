@@ -1,0 +1,18 @@
+# Collection for the planar 3-link arm (URDF shipped in ccgp_torch/robots/urdf), in joint space:
+# noisy joints (KF + LQR per joint) along random straight joint-space lines; distances are
+# python-fcl's between the links' capsules and the scene's boxes and spheres.
+format_version: 1
+seed: 0
+world: ../worlds/arm3_shelf.yaml
+robot:
+  kind: arm
+  urdf: planar_arm_3.urdf
+  motion_noise: 0.001       # per joint and step, rad^2 (std 1.8 deg)
+  observation_noise: 0.0001 # encoders, rad^2
+  control_limit: 0.1        # rad per step
+  goal_tolerance: 0.05
+samples: 2000
+label_state: estimate
+waypoint_spacing: 0.1       # rad
+robots_per_batch: 100
+shard_size: 1000

@@ -1,0 +1,271 @@
+"""The arm: its signed distance against closed forms and brute force, its tracker, the fk
+feature map against GPyTorch's ForwardKinematicsKernel, its certificate, and the pipeline."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import fcl
+import gpytorch
+import numpy as np
+import pytest
+import torch
+
+from ccgp_torch.config import ArmRobotConfig, SceneConfig, validate_config
+from ccgp_torch.errors import ConfigError
+from ccgp_torch.gp.features import ForwardKinematicsFeatures
+from ccgp_torch.gp.fk_kernel import ControlPoints, ForwardKinematicsKernel
+from ccgp_torch.gp.predictor import GPPredictor
+from ccgp_torch.robots import ArmRobot, make_robot
+from ccgp_torch.robots.arm import distance_request, read_urdf
+from ccgp_torch.worlds import Scene
+from tests.conftest import REPO
+
+PLANAR = ArmRobotConfig()
+SEVEN = ArmRobotConfig(urdf="arm_7dof.urdf")
+
+
+def scene(boxes=(), spheres=()) -> Scene:
+    obstacles = [{"type": "box", "center": c, "size": s} for c, s in boxes]
+    obstacles += [{"type": "sphere", "center": c, "radius": r} for c, r in spheres]
+    config = validate_config(SceneConfig, {"kind": "scene", "obstacles": obstacles}, "t", None)
+    return Scene.from_config(config)
+
+
+def random_configs(robot: ArmRobot, n: int, seed: int) -> torch.Tensor:
+    bounds = torch.as_tensor(robot.state_bounds(None))
+    u = torch.rand(
+        n, robot.state_dim, generator=torch.Generator().manual_seed(seed), dtype=bounds.dtype
+    )
+    return bounds[:, 0] + u * (bounds[:, 1] - bounds[:, 0])
+
+
+def primitive_sdf(robot: ArmRobot, q: torch.Tensor, point: np.ndarray) -> np.ndarray:
+    """(N,) the signed distance from `point` to the nearest of the arm's primitives, in closed
+    form: a cylinder (local axis z) from the radial and axial excess, a sphere from its centre."""
+    frames = robot.frames(q)
+    best = np.full(len(q), np.inf)
+    for link, shape, local in robot.shapes:
+        pose = frames[link].numpy() @ local  # (N, 4, 4)
+        p = np.einsum("nji,nj->ni", pose[:, :3, :3], point - pose[:, :3, 3])  # in the shape frame
+        if isinstance(shape, fcl.Sphere):
+            d = np.linalg.norm(p, axis=1) - shape.radius
+        else:
+            radial = np.linalg.norm(p[:, :2], axis=1) - shape.radius
+            axial = np.abs(p[:, 2]) - shape.lz / 2
+            outside = np.hypot(np.maximum(radial, 0), np.maximum(axial, 0))
+            d = np.where((radial > 0) | (axial > 0), outside, np.maximum(radial, axial))
+        best = np.minimum(best, d)
+    return best
+
+
+@pytest.mark.parametrize(
+    "config,low,high",
+    [(PLANAR, [-1.5, -1.5, -0.1], [1.5, 1.5, 0.1]), (SEVEN, [-0.8, -0.8, 0.2], [0.8, 0.8, 1.4])],
+    ids=["planar", "7dof"],
+)
+def test_sphere_distance_matches_closed_form(config, low, high):
+    """Sphere obstacle vs the arm: exact both outside and inside (for a sphere the penetration
+    depth is its radius minus the centre's signed distance)."""
+    robot = make_robot(config)
+    rng = np.random.default_rng(0)
+    signs = []
+    for center in rng.uniform(low, high, (4, 3)):
+        world = scene(spheres=[(center.tolist(), 0.2)])
+        q = random_configs(robot, 300, int(rng.integers(1 << 30)))
+        got = robot.clearance(world, q).numpy()
+        want = primitive_sdf(robot, q, center) - 0.2
+        np.testing.assert_allclose(got, want, atol=3e-4)  # FCL's GJK tolerance
+        signs += [want < 0]
+    assert 0.02 < np.concatenate(signs).mean() < 0.98  # both signs are tested
+
+
+def test_box_distance_matches_brute_force():
+    """Box obstacle: separated distances equal the minimum over points sampled densely on the
+    links' surfaces; the sign agrees wherever the brute force is clear of the tolerance."""
+    robot = make_robot(PLANAR)
+    world = scene(boxes=[([1.2, 0.6, 0.0], [0.4, 0.5, 0.3])])
+    q = random_configs(robot, 60, 1)
+    got = robot.clearance(world, q).numpy()
+    frames = robot.frames(q)
+    center, half = world.box_centers[0], world.box_sizes[0] / 2
+    u, v = np.meshgrid(np.linspace(0, 1, 200), np.linspace(0, 2 * np.pi, 48, endpoint=False))
+    brute = np.full(len(q), np.inf)
+    for link, shape, local in robot.shapes:
+        if isinstance(shape, fcl.Sphere):
+            continue  # each end sphere is inside the next cylinder's cap region or the tip
+        r, h = shape.radius, shape.lz
+        ring = np.stack([r * np.cos(v), r * np.sin(v), (u - 0.5) * h], -1).reshape(-1, 3)
+        pose = frames[link].numpy() @ local
+        pts = np.einsum("nij,kj->nki", pose[:, :3, :3], ring) + pose[:, None, :3, 3]
+        excess = np.abs(pts - center) - half
+        sdf = np.linalg.norm(np.maximum(excess, 0), axis=-1) + np.minimum(excess.max(-1), 0)
+        brute = np.minimum(brute, sdf.min(1))
+    with_spheres = robot.clearance(world, q).numpy()
+    clear = brute > 0.01
+    assert clear.sum() > 10 and (~clear).sum() > 3
+    np.testing.assert_allclose(got[clear], np.minimum(brute[clear], with_spheres[clear]), atol=5e-3)
+    assert np.all(got[brute < -0.01] < 0)
+
+
+def test_pruned_search_equals_all_pairs():
+    """The bounding-sphere pruning returns the minimum over every (primitive, obstacle) pair."""
+    robot = make_robot(SEVEN)
+    rng = np.random.default_rng(2)
+    world = scene(
+        boxes=[(c.tolist(), [0.3, 0.2, 0.4]) for c in rng.uniform(-0.8, 0.8, (4, 3))],
+        spheres=[(c.tolist(), 0.15) for c in rng.uniform(-0.8, 0.8, (4, 3))],
+    )
+    q = random_configs(robot, 80, 3)
+    got = robot.clearance(world, q).numpy()
+    frames = robot.frames(q)
+    request = distance_request()
+    for n in range(len(q)):
+        want = np.inf
+        for link, shape, local in robot.shapes:
+            pose = frames[link][n].numpy() @ local
+            link_obj = fcl.CollisionObject(shape, fcl.Transform(pose[:3, :3], pose[:3, 3]))
+            for obstacle in world.collision_objects():
+                d = fcl.distance(link_obj, obstacle, request, fcl.DistanceResult())
+                want = min(want, d)
+        assert got[n] == pytest.approx(want, abs=1e-9)
+
+
+def test_arm_tracks_a_joint_space_path():
+    """With almost no noise the tracker follows the joint-space line and stops at its goal."""
+    robot = make_robot(
+        PLANAR.model_copy(update={"motion_noise": 1e-10, "observation_noise": 1e-10})
+    )
+    path = torch.as_tensor(robot.reference_path(np.array([[0.0, 0, 0], [1.0, -0.5, 0.5]]), 0.1))
+    rollout = robot.track(path[None], torch.tensor([len(path)]), torch.Generator().manual_seed(0))
+    assert bool(rollout.reached[0])
+    end = rollout.true_states[rollout.active[:, 0].sum() - 1, 0]
+    assert torch.allclose(end, torch.tensor([1.0, -0.5, 0.5], dtype=end.dtype), atol=0.05)
+    assert (
+        float((rollout.true_states[1:, 0] - rollout.true_states[:-1, 0]).abs().max()) <= 0.1 + 1e-9
+    )
+
+
+def test_fk_features_equal_gpytorch_fk_kernel():
+    """The frozen predictor on fk features equals GPyTorch's exact GP with the
+    ForwardKinematicsKernel on joint angles (same hyperparameters)."""
+    text = read_urdf("arm_7dof.urdf")
+    features = ForwardKinematicsFeatures(text, "flange")
+    robot = ArmRobot(text)
+    x = random_configs(robot, 60, 4)
+    y = torch.sin(x).sum(-1)
+    lengthscale, outputscale, noise, mean = 0.7, 1.3, 0.01, 0.2
+    predictor = GPPredictor.exact(
+        features(x), y, torch.tensor([lengthscale]), outputscale, noise, mean
+    )
+    predictor.feature_map = features
+
+    class FKGP(gpytorch.models.ExactGP):
+        def __init__(self):
+            likelihood = gpytorch.likelihoods.GaussianLikelihood()
+            super().__init__(x, y, likelihood)
+            self.mean_module = gpytorch.means.ConstantMean()
+            fk = ForwardKinematicsKernel(ControlPoints(robot.chain))
+            self.covar_module = gpytorch.kernels.ScaleKernel(fk)
+
+        def forward(self, z):
+            return gpytorch.distributions.MultivariateNormal(
+                self.mean_module(z), self.covar_module(z)
+            )
+
+    model = FKGP().double()
+    model.mean_module.constant.data.fill_(mean)
+    model.covar_module.outputscale = outputscale
+    model.covar_module.base_kernel.base_kernel.lengthscale = lengthscale
+    model.likelihood.noise = noise
+    model.eval()
+    test = random_configs(robot, 40, 5)
+    with torch.no_grad(), gpytorch.settings.fast_computations(False, False, False):
+        posterior = model.likelihood(model(test))
+    got_mean, got_var = predictor.predict(test)
+    torch.testing.assert_close(got_mean, posterior.mean, atol=1e-8, rtol=0)
+    torch.testing.assert_close(got_var, posterior.variance, atol=1e-6, rtol=0)
+    np.testing.assert_allclose(predictor.predict_numpy(test.numpy())[0], got_mean.numpy())
+
+
+@pytest.mark.parametrize("urdf,end", [("planar_arm_3.urdf", "tip"), ("arm_7dof.urdf", "flange")])
+def test_fk_certificate_bounds_the_feature_distance(urdf, end):
+    """||P(q) - P(q')|| / l <= ||(q - q') * state_scales|| (brute force over random pairs, small
+    and large steps)."""
+    features = ForwardKinematicsFeatures(read_urdf(urdf), end)
+    rng = torch.Generator().manual_seed(6)
+    dim = features.arm.state_dim
+    a = (torch.rand(4000, dim, generator=rng, dtype=torch.float64) * 2 - 1) * math.pi
+    for step in (1e-3, 0.1, 2.0):
+        b = a + (torch.rand(a.shape, generator=rng, dtype=a.dtype) - 0.5) * step
+        scales = torch.as_tensor(features.state_scales(np.array([1 / 0.4])))
+        lhs = (features(b) - features(a)).norm(dim=-1) / 0.4
+        assert torch.all(lhs <= ((b - a) * scales).norm(dim=-1) + 1e-9)
+
+
+def test_unknown_and_mesh_urdfs_are_config_errors(tmp_path):
+    with pytest.raises(ConfigError, match="robot.urdf"):
+        make_robot(ArmRobotConfig(urdf="no_such_arm.urdf"))
+    text = read_urdf("planar_arm_3.urdf").replace(
+        '<sphere radius="0.05"/>', '<mesh filename="link.stl"/>', 1
+    )
+    path = tmp_path / "mesh_arm.urdf"
+    path.write_text(text)
+    with pytest.raises(ConfigError, match="Mesh collision geometry"):
+        make_robot(ArmRobotConfig(urdf=str(path)))
+    with pytest.raises(ConfigError, match="no serial chain"):
+        make_robot(ArmRobotConfig(end_link="no_such_link"))
+
+
+def test_random_scene_keeps_clear_of_the_base():
+    config = validate_config(
+        SceneConfig,
+        {
+            "kind": "scene",
+            "random": {
+                "boxes": 5,
+                "spheres": 5,
+                "center_low": [-1, -1, -1],
+                "center_high": [1, 1, 1],
+                "min_base_clearance": 0.4,
+            },
+        },
+        "t",
+        None,
+    )
+    world = Scene.from_config(config)
+    assert world.num_obstacles == 10
+    centers, radii = world.bounding_spheres()
+    assert np.all(np.linalg.norm(centers, axis=1) - radii >= 0.4 - 1e-12)
+    with pytest.raises(ConfigError, match="center_high"):
+        validate_config(
+            SceneConfig,
+            {"kind": "scene", "random": {"center_low": [0, 0, 0], "center_high": [1, 0, 1]}},
+            "t",
+            None,
+        )
+
+
+def test_arm_pipeline_collect_train_plan(tmp_path):
+    """collect -> train (fk kernel) -> plan in joint space, through the CLI's stages."""
+    from ccgp_torch.config import CollectConfig, PlanConfig, TrainConfig, load_config
+    from ccgp_torch.stages import run_collect, run_plan, run_train
+
+    configs = REPO / "configs"
+    collect = load_config(CollectConfig, configs / "collect/arm3.yaml", ["samples=400"])
+    run_collect(collect, tmp_path / "data")
+    train = load_config(TrainConfig, configs / "train/arm3_fk.yaml", ["iterations=30"])
+    summary = run_train(train, tmp_path / "data", tmp_path / "model")
+    meta = json.loads((tmp_path / "model/meta.json").read_text())
+    assert meta["kernel"] == "fk" and meta["feature_map"] == "fk"
+    assert meta["kinematics"]["end_link"] == "tip" and summary["holdout_rmse"] < 0.2
+    plan = load_config(PlanConfig, configs / "plan/arm3.yaml", ["trials=5", "time=30"])
+    result = run_plan(plan, tmp_path / "model", tmp_path / "plan")
+    assert result["exact"] and result["min_g"] >= result["threshold_c"]
+    assert result["execution"]["trials"] == 5
+    assert (tmp_path / "plan/plan.png").stat().st_size > 0
+    assert (tmp_path / "plan/plan.rrd").stat().st_size > 0
+    short = load_config(PlanConfig, configs / "plan/arm3.yaml", ["start=[0.0, 0.3]"])
+    with pytest.raises(ConfigError, match="field 'start'"):
+        run_plan(short, tmp_path / "model", tmp_path / "plan2")
