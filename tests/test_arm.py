@@ -129,7 +129,7 @@ def test_pruned_search_equals_all_pairs():
             for obstacle in world.collision_objects():
                 d = fcl.distance(link_obj, obstacle, request, fcl.DistanceResult())
                 want = min(want, d)
-        assert got[n] == pytest.approx(want, abs=1e-9)
+        assert got[n] == pytest.approx(want, abs=1e-6)  # EPA warm starts differ by ~1e-7
 
 
 def test_arm_tracks_a_joint_space_path():
