@@ -1,11 +1,14 @@
-"""Collection speed: (state, distance) pairs per second for the linear robot.
+"""Collection speed: (state, distance) pairs per second for the linear robot and the arms.
 
     python benchmarks/collect.py [--pairs 200000] [--batches 100 1000 4000] [--workers 1 2]
+                                 [--arm-pairs 20000]
 
 In process: `collect_pairs` (the batched rollouts + signed distance) at several robots per
 batch. Sharded: the collect stage's `collect_dataset` (shards of 50,000 pairs written to disk
 atomically) on the local process pool with 1 and 2 workers. World: configs/worlds/random10.yaml.
-The issue's target: >= 50,000 pairs/s on this 2-core machine.
+The issue's target: >= 50,000 pairs/s on this 2-core machine. Then the two shipped arms in their
+scenes (configs/collect/arm3.yaml and arm7.yaml), in process, 100 robots per batch: there the
+python-fcl distance queries, not the rollouts, set the pace.
 """
 
 from __future__ import annotations
@@ -18,10 +21,13 @@ from pathlib import Path
 from common import markdown_table
 
 from ccgp_torch.collect import collect_dataset, collect_pairs
-from ccgp_torch.robots import LinearRobot
+from ccgp_torch.config import CollectConfig, load_config
+from ccgp_torch.robots import LinearRobot, make_robot
 from ccgp_torch.worlds import load_world
 
-WORLD = Path(__file__).resolve().parents[1] / "configs" / "worlds" / "random10.yaml"
+CONFIGS = Path(__file__).resolve().parents[1] / "configs"
+WORLD = CONFIGS / "worlds" / "random10.yaml"
+ARMS = {"planar 3-link arm": "arm3.yaml", "7-DoF arm": "arm7.yaml"}
 
 
 def main() -> None:
@@ -29,6 +35,7 @@ def main() -> None:
     parser.add_argument("--pairs", type=int, default=200_000)
     parser.add_argument("--batches", type=int, nargs="+", default=[100, 1000, 4000])
     parser.add_argument("--workers", type=int, nargs="+", default=[1, 2])
+    parser.add_argument("--arm-pairs", type=int, default=20_000)
     args = parser.parse_args()
     world, robot = load_world(WORLD), LinearRobot()
     opts = {"label_state": "estimate", "line_margin": 2.0, "waypoint_spacing": 0.5}
@@ -72,6 +79,23 @@ def main() -> None:
                 "pairs": args.pairs,
                 "s": dt,
                 "pairs/s": args.pairs / dt,
+            }
+        )
+        print(rows[-1], flush=True)
+    for name, file in ARMS.items():
+        config = load_config(CollectConfig, CONFIGS / "collect" / file)
+        arm, scene = make_robot(config.robot), load_world(config.world)
+        t0 = time.perf_counter()
+        collect_pairs(arm, scene, args.arm_pairs, 0, "estimate", 0.0, 0.1, 100)
+        dt = time.perf_counter() - t0
+        rows.append(
+            {
+                "mode": f"in process, {name}",
+                "robots per batch": 100,
+                "workers": 1,
+                "pairs": args.arm_pairs,
+                "s": dt,
+                "pairs/s": args.arm_pairs / dt,
             }
         )
         print(rows[-1], flush=True)

@@ -59,7 +59,7 @@ def main() -> None:
     parser.add_argument("--test", type=int, default=2000)
     parser.add_argument("--out", type=Path, default=None)
     args = parser.parse_args()
-    rows, results = [], []
+    results = []
     for arm_name, (config, world_path) in ARMS.items():
         robot, world = make_robot(config), load_world(world_path)
         x, d = collect_pairs(robot, world, max(args.sizes), 0, "estimate", 0.0, 0.1, 100)
@@ -82,23 +82,22 @@ def main() -> None:
                 )
                 fit = time.perf_counter() - t0
                 s = scores(GPPredictor.from_model(model, feature_map=features), x_test, d_test)
-                results.append({"arm": arm_name, "n": n, "kernel": kernel, "fit_s": fit, **s})
-                rows.append(
-                    [
-                        arm_name,
-                        n,
-                        kernel,
-                        f"{s['rmse']:.3f}",
-                        f"{s['nll']:.2f}",
-                        f"{100 * s['false_accept']:.1f}",
-                        f"{100 * s['false_reject']:.1f}",
-                        f"{fit:.1f}",
-                    ]
-                )
-                print(rows[-1], flush=True)
+                results.append({"arm": arm_name, "N": n, "kernel": kernel, "fit_s": fit, **s})
+                print(results[-1], flush=True)
         print(f"{arm_name}: {100 * float((d_test < 0).double().mean()):.1f} % of test in collision")
-    header = ["arm", "N", "kernel", "RMSE (m)", "NLL", "false accept %", "false reject %", "fit s"]
-    print(markdown_table(header, rows))
+    rows = [
+        {
+            **r,
+            "RMSE (m)": f"{r['rmse']:.3f}",
+            "NLL": f"{r['nll']:.2f}",
+            "false accept %": f"{100 * r['false_accept']:.1f}",
+            "false reject %": f"{100 * r['false_reject']:.1f}",
+            "fit s": f"{r['fit_s']:.1f}",
+        }
+        for r in results
+    ]
+    columns = ["arm", "N", "kernel", "RMSE (m)", "NLL", "false accept %", "false reject %", "fit s"]
+    print(markdown_table(rows, columns))
     if args.out:
         args.out.write_text(json.dumps(results, indent=2))
 

@@ -62,6 +62,16 @@ def resolve_device(name: str) -> torch.device:
     return torch.device(name)
 
 
+def load_world_for(robot_kind: str, path: Path) -> World | Scene:
+    """The world a stage config names, checked to be the kind its robot moves in: a 3D Scene
+    for an arm, a 2D World for the planar robots."""
+    world = load_world(path)
+    if (robot_kind == "arm") != isinstance(world, Scene):
+        need = "a 3D scene (`kind: scene`)" if robot_kind == "arm" else "a 2D world"
+        raise ConfigError(f"field 'world': the {robot_kind} robot needs {need}; {path} is not one")
+    return world
+
+
 def _write_run_files(out: Path, config: Any, metrics: dict[str, Any]) -> None:
     atomic_write_text(out / "config.yaml", dump_config(config))
     atomic_write_json(out / "metrics.json", metrics)
@@ -73,7 +83,7 @@ def run_collect(
 ) -> dict[str, Any]:
     """Collect the dataset into `out` (resuming from shards already there); shards run on the
     local pool (config.workers processes) or on Ray."""
-    world = load_world(config.world)
+    world = load_world_for(config.robot.kind, config.world)
     robot = make_robot(config.robot)
     meta = {
         "robot": config.robot.kind,
@@ -262,7 +272,7 @@ def run_plan(
     from ccgp_torch.viz.figures import plot_plan
     from ccgp_torch.viz.rerun_log import log_plan, log_trials, open_recording
 
-    world = load_world(config.world)
+    world = load_world_for(config.robot.kind, config.world)
     model, meta = load_checkpoint(checkpoint, resolve_device(config.device))
     _check_world(meta.get("world_hash"), world, f"{checkpoint}/meta.json", CheckpointError)
     if meta.get("robot") != config.robot.kind:

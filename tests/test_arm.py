@@ -110,7 +110,7 @@ def test_box_distance_matches_brute_force():
 
 
 def test_pruned_search_equals_all_pairs():
-    """The bounding-sphere pruning returns the minimum over every (primitive, obstacle) pair."""
+    """The pruned search returns the minimum over every (primitive, obstacle) pair."""
     robot = make_robot(SEVEN)
     rng = np.random.default_rng(2)
     world = scene(
@@ -236,8 +236,7 @@ def test_random_scene_keeps_clear_of_the_base():
     )
     world = Scene.from_config(config)
     assert world.num_obstacles == 10
-    centers, radii = world.bounding_spheres()
-    assert np.all(np.linalg.norm(centers, axis=1) - radii >= 0.4 - 1e-12)
+    assert np.all(world.lower_bounds(np.zeros(3), np.zeros(())) >= 0.4 - 1e-12)
     with pytest.raises(ConfigError, match="center_high"):
         validate_config(
             SceneConfig,
@@ -269,3 +268,23 @@ def test_arm_pipeline_collect_train_plan(tmp_path):
     short = load_config(PlanConfig, configs / "plan/arm3.yaml", ["start=[0.0, 0.3]"])
     with pytest.raises(ConfigError, match="field 'start'"):
         run_plan(short, tmp_path / "model", tmp_path / "plan2")
+
+
+def test_robot_and_world_kinds_must_match(tmp_path):
+    """An arm in a 2D world, or a planar robot in a 3D scene, is a ConfigError naming 'world'."""
+    from ccgp_torch.config import CollectConfig, load_config
+    from ccgp_torch.stages import run_collect
+
+    configs = REPO / "configs"
+    arm_in_plane = load_config(
+        CollectConfig, configs / "collect/arm3.yaml", [f"world={configs / 'worlds/demo.yaml'}"]
+    )
+    with pytest.raises(ConfigError, match="field 'world': the arm robot needs a 3D scene"):
+        run_collect(arm_in_plane, tmp_path / "a")
+    point_in_scene = load_config(
+        CollectConfig,
+        configs / "collect/linear.yaml",
+        [f"world={configs / 'worlds/arm3_shelf.yaml'}"],
+    )
+    with pytest.raises(ConfigError, match="the linear robot needs a 2D world"):
+        run_collect(point_in_scene, tmp_path / "b")

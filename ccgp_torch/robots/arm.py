@@ -190,8 +190,9 @@ class ArmRobot:
         """(..., J) configurations -> (...) signed distance between the arm's collision geometry
         and the nearest obstacle (python-fcl; +inf in an empty scene).
 
-        Pairs are visited in order of a bounding-sphere lower bound and skipped once the bound
-        exceeds the best distance found: the result is the minimum over all pairs, exactly.
+        Pairs are visited in order of a lower bound (Scene.lower_bounds of each primitive's
+        bounding ball) and skipped once the bound exceeds the best distance found: the result
+        is the minimum over all pairs, exactly.
         """
         shape = states.shape[:-1]
         q = states.reshape(-1, self.state_dim)
@@ -202,9 +203,7 @@ class ArmRobot:
         poses = np.stack(
             [frames[link].numpy() @ local for link, _, local in self.shapes], 1
         )  # (N, S, 4, 4)
-        centers, radii = world.bounding_spheres()
-        gap = np.linalg.norm(poses[:, :, None, :3, 3] - centers, axis=-1)
-        bound = gap - self.shape_radii[:, None] - radii  # (N, S, O) lower bounds
+        bound = world.lower_bounds(poses[..., :3, 3], self.shape_radii)  # (N, S, O)
         obstacles = world.collision_objects()
         links = [fcl.CollisionObject(s) for _, s, _ in self.shapes]
         request = distance_request()

@@ -76,15 +76,22 @@ class Scene:
         }
         return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()
 
-    def bounding_spheres(self) -> tuple[np.ndarray, np.ndarray]:
-        """(O, 3) centres and (O,) radii enclosing each obstacle (boxes first): a cheap lower
-        bound of any distance to it, used to skip far pairs."""
-        centers = np.concatenate([self.box_centers, self.sphere_centers])
-        radii = np.concatenate([np.linalg.norm(self.box_sizes, axis=1) / 2, self.sphere_radii])
-        return centers, radii
+    def lower_bounds(self, centers: np.ndarray, radii: np.ndarray) -> np.ndarray:
+        """(..., 3) centres and (...) radii of balls -> (..., O) a lower bound of the signed
+        distance between anything inside each ball and each obstacle (boxes first).
+
+        The signed distance to a box or sphere is 1-Lipschitz and a ball's penetration depth
+        is its radius minus its centre's signed distance, so sdf(centre) - radius bounds both
+        the distance and minus the depth of whatever the ball encloses.
+        """
+        p = centers[..., None, :]
+        excess = np.abs(p - self.box_centers) - self.box_sizes / 2  # (..., B, 3)
+        box = np.linalg.norm(np.maximum(excess, 0), axis=-1) + np.minimum(excess.max(-1), 0)
+        sphere = np.linalg.norm(p - self.sphere_centers, axis=-1) - self.sphere_radii
+        return np.concatenate([box, sphere], -1) - radii[..., None]
 
     def collision_objects(self) -> list[fcl.CollisionObject]:
-        """One python-fcl object per obstacle, in the order of `bounding_spheres`."""
+        """One python-fcl object per obstacle, in the order of `lower_bounds`."""
         objects = [
             fcl.CollisionObject(fcl.Box(*size), fcl.Transform(center))
             for center, size in zip(self.box_centers, self.box_sizes, strict=True)

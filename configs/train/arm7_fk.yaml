@@ -1,0 +1,10 @@
+# The forward-kinematics kernel on the 7-DoF arm's link-frame origins.
+format_version: 1
+seed: 0
+world: ../worlds/arm7_table.yaml
+model: exact
+kernel: fk
+optimizer: lbfgs
+iterations: 100
+learning_rate: 0.1
+holdout_fraction: 0.2
