@@ -113,8 +113,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _add_common(p)
     p.add_argument("--checkpoint", type=Path, required=True, help="checkpoint directory")
-    p.add_argument("--start", type=float, nargs=2, metavar=("X", "Y"))
-    p.add_argument("--goal", type=float, nargs=2, metavar=("X", "Y"))
+    state = "x y (the car: x y theta; an arm: one angle per joint)"
+    p.add_argument("--start", type=float, nargs="+", metavar="V", help=f"start state: {state}")
+    p.add_argument("--goal", type=float, nargs="+", metavar="V", help="goal state, as --start")
     p.add_argument("--delta", type=float, help="allowed collision probability per state")
     p.add_argument("--planner", help="OMPL geometric planner, e.g. RRT or RRTstar")
     p.add_argument("--time", type=float, help="planning time budget, seconds")

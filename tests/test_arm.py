@@ -204,7 +204,13 @@ def test_fk_certificate_bounds_the_feature_distance(urdf, end):
         assert torch.all(lhs <= ((b - a) * scales).norm(dim=-1) + 1e-9)
 
 
-def test_unknown_and_mesh_urdfs_are_config_errors(tmp_path):
+def test_user_urdfs_load_and_bad_ones_are_config_errors(tmp_path):
+    user = tmp_path / "my_arm.urdf"
+    user.write_text(read_urdf("planar_arm_3.urdf").replace("planar_arm_3", "my_arm"))
+    mine, shipped = make_robot(ArmRobotConfig(urdf=str(user))), make_robot(PLANAR)
+    q = random_configs(shipped, 20, 7)
+    world = scene(spheres=[([1.0, 0.5, 0.0], 0.3)])
+    assert torch.equal(mine.clearance(world, q), shipped.clearance(world, q))
     with pytest.raises(ConfigError, match="robot.urdf"):
         make_robot(ArmRobotConfig(urdf="no_such_arm.urdf"))
     text = read_urdf("planar_arm_3.urdf").replace(

@@ -3,7 +3,7 @@
 Every robot answers the same questions, so that collection, planning and execution never ask
 which robot it is: `state_dim`, `turning_radius` (None: straight edges in R^n),
 `state_bounds(world)`, `clearance(world, states)`, `swept_clearance(world, a, b)`,
-`footprint(states)`, `reference_path(states, spacing)`, `training_paths(...)` and `track(...)`.
+`reference_path(states, spacing)`, `training_paths(...)`, `track(...)` and `kinematics`.
 """
 
 from ccgp_torch.config import ArmRobotConfig, DubinsRobotConfig, LinearRobotConfig

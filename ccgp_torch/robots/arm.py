@@ -234,10 +234,6 @@ class ArmRobot:
         d = self.clearance(world, flat_a + t * (flat_b - flat_a))  # (count, N)
         return d.min(0).values.reshape(start.shape[:-1])
 
-    def footprint(self, states: np.ndarray) -> np.ndarray:
-        """(..., J) -> (..., 2) the tip's position in the plane, for pictures."""
-        return self.joint_positions(states)[..., -1, :2]
-
     def reference_path(self, states: np.ndarray, spacing: float) -> np.ndarray:
         """The joint-space polyline through planned waypoints (K, J), densified."""
         return densify(np.asarray(states, dtype=np.float64), spacing)

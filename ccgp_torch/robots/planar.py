@@ -9,10 +9,10 @@ from ccgp_torch.worlds import World
 
 
 class PlanarRobot:
-    """Distances and pictures of a robot disc whose state starts with its position (x, y).
+    """Bounds and distances of a robot disc whose state starts with its position (x, y).
 
     Every robot answers these (and `reference_path`, `training_paths`, `track`, `state_dim`,
-    `turning_radius`), so that collection, planning and execution never ask which robot it is.
+    `turning_radius`; see robots/__init__.py).
     """
 
     kinematics = None  # an arm's URDF and end link, recorded in datasets (see ArmRobot)
@@ -28,7 +28,3 @@ class PlanarRobot:
     def swept_clearance(self, world: World, start: torch.Tensor, end: torch.Tensor):
         """(..., D) twice -> (...) minimum signed distance along each straight motion (exact)."""
         return world.segment_distance(start[..., :2], end[..., :2])
-
-    def footprint(self, states: np.ndarray) -> np.ndarray:
-        """(..., D) -> (..., 2) where the robot is in the plane, for pictures."""
-        return np.asarray(states)[..., :2]

@@ -52,7 +52,7 @@ def plot_plan(
         ax.plot(*tree_vertices[[i, j]].T, color="steelblue", lw=0.4, alpha=0.6)
     if trials is not None:
         for track, steps, ok in zip(trials.trajectories, trials.steps, trials.success, strict=True):
-            ax.plot(*track[: steps + 1].T, color="green" if ok else "red", lw=0.5, alpha=0.35)
+            ax.plot(*track[: steps + 1, :2].T, color="green" if ok else "red", lw=0.5, alpha=0.35)
     if len(path):
         ax.plot(*path.T, color="navy", lw=2.0, marker="o", ms=3)
         ax.plot(*path[0], "o", color="blue", ms=8, label="start")
