@@ -69,10 +69,10 @@ class ForwardKinematicsFeatures(FeatureMap):
         self.arm = ArmRobot(urdf_text, end_link)
 
     def __call__(self, x: Any) -> Any:
-        if isinstance(x, torch.Tensor):
-            flat = x.reshape(-1, x.shape[-1])
+        if isinstance(x, torch.Tensor):  # the chain lives on the CPU; so does its FK
+            flat = x.reshape(-1, x.shape[-1]).cpu()
             origins = torch.stack([m[:, :3, 3] for m in self.arm.frames(flat).values()], 1)
-            return origins.to(x.dtype).reshape(*x.shape[:-1], -1)
+            return origins.to(x).reshape(*x.shape[:-1], -1)
         return self(torch.as_tensor(np.asarray(x, dtype=np.float64))).numpy()
 
     def reach(self) -> np.ndarray:
