@@ -110,9 +110,11 @@ def feature_map(name: str, meta: dict[str, Any] | None = None) -> FeatureMap:
         return FeatureMap()
     if name == "se2":
         return SE2Features()
+    if name != "fk":
+        raise ValueError(f"unknown feature map {name!r}; known: {', '.join(FEATURE_MAPS)}")
     kinematics = (meta or {}).get("kinematics")
-    if name != "fk" or not isinstance(kinematics, dict):
-        raise CheckpointError(f"feature map {name!r} needs the arm's 'kinematics' in meta.json")
+    if not isinstance(kinematics, dict):
+        raise CheckpointError("feature map 'fk' needs the arm's 'kinematics' in meta.json")
     return ForwardKinematicsFeatures(kinematics["urdf"], kinematics["end_link"])
 
 

@@ -106,7 +106,7 @@ class _GaussianNLL(torch.autograd.Function):
 
     Written by hand because the exact fit is a speed target (n = 2000 under 10 s on 2 cores):
     GPyTorch's Cholesky path spends 0.33 s on the backward pass at n = 2000, this one 0.14 s
-    (one cholesky_inverse). tests/test_sparse.py checks value and gradients against GPyTorch's
+    (one cholesky_inverse). tests/test_fit.py checks value and gradients against GPyTorch's
     ExactMarginalLogLikelihood.
     """
 
@@ -147,11 +147,13 @@ def _fit_full_batch(
     _initialize(model, train_y)
     model.train()
     train_x = model.train_inputs[0]
-    if isinstance(model, SGPRModel):
-        mll = gpytorch.mlls.ExactMarginalLogLikelihood(model.likelihood, model)
-        loss = lambda _: -mll(model(train_x), train_y)  # noqa: E731
-    else:
-        loss = lambda _: exact_negative_mll(model, train_x, train_y)  # noqa: E731
+    mll = gpytorch.mlls.ExactMarginalLogLikelihood(model.likelihood, model)
+
+    def loss(_: int) -> torch.Tensor:
+        if isinstance(model, SGPRModel):  # the collapsed bound: GPyTorch's
+            return -mll(model(train_x), train_y)
+        return exact_negative_mll(model, train_x, train_y)
+
     losses = _optimise(
         list(model.parameters()),
         loss,
