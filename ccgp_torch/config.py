@@ -429,22 +429,24 @@ class PairSampling(Frozen):
     and `min_separation` apart.
     """
 
-    start_mean: tuple[float, float] | tuple[float, float, float] | None = Field(
+    start_mean: tuple[float, ...] | None = Field(
         None,
-        description="Mean of the start (x, y) (a car's heading, if given, is used as is); "
-        "null = uniform over the bounds.",
+        description="Mean of the start (x, y) (a car's heading, if given, is used as is; an "
+        "arm's joint angles); null = uniform over the bounds (an arm: its joint limits).",
     )
     start_std: float = Field(
-        0.5, ge=0, description="Standard deviation of the start per axis, m (0: fixed)."
+        0.5, ge=0, description="Standard deviation of the start per axis, m or rad (0: fixed)."
     )
-    goal_mean: tuple[float, float] | tuple[float, float, float] | None = Field(
+    goal_mean: tuple[float, ...] | None = Field(
         None, description="Mean of the goal, as the start's."
     )
     goal_std: float = Field(0.5, ge=0, description="Standard deviation of the goal per axis, m.")
     min_clearance: float = Field(
         0.5, ge=0, description="Start and goal at least this far from obstacles, metres."
     )
-    min_separation: float = Field(5.0, ge=0, description="Start-goal distance at least, m.")
+    min_separation: float = Field(
+        5.0, ge=0, description="Start-goal distance at least, m (an arm: joint space, rad)."
+    )
 
 
 class Setup(Frozen):
@@ -499,11 +501,6 @@ class ExperimentConfig(StageConfig):
 
     @model_validator(mode="after")
     def _lqg_mp_is_linear(self) -> ExperimentConfig:
-        if self.robot.kind == "arm":
-            raise ValueError(
-                "experiments sample start/goal positions in the plane: they run the linear "
-                "robot and the Dubins car; plan an arm with `ccgp plan`"
-            )
         if self.robot.kind != "linear" and any(p.method == "lqg_mp" for p in self.planners):
             raise ValueError("LQG-MP is implemented for the linear robot only")
         return self

@@ -29,41 +29,48 @@ from ccgp_torch.errors import ConfigError, PlanningError
 from ccgp_torch.files import atomic_write_json
 from ccgp_torch.parallel import Backend, map_tasks, task_seeds
 from ccgp_torch.paths import path_length
-from ccgp_torch.worlds import World, load_world
+from ccgp_torch.robots import Robot, make_robot
+from ccgp_torch.worlds import Scene, World, load_world
 
 MAX_DRAWS_PER_PAIR = 10_000
 
 
 def sample_pairs(
-    world: World, count: int, sampling: PairSampling, seed: int, state_dim: int = 2
+    robot: Robot, world: World | Scene, count: int, sampling: PairSampling, seed: int
 ) -> list[tuple[list[float], list[float]]]:
-    """Start/goal pairs from `sampling`, inside the bounds, clear of obstacles, far enough apart;
-    for (x, y, theta) states (state_dim 3) with headings uniform in [-pi, pi) unless given."""
+    """Start/goal pairs from `sampling`, inside the robot's state bounds, clear of obstacles and
+    far enough apart. The bounds cover the position (an arm: every joint); a car's heading is
+    uniform in [-pi, pi) unless its mean gives one."""
     rng = np.random.default_rng(seed)
-    lo, hi = world.bounds[:, 0], world.bounds[:, 1]
+    bounds = robot.state_bounds(world)
+    lo, hi, dims = bounds[:, 0], bounds[:, 1], len(bounds)
 
     def draw(mean: tuple[float, ...] | None, std: float) -> np.ndarray:
-        xy = rng.uniform(lo, hi) if mean is None else rng.normal(mean[:2], std)
-        if state_dim == 2:
-            return xy
-        heading = mean[2] if mean is not None and len(mean) == 3 else rng.uniform(-np.pi, np.pi)
-        return np.r_[xy, heading]
+        position = rng.uniform(lo, hi) if mean is None else rng.normal(mean[:dims], std)
+        if robot.state_dim == dims:
+            return position
+        given = mean is not None and len(mean) == robot.state_dim
+        return np.r_[position, mean[-1] if given else rng.uniform(-np.pi, np.pi)]
 
     pairs: list[tuple[list[float], list[float]]] = []
     for _ in range(MAX_DRAWS_PER_PAIR * count):
         if len(pairs) == count:
             return pairs
-        s = draw(sampling.start_mean, sampling.start_std)
-        g = draw(sampling.goal_mean, sampling.goal_std)
-        ends = np.stack([s, g])[:, :2]
-        if np.any(ends < lo) or np.any(ends > hi):
+        ends = np.stack(
+            [
+                draw(sampling.start_mean, sampling.start_std),
+                draw(sampling.goal_mean, sampling.goal_std),
+            ]
+        )
+        position = ends[:, :dims]
+        if np.any(position < lo) or np.any(position > hi):
             continue
-        d = world.signed_distance(torch.as_tensor(ends)).numpy()
+        d = robot.clearance(world, torch.as_tensor(ends)).numpy()
         if (
             d.min() >= sampling.min_clearance
-            and np.linalg.norm(ends[1] - ends[0]) >= sampling.min_separation
+            and np.linalg.norm(position[1] - position[0]) >= sampling.min_separation
         ):
-            pairs.append((s.tolist(), g.tolist()))
+            pairs.append((ends[0].tolist(), ends[1].tolist()))
     if len(pairs) == count:
         return pairs
     raise ConfigError(
@@ -91,7 +98,6 @@ def run_pair(
     from ccgp_torch.gp import GPPredictor, load_checkpoint
     from ccgp_torch.lqg_mp import plan_lqg_mp
     from ccgp_torch.planning import plan_path
-    from ccgp_torch.robots import make_robot
     from ccgp_torch.stages import build_validator
 
     config = ExperimentConfig.model_validate_json(config_json)
@@ -124,7 +130,7 @@ def run_pair(
                 try:
                     result = plan_path(
                         validator,
-                        world.bounds,
+                        robot.state_bounds(world),
                         s,
                         g,
                         planner=spec.planner,
@@ -206,10 +212,10 @@ def run_experiment(
     size = config.quick if quick else config.full
     seeds = task_seeds(config.seed, size.pairs)
     tasks, rows = [], []
+    robot = make_robot(config.robot)
     for name, world_path, checkpoint in prepare_setups(config, out):
         world = load_world(world_path)
-        state_dim = 3 if config.robot.kind == "dubins" else 2
-        pairs = sample_pairs(world, size.pairs, config.pair_sampling, config.seed, state_dim)
+        pairs = sample_pairs(robot, world, size.pairs, config.pair_sampling, config.seed)
         cells = out / name / "cells"
         cells.mkdir(parents=True, exist_ok=True)
         for i, ((s, g), seed) in enumerate(zip(pairs, seeds, strict=True)):

@@ -145,19 +145,20 @@ def test_gaussian_pairs_keep_clear_and_in_bounds_or_fail_clearly(tiny_configs):
     from ccgp_torch.config import PairSampling
     from ccgp_torch.errors import ConfigError
     from ccgp_torch.experiments import sample_pairs
+    from ccgp_torch.robots import LinearRobot
     from ccgp_torch.worlds import load_world
 
-    world = load_world(tiny_configs["world"])
+    world, robot = load_world(tiny_configs["world"]), LinearRobot()
     sampling = PairSampling(
         start_mean=(0.5, 5.5), goal_mean=(5.5, 0.5), min_clearance=0.2, min_separation=4.0
     )
-    pairs = np.array(sample_pairs(world, 50, sampling, seed=0))  # (50, 2 ends, 2)
+    pairs = np.array(sample_pairs(robot, world, 50, sampling, seed=0))  # (50, 2 ends, 2)
     assert np.all(pairs >= 0) and np.all(pairs <= 6)
     assert np.all(world.signed_distance(torch.as_tensor(pairs)).numpy() >= 0.2)
     assert np.allclose(pairs.mean(0), [[0.5, 5.5], [5.5, 0.5]], atol=0.35)
-    assert pairs.tolist() == np.array(sample_pairs(world, 50, sampling, seed=0)).tolist()
+    assert pairs.tolist() == np.array(sample_pairs(robot, world, 50, sampling, seed=0)).tolist()
     with pytest.raises(ConfigError, match="pair_sampling"):
-        sample_pairs(world, 1, PairSampling(min_separation=100.0), seed=0)
+        sample_pairs(robot, world, 1, PairSampling(min_separation=100.0), seed=0)
 
 
 def test_setups_override_the_stage_configs(tiny_configs):
