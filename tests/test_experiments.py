@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 
 import pytest
+import yaml
 
 from tests.conftest import REPO, run_cli, write_yaml
 
@@ -184,3 +185,56 @@ def test_shipped_experiments_and_their_stage_configs_validate(path):
         collect = load_config(CollectConfig, config.collect, [f"world={world}", *setup.collect_set])
         assert collect.robot.kind == config.robot.kind
         load_config(TrainConfig, config.train, [f"world={world}", *setup.train_set])
+
+
+def test_arm_experiment_samples_configurations_and_compares_kernels(tmp_path):
+    """An arm sweep: pairs in joint space, clear of the scene, one setup per kernel."""
+    import numpy as np
+    import torch
+
+    from ccgp_torch.config import ArmRobotConfig, PairSampling
+    from ccgp_torch.experiments import sample_pairs
+    from ccgp_torch.robots import make_robot
+    from ccgp_torch.worlds import load_world
+
+    robot, world = make_robot(ArmRobotConfig()), load_world(REPO / "configs/worlds/arm3_shelf.yaml")
+    sampling = PairSampling(min_clearance=0.1, min_separation=2.0)
+    pairs = np.array(sample_pairs(robot, world, 20, sampling, seed=0))  # (20, 2 ends, 3 joints)
+    bounds = robot.state_bounds(world)
+    assert pairs.shape == (20, 2, 3)
+    assert np.all(pairs >= bounds[:, 0]) and np.all(pairs <= bounds[:, 1])
+    assert np.all(robot.clearance(world, torch.as_tensor(pairs)).numpy() >= 0.1)
+    assert np.all(np.linalg.norm(pairs[:, 1] - pairs[:, 0], axis=-1) >= 2.0)
+
+    experiments = REPO / "configs" / "experiments"
+    cfg = write_yaml(
+        tmp_path / "arm.yaml",
+        {
+            **yaml.safe_load((experiments / "arm3_kernels.yaml").read_text()),
+            "world": str(REPO / "configs/worlds/arm3_shelf.yaml"),
+            "collect": str(REPO / "configs/collect/arm3.yaml"),
+            "train": str(REPO / "configs/train/arm3_fk.yaml"),
+            "setups": [
+                {"name": "fk", "collect_set": ["samples=400"], "train_set": ["iterations=20"]},
+                {
+                    "name": "rbf",
+                    "collect_set": ["samples=400"],
+                    "train_set": ["iterations=20", "kernel=rbf"],
+                },
+            ],
+            "quick": {"pairs": 1, "trials": 5, "deltas": [0.05]},
+        },
+    )
+    proc = run_cli(
+        "evaluate", str(cfg), "--out", str(tmp_path / "out"), "--quick", "--workers", "1"
+    )
+    assert proc.returncode == 0, proc.stderr
+    rows = json.loads((tmp_path / "out" / "results.json").read_text())
+    assert {(r["setup"], r["planner"]) for r in rows} == {
+        (s, p) for s in ("fk", "rbf") for p in ("CCGP-MP", "RRT")
+    }
+    kernels = {
+        s: json.loads((tmp_path / "out" / s / "model" / "meta.json").read_text())["kernel"]
+        for s in ("fk", "rbf")
+    }
+    assert kernels == {"fk": "fk", "rbf": "rbf"}
