@@ -75,7 +75,7 @@ def _delta_text(delta: float | None) -> str:
 def _table(summary: list[dict[str, Any]]) -> str:
     lines = [
         "| setup | planner | δ | pairs | solved | median success | mean success "
-        "| median length (m) | median planning time (s) | median edge time (ms) |",
+        "| median length (m; arms: rad) | median planning time (s) | median edge time (ms) |",
         "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in summary:
@@ -271,13 +271,13 @@ def write_report(directory: Path, title: str = "Experiment") -> Path:
         raise DataError(f"{path}: not valid JSON ({exc})") from None
     summary = {"lines": summarise(rows)}
     atomic_write_bytes(directory / "success.png", box_figure(rows))
-    lengths = box_figure(rows, "length", 1.0, "path length (m)")
+    lengths = box_figure(rows, "length", 1.0, "path length (m; an arm's: rad)")
     atomic_write_bytes(directory / "lengths.png", lengths)
     text = [
         f"# {title}",
         "",
         "Success = the fraction of executions (noisy robot, Kalman filter, LQR tracker) that "
-        "reach the goal without the true state's swept disc touching an obstacle, over the "
+        "reach the goal without the robot touching an obstacle along its true trajectory, over the "
         "solved pairs. A pair whose start or goal fails the chance constraint at a δ, or "
         "that is not solved within the time budget, counts as unsolved there. Baselines "
         "that do not use δ (RRT and RRT* with a plain collision check, LQG-MP) appear once. "
