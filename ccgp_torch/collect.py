@@ -2,10 +2,9 @@
 
 The paper's data: lines with endpoints uniform over the world bounds grown by `line_margin`
 (the car: Dubins curves; an arm: lines in joint space), tracked by the noisy closed loop
-ignoring collisions. Each step gives one pair: the waypoint
-the robot was sent to, and the signed distance at where it ended up (its estimate or its
-true state, `label_state`). Shards are independent seeded tasks, written atomically; a rerun
-keeps the shards already on disk.
+ignoring collisions. Each step gives one pair: the waypoint the robot was sent to, and the
+signed distance at where it ended up (its estimate or its true state, `label_state`). Shards
+are independent seeded tasks, written atomically; a rerun keeps the shards already on disk.
 """
 
 from __future__ import annotations

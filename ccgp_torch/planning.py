@@ -200,9 +200,11 @@ def plan_path(
             f"choose one of {', '.join(geometric_planners())}"
         )
     for name, q in (("start", start), ("goal", goal)):
-        if np.any(q[:2] < bounds[:2, 0]) or np.any(q[: len(bounds)] > bounds[:, 1]):
+        inside = q[: len(bounds)]  # a car's heading is not bounded
+        if np.any(inside < bounds[:, 0]) or np.any(inside > bounds[:, 1]):
             raise PlanningError(
-                f"field '{name}': {q.tolist()} lies outside the world bounds {bounds.tolist()}"
+                f"field '{name}': {q.tolist()} lies outside the world bounds (an arm: its "
+                f"joint limits) {bounds.tolist()}"
             )
         if not validator.check_state(q):
             raise PlanningError(f"field '{name}': {q.tolist()} fails {validator.constraint}")

@@ -380,8 +380,18 @@ def run_plan(
     return {**metrics, "out": str(out)}
 
 
-def _arm_pictures(rec, png, scene, robot, dense, dense_g, c, title, trials) -> None:
-    """An arm's plan.rrd (3D) and plan.png (top and side views)."""
+def _arm_pictures(
+    rec: Any,
+    png: io.BytesIO,
+    scene: Scene,
+    robot: Robot,
+    dense: np.ndarray,
+    dense_g: np.ndarray,
+    c: float,
+    title: str,
+    trials: Any,
+) -> None:
+    """An arm's plan.rrd (3D) and plan.png (top and side views) of the densified path."""
     from ccgp_torch.viz.figures import plot_arm_plan
     from ccgp_torch.viz.rerun_log import log_arm_plan
 

@@ -13,7 +13,7 @@ import pytest
 import torch
 
 from ccgp_torch.config import ArmRobotConfig, SceneConfig, validate_config
-from ccgp_torch.errors import ConfigError
+from ccgp_torch.errors import ConfigError, PlanningError
 from ccgp_torch.gp.features import ForwardKinematicsFeatures
 from ccgp_torch.gp.fk_kernel import ControlPoints, ForwardKinematicsKernel
 from ccgp_torch.gp.predictor import GPPredictor
@@ -274,6 +274,9 @@ def test_arm_pipeline_collect_train_plan(tmp_path):
     short = load_config(PlanConfig, configs / "plan/arm3.yaml", ["start=[0.0, 0.3]"])
     with pytest.raises(ConfigError, match="field 'start'"):
         run_plan(short, tmp_path / "model", tmp_path / "plan2")
+    past_limit = load_config(PlanConfig, configs / "plan/arm3.yaml", ["goal=[0.0, 0.3, 2.9]"])
+    with pytest.raises(PlanningError, match="field 'goal'.*outside"):
+        run_plan(past_limit, tmp_path / "model", tmp_path / "plan3")  # joint 3's limit: 2.8
 
 
 def test_robot_and_world_kinds_must_match(tmp_path):
