@@ -121,15 +121,21 @@ def test_pruned_search_equals_all_pairs():
     got = robot.clearance(world, q).numpy()
     frames = robot.frames(q)
     request = distance_request()
+    obstacles = world.collision_objects()
+    radii = np.r_[np.zeros(len(world.box_centers)), world.sphere_radii]
     for n in range(len(q)):
         want = np.inf
         for link, shape, local in robot.shapes:
             pose = frames[link][n].numpy() @ local
             link_obj = fcl.CollisionObject(shape, fcl.Transform(pose[:3, :3], pose[:3, 3]))
-            for obstacle in world.collision_objects():
-                d = fcl.distance(link_obj, obstacle, request, fcl.DistanceResult())
+            for o, obstacle in enumerate(obstacles):
+                if world.sphere_mask()[o] and isinstance(shape, fcl.Sphere):  # the closed form
+                    gap = pose[:3, 3] - obstacle.getTranslation()
+                    d = np.linalg.norm(gap) - shape.radius - radii[o]
+                else:
+                    d = fcl.distance(link_obj, obstacle, request, fcl.DistanceResult())
                 want = min(want, d)
-        assert got[n] == pytest.approx(want, abs=1e-6)  # EPA warm starts differ by ~1e-7
+        assert got[n] == pytest.approx(want, abs=1e-12)
 
 
 def test_arm_tracks_a_joint_space_path():
@@ -297,3 +303,21 @@ def test_robot_and_world_kinds_must_match(tmp_path):
     )
     with pytest.raises(ConfigError, match="the linear robot needs a 2D world"):
         run_collect(point_in_scene, tmp_path / "b")
+
+
+def test_arm_collection_is_bit_identical_across_runs_and_workers(tmp_path):
+    """One seed, one dataset: in process twice and on two workers (python-fcl's sphere-sphere
+    distance is not repeatable, so those pairs are computed in closed form)."""
+    from ccgp_torch.config import CollectConfig, load_config
+    from ccgp_torch.stages import run_collect
+
+    digests = []
+    for name, workers in (("a", 1), ("b", 1), ("c", 2)):
+        config = load_config(
+            CollectConfig,
+            REPO / "configs/collect/arm3.yaml",
+            ["samples=1200", "shard_size=400", f"workers={workers}"],
+        )
+        run_collect(config, tmp_path / name)
+        digests.append([p.read_bytes() for p in sorted((tmp_path / name).glob("shard-*"))])
+    assert len(digests[0]) == 3 and digests[0] == digests[1] == digests[2]

@@ -210,11 +210,18 @@ class ArmRobot:
         flat = bound.reshape(len(q), -1)
         order = np.argsort(flat, axis=1)
         num_obstacles = len(obstacles)
+        # Sphere against sphere the bound is the signed distance itself, exactly, and is used
+        # as is: python-fcl's GJK answer is off by ~1e-6 and varies between identical calls.
+        spheres = np.array([isinstance(shape, fcl.Sphere) for _, shape, _ in self.shapes])
+        exact = (spheres[:, None] & world.sphere_mask()[None, :]).reshape(-1)
         for n in range(len(q)):
             best = np.inf
             for pair in order[n]:
                 if flat[n, pair] >= best:
                     break
+                if exact[pair]:
+                    best = flat[n, pair]
+                    continue
                 s, o = divmod(int(pair), num_obstacles)
                 pose = poses[n, s]
                 links[s].setTransform(fcl.Transform(pose[:3, :3], pose[:3, 3]))

@@ -90,6 +90,10 @@ class Scene:
         sphere = np.linalg.norm(p - self.sphere_centers, axis=-1) - self.sphere_radii
         return np.concatenate([box, sphere], -1) - radii[..., None]
 
+    def sphere_mask(self) -> np.ndarray:
+        """(O,) which obstacles, in the order of `lower_bounds`, are spheres."""
+        return np.r_[np.zeros(len(self.box_centers), bool), np.ones(len(self.sphere_centers), bool)]
+
     def collision_objects(self) -> list[fcl.CollisionObject]:
         """One python-fcl object per obstacle, in the order of `lower_bounds`."""
         objects = [
