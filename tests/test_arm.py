@@ -81,31 +81,43 @@ def test_sphere_distance_matches_closed_form(config, low, high):
     assert 0.02 < np.concatenate(signs).mean() < 0.98  # both signs are tested
 
 
+def surface_points(shape) -> np.ndarray:
+    """(K, 3) points on a cylinder's side and caps (local axis z) or on a sphere, ~5 mm apart."""
+    if isinstance(shape, fcl.Sphere):
+        k = np.arange(2000) + 0.5  # a Fibonacci sphere
+        z, phi = 1 - 2 * k / 2000, np.pi * (1 + 5**0.5) * k
+        ring = np.sqrt(1 - z**2)
+        return shape.radius * np.stack([ring * np.cos(phi), ring * np.sin(phi), z], -1)
+    r, h = shape.radius, shape.lz
+    u, v = np.meshgrid(np.linspace(-h / 2, h / 2, 200), np.linspace(0, 2 * np.pi, 48))
+    side = np.stack([r * np.cos(v), r * np.sin(v), u], -1).reshape(-1, 3)
+    rho, v = np.meshgrid(np.linspace(0, r, 10), np.linspace(0, 2 * np.pi, 48))
+    disc = np.stack([rho * np.cos(v), rho * np.sin(v)], -1).reshape(-1, 2)
+    caps = [np.column_stack([disc, np.full(len(disc), z)]) for z in (-h / 2, h / 2)]
+    return np.concatenate([side, *caps])
+
+
 def test_box_distance_matches_brute_force():
-    """Box obstacle: separated distances equal the minimum over points sampled densely on the
-    links' surfaces; the sign agrees wherever the brute force is clear of the tolerance."""
+    """Box obstacle: separated distances equal the minimum of the box's signed distance over
+    points sampled on every primitive's surface (an upper bound within the ~5 mm sampling); the
+    sign agrees wherever the brute force is clear of it."""
     robot = make_robot(PLANAR)
     world = scene(boxes=[([1.2, 0.6, 0.0], [0.4, 0.5, 0.3])])
     q = random_configs(robot, 60, 1)
     got = robot.clearance(world, q).numpy()
     frames = robot.frames(q)
     center, half = world.box_centers[0], world.box_sizes[0] / 2
-    u, v = np.meshgrid(np.linspace(0, 1, 200), np.linspace(0, 2 * np.pi, 48, endpoint=False))
     brute = np.full(len(q), np.inf)
     for link, shape, local in robot.shapes:
-        if isinstance(shape, fcl.Sphere):
-            continue  # each end sphere is inside the next cylinder's cap region or the tip
-        r, h = shape.radius, shape.lz
-        ring = np.stack([r * np.cos(v), r * np.sin(v), (u - 0.5) * h], -1).reshape(-1, 3)
         pose = frames[link].numpy() @ local
-        pts = np.einsum("nij,kj->nki", pose[:, :3, :3], ring) + pose[:, None, :3, 3]
-        excess = np.abs(pts - center) - half
+        pts = np.einsum("nij,kj->nki", pose[:, :3, :3], surface_points(shape))
+        excess = np.abs(pts + pose[:, None, :3, 3] - center) - half
         sdf = np.linalg.norm(np.maximum(excess, 0), axis=-1) + np.minimum(excess.max(-1), 0)
         brute = np.minimum(brute, sdf.min(1))
-    with_spheres = robot.clearance(world, q).numpy()
     clear = brute > 0.01
     assert clear.sum() > 10 and (~clear).sum() > 3
-    np.testing.assert_allclose(got[clear], np.minimum(brute[clear], with_spheres[clear]), atol=5e-3)
+    assert np.all(got[clear] <= brute[clear] + 1e-4)  # fcl's GJK tolerance
+    assert np.all(got[clear] >= brute[clear] - 5e-3)  # the sampling's
     assert np.all(got[brute < -0.01] < 0)
 
 
