@@ -5,6 +5,10 @@ from __future__ import annotations
 
 import json
 import math
+import os
+import re
+import subprocess
+import sys
 
 import fcl
 import gpytorch
@@ -288,7 +292,17 @@ def test_arm_pipeline_collect_train_plan(tmp_path):
     assert result["exact"] and result["min_g"] >= result["threshold_c"]
     assert result["execution"]["trials"] == 5
     assert (tmp_path / "plan/plan.png").stat().st_size > 0
-    assert (tmp_path / "plan/plan.rrd").stat().st_size > 0
+    rerun = os.path.join(os.path.dirname(sys.executable), "rerun")
+    printed = subprocess.run(
+        [rerun, "rrd", "print", str(tmp_path / "plan/plan.rrd")],
+        capture_output=True,
+        text=True,
+        env={**os.environ, "RERUN_TELEMETRY_ENABLED": "false"},
+        check=True,
+    ).stdout
+    entities = set(re.findall(r" - (/\S+) - ", printed))
+    assert {"/world/obstacles/boxes", "/world/obstacles/spheres", "/plan/arm"} <= entities
+    assert {"/plan/tip_path", "/eval/trials/0"} <= entities
     short = load_config(PlanConfig, configs / "plan/arm3.yaml", ["start=[0.0, 0.3]"])
     with pytest.raises(ConfigError, match="field 'start'"):
         run_plan(short, tmp_path / "model", tmp_path / "plan2")
