@@ -284,6 +284,11 @@ class TrainConfig(StageConfig):
         description="GP inputs: the state, or (x, y, cos theta, sin theta) for (x, y, theta); "
         "auto = se2 for the Dubins car (ignored by kernel fk).",
     )
+    prior_mean: Literal["constant", "zero"] = Field(
+        "constant",
+        description="The GP's prior mean: a learned constant (the paper), or 0 m, so that states "
+        "far from the data get P(d < 0) = 1/2 and are refused instead of judged safe.",
+    )
     inducing_points: int = Field(
         100, gt=0, description="SGPR/SVGP: inducing points (learned; start at training states)."
     )

@@ -138,6 +138,7 @@ def fit_model(config: TrainConfig, x: torch.Tensor, y: torch.Tensor) -> tuple[GP
         "iterations": config.iterations,
         "learning_rate": config.learning_rate,
         "ard": config.kernel == "rbf",
+        "prior_mean": config.prior_mean,
     }
     if config.model == "exact":
         return fit_exact_gp(x, y, optimizer=config.optimizer, **common)

@@ -28,3 +28,39 @@ def test_exact_loss_and_gradients_equal_gpytorch():
     torch.testing.assert_close(got, want, atol=1e-10, rtol=0)
     for a, b in zip(got_grads, want_grads, strict=True):
         torch.testing.assert_close(a, b, atol=1e-9, rtol=1e-9)
+
+
+def _distances_like(n: int = 200):
+    """Positive distances around 1.5 m on [0, 4]^2, as free space looks to a GP."""
+    g = torch.Generator().manual_seed(1)
+    x = torch.rand(n, 2, generator=g, dtype=torch.float64) * 4
+    return x, 1.5 + 0.5 * torch.sin(x).sum(-1)
+
+
+def test_zero_prior_mean_refuses_states_far_from_the_data(tmp_path):
+    """The learned constant mean makes a state 100 m from every datum look safe; a zero mean
+    gives it P(d < 0) = 1/2, and the chance constraint refuses it. Saved and reloaded, the zero
+    mean model predicts the same, and GPyTorch's own posterior agrees."""
+    from ccgp_torch.chance import g_value, threshold
+    from ccgp_torch.gp import GPPredictor, fit_exact_gp, load_checkpoint, save_checkpoint
+
+    x, y = _distances_like()
+    far = torch.tensor([[100.0, 100.0]], dtype=torch.float64)
+    c = threshold(0.05)
+    g = {}
+    for prior in ("constant", "zero"):
+        model, _ = fit_exact_gp(x, y, iterations=30, progress=False, prior_mean=prior)
+        predictor = GPPredictor.from_model(model)
+        g[prior] = float(g_value(*predictor.predict(far)))
+        if prior == "zero":
+            with torch.no_grad(), gpytorch.settings.fast_computations(False, False, False):
+                posterior = model.likelihood(model(x[:20] + 0.05))
+            mean, var = predictor.predict(x[:20] + 0.05)
+            torch.testing.assert_close(mean, posterior.mean, atol=1e-8, rtol=0)
+            torch.testing.assert_close(var, posterior.variance, atol=1e-6, rtol=0)
+            save_checkpoint(tmp_path / "zero", model, {"robot": "linear"})
+            loaded, meta = load_checkpoint(tmp_path / "zero")
+            assert meta["prior_mean"] == "zero"
+            again = GPPredictor.from_model(loaded).predict(x[:20] + 0.05)
+            torch.testing.assert_close(again[0], mean, atol=1e-12, rtol=0)
+    assert g["constant"] >= c > g["zero"] == 0.0

@@ -39,6 +39,7 @@ CHECKPOINT_VERSION = 1
 META, WEIGHTS = "meta.json", "weights.safetensors"
 SUPPORTED = {
     "model": {"exact", "sgpr", "svgp"},
+    "prior_mean": {"constant", "zero"},
     "kernel": {"rbf", "fk"},
     "feature_map": {"identity", "se2", "fk"},
 }
@@ -75,6 +76,7 @@ def save_checkpoint(
         "package_version": ccgp_torch.__version__,
         "model": kind,
         "kernel": "rbf",
+        "prior_mean": "constant" if hasattr(model.mean_module, "constant") else "zero",
         "feature_map": "identity",
         "input_dim": int(states.shape[-1]),
         "num_train": int(num_train or 0),
@@ -115,6 +117,7 @@ def read_checkpoint_meta(directory: Path | str) -> dict[str, Any]:
         "retrain with `ccgp train`",
     )
     path = directory / META
+    meta.setdefault("prior_mean", "constant")  # checkpoints older than the option had one
     for key, allowed in SUPPORTED.items():
         if meta.get(key) not in allowed:
             raise CheckpointError(
@@ -154,13 +157,14 @@ def load_checkpoint(
         or (inducing is not None and inducing.shape[-1] != states.shape[-1])
     ):
         raise CheckpointError(f"{path}: tensor shapes do not match meta.json 'input_dim'")
-    ard = meta["kernel"] == "rbf"  # the FK kernel has one lengthscale
+    # The FK kernel has one lengthscale.
+    options = {"ard": meta["kernel"] == "rbf", "prior_mean": meta["prior_mean"]}
     if kind == "exact":
-        model, _ = build_exact_gp(train_x, train_y, ard)
+        model, _ = build_exact_gp(train_x, train_y, **options)
     elif kind == "sgpr":
-        model = build_sgpr(train_x, train_y, inducing, ard)
+        model = build_sgpr(train_x, train_y, inducing, **options)
     else:
-        model = build_svgp(inducing, ard)
+        model = build_svgp(inducing, **options)
     try:
         result = model.load_state_dict({k: v.to(states) for k, v in tensors.items()}, strict=False)
         if not set(result.missing_keys) <= _aliases(model) or result.unexpected_keys:

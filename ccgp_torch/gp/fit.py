@@ -31,9 +31,13 @@ MAX_CHOLESKY = 100_000
 
 def _initialize(model: GPModel, train_y: torch.Tensor) -> None:
     """Start from the data's scale (lengthscale 1, outputscale var(y), noise var(y) / 100,
-    mean mean(y)), so that the fit does not depend on units."""
+    mean mean(y); with a zero mean, outputscale mean(y^2)), so that the fit does not depend on
+    units."""
     var = float(train_y.var()) if len(train_y) > 1 else 1.0
-    model.mean_module.constant.data.fill_(float(train_y.mean()))
+    if hasattr(model.mean_module, "constant"):
+        model.mean_module.constant.data.fill_(float(train_y.mean()))
+    else:  # a zero mean: the kernel must carry the data's offset too
+        var += float(train_y.mean()) ** 2
     model.rbf.outputscale = max(var, 1e-6)
     model.rbf.base_kernel.lengthscale = 1.0
     model.likelihood.noise = max(var / 100, 2e-4)
@@ -89,14 +93,15 @@ def fit_exact_gp(
     progress: bool = True,
     optimizer: str = "adam",
     ard: bool = True,
+    prior_mean: str = "constant",
 ) -> tuple[ExactGPModel, list[float]]:
     """Fit ScaleKernel(RBF) + Gaussian noise to (train_x (n, D), train_y (n,)); `ard`: one
-    lengthscale per input.
+    lengthscale per input; `prior_mean`: "constant" (learned) or "zero".
 
     Returns:
         The model in eval mode and the negative marginal log likelihood per iteration.
     """
-    model, _ = build_exact_gp(train_x, train_y, ard)
+    model, _ = build_exact_gp(train_x, train_y, ard, prior_mean)
     losses = _fit_full_batch(model, train_y, iterations, learning_rate, optimizer, progress)
     return model, losses
 
@@ -188,10 +193,11 @@ def fit_sgpr(
     progress: bool = True,
     optimizer: str = "adam",
     ard: bool = True,
+    prior_mean: str = "constant",
 ) -> tuple[SGPRModel, list[float]]:
     """Fit SGPR hyperparameters and inducing points on Titsias' collapsed bound (full batch)."""
     start = initial_inducing_points(train_x, inducing_points, seed)
-    model = build_sgpr(train_x, train_y, start, ard)
+    model = build_sgpr(train_x, train_y, start, ard, prior_mean)
     losses = _fit_full_batch(model, train_y, iterations, learning_rate, optimizer, progress)
     return model, losses
 
@@ -206,12 +212,13 @@ def fit_svgp(
     seed: int = 0,
     progress: bool = True,
     ard: bool = True,
+    prior_mean: str = "constant",
 ) -> tuple[SVGPModel, list[float]]:
     """Fit an SVGP on the ELBO with minibatches of `batch_size` pairs (Adam, `iterations` steps).
 
     Minibatches are drawn with a generator seeded by `seed`, so the fit is reproducible.
     """
-    model = build_svgp(initial_inducing_points(train_x, inducing_points, seed), ard)
+    model = build_svgp(initial_inducing_points(train_x, inducing_points, seed), ard, prior_mean)
     _initialize(model, train_y)
     model.train()
     elbo = gpytorch.mlls.VariationalELBO(model.likelihood, model, num_data=len(train_y))

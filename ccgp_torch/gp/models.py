@@ -2,7 +2,9 @@
 (collapsed sparse, m inducing points) and SVGP (stochastic variational, minibatches).
 
 The RBF has one lengthscale per input (ARD) by default; `ard=False` gives one for all inputs,
-which the forward-kinematics kernel uses on an arm's control points (gp/features.py)."""
+which the forward-kinematics kernel uses on an arm's control points (gp/features.py). The prior
+mean is a learned constant by default; `prior_mean="zero"` fixes it at 0 m, so that far from
+the data the GP predicts P(d < 0) = 1/2 and the chance constraint refuses such states."""
 
 from __future__ import annotations
 
@@ -24,9 +26,10 @@ class ExactGPModel(gpytorch.models.ExactGP):
         train_y: torch.Tensor,
         likelihood: gpytorch.likelihoods.GaussianLikelihood,
         ard: bool = True,
+        prior_mean: str = "constant",
     ) -> None:
         super().__init__(train_x, train_y, likelihood)
-        self.mean_module = gpytorch.means.ConstantMean()
+        self.mean_module = mean_module(prior_mean)
         self.covar_module = scaled_rbf(train_x.shape[-1], ard)
 
     def forward(self, x: torch.Tensor) -> gpytorch.distributions.MultivariateNormal:
@@ -40,6 +43,19 @@ class ExactGPModel(gpytorch.models.ExactGP):
         return _hyperparameters(self, self.likelihood)
 
 
+def mean_module(prior_mean: str) -> gpytorch.means.Mean:
+    """A learned constant ("constant") or 0 ("zero")."""
+    if prior_mean == "zero":
+        return gpytorch.means.ZeroMean()
+    return gpytorch.means.ConstantMean()
+
+
+def prior_constant(model: GPModel) -> float:
+    """The prior mean's value (0 for a zero mean)."""
+    constant = getattr(model.mean_module, "constant", None)
+    return 0.0 if constant is None else float(constant.detach())
+
+
 def scaled_rbf(dim: int, ard: bool) -> gpytorch.kernels.ScaleKernel:
     """ScaleKernel(RBF) on `dim` inputs, one lengthscale per input when `ard`."""
     return gpytorch.kernels.ScaleKernel(
@@ -48,11 +64,11 @@ def scaled_rbf(dim: int, ard: bool) -> gpytorch.kernels.ScaleKernel:
 
 
 def build_exact_gp(
-    train_x: torch.Tensor, train_y: torch.Tensor, ard: bool = True
+    train_x: torch.Tensor, train_y: torch.Tensor, ard: bool = True, prior_mean: str = "constant"
 ) -> tuple[ExactGPModel, gpytorch.likelihoods.GaussianLikelihood]:
     """An untrained exact GP on (train_x, train_y), in their dtype and on their device."""
     likelihood = gpytorch.likelihoods.GaussianLikelihood()
-    model = ExactGPModel(train_x, train_y, likelihood, ard)
+    model = ExactGPModel(train_x, train_y, likelihood, ard, prior_mean)
     return model.to(train_x), likelihood.to(train_x)
 
 
@@ -73,9 +89,10 @@ class SGPRModel(gpytorch.models.ExactGP):
         likelihood: gpytorch.likelihoods.GaussianLikelihood,
         inducing_points: torch.Tensor,
         ard: bool = True,
+        prior_mean: str = "constant",
     ) -> None:
         super().__init__(train_x, train_y, likelihood)
-        self.mean_module = gpytorch.means.ConstantMean()
+        self.mean_module = mean_module(prior_mean)
         self.covar_module = gpytorch.kernels.InducingPointKernel(
             scaled_rbf(train_x.shape[-1], ard), inducing_points.clone(), likelihood
         )
@@ -99,14 +116,16 @@ class SVGPModel(gpytorch.models.ApproximateGP):
     """Stochastic variational GP (Hensman et al.): m inducing points, whitened q(u) = N(m, S),
     trained on minibatches, so its cost per step does not grow with the dataset."""
 
-    def __init__(self, inducing_points: torch.Tensor, ard: bool = True) -> None:
+    def __init__(
+        self, inducing_points: torch.Tensor, ard: bool = True, prior_mean: str = "constant"
+    ) -> None:
         m, dim = inducing_points.shape
         distribution = gpytorch.variational.CholeskyVariationalDistribution(m)
         strategy = gpytorch.variational.VariationalStrategy(
             self, inducing_points.clone(), distribution, learn_inducing_locations=True
         )
         super().__init__(strategy)
-        self.mean_module = gpytorch.means.ConstantMean()
+        self.mean_module = mean_module(prior_mean)
         self.covar_module = scaled_rbf(dim, ard)
         self.likelihood = gpytorch.likelihoods.GaussianLikelihood()
 
@@ -131,7 +150,7 @@ GPModel = ExactGPModel | SGPRModel | SVGPModel
 def _hyperparameters(model: GPModel, likelihood: gpytorch.likelihoods.GaussianLikelihood) -> dict:
     """The fitted hyperparameters in natural units, for metadata and reports."""
     return {
-        "mean": float(model.mean_module.constant.detach()),
+        "mean": prior_constant(model),
         "lengthscale": model.rbf.base_kernel.lengthscale.detach().reshape(-1).tolist(),
         "outputscale": float(model.rbf.outputscale.detach()),
         "noise": float(likelihood.noise.detach().reshape(-1)[0]),
@@ -139,13 +158,19 @@ def _hyperparameters(model: GPModel, likelihood: gpytorch.likelihoods.GaussianLi
 
 
 def build_sgpr(
-    train_x: torch.Tensor, train_y: torch.Tensor, inducing_points: torch.Tensor, ard: bool = True
+    train_x: torch.Tensor,
+    train_y: torch.Tensor,
+    inducing_points: torch.Tensor,
+    ard: bool = True,
+    prior_mean: str = "constant",
 ) -> SGPRModel:
     """An untrained SGPR on (train_x, train_y) with the given initial inducing points."""
     likelihood = gpytorch.likelihoods.GaussianLikelihood().to(train_x)
-    return SGPRModel(train_x, train_y, likelihood, inducing_points, ard).to(train_x)
+    return SGPRModel(train_x, train_y, likelihood, inducing_points, ard, prior_mean).to(train_x)
 
 
-def build_svgp(inducing_points: torch.Tensor, ard: bool = True) -> SVGPModel:
+def build_svgp(
+    inducing_points: torch.Tensor, ard: bool = True, prior_mean: str = "constant"
+) -> SVGPModel:
     """An untrained SVGP with the given initial inducing points, in their dtype and device."""
-    return SVGPModel(inducing_points, ard).to(inducing_points)
+    return SVGPModel(inducing_points, ard, prior_mean).to(inducing_points)

@@ -26,7 +26,7 @@ from torch import nn
 from ccgp_torch.errors import DataError
 from ccgp_torch.gp.features import FeatureMap
 from ccgp_torch.gp.features import feature_map as named_feature_map
-from ccgp_torch.gp.models import GPModel, SGPRModel, SVGPModel
+from ccgp_torch.gp.models import GPModel, SGPRModel, SVGPModel, prior_constant
 
 VARIANCE_FLOOR = 1e-12
 
@@ -304,7 +304,7 @@ class GPPredictor(nn.Module):
             hp.base_kernel.lengthscale.detach(),
             float(hp.outputscale.detach()),
             float(model.likelihood.noise.detach().reshape(-1)[0]),
-            float(model.mean_module.constant.detach()),
+            prior_constant(model),
             include_noise,
         )
         if isinstance(model, SVGPModel):
