@@ -18,6 +18,7 @@ from pathlib import Path
 import fcl
 import numpy as np
 import torch
+from scipy.spatial.transform import Rotation
 
 from ccgp_torch.config import ArmRobotConfig
 from ccgp_torch.errors import ConfigError
@@ -51,15 +52,9 @@ def distance_request() -> fcl.DistanceRequest:
 
 
 def _matrix(xyz, rpy) -> np.ndarray:
-    """4 x 4 transform of a URDF origin (roll-pitch-yaw: R = Rz(yaw) Ry(pitch) Rx(roll))."""
-    r, p, y = rpy
-    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
+    """4 x 4 transform of a URDF origin (roll-pitch-yaw about fixed axes: Rz Ry Rx)."""
     out = np.eye(4)
-    out[:3, :3] = [
-        [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-        [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-        [-sp, cp * sr, cp * cr],
-    ]
+    out[:3, :3] = Rotation.from_euler("xyz", rpy).as_matrix()
     out[:3, 3] = xyz
     return out
 
