@@ -398,11 +398,9 @@ def _arm_pictures(
 
     frames = robot.joint_positions(dense) if len(dense) else np.zeros((0, 1, 3))
     tips = success = None
-    if trials:
-        tips = [
-            robot.joint_positions(t[: n + 1])[:, -1]
-            for t, n in zip(trials.trajectories, trials.steps, strict=True)
-        ]
+    if trials:  # one batched FK of every trial, then each cut at its last step
+        tip_tracks = robot.joint_positions(trials.trajectories)[..., -1, :]  # (N, T + 1, 3)
+        tips = [t[: n + 1] for t, n in zip(tip_tracks, trials.steps, strict=True)]
         success = trials.success
     log_arm_plan(rec, scene, frames, dense_g, c, tips, success)
     plot_arm_plan(png, scene, frames, dense_g, c, title, tips, success)

@@ -32,6 +32,7 @@ from ccgp_torch.gp.models import (
     build_exact_gp,
     build_sgpr,
     build_svgp,
+    prior_mean_of,
 )
 
 CHECKPOINT_FORMAT = "ccgp_checkpoint"
@@ -76,7 +77,7 @@ def save_checkpoint(
         "package_version": ccgp_torch.__version__,
         "model": kind,
         "kernel": "rbf",
-        "prior_mean": "constant" if hasattr(model.mean_module, "constant") else "zero",
+        "prior_mean": prior_mean_of(model),
         "feature_map": "identity",
         "input_dim": int(states.shape[-1]),
         "num_train": int(num_train or 0),

@@ -21,6 +21,7 @@ from ccgp_torch.gp.models import (
     build_exact_gp,
     build_sgpr,
     build_svgp,
+    prior_mean_of,
 )
 from ccgp_torch.gp.predictor import stable_cholesky
 
@@ -34,7 +35,7 @@ def _initialize(model: GPModel, train_y: torch.Tensor) -> None:
     mean mean(y); with a zero mean, outputscale mean(y^2)), so that the fit does not depend on
     units."""
     var = float(train_y.var()) if len(train_y) > 1 else 1.0
-    if hasattr(model.mean_module, "constant"):
+    if prior_mean_of(model) == "constant":
         model.mean_module.constant.data.fill_(float(train_y.mean()))
     else:  # a zero mean: the kernel must carry the data's offset too
         var += float(train_y.mean()) ** 2
@@ -152,12 +153,15 @@ def _fit_full_batch(
     _initialize(model, train_y)
     model.train()
     train_x = model.train_inputs[0]
-    mll = gpytorch.mlls.ExactMarginalLogLikelihood(model.likelihood, model)
+    if isinstance(model, SGPRModel):  # the collapsed bound: GPyTorch's
+        mll = gpytorch.mlls.ExactMarginalLogLikelihood(model.likelihood, model)
 
-    def loss(_: int) -> torch.Tensor:
-        if isinstance(model, SGPRModel):  # the collapsed bound: GPyTorch's
+        def loss(_: int) -> torch.Tensor:
             return -mll(model(train_x), train_y)
-        return exact_negative_mll(model, train_x, train_y)
+    else:
+
+        def loss(_: int) -> torch.Tensor:
+            return exact_negative_mll(model, train_x, train_y)
 
     losses = _optimise(
         list(model.parameters()),

@@ -50,10 +50,16 @@ def mean_module(prior_mean: str) -> gpytorch.means.Mean:
     return gpytorch.means.ConstantMean()
 
 
+def prior_mean_of(model: GPModel) -> str:
+    """ "constant" or "zero": the model's kind of prior mean."""
+    return "zero" if isinstance(model.mean_module, gpytorch.means.ZeroMean) else "constant"
+
+
 def prior_constant(model: GPModel) -> float:
     """The prior mean's value (0 for a zero mean)."""
-    constant = getattr(model.mean_module, "constant", None)
-    return 0.0 if constant is None else float(constant.detach())
+    if prior_mean_of(model) == "zero":
+        return 0.0
+    return float(model.mean_module.constant.detach())
 
 
 def scaled_rbf(dim: int, ard: bool) -> gpytorch.kernels.ScaleKernel:
