@@ -21,8 +21,8 @@ from pathlib import Path
 from common import markdown_table
 
 from ccgp_torch.collect import collect_dataset, collect_pairs
-from ccgp_torch.config import CollectConfig, load_config
-from ccgp_torch.robots import LinearRobot, make_robot
+from ccgp_torch.config import CollectConfig, LinearRobotConfig, load_config
+from ccgp_torch.robots import make_robot
 from ccgp_torch.worlds import load_world
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
@@ -37,7 +37,7 @@ def main() -> None:
     parser.add_argument("--workers", type=int, nargs="+", default=[1, 2])
     parser.add_argument("--arm-pairs", type=int, default=20_000)
     args = parser.parse_args()
-    world, robot = load_world(WORLD), LinearRobot()
+    world, robot = load_world(WORLD), make_robot(LinearRobotConfig())
     opts = {"label_state": "estimate", "line_margin": 2.0, "waypoint_spacing": 0.5}
     rows = []
     for batch in args.batches:

@@ -11,9 +11,9 @@ import torch
 
 from ccgp_torch.chance import g_value
 from ccgp_torch.collect import collect_pairs
-from ccgp_torch.config import WorldConfig
+from ccgp_torch.config import LinearRobotConfig, WorldConfig
 from ccgp_torch.gp import ExactGPModel, GPPredictor, fit_exact_gp
-from ccgp_torch.robots import LinearRobot
+from ccgp_torch.robots import make_robot
 from ccgp_torch.worlds import World, load_world
 
 DEMO_WORLD = Path(__file__).resolve().parents[1] / "configs" / "worlds" / "demo.yaml"
@@ -32,7 +32,9 @@ def train_model(
     world: World, rows: int, seed: int = 0, iterations: int = 60, label_state: str = "estimate"
 ) -> tuple[ExactGPModel, float]:
     """Collect `rows` pairs in `world` and fit an exact GP; returns (model, fit seconds)."""
-    x, d = collect_pairs(LinearRobot(), world, rows, seed, label_state, 2.0, 0.5, 100)
+    x, d = collect_pairs(
+        make_robot(LinearRobotConfig()), world, rows, seed, label_state, 2.0, 0.5, 100
+    )
     t0 = time.perf_counter()
     model, _ = fit_exact_gp(x, d, iterations=iterations, learning_rate=0.1, progress=False)
     return model, time.perf_counter() - t0

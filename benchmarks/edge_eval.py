@@ -21,7 +21,7 @@ from common import demo_world, markdown_table, random_edges, train_model
 from scipy.optimize import shgo
 
 from ccgp_torch.chance import threshold
-from ccgp_torch.gp import GPPredictor
+from ccgp_torch.gp import freeze
 from ccgp_torch.validators import CertifiedValidator, DenseValidator, ShgoValidator
 
 DELTA = 0.05
@@ -75,7 +75,7 @@ def main() -> None:
     rows = []
     for n in args.sizes:
         model, _ = train_model(world, n, seed=1)
-        predictor = GPPredictor.from_model(model)
+        predictor = freeze(model)
         a, b = random_edges(world, predictor, args.edges, c, 2.83, seed=2)
         validators = {
             "certified": CertifiedValidator(predictor, DELTA),

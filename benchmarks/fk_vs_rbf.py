@@ -26,7 +26,7 @@ from common import markdown_table
 from ccgp_torch.chance import threshold
 from ccgp_torch.collect import collect_pairs
 from ccgp_torch.config import ArmRobotConfig
-from ccgp_torch.gp import GPPredictor, fit_exact_gp
+from ccgp_torch.gp import GPPredictor, fit_exact_gp, freeze
 from ccgp_torch.gp.features import FeatureMap, ForwardKinematicsFeatures
 from ccgp_torch.robots import make_robot
 from ccgp_torch.worlds import load_world
@@ -81,7 +81,7 @@ def main() -> None:
                     progress=False,
                 )
                 fit = time.perf_counter() - t0
-                s = scores(GPPredictor.from_model(model, feature_map=features), x_test, d_test)
+                s = scores(freeze(model, features=features), x_test, d_test)
                 results.append({"arm": arm_name, "N": n, "kernel": kernel, "fit_s": fit, **s})
                 print(results[-1], flush=True)
         print(f"{arm_name}: {100 * float((d_test < 0).double().mean()):.1f} % of test in collision")

@@ -21,8 +21,9 @@ import torch
 from common import markdown_table
 
 from ccgp_torch.collect import collect_pairs
-from ccgp_torch.gp import GPPredictor, fit_exact_gp, fit_sgpr
-from ccgp_torch.robots import LinearRobot
+from ccgp_torch.config import LinearRobotConfig
+from ccgp_torch.gp import fit_exact_gp, fit_sgpr, freeze
+from ccgp_torch.robots import make_robot
 from ccgp_torch.validators import CertifiedValidator
 from ccgp_torch.worlds import load_world
 from train import WORLD
@@ -47,7 +48,7 @@ def run(device: str, x, d, queries, edges) -> dict:
     ):
         torch.manual_seed(0)
         (model, _), fit_s = timed(fit)
-        predictor = GPPredictor.from_model(model)
+        predictor = freeze(model)
         (mean, var), predict_s = timed(lambda p=predictor: p.predict(queries.to(device)))
         validator = CertifiedValidator(predictor, delta=0.05)
         verdict, edge_s = timed(lambda v=validator: v.check_edges(*edges))
@@ -73,7 +74,9 @@ def main() -> int:
         print("CUDA is not available here; run with --device cpu for a dry run", file=sys.stderr)
         return 2
     world = load_world(WORLD)
-    x, d = collect_pairs(LinearRobot(), world, args.rows, 0, "estimate", 2.0, 0.5, 100)
+    x, d = collect_pairs(
+        make_robot(LinearRobotConfig()), world, args.rows, 0, "estimate", 2.0, 0.5, 100
+    )
     queries = torch.rand(100_000, 2, generator=torch.Generator().manual_seed(1), dtype=x.dtype)
     queries = queries * 12 - 1
     rng = np.random.default_rng(2)

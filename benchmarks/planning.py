@@ -22,8 +22,9 @@ import numpy as np
 from common import markdown_table, random_world, train_model
 
 from ccgp_torch.chance import threshold
-from ccgp_torch.gp import GPPredictor, load_checkpoint, save_checkpoint
+from ccgp_torch.gp import GPPredictor, freeze, load_checkpoint, save_checkpoint
 from ccgp_torch.parallel import map_tasks
+from ccgp_torch.robots import make_robot
 from ccgp_torch.worlds import World
 
 DELTA = 0.01
@@ -60,16 +61,16 @@ def plan_task(
     """Runs in a fresh process: plan every pair with one validator."""
     from pydantic import TypeAdapter
 
-    from ccgp_torch.config import ValidatorConfig
+    from ccgp_torch.config import LinearRobotConfig, ValidatorConfig
+    from ccgp_torch.plan_execute import build_validator
     from ccgp_torch.planning import plan_path
-    from ccgp_torch.stages import build_validator
 
     model, _ = load_checkpoint(checkpoint)
-    predictor = GPPredictor.from_model(model)
+    predictor = freeze(model)
     config = TypeAdapter(ValidatorConfig).validate_python({"kind": validator})
     out = []
     for start, goal in pairs:
-        v = build_validator(config, predictor, DELTA, world)
+        v = build_validator(config, predictor, DELTA, world, make_robot(LinearRobotConfig()))
         r = plan_path(
             v, np.array(BOUNDS), start, goal, planner="RRT", time_limit=time_limit, seed=0
         )
@@ -102,12 +103,12 @@ def main() -> None:
             world = random_world(count // 2, count - count // 2, seed=count, bounds=BOUNDS)
             model, fit_s = train_model(world, args.rows, seed=count)
             ckpt = Path(tmp) / f"w{count}"
-            save_checkpoint(ckpt, model, {"robot": "linear", "world_hash": world.content_hash()})
-            pairs = draw_pairs(GPPredictor.from_model(model), args.pairs, seed=count)
+            save_checkpoint(ckpt, model, robot="linear", world_hash=world.content_hash())
+            pairs = draw_pairs(freeze(model), args.pairs, seed=count)
             for validator in args.validators:
                 chosen = pairs[: args.shgo_pairs] if validator == "shgo" else pairs
                 task = (str(ckpt), world, validator, chosen, args.time)
-                (res,) = map_tasks(plan_task, [task], fresh_process=True)
+                (res,) = map_tasks(plan_task, [task])
                 solved = [r for r in res if r["solved"]]
                 rows.append(
                     {

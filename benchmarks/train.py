@@ -21,8 +21,9 @@ import torch
 from common import markdown_table
 
 from ccgp_torch.collect import collect_pairs
-from ccgp_torch.gp import GPPredictor, fit_exact_gp, fit_sgpr, fit_svgp
-from ccgp_torch.robots import LinearRobot
+from ccgp_torch.config import LinearRobotConfig
+from ccgp_torch.gp import GPPredictor, fit_exact_gp, fit_sgpr, fit_svgp, freeze
+from ccgp_torch.robots import make_robot
 from ccgp_torch.worlds import load_world
 
 WORLD = Path(__file__).resolve().parents[1] / "configs" / "worlds" / "random10.yaml"
@@ -55,7 +56,9 @@ def main() -> None:
     largest = max(int(c[1]) for c in cases)
     world = load_world(WORLD)
     t0 = time.perf_counter()
-    x, d = collect_pairs(LinearRobot(), world, largest + HELD_OUT, 0, "estimate", 2.0, 0.5, 1000)
+    x, d = collect_pairs(
+        make_robot(LinearRobotConfig()), world, largest + HELD_OUT, 0, "estimate", 2.0, 0.5, 1000
+    )
     print(f"collected {len(d)} pairs in {time.perf_counter() - t0:.1f} s", flush=True)
     x_test, d_test = x[-HELD_OUT:], d[-HELD_OUT:]
     rows = []
@@ -73,7 +76,7 @@ def main() -> None:
         else:
             model, _ = fit_svgp(xs, ds, m, args.svgp_steps, 0.02, 1024, progress=False)
         fit_s = time.perf_counter() - t0
-        rmse, nll = held_out_scores(GPPredictor.from_model(model), x_test, d_test)
+        rmse, nll = held_out_scores(freeze(model), x_test, d_test)
         rows.append(
             {
                 "model": kind,

@@ -24,7 +24,7 @@ import torch
 from common import brute_min_g, markdown_table, random_edges, random_world, train_model
 
 from ccgp_torch.chance import threshold
-from ccgp_torch.gp import GPPredictor
+from ccgp_torch.gp import GPPredictor, freeze
 from ccgp_torch.validators import CertifiedValidator, DenseValidator, ShgoValidator
 
 DELTA = 0.05
@@ -60,7 +60,7 @@ def main() -> None:
     for seed in range(3):
         world = random_world(5, 5, seed)
         model, _ = train_model(world, 200, seed=seed)
-        predictor = GPPredictor.from_model(model)
+        predictor = freeze(model)
         a, b = random_edges(world, predictor, args.edges, c, 2.83, seed=seed)
         cases.append((f"random world {seed}", predictor, a.numpy(), b.numpy()))
     cases.append(("narrow dip", *narrow_dip_model(args.dip_edges, seed=0)))

@@ -171,8 +171,8 @@ def _run(args: argparse.Namespace) -> None:
 
         print(describe(args.path))
     elif args.command in ("evaluate", "report"):
-        from ccgp_torch.experiments import run_experiment
         from ccgp_torch.report import write_report
+        from ccgp_torch.sweep import run_experiment
 
         if args.command == "evaluate":
             cfg = load_config(ExperimentConfig, args.config, args.overrides)

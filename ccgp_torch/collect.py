@@ -17,8 +17,9 @@ from pathlib import Path
 import torch
 
 from ccgp_torch.data import shard_is_complete, shard_name, write_manifest, write_shard
-from ccgp_torch.parallel import Backend, map_tasks, task_seeds
+from ccgp_torch.parallel import Backend, map_tasks
 from ccgp_torch.robots import Robot
+from ccgp_torch.seeds import task_seeds
 from ccgp_torch.worlds import Scene, World
 
 

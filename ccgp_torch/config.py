@@ -7,9 +7,8 @@ Paths inside a YAML file are resolved relative to that file.
 
 from __future__ import annotations
 
-import types
 from pathlib import Path
-from typing import Annotated, Any, Literal, TypeVar, Union, get_args, get_origin
+from typing import Annotated, Any, Literal, TypeVar
 
 import yaml
 from pydantic import (
@@ -352,17 +351,13 @@ ValidatorConfig = Annotated[
 ]
 
 
-class PlanConfig(StageConfig):
-    start: tuple[float, ...] = Field(
-        description="Start state: (x, y) m; (x, y, theta) m, rad for the Dubins car; the joint "
-        "angles, rad, for an arm.",
-        min_length=1,
-    )
-    goal: tuple[float, ...] = Field(description="Goal state, as the start.", min_length=1)
-    delta: float = Field(0.05, gt=0, lt=0.5, description="Allowed P(d < 0) at every state.")
+class PlannerSettings(Frozen):
+    """How a path is planned: the fields a plan config and a sweep's planner share."""
+
     planner: str = Field("RRT", description="OMPL geometric planner by name (RRT, RRTstar, ...).")
-    time: float = Field(5.0, gt=0, description="Planning time budget, seconds.")
-    goal_threshold: float = Field(0.05, gt=0, description="Goal region radius, metres.")
+    time: float = Field(
+        5.0, gt=0, description="Planning time budget, seconds (LQG-MP: per candidate)."
+    )
     range: float | None = Field(None, gt=0, description="Planner step size; None = OMPL default.")
     validator: ValidatorConfig = Field(
         CertifiedValidatorConfig(),
@@ -372,6 +367,17 @@ class PlanConfig(StageConfig):
         "predictive", description="V[d]: latent + noise (the paper's GPy code) or latent only."
     )
     device: Literal["auto", "cpu", "cuda"] = Field("cpu", description="Where prediction runs.")
+
+
+class PlanConfig(PlannerSettings, StageConfig):
+    start: tuple[float, ...] = Field(
+        description="Start state: (x, y) m; (x, y, theta) m, rad for the Dubins car; the joint "
+        "angles, rad, for an arm.",
+        min_length=1,
+    )
+    goal: tuple[float, ...] = Field(description="Goal state, as the start.", min_length=1)
+    delta: float = Field(0.05, gt=0, lt=0.5, description="Allowed P(d < 0) at every state.")
+    goal_threshold: float = Field(0.05, gt=0, description="Goal region radius, metres.")
     field_resolution: int = Field(
         120, ge=8, le=2000, description="Pixels per side of the logged g-field image."
     )
@@ -400,16 +406,12 @@ class PlanConfig(StageConfig):
 
 
 # --------------------------------------------------------------------------- experiments
-class PlannerSpec(Frozen):
-    """One planner of an experiment: an OMPL planner with a validator, or LQG-MP."""
+class PlannerSpec(PlannerSettings):
+    """One planner of an experiment: an OMPL planner with a validator, or LQG-MP (whose
+    candidates are planned with `planner` and a plain collision check)."""
 
     name: str = Field(description="Label in tables and figures, e.g. CCGP-MP.")
     method: Literal["ompl", "lqg_mp"] = Field("ompl", description="OMPL planner or LQG-MP.")
-    planner: str = Field("RRT", description="OMPL geometric planner (for LQG-MP: candidates').")
-    validator: ValidatorConfig = Field(
-        CertifiedValidatorConfig(), description="Edge check (ignored by LQG-MP: geometric)."
-    )
-    time: float = Field(2.0, gt=0, description="Time budget per plan (per candidate), s.")
     candidates: int = Field(100, gt=0, description="LQG-MP: RRT candidate paths.")
 
     @property
@@ -503,6 +505,32 @@ class ExperimentConfig(StageConfig):
     waypoint_spacing: float = Field(0.5, gt=0, description="Tracked waypoint spacing, m.")
     robot: RobotConfig = Field(LinearRobotConfig(), description="The executing robot.")
     workers: int = Field(1, ge=1, description="Processes running start/goal pairs.")
+
+    def plan_config(
+        self,
+        spec: PlannerSpec,
+        world: Path,
+        start: tuple[float, ...],
+        goal: tuple[float, ...],
+        seed: int,
+        delta: float | None,
+        trials: int,
+    ) -> PlanConfig:
+        """The plan config of one cell of the sweep: the planner's settings, this experiment's
+        robot, goal region and waypoint spacing (a delta-free planner keeps the default delta,
+        which it does not use)."""
+        return PlanConfig(
+            seed=seed,
+            world=world,
+            start=tuple(start),
+            goal=tuple(goal),
+            **({} if delta is None else {"delta": delta}),
+            goal_threshold=self.goal_threshold,
+            trials=trials,
+            robot=self.robot,
+            waypoint_spacing=self.waypoint_spacing,
+            **{name: getattr(spec, name) for name in PlannerSettings.model_fields},
+        )
 
     @model_validator(mode="after")
     def _lqg_mp_is_linear(self) -> ExperimentConfig:
@@ -608,56 +636,3 @@ def load_world_config(path: Path | str) -> WorldConfig | SceneConfig:
 def dump_config(config: BaseModel) -> str:
     """The resolved config as YAML, as written into every run directory."""
     return yaml.safe_dump(config.model_dump(mode="json"), sort_keys=False)
-
-
-def _type_name(annotation: Any) -> str:
-    """A short, readable name of a field's type for the config reference."""
-    origin, args = get_origin(annotation), get_args(annotation)
-    if origin is Literal:
-        return " or ".join(repr(a) for a in args)
-    if origin is Annotated:
-        return _type_name(args[0])
-    if origin in (Union, types.UnionType):
-        return " or ".join(_type_name(a) for a in args)
-    if origin is tuple:
-        return "[" + ", ".join("..." if a is Ellipsis else _type_name(a) for a in args) + "]"
-    if annotation is type(None):
-        return "null"
-    return getattr(annotation, "__name__", str(annotation))
-
-
-def reference_markdown() -> str:
-    """The config reference (README.md), generated from the models' fields and descriptions."""
-    sections = [
-        ("World YAML (`configs/worlds/`)", WorldConfig),
-        ("Random obstacles (`random:` in a world)", RandomObstacles),
-        ("Mesh obstacle (`{type: mesh, ...}` in `obstacles:`)", MeshSpec),
-        ("Linear robot (`robot:` in a collect config)", LinearRobotConfig),
-        ("Dubins car (`robot: {kind: dubins, ...}`)", DubinsRobotConfig),
-        ("3D scene (`kind: scene` world YAML, for arms)", SceneConfig),
-        ("Random obstacles of a scene (`random:` in a scene)", RandomScene),
-        ("Arm (`robot: {kind: arm, ...}`)", ArmRobotConfig),
-        ("Collect (`configs/collect/`)", CollectConfig),
-        ("Train (`configs/train/`)", TrainConfig),
-        ("Certified validator (`validator:` in a plan config)", CertifiedValidatorConfig),
-        ("Dense validator (`validator:` in a plan config)", DenseValidatorConfig),
-        ("SHGO validator (`validator:` in a plan config)", ShgoValidatorConfig),
-        ("Geometric validator (`validator:` in a plan config)", GeometricValidatorConfig),
-        ("Plan (`configs/plan/`)", PlanConfig),
-        ("Experiment (`configs/experiments/`)", ExperimentConfig),
-        ("A planner of an experiment (`planners:`)", PlannerSpec),
-        ("An experiment's size (`full:`, `quick:`)", ExperimentSize),
-        ("A setup of an experiment (`setups:`)", Setup),
-        ("Start/goal sampling of an experiment (`pair_sampling:`)", PairSampling),
-    ]
-    out = []
-    for title, model in sections:
-        out += [f"#### {title}", "", "| field | type | default | meaning |", "|---|---|---|---|"]
-        for name, info in model.model_fields.items():
-            default = "required" if info.is_required() else f"`{info.get_default()!r}`"
-            if isinstance(info.get_default(), BaseModel):
-                default = "(table above)"
-            doc = (info.description or "").replace("|", "\\|")
-            out.append(f"| `{name}` | `{_type_name(info.annotation)}` | {default} | {doc} |")
-        out.append("")
-    return "\n".join(out)

@@ -38,18 +38,17 @@ def describe(path: Path) -> str:
         )
     if kind == CHECKPOINT_FORMAT:
         _, m = load_checkpoint(path)
-        hp = m["hyperparameters"]
-        metrics = m.get("metrics", {})
+        hp, metrics = m.hyperparameters, m.metrics
         lines = [
-            f"{path}: ccgp_torch checkpoint (format version {m['format_version']}, "
-            f"ccgp_torch {m['package_version']})",
-            f"  model: {m['model']} GP, kernel {m['kernel']}, feature map {m['feature_map']}, "
-            f"{m['num_train']} training points"
-            + (f", {m['num_inducing']} inducing points" if m.get("num_inducing") else "")
-            + f", input dim {m['input_dim']}, {m['dtype']}",
-            f"  hyperparameters: lengthscale {[round(v, 4) for v in hp['lengthscale']]}, "
-            f"outputscale {hp['outputscale']:.4g}, noise {hp['noise']:.4g}, mean {hp['mean']:.4g}",
-            f"  robot: {m.get('robot')}, world hash: {m.get('world_hash')}",
+            f"{path}: ccgp_torch checkpoint (format version {m.format_version}, "
+            f"ccgp_torch {m.package_version})",
+            f"  model: {m.model} GP, kernel {m.kernel}, feature map {m.feature_map}, "
+            f"{m.num_train} training points"
+            + (f", {m.num_inducing} inducing points" if m.num_inducing else "")
+            + f", input dim {m.input_dim}, {m.dtype}",
+            f"  hyperparameters: lengthscale {[round(v, 4) for v in hp.lengthscale]}, "
+            f"outputscale {hp.outputscale:.4g}, noise {hp.noise:.4g}, mean {hp.mean:.4g}",
+            f"  robot: {m.robot}, world hash: {m.world_hash}",
         ]
         if "holdout_rmse" in metrics:
             lines.append(

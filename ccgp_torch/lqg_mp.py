@@ -22,8 +22,9 @@ import numpy as np
 import torch
 from scipy.stats import norm
 
-from ccgp_torch.paths import densify
+from ccgp_torch.polylines import densify
 from ccgp_torch.robots import LinearRobot
+from ccgp_torch.seeds import lqg_mp_seeds
 from ccgp_torch.worlds import World
 
 
@@ -94,7 +95,7 @@ def plan_lqg_mp(
 
     model = lqg_mp_robot(robot)
     best, best_score, scores, elapsed = None, -1.0, [], 0.0
-    for _ in range(candidates):
+    for candidate_seed in lqg_mp_seeds(seed, candidates):
         result = plan_path(
             GeometricValidator(world, robot),
             world.bounds,
@@ -102,7 +103,7 @@ def plan_lqg_mp(
             goal,
             planner=planner,
             time_limit=time_per_candidate,
-            seed=seed,
+            seed=candidate_seed,
         )
         elapsed += result.planning_time_s
         if not result.exact:

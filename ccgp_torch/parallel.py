@@ -1,7 +1,7 @@
 """Independent, seeded tasks on a local process pool (the default) or on Ray (for a cluster).
 
-Each task gets its own seed from `numpy.random.SeedSequence(seed).spawn`, so a result never
-depends on how many workers, or which backend, ran it.
+Each task gets its own seed (ccgp_torch.seeds), so a result never depends on how many workers,
+or which backend, ran it.
 """
 
 from __future__ import annotations
@@ -13,7 +13,6 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from contextlib import contextmanager
 from typing import Any, Literal
 
-import numpy as np
 from tqdm.auto import tqdm
 
 from ccgp_torch.errors import ConfigError
@@ -36,20 +35,12 @@ def _one_thread_per_worker() -> Iterator[None]:
             os.environ.pop(name, None)
 
 
-def task_seeds(seed: int, count: int) -> list[int]:
-    """`count` independent 63-bit seeds derived from one seed."""
-    return [
-        int(s.generate_state(1, np.uint64)[0] >> 1)
-        for s in np.random.SeedSequence(seed).spawn(count)
-    ]
-
-
 def map_tasks(
     fn: Callable[..., Any],
     tasks: Sequence[tuple],
     workers: int = 1,
     desc: str = "",
-    fresh_process: bool = False,
+    isolated: bool = False,
     backend: Backend = "pool",
     address: str | None = None,
 ) -> list[Any]:
@@ -58,9 +49,11 @@ def map_tasks(
     backend "pool": workers == 1 runs in this process; more uses a spawn-started process pool
     (fork is unsafe with torch's and OMPL's threads). backend "ray": tasks run as Ray tasks on
     the cluster at `address` (None starts a local Ray instance with `workers` CPUs).
-    `fresh_process` runs every task in a new process, for libraries with process-wide random
-    state (OMPL seeds its samplers once per process), so that a task's result does not depend
-    on which tasks ran before it in the same worker.
+    A task's result must depend on its arguments alone, not on which tasks ran before it in
+    the same worker (planning reseeds OMPL for every plan, so it does). `isolated` runs the
+    tasks in worker processes even for one worker: BLAS sums in another order with more
+    threads, so a sweep's floats (g, predicted probabilities) would differ in their last bits
+    between one worker in this process and a pool of one-thread workers.
     """
     bar = tqdm(
         total=len(tasks), desc=desc, unit="task", disable=None if tasks else True, leave=False
@@ -68,8 +61,8 @@ def map_tasks(
     if not tasks:
         results: list[Any] = []
     elif backend == "ray":
-        results = _map_ray(fn, tasks, workers, fresh_process, address, bar)
-    elif not fresh_process and (workers <= 1 or len(tasks) <= 1):
+        results = _map_ray(fn, tasks, workers, address, bar)
+    elif not isolated and (workers <= 1 or len(tasks) <= 1):
         results = []
         for task in tasks:
             results.append(fn(*task))
@@ -77,12 +70,9 @@ def map_tasks(
     else:
         results = [None] * len(tasks)
         ctx = multiprocessing.get_context("spawn")
-        per_child = 1 if fresh_process else None
         with (
             _one_thread_per_worker(),
-            ProcessPoolExecutor(
-                max_workers=max(1, workers), mp_context=ctx, max_tasks_per_child=per_child
-            ) as pool,
+            ProcessPoolExecutor(max_workers=max(1, workers), mp_context=ctx) as pool,
         ):
             futures = {pool.submit(fn, *task): i for i, task in enumerate(tasks)}
             for future in as_completed(futures):
@@ -96,11 +86,10 @@ def _map_ray(
     fn: Callable[..., Any],
     tasks: Sequence[tuple],
     workers: int,
-    fresh_process: bool,
     address: str | None,
     bar: tqdm,
 ) -> list[Any]:
-    """The Ray backend: one Ray task per task; `max_calls=1` gives each a fresh worker process."""
+    """The Ray backend: one Ray task per task, one CPU each."""
     try:
         import ray
     except ImportError:
@@ -117,7 +106,7 @@ def _map_ray(
             **local,
         )
     try:
-        remote = ray.remote(max_calls=1 if fresh_process else 0, num_cpus=1)(fn)
+        remote = ray.remote(num_cpus=1)(fn)
         pending = {remote.remote(*task): i for i, task in enumerate(tasks)}
         results: list[Any] = [None] * len(tasks)
         while pending:

@@ -19,7 +19,8 @@ from ompl import geometric as og
 from ompl import util as ou
 
 from ccgp_torch.errors import PlanningError
-from ccgp_torch.paths import path_length
+from ccgp_torch.polylines import path_length
+from ccgp_torch.seeds import ompl_seed
 from ccgp_torch.validators import Validator
 
 
@@ -122,20 +123,19 @@ def _state_checker(validator: Validator, io: StateIO):
     return is_valid
 
 
-_ompl_seeded = False  # mirrors OMPL's own process-wide "sampling started" state
-
-
 def _seed_ompl(seed: int) -> None:
-    """Seed OMPL's process-wide seed generator, once per process.
+    """Reseed OMPL's process-wide seed generator for one plan (see ccgp_torch.seeds).
 
-    OMPL derives every sampler's seed from one generator and refuses (with an error message) to
-    reseed it after sampling started; later plans in the same process are still deterministic
-    given the order in which they run. OMPL also refuses seed 0, hence the derived seed.
+    OMPL gives each sampler a seed from one generator when the sampler is made. Every OMPL
+    object of a plan is made after this call, so a plan depends on its own seed alone, whatever
+    ran before it in the process (tests/test_planning.py checks it). OMPL logs an error when
+    it is reseeded after sampling started, as it assumes one seed per process; that message is
+    silenced here because the reseed is deliberate.
     """
-    global _ompl_seeded
-    if not _ompl_seeded:
-        ou.RNG.setSeed(int(np.random.SeedSequence(seed).generate_state(1)[0]) or 1)
-        _ompl_seeded = True
+    level = ou.getLogLevel()
+    ou.setLogLevel(ou.LOG_NONE)
+    ou.RNG.setSeed(ompl_seed(seed))
+    ou.setLogLevel(level)
 
 
 def _planner_data(si: ob.SpaceInformation, planner: ob.Planner, io: StateIO):
@@ -185,7 +185,7 @@ def plan_path(
         start, goal: (D,) states; both must be in bounds and satisfy the chance constraint.
         planner: OMPL geometric planner by name (see `geometric_planners`).
         time_limit: seconds; goal_threshold: goal region radius; step_range: planner range.
-        seed: seeds OMPL's sampler (the first call in a process seeds it; see _seed_ompl).
+        seed: seeds OMPL's samplers for this plan (see _seed_ompl).
         progress: show the spent time budget as a progress bar (on a terminal).
         turning_radius: plan in OMPL's DubinsStateSpace with this minimum turning radius:
             states are (x, y, theta), `bounds` bound (x, y), edges are Dubins curves.

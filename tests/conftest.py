@@ -2,50 +2,17 @@
 
 from __future__ import annotations
 
-import os
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 import torch
-import yaml
 
-REPO = Path(__file__).resolve().parents[1]
-
-TINY_WORLD = {
-    "format_version": 1,
-    "bounds": [[0.0, 6.0], [0.0, 6.0]],
-    "robot_radius": 0.1,
-    "obstacles": [
-        {"type": "box", "center": [3.0, 3.0], "size": [1.0, 1.0]},
-        {"type": "circle", "center": [1.5, 4.5], "radius": 0.5},
-    ],
-}
+from tests.helpers import TINY_WORLD, run_cli, write_yaml
 
 
 @pytest.fixture(autouse=True)
 def _seed() -> None:
     torch.manual_seed(0)
-
-
-def write_yaml(path: Path, data: dict) -> Path:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(yaml.safe_dump(data))
-    return path
-
-
-def run_cli(*args: str, cwd: Path = REPO) -> subprocess.CompletedProcess:
-    """Run `python -m ccgp_torch.cli ARGS` in a subprocess (so stderr and exit codes are real)."""
-    env = {**os.environ, "RERUN_TELEMETRY_ENABLED": "false"}
-    return subprocess.run(
-        [sys.executable, "-m", "ccgp_torch.cli", *args],
-        cwd=cwd,
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
 
 
 @pytest.fixture(scope="session")

@@ -24,7 +24,7 @@ from ccgp_torch.gp.predictor import GPPredictor
 from ccgp_torch.robots import ArmRobot, make_robot
 from ccgp_torch.robots.arm import distance_request, read_urdf
 from ccgp_torch.worlds import Scene
-from tests.conftest import REPO
+from tests.helpers import REPO
 
 PLANAR = ArmRobotConfig()
 SEVEN = ArmRobotConfig(urdf="arm_7dof.urdf")

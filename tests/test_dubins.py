@@ -9,6 +9,7 @@ import numpy as np
 import torch
 
 from ccgp_torch.robots.dubins import DubinsRobot, wrap_angle
+from tests.helpers import dubins_robot
 
 
 def _reference(robot: DubinsRobot) -> torch.Tensor:
@@ -22,7 +23,7 @@ def _reference(robot: DubinsRobot) -> torch.Tensor:
 
 
 def test_jacobians_match_autograd():
-    robot = DubinsRobot()
+    robot = dubins_robot()
     g = torch.Generator().manual_seed(0)
     x = torch.rand(5, 3, generator=g, dtype=torch.float64) * 4 - 2
     v = torch.rand(5, generator=g, dtype=torch.float64)
@@ -42,7 +43,7 @@ def test_jacobians_match_autograd():
 def test_ekf_is_the_kalman_filter_when_the_model_is_linear():
     # Heading known and constant (no turn-rate or rotation noise, w = 0): the position moves
     # linearly, x' = x + (v + e_v) dt (cos theta, sin theta), a linear-Gaussian system.
-    robot = DubinsRobot(control_noise=(0.1, 0.0, 0.0), observation_noise=(0.1, 0.05, 1e-6))
+    robot = dubins_robot(control_noise=(0.1, 0.0, 0.0), observation_noise=(0.1, 0.05, 1e-6))
     theta, v, dt = 0.6, robot.speed, robot.dt
     g = torch.Generator().manual_seed(1)
     mean = torch.tensor([[0.0, 0.0, theta]], dtype=torch.float64)
@@ -64,7 +65,7 @@ def test_ekf_is_the_kalman_filter_when_the_model_is_linear():
 
 
 def test_tracker_follows_a_noise_free_path_and_stops_at_the_goal():
-    robot = DubinsRobot(control_noise=(0.0, 0.0, 0.0), observation_noise=(1e-8, 1e-8, 1e-8))
+    robot = dubins_robot(control_noise=(0.0, 0.0, 0.0), observation_noise=(1e-8, 1e-8, 1e-8))
     ref = _reference(robot)
     rollout = robot.track(ref[None], torch.tensor([len(ref)]), torch.Generator().manual_seed(0))
     assert bool(rollout.reached[0])
@@ -80,7 +81,7 @@ def test_tracker_follows_a_noise_free_path_and_stops_at_the_goal():
 
 
 def test_noisy_estimation_error_is_consistent_with_the_ekf_covariance():
-    robot = DubinsRobot()
+    robot = dubins_robot()
     ref = _reference(robot)
     refs = ref.expand(400, *ref.shape).contiguous()
     rollout = robot.track(

@@ -8,11 +8,11 @@ import json
 import numpy as np
 import pytest
 
-from ccgp_torch.gp import GPPredictor, load_checkpoint
+from ccgp_torch.gp import freeze, load_checkpoint
 from ccgp_torch.planning import StateIO
 from ccgp_torch.robots.dubins import dubins_curve
 from ccgp_torch.validators import CertifiedValidator
-from tests.conftest import run_cli, write_yaml
+from tests.helpers import run_cli, write_yaml
 
 
 @pytest.fixture(scope="module")
@@ -63,7 +63,7 @@ def test_dubins_pipeline_plans_and_executes_in_bounds(dubins_run):
     for proc in procs:
         assert proc.returncode == 0, proc.stderr
     _, meta = load_checkpoint(out / "model")
-    assert meta["feature_map"] == "se2" and meta["input_dim"] == 4 and meta["state_dim"] == 3
+    assert meta.feature_map == "se2" and meta.input_dim == 4 and meta.state_dim == 3
     path = json.loads((out / "plan" / "path.json").read_text())
     states = np.array(path["states"])
     assert states.shape[1] == 3 and path["exact"] and path["min_g"] >= path["threshold_c"]
@@ -80,7 +80,7 @@ def test_certified_is_sound_on_dubins_curves(dubins_run):
 
     out, _ = dubins_run
     model, meta = load_checkpoint(out / "model")
-    predictor = GPPredictor.from_model(model, feature_map=meta["feature_map"])
+    predictor = freeze(model, features=meta.features())
     validator = CertifiedValidator(predictor, delta=0.1)
     space = ob.DubinsStateSpace(0.5)
     s1, s2, scratch = space.allocState(), space.allocState(), space.allocState()

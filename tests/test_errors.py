@@ -11,7 +11,7 @@ import pytest
 from ccgp_torch.data import read_dataset
 from ccgp_torch.errors import CheckpointError, DataError
 from ccgp_torch.gp import load_checkpoint
-from tests.conftest import run_cli, write_yaml
+from tests.helpers import PicklePayload, run_cli, write_yaml
 
 
 def assert_clean_error(proc, code: int, *needles: str) -> None:
@@ -116,19 +116,11 @@ def test_corrupt_and_foreign_checkpoints_raise_checkpoint_error(tiny_run, tmp_pa
         load_checkpoint(ckpt)
 
 
-class _Payload:
-    def __init__(self, marker: str) -> None:
-        self.marker = marker
-
-    def __reduce__(self):
-        return (open, (self.marker, "w"))
-
-
 def test_a_pickle_payload_is_refused_without_running(tiny_run, tmp_path):
     ckpt = tmp_path / "ckpt"
     shutil.copytree(tiny_run["dirs"]["model"], ckpt)
     marker = tmp_path / "pwned"
-    (ckpt / "weights.safetensors").write_bytes(pickle.dumps(_Payload(str(marker))))
+    (ckpt / "weights.safetensors").write_bytes(pickle.dumps(PicklePayload(str(marker))))
     with pytest.raises(CheckpointError):
         load_checkpoint(ckpt)
     assert not marker.exists()

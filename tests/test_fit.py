@@ -5,6 +5,7 @@ from __future__ import annotations
 import gpytorch
 import torch
 
+from ccgp_torch.gp import freeze
 from ccgp_torch.gp.fit import MAX_CHOLESKY, exact_negative_mll
 from ccgp_torch.gp.models import build_exact_gp
 
@@ -42,7 +43,7 @@ def test_zero_prior_mean_refuses_states_far_from_the_data(tmp_path):
     gives it P(d < 0) = 1/2, and the chance constraint refuses it. Saved and reloaded, the zero
     mean model predicts the same, and GPyTorch's own posterior agrees."""
     from ccgp_torch.chance import g_value, threshold
-    from ccgp_torch.gp import GPPredictor, fit_exact_gp, load_checkpoint, save_checkpoint
+    from ccgp_torch.gp import fit_exact_gp, load_checkpoint, save_checkpoint
 
     x, y = _distances_like()
     far = torch.tensor([[100.0, 100.0]], dtype=torch.float64)
@@ -50,7 +51,7 @@ def test_zero_prior_mean_refuses_states_far_from_the_data(tmp_path):
     g = {}
     for prior in ("constant", "zero"):
         model, _ = fit_exact_gp(x, y, iterations=30, progress=False, prior_mean=prior)
-        predictor = GPPredictor.from_model(model)
+        predictor = freeze(model)
         g[prior] = float(g_value(*predictor.predict(far)))
         if prior == "zero":
             with torch.no_grad(), gpytorch.settings.fast_computations(False, False, False):
@@ -58,9 +59,9 @@ def test_zero_prior_mean_refuses_states_far_from_the_data(tmp_path):
             mean, var = predictor.predict(x[:20] + 0.05)
             torch.testing.assert_close(mean, posterior.mean, atol=1e-8, rtol=0)
             torch.testing.assert_close(var, posterior.variance, atol=1e-6, rtol=0)
-            save_checkpoint(tmp_path / "zero", model, {"robot": "linear"})
+            save_checkpoint(tmp_path / "zero", model, robot="linear")
             loaded, meta = load_checkpoint(tmp_path / "zero")
-            assert meta["prior_mean"] == "zero"
-            again = GPPredictor.from_model(loaded).predict(x[:20] + 0.05)
+            assert meta.prior_mean == "zero"
+            again = freeze(loaded).predict(x[:20] + 0.05)
             torch.testing.assert_close(again[0], mean, atol=1e-12, rtol=0)
     assert g["constant"] >= c > g["zero"] == 0.0

@@ -7,11 +7,11 @@ import math
 import numpy as np
 import torch
 
-from ccgp_torch.robots import LinearRobot
+from tests.helpers import linear_robot
 
 
 def test_lqr_gain_matches_scalar_riccati():
-    robot = LinearRobot(state_weight=10.0, control_weight=0.1)
+    robot = linear_robot(state_weight=10.0, control_weight=0.1)
     q, r = 10.0, 0.1
     # A = B = 1: P = Q + P - P^2 / (R + P)  =>  P^2 - Q P - Q R = 0,  K = P / (R + P).
     p = (q + math.sqrt(q * q + 4 * q * r)) / 2
@@ -19,7 +19,7 @@ def test_lqr_gain_matches_scalar_riccati():
 
 
 def test_kalman_covariance_converges_to_closed_form():
-    robot = LinearRobot(motion_noise=0.1, observation_noise=0.01)
+    robot = linear_robot(motion_noise=0.1, observation_noise=0.01)
     q, r = 0.1, 0.01
     # Posterior variance fixed point of p -> (p + q) r / (p + q + r):  p^2 + q p - q r = 0.
     p_star = (-q + math.sqrt(q * q + 4 * q * r)) / 2
@@ -37,7 +37,7 @@ def _straight(num: int, length: float, spacing: float = 0.5) -> tuple[torch.Tens
 
 
 def test_estimation_error_matches_kalman_covariance():
-    robot = LinearRobot(max_steps=30)
+    robot = linear_robot(max_steps=30)
     waypoints, lengths = _straight(4000, 100.0)  # long enough that no robot finishes
     rollout = robot.track(waypoints, lengths, torch.Generator().manual_seed(0))
     err = (rollout.estimates[-1] - rollout.true_states[-1]).numpy()  # (R, 2)
@@ -46,7 +46,7 @@ def test_estimation_error_matches_kalman_covariance():
 
 
 def test_noise_free_tracker_reaches_goal_with_monotone_targets():
-    robot = LinearRobot(motion_noise=1e-12, observation_noise=1e-12)
+    robot = linear_robot(motion_noise=1e-12, observation_noise=1e-12)
     waypoints, lengths = _straight(3, 6.0)
     rollout = robot.track(waypoints, lengths, torch.Generator().manual_seed(0))
     assert rollout.reached.all()
@@ -59,7 +59,7 @@ def test_noise_free_tracker_reaches_goal_with_monotone_targets():
 
 
 def test_rollouts_are_reproducible_from_the_generator():
-    robot = LinearRobot(max_steps=50)
+    robot = linear_robot(max_steps=50)
     waypoints, lengths = _straight(5, 10.0)
     a = robot.track(waypoints, lengths, torch.Generator().manual_seed(7))
     b = robot.track(waypoints, lengths, torch.Generator().manual_seed(7))

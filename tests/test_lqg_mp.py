@@ -7,14 +7,14 @@ import torch
 
 from ccgp_torch.config import WorldConfig
 from ccgp_torch.lqg_mp import lqg_mp_robot, path_score, plan_lqg_mp, position_covariances
-from ccgp_torch.robots import LinearRobot
 from ccgp_torch.worlds import World
+from tests.helpers import linear_robot
 
 
 def test_covariance_matches_monte_carlo_of_the_closed_loop():
     # Regulation to one fixed waypoint, no control clipping and no stopping: exactly the
     # linear-Gaussian closed loop LQG-MP propagates.
-    robot = lqg_mp_robot(LinearRobot(control_limit=1e6, goal_tolerance=1e-12))
+    robot = lqg_mp_robot(linear_robot(control_limit=1e6, goal_tolerance=1e-12))
     steps, trials = 12, 20_000
     target = torch.tensor([[[2.0, 3.0]]], dtype=torch.float64).expand(trials, 1, 2).contiguous()
     rollout = robot.track(
@@ -39,7 +39,7 @@ def test_score_prefers_the_path_with_more_clearance():
             }
         )
     )
-    cov = position_covariances(lqg_mp_robot(LinearRobot()), 20)
+    cov = position_covariances(lqg_mp_robot(linear_robot()), 20)
     near = np.stack([np.linspace(1, 9, 21), np.full(21, 3.6)], -1)
     far = np.stack([np.linspace(1, 9, 21), np.full(21, 1.0)], -1)
     assert 0 < path_score(world, near, cov) < path_score(world, far, cov) <= 1
@@ -56,7 +56,7 @@ def test_plan_lqg_mp_picks_the_best_scoring_candidate():
     )
     result = plan_lqg_mp(
         world,
-        LinearRobot(),
+        linear_robot(),
         np.array([1.0, 1.0]),
         np.array([9.0, 9.0]),
         candidates=5,

@@ -12,7 +12,7 @@ import trimesh
 from ccgp_torch.errors import ConfigError
 from ccgp_torch.worlds import load_world
 from ccgp_torch.worlds.floorplan import floorplan_stl
-from tests.conftest import REPO, write_yaml
+from tests.helpers import REPO, write_yaml
 
 INDOOR = REPO / "configs" / "worlds" / "indoor.yaml"
 STL = REPO / "configs" / "worlds" / "indoor" / "floorplan.stl"

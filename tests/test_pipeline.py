@@ -15,8 +15,8 @@ import torch
 from ccgp_torch.chance import g_value, threshold
 from ccgp_torch.data import read_dataset
 from ccgp_torch.gp import load_checkpoint
-from ccgp_torch.paths import densify
-from tests.conftest import run_cli
+from ccgp_torch.polylines import densify
+from tests.helpers import run_cli
 
 
 def test_every_stage_succeeds_with_a_clean_stderr(tiny_run):

@@ -8,7 +8,7 @@ import pytest
 import torch
 
 from ccgp_torch.errors import DataError
-from ccgp_torch.gp import GPPredictor, fit_exact_gp, load_checkpoint, save_checkpoint
+from ccgp_torch.gp import GPPredictor, fit_exact_gp, freeze, load_checkpoint, save_checkpoint
 
 
 @pytest.fixture(scope="module")
@@ -28,7 +28,7 @@ def model():
 @pytest.mark.parametrize("include_noise", [True, False])
 def test_predictor_matches_gpytorch(model, include_noise):
     x = torch.rand(7, 11, 2, dtype=torch.float64) * 7 - 0.5  # batched, some points outside data
-    mean, var = GPPredictor.from_model(model, include_noise).predict(x)
+    mean, var = freeze(model, include_noise).predict(x)
     flat = x.reshape(-1, 2)
     with torch.no_grad(), gpytorch.settings.max_cholesky_size(10_000):
         latent = model(flat)
@@ -39,7 +39,7 @@ def test_predictor_matches_gpytorch(model, include_noise):
 
 
 def test_numpy_path_equals_torch_path(model):
-    predictor = GPPredictor.from_model(model)
+    predictor = freeze(model)
     x = torch.rand(9, 2, dtype=torch.float64) * 6
     mean, var = predictor.predict(x)
     mean_np, var_np = predictor.predict_numpy(x.numpy())
@@ -48,12 +48,12 @@ def test_numpy_path_equals_torch_path(model):
 
 
 def test_checkpoint_round_trip_predicts_identically(model, tmp_path):
-    save_checkpoint(tmp_path / "ckpt", model, {"robot": "linear", "world_hash": "w"})
+    save_checkpoint(tmp_path / "ckpt", model, robot="linear", world_hash="w")
     loaded, meta = load_checkpoint(tmp_path / "ckpt")
-    assert meta["model"] == "exact" and meta["input_dim"] == 2 and meta["world_hash"] == "w"
+    assert meta.model == "exact" and meta.input_dim == 2 and meta.world_hash == "w"
     x = torch.rand(50, 2, dtype=torch.float64) * 6
-    a = GPPredictor.from_model(model).predict(x)
-    b = GPPredictor.from_model(loaded).predict(x)
+    a = freeze(model).predict(x)
+    b = freeze(loaded).predict(x)
     assert torch.equal(a[0], b[0]) and torch.equal(a[1], b[1])
     assert not any(p.suffix in {".pt", ".pkl", ".pth"} for p in (tmp_path / "ckpt").iterdir())
 
@@ -69,7 +69,7 @@ def test_indefinite_kernel_gets_jitter_then_a_clear_error():
 
 
 def test_certificate_metric_is_the_kernel_metric(model):
-    predictor = GPPredictor.from_model(model)
+    predictor = freeze(model)
     cert = predictor.certificate()
     x, y = torch.rand(50, 2, dtype=torch.float64) * 6, torch.rand(50, 2, dtype=torch.float64) * 6
     k = model.covar_module

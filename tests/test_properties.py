@@ -30,7 +30,7 @@ from ccgp_torch.data import read_dataset
 from ccgp_torch.errors import CheckpointError, ConfigError, DataError
 from ccgp_torch.gp import load_checkpoint
 from ccgp_torch.worlds import World
-from tests.test_errors import _Payload
+from tests.helpers import PicklePayload
 
 SETTINGS = settings(
     max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
@@ -235,7 +235,7 @@ def test_a_torch_save_payload_as_a_dataset_shard_is_refused_without_running(
     shutil.copytree(dataset_and_checkpoint[0], data)
     marker = tmp_path / "pwned"
     buf = io.BytesIO()
-    torch.save({"inputs": _Payload(str(marker))}, buf)
+    torch.save({"inputs": PicklePayload(str(marker))}, buf)
     (data / "shard-00000.safetensors").write_bytes(buf.getvalue())
     with pytest.raises(DataError, match="shard-00000"):
         read_dataset(data)

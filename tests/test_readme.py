@@ -2,9 +2,8 @@
 
 from __future__ import annotations
 
-from ccgp_torch.config import reference_markdown
-from ccgp_torch.docs import END, START
-from tests.conftest import REPO
+from ccgp_torch.docs import END, START, reference_markdown
+from tests.helpers import REPO
 
 
 def test_config_reference_is_in_sync():

@@ -11,7 +11,7 @@ import sys
 import time
 
 from ccgp_torch.data import read_dataset
-from tests.conftest import REPO, run_cli, write_yaml
+from tests.helpers import REPO, run_cli, write_yaml
 
 SHARDS = 24
 
@@ -127,7 +127,7 @@ def test_planning_time_budget_bar_shows_the_time_spent():
     t0 = time.perf_counter()
     while not done():
         time.sleep(0.01)
-    assert 0.3 <= time.perf_counter() - t0 < 1.0
+    assert time.perf_counter() - t0 >= 0.3  # never ends before its budget (how late: benchmarks)
     bar.close()
     assert abs(bar.n - 0.3) < 1e-9 and "0.3/0.3" in out.getvalue()
 

@@ -15,21 +15,20 @@ from ccgp_torch.gp import (
     GPPredictor,
     fit_sgpr,
     fit_svgp,
+    freeze,
     load_checkpoint,
     save_checkpoint,
 )
 from ccgp_torch.gp.predictor import rbf_kernel
-from ccgp_torch.robots import LinearRobot
 from ccgp_torch.validators import CertifiedValidator
 from ccgp_torch.worlds import World
-from tests.conftest import TINY_WORLD
-from tests.test_validators import brute_min_g, random_edges
+from tests.helpers import TINY_WORLD, brute_min_g, linear_robot, random_edges
 
 
 @pytest.fixture(scope="module")
 def data() -> tuple[torch.Tensor, torch.Tensor]:
     world = World.from_config(WorldConfig.model_validate(TINY_WORLD))
-    return collect_pairs(LinearRobot(), world, 600, 0, "estimate", 1.0, 0.5, 40)
+    return collect_pairs(linear_robot(), world, 600, 0, "estimate", 1.0, 0.5, 40)
 
 
 @pytest.fixture(scope="module")
@@ -76,7 +75,7 @@ def test_sgpr_with_every_training_state_as_inducing_point_is_the_exact_gp():
 
 def test_sgpr_predictor_is_gpytorch_mean_with_the_variational_variance(sgpr):
     q = _points()
-    mean, var = GPPredictor.from_model(sgpr, include_noise=False).predict(q)
+    mean, var = freeze(sgpr, include_noise=False).predict(q)
     # GPyTorch's default eval-mode SGPR adds a FITC-like diagonal correction; without it, it
     # predicts with the Nystrom kernel (SoR), whose mean is Titsias' variational mean.
     with (
@@ -98,7 +97,7 @@ def test_sgpr_predictor_is_gpytorch_mean_with_the_variational_variance(sgpr):
         var, latent.variance + float(hp.outputscale.detach()) - nystrom, rtol=0, atol=1e-6
     )
     far = torch.tensor([[50.0, 50.0]], dtype=torch.float64)
-    assert float(GPPredictor.from_model(sgpr, False).predict(far)[1]) == pytest.approx(
+    assert float(freeze(sgpr, False).predict(far)[1]) == pytest.approx(
         float(hp.outputscale.detach())
     )
 
@@ -106,7 +105,7 @@ def test_sgpr_predictor_is_gpytorch_mean_with_the_variational_variance(sgpr):
 @pytest.mark.parametrize("include_noise", [False, True])
 def test_svgp_predictor_matches_gpytorch(svgp, include_noise):
     q = _points()
-    mean, var = GPPredictor.from_model(svgp, include_noise).predict(q)
+    mean, var = freeze(svgp, include_noise).predict(q)
     with torch.no_grad():
         dist = svgp(q)
         dist = svgp.likelihood(dist) if include_noise else dist
@@ -116,7 +115,7 @@ def test_svgp_predictor_matches_gpytorch(svgp, include_noise):
 
 def _inflated(svgp) -> GPPredictor:
     """The SVGP with its variational covariance scaled past the prior (lambda_max(S_w) > 1)."""
-    p = GPPredictor.from_model(svgp)
+    p = freeze(svgp)
     q = svgp.variational_strategy._variational_distribution
     chol = 3.0 * torch.tril(q.chol_variational_covar.detach())
     hp = svgp.rbf
@@ -134,7 +133,7 @@ def _inflated(svgp) -> GPPredictor:
 def test_certified_is_sound_on_sparse_models(sgpr, svgp):
     inflated = _inflated(svgp)
     assert inflated.std_lipschitz > 1.0
-    for predictor in (GPPredictor.from_model(sgpr), GPPredictor.from_model(svgp), inflated):
+    for predictor in (freeze(sgpr), freeze(svgp), inflated):
         validator = CertifiedValidator(predictor, delta=0.05)
         a, b = random_edges(400, seed=7)
         verdict = validator.check_edges(a, b)
@@ -147,11 +146,11 @@ def test_certified_is_sound_on_sparse_models(sgpr, svgp):
 @pytest.mark.parametrize("kind", ["sgpr", "svgp"])
 def test_sparse_checkpoints_round_trip(kind, sgpr, svgp, tmp_path):
     model = sgpr if kind == "sgpr" else svgp
-    save_checkpoint(tmp_path / kind, model, {"robot": "linear"}, num_train=600)
+    save_checkpoint(tmp_path / kind, model, num_train=600, robot="linear")
     loaded, meta = load_checkpoint(tmp_path / kind)
-    assert meta["model"] == kind and meta["num_inducing"] == 40 and meta["num_train"] == 600
+    assert meta.model == kind and meta.num_inducing == 40 and meta.num_train == 600
     q = _points()
-    a, b = GPPredictor.from_model(model).predict(q), GPPredictor.from_model(loaded).predict(q)
+    a, b = freeze(model).predict(q), freeze(loaded).predict(q)
     assert torch.equal(a[0], b[0]) and torch.equal(a[1], b[1])
 
 
@@ -162,7 +161,7 @@ def test_more_inducing_points_than_data_is_a_config_error(data):
 
 @pytest.mark.parametrize("model", ["sgpr", "svgp"])
 def test_cli_trains_plans_and_describes_a_sparse_model(model, tiny_run, tmp_path):
-    from tests.conftest import run_cli
+    from tests.helpers import run_cli
 
     c, data = tiny_run["configs"], tiny_run["dirs"]["data"]
     extra = ["--set", "iterations=200", "--set", "batch_size=128"] if model == "svgp" else []

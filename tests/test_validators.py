@@ -6,11 +6,9 @@ import numpy as np
 import pytest
 import torch
 
-from ccgp_torch.chance import g_value
 from ccgp_torch.collect import collect_pairs
 from ccgp_torch.config import WorldConfig
-from ccgp_torch.gp import GPPredictor, fit_exact_gp
-from ccgp_torch.robots import LinearRobot
+from ccgp_torch.gp import GPPredictor, fit_exact_gp, freeze
 from ccgp_torch.validators import (
     CertifiedValidator,
     DenseValidator,
@@ -19,24 +17,15 @@ from ccgp_torch.validators import (
     straight,
 )
 from ccgp_torch.worlds import World
-from tests.conftest import TINY_WORLD
+from tests.helpers import TINY_WORLD, brute_min_g, linear_robot, random_edges
 
 
 @pytest.fixture(scope="module")
 def predictor() -> GPPredictor:
     world = World.from_config(WorldConfig.model_validate(TINY_WORLD))
-    x, d = collect_pairs(LinearRobot(), world, 300, 0, "estimate", 1.0, 0.5, 40)
+    x, d = collect_pairs(linear_robot(), world, 300, 0, "estimate", 1.0, 0.5, 40)
     model, _ = fit_exact_gp(x, d, iterations=40, learning_rate=0.1, progress=False)
-    return GPPredictor.from_model(model)
-
-
-def brute_min_g(predictor: GPPredictor, a, b, count: int = 10_001) -> np.ndarray:
-    """min of g over `count` evenly spaced points of each edge (E,), in memory-bounded chunks."""
-    a, b = torch.as_tensor(a), torch.as_tensor(b)
-    t = torch.linspace(0, 1, count, dtype=torch.float64)[:, None, None]
-    chunk = max(1, 200_000 // len(a))
-    mins = [g_value(*predictor.predict(a + tc * (b - a))).min(0).values for tc in t.split(chunk)]
-    return torch.stack(mins).min(0).values.numpy()
+    return freeze(model)
 
 
 def test_dense_agrees_with_brute_force(predictor):
@@ -87,16 +76,10 @@ def models() -> list[GPPredictor]:
                 }
             )
         )
-        x, d = collect_pairs(LinearRobot(), world, rows, seed, "true", 1.0, 0.5, 40)
+        x, d = collect_pairs(linear_robot(), world, rows, seed, "true", 1.0, 0.5, 40)
         model, _ = fit_exact_gp(x, d, iterations=40, learning_rate=0.1, progress=False)
-        out += [GPPredictor.from_model(model, include_noise=n) for n in (True, False)]
+        out += [freeze(model, include_noise=n) for n in (True, False)]
     return out
-
-
-def random_edges(count: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
-    rng = np.random.default_rng(seed)
-    a = rng.uniform(0, 6, (count, 2))
-    return a, np.clip(a + rng.uniform(-1.5, 1.5, (count, 2)), 0, 6)
 
 
 def test_certified_never_accepts_an_edge_that_brute_force_rejects(models):
@@ -179,7 +162,7 @@ def test_shgo_finds_the_minimum_on_smooth_edges(models):
 def test_geometric_validator_matches_brute_force_collision():
     world = World.from_config(WorldConfig.model_validate(TINY_WORLD))
     a, b = random_edges(300, seed=6)
-    validator = GeometricValidator(world, LinearRobot())
+    validator = GeometricValidator(world, linear_robot())
     verdict = validator.check_edges(a, b)
     t = torch.linspace(0, 1, 5001, dtype=torch.float64)[:, None, None]
     a_t, b_t = torch.as_tensor(a), torch.as_tensor(b)

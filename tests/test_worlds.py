@@ -10,7 +10,7 @@ import torch
 from ccgp_torch.config import WorldConfig
 from ccgp_torch.errors import ConfigError
 from ccgp_torch.worlds import World, load_world
-from tests.conftest import TINY_WORLD, write_yaml
+from tests.helpers import TINY_WORLD, write_yaml
 
 WORLD = World.from_config(
     WorldConfig.model_validate(

@@ -1,9 +1,10 @@
 """Checkpoint I/O: a directory of meta.json + weights.safetensors; loading never unpickles.
 
-DIR/meta.json             format, version, package version, model, kernel, input_dim,
-                          dtype, robot, world and data hashes, hyperparameters, metrics
-DIR/weights.safetensors   the model's state_dict + (exact, SGPR) its training data
-                          ("train_inputs", "train_targets"): an exact GP reloaded without
+DIR/meta.json             CheckpointMeta: format, version, package version, model kind,
+                          kernel, feature map, input dim, dtype, robot, world and data hashes,
+                          hyperparameters, metrics, the training config
+DIR/weights.safetensors   the model's state_dict + (kinds that keep their data) the training
+                          data ("train_inputs", "train_targets"): an exact GP reloaded without
                           its data would predict differently (GPyTorch issues #677, #1787).
                           An SVGP needs only its inducing points and q(u).
 """
@@ -11,10 +12,11 @@ DIR/weights.safetensors   the model's state_dict + (exact, SGPR) its training da
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import gpytorch
 import torch
+from pydantic import BaseModel, ConfigDict, ValidationError, field_validator, model_validator
 from safetensors.torch import save
 
 import ccgp_torch
@@ -25,69 +27,138 @@ from ccgp_torch.files import (
     read_meta_json,
     read_safetensors,
 )
-from ccgp_torch.gp.models import (
-    GPModel,
-    SGPRModel,
-    SVGPModel,
-    build_exact_gp,
-    build_sgpr,
-    build_svgp,
-    prior_mean_of,
-)
+from ccgp_torch.gp.features import FeatureMap, feature_map
+from ccgp_torch.gp.kinds import KINDS, kind_of
+from ccgp_torch.gp.models import GPModel, prior_mean_of
 
 CHECKPOINT_FORMAT = "ccgp_checkpoint"
 CHECKPOINT_VERSION = 1
 META, WEIGHTS = "meta.json", "weights.safetensors"
-SUPPORTED = {
-    "model": {"exact", "sgpr", "svgp"},
-    "prior_mean": {"constant", "zero"},
-    "kernel": {"rbf", "fk"},
-    "feature_map": {"identity", "se2", "fk"},
-}
-INDUCING = {"sgpr": "covar_module.inducing_points", "svgp": "variational_strategy.inducing_points"}
 
 
-def model_kind(model: GPModel) -> str:
-    """'exact', 'sgpr' or 'svgp'."""
-    if isinstance(model, SVGPModel):
-        return "svgp"
-    return "sgpr" if isinstance(model, SGPRModel) else "exact"
+class _Schema(BaseModel):
+    model_config = ConfigDict(frozen=True, extra="forbid", protected_namespaces=())
+
+
+class Hyperparameters(_Schema):
+    """The fitted hyperparameters in natural units (metres, metres^2)."""
+
+    mean: float
+    lengthscale: list[float]
+    outputscale: float
+    noise: float
+
+
+class Kinematics(_Schema):
+    """An arm's URDF text and the last link of its chain (the fk feature map needs them)."""
+
+    urdf: str
+    end_link: str
+
+
+class CheckpointMeta(_Schema):
+    """meta.json of a checkpoint, validated once on load.
+
+    Older checkpoints of format version 1 load too: one without `prior_mean` had a learned
+    constant, one without `state_dim` had the identity feature map (state_dim = input_dim).
+    """
+
+    format: Literal["ccgp_checkpoint"]
+    format_version: Literal[1]
+    package_version: str
+    model: str
+    kernel: Literal["rbf", "fk"]
+    prior_mean: Literal["constant", "zero"] = "constant"
+    feature_map: Literal["identity", "se2", "fk"]
+    kinematics: Kinematics | None = None
+    input_dim: int
+    state_dim: int
+    num_train: int
+    num_inducing: int | None
+    dtype: Literal["float64", "float32"]
+    hyperparameters: Hyperparameters
+    library_versions: dict[str, str]
+    robot: str | None = None
+    world_hash: str | None = None
+    data_hash: str | None = None
+    metrics: dict[str, Any] = {}
+    train_config: dict[str, Any] | None = None
+
+    @model_validator(mode="before")
+    @classmethod
+    def _state_dim_of_older_checkpoints(cls, data: Any) -> Any:
+        if isinstance(data, dict) and "state_dim" not in data:
+            return {**data, "state_dim": data.get("input_dim")}
+        return data
+
+    @field_validator("model")
+    @classmethod
+    def _known_kind(cls, v: str) -> str:
+        if v not in KINDS:
+            raise ValueError(f"unknown GP kind; supported: {sorted(KINDS)}")
+        return v
+
+    @field_validator("input_dim", "state_dim")
+    @classmethod
+    def _positive(cls, v: int) -> int:
+        if v < 1:
+            raise ValueError("must be at least 1")
+        return v
+
+    @model_validator(mode="after")
+    def _fk_has_kinematics(self) -> CheckpointMeta:
+        if self.feature_map == "fk" and self.kinematics is None:
+            raise ValueError("kinematics (the arm's urdf and end_link) missing for feature map fk")
+        return self
+
+    def features(self) -> FeatureMap:
+        """The feature map the model was trained on."""
+        kinematics = self.kinematics.model_dump() if self.kinematics else None
+        return feature_map(self.feature_map, {"kinematics": kinematics})
 
 
 def save_checkpoint(
-    directory: Path | str, model: GPModel, meta: dict[str, Any], num_train: int | None = None
-) -> None:
+    directory: Path | str, model: GPModel, num_train: int | None = None, **fields: Any
+) -> CheckpointMeta:
     """Write a fitted GP and its metadata (weights first, then meta.json, both atomic).
 
-    `num_train` records the training set size of an SVGP (which does not keep its data).
+    Args:
+        num_train: the training set size of a kind that does not keep its data (an SVGP).
+        fields: CheckpointMeta fields the model does not know (robot, kernel, feature_map,
+            kinematics, state_dim, world_hash, data_hash, metrics, train_config).
+    Raises:
+        CheckpointError: when `fields` do not fit the schema.
     """
     directory = Path(directory)
-    kind = model_kind(model)
+    kind = kind_of(model)
     tensors = _unique_state(model)
-    if kind != "svgp":
+    if kind.keeps_data:
         tensors["train_inputs"] = model.train_inputs[0].detach().contiguous()
         tensors["train_targets"] = model.train_targets.detach().contiguous()
         num_train = len(tensors["train_targets"])
     tensors = {k: v.cpu() for k, v in tensors.items()}
-    states = tensors["train_inputs"] if kind != "svgp" else tensors[INDUCING[kind]]
-    atomic_write_bytes(directory / WEIGHTS, save(tensors))
-    full = {
+    states = tensors["train_inputs"] if kind.keeps_data else tensors[kind.inducing_key]
+    inducing = tensors[kind.inducing_key] if kind.inducing_key else None
+    values = {
         "format": CHECKPOINT_FORMAT,
         "format_version": CHECKPOINT_VERSION,
         "package_version": ccgp_torch.__version__,
-        "model": kind,
+        "model": kind.name,
         "kernel": "rbf",
         "prior_mean": prior_mean_of(model),
         "feature_map": "identity",
         "input_dim": int(states.shape[-1]),
         "num_train": int(num_train or 0),
-        "num_inducing": int(tensors[INDUCING[kind]].shape[0]) if kind != "exact" else None,
+        "num_inducing": None if inducing is None else int(inducing.shape[0]),
         "dtype": str(states.dtype).removeprefix("torch."),
         "hyperparameters": model.hyperparameters(),
         "library_versions": {"torch": torch.__version__, "gpytorch": gpytorch.__version__},
-        **meta,
+        **fields,
     }
-    atomic_write_json(directory / META, full)
+    meta = _validate(values, directory / META)
+    atomic_write_bytes(directory / WEIGHTS, save(tensors))
+    atomic_write_json(directory / META, meta.model_dump(mode="json", exclude_unset=True))
+    return meta
 
 
 def _aliases(model: GPModel) -> set[str]:
@@ -106,10 +177,21 @@ def _unique_state(model: GPModel) -> dict[str, torch.Tensor]:
     return {k: v.detach().contiguous() for k, v in model.state_dict().items() if k not in aliases}
 
 
-def read_checkpoint_meta(directory: Path | str) -> dict[str, Any]:
+def _validate(values: dict[str, Any], path: Path) -> CheckpointMeta:
+    """CheckpointMeta of `values`, or a CheckpointError naming the file and the field."""
+    try:
+        return CheckpointMeta.model_validate(values)
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        field = ".".join(str(p) for p in err["loc"]) or "(top level)"
+        got = f" (got {err['input']!r})" if err["type"] != "missing" and err["loc"] else ""
+        raise CheckpointError(f"{path}: field '{field}': {err['msg']}{got}") from None
+
+
+def read_checkpoint_meta(directory: Path | str) -> CheckpointMeta:
     """Read and validate meta.json of a checkpoint directory."""
     directory = Path(directory)
-    meta = read_meta_json(
+    values = read_meta_json(
         directory,
         CheckpointError,
         CHECKPOINT_FORMAT,
@@ -117,55 +199,37 @@ def read_checkpoint_meta(directory: Path | str) -> dict[str, Any]:
         "checkpoint",
         "retrain with `ccgp train`",
     )
-    path = directory / META
-    meta.setdefault("prior_mean", "constant")  # checkpoints older than the option had one
-    for key, allowed in SUPPORTED.items():
-        if meta.get(key) not in allowed:
-            raise CheckpointError(
-                f"{path}: field '{key}' is {meta.get(key)!r}; supported: {sorted(allowed)}"
-            )
-    kinematics = meta.get("kinematics")
-    if meta["feature_map"] == "fk" and not (
-        isinstance(kinematics, dict)
-        and isinstance(kinematics.get("urdf"), str)
-        and isinstance(kinematics.get("end_link"), str)
-    ):
-        raise CheckpointError(f"{path}: field 'kinematics' (the arm's urdf and end_link) missing")
-    return meta
+    return _validate(values, directory / META)
 
 
 def load_checkpoint(
     directory: Path | str, device: str | torch.device = "cpu"
-) -> tuple[GPModel, dict[str, Any]]:
+) -> tuple[GPModel, CheckpointMeta]:
     """Rebuild the model from a checkpoint directory, strictly; returns (model in eval, meta)."""
     directory = Path(directory)
     meta = read_checkpoint_meta(directory)
-    kind = meta["model"]
+    kind = KINDS[meta.model]
     path = directory / WEIGHTS
     tensors = read_safetensors(path, CheckpointError, "the checkpoint is incomplete; retrain")
+    train_x = train_y = inducing = None
     try:
-        inducing = tensors[INDUCING[kind]].to(device) if kind != "exact" else None
-        if kind != "svgp":
+        if kind.inducing_key:
+            inducing = tensors[kind.inducing_key].to(device)
+        if kind.keeps_data:
             train_x = tensors.pop("train_inputs").to(device)
             train_y = tensors.pop("train_targets").to(device)
     except KeyError as exc:
         raise CheckpointError(f"{path}: tensor {exc} missing") from None
-    states = inducing if kind == "svgp" else train_x
+    states = train_x if kind.keeps_data else inducing
     if (
         states.ndim != 2
-        or states.shape[-1] != meta.get("input_dim")
-        or (kind != "svgp" and len(train_y) != len(train_x))
-        or (inducing is not None and inducing.shape[-1] != states.shape[-1])
+        or states.shape[-1] != meta.input_dim
+        or (kind.keeps_data and len(train_y) != len(train_x))
+        or (inducing is not None and (inducing.ndim != 2 or inducing.shape[-1] != meta.input_dim))
     ):
         raise CheckpointError(f"{path}: tensor shapes do not match meta.json 'input_dim'")
     # The FK kernel has one lengthscale.
-    options = {"ard": meta["kernel"] == "rbf", "prior_mean": meta["prior_mean"]}
-    if kind == "exact":
-        model, _ = build_exact_gp(train_x, train_y, **options)
-    elif kind == "sgpr":
-        model = build_sgpr(train_x, train_y, inducing, **options)
-    else:
-        model = build_svgp(inducing, **options)
+    model = kind.rebuild(train_x, train_y, inducing, meta.kernel == "rbf", meta.prior_mean)
     try:
         result = model.load_state_dict({k: v.to(states) for k, v in tensors.items()}, strict=False)
         if not set(result.missing_keys) <= _aliases(model) or result.unexpected_keys:
@@ -175,7 +239,7 @@ def load_checkpoint(
             )
     except RuntimeError as exc:
         raise CheckpointError(
-            f"{path}: weights do not match a {kind} GP with kernel {meta['kernel']} ({exc})"
+            f"{path}: weights do not match a {kind.name} GP with kernel {meta.kernel} ({exc})"
         ) from None
     model.eval()
     return model, meta

@@ -13,6 +13,7 @@ from linear_operator.utils.errors import NotPSDError
 from tqdm.auto import tqdm
 
 from ccgp_torch.errors import ConfigError, DataError
+from ccgp_torch.gp.linalg import stable_cholesky
 from ccgp_torch.gp.models import (
     ExactGPModel,
     GPModel,
@@ -23,7 +24,6 @@ from ccgp_torch.gp.models import (
     build_svgp,
     prior_mean_of,
 )
-from ccgp_torch.gp.predictor import stable_cholesky
 
 # Exact GPs here are small enough for a Cholesky; above GPyTorch's default of 800 points it
 # would switch to CG/Lanczos approximations, which neither the fit nor the predictor wants.
@@ -103,7 +103,13 @@ def fit_exact_gp(
         The model in eval mode and the negative marginal log likelihood per iteration.
     """
     model, _ = build_exact_gp(train_x, train_y, ard, prior_mean)
-    losses = _fit_full_batch(model, train_y, iterations, learning_rate, optimizer, progress)
+
+    def loss(_: int) -> torch.Tensor:
+        return exact_negative_mll(model, train_x, train_y)
+
+    losses = _fit_full_batch(
+        model, train_y, loss, iterations, learning_rate, optimizer, "train exact GP", progress
+    )
     return model, losses
 
 
@@ -143,34 +149,19 @@ def exact_negative_mll(model: ExactGPModel, x: torch.Tensor, y: torch.Tensor) ->
 def _fit_full_batch(
     model: ExactGPModel | SGPRModel,
     train_y: torch.Tensor,
+    loss: Callable[[int], torch.Tensor],
     iterations: int,
     learning_rate: float,
     optimizer: str,
+    desc: str,
     progress: bool,
 ) -> list[float]:
-    """Maximise the marginal likelihood of an ExactGP-style model on all its data (SGPR: the
-    collapsed bound, which GPyTorch adds as the inducing kernel's loss term); leaves it in eval."""
+    """Minimise a full-batch `loss` of an ExactGP-style model from the data's scale; leaves
+    the model in eval."""
     _initialize(model, train_y)
     model.train()
-    train_x = model.train_inputs[0]
-    if isinstance(model, SGPRModel):  # the collapsed bound: GPyTorch's
-        mll = gpytorch.mlls.ExactMarginalLogLikelihood(model.likelihood, model)
-
-        def loss(_: int) -> torch.Tensor:
-            return -mll(model(train_x), train_y)
-    else:
-
-        def loss(_: int) -> torch.Tensor:
-            return exact_negative_mll(model, train_x, train_y)
-
     losses = _optimise(
-        list(model.parameters()),
-        loss,
-        iterations,
-        learning_rate,
-        optimizer,
-        "train SGPR" if isinstance(model, SGPRModel) else "train exact GP",
-        progress,
+        list(model.parameters()), loss, iterations, learning_rate, optimizer, desc, progress
     )
     model.eval()
     return losses
@@ -202,8 +193,29 @@ def fit_sgpr(
     """Fit SGPR hyperparameters and inducing points on Titsias' collapsed bound (full batch)."""
     start = initial_inducing_points(train_x, inducing_points, seed)
     model = build_sgpr(train_x, train_y, start, ard, prior_mean)
-    losses = _fit_full_batch(model, train_y, iterations, learning_rate, optimizer, progress)
+    # The collapsed bound: GPyTorch adds it to the exact MLL as the inducing kernel's loss term.
+    mll = gpytorch.mlls.ExactMarginalLogLikelihood(model.likelihood, model)
+
+    def loss(_: int) -> torch.Tensor:
+        return -mll(model(train_x), train_y)
+
+    losses = _fit_full_batch(
+        model, train_y, loss, iterations, learning_rate, optimizer, "train SGPR", progress
+    )
     return model, losses
+
+
+def _start_variational(model: SVGPModel, generator: torch.Generator) -> None:
+    """Start q(u) as GPyTorch does on the model's first call (the whitened prior's mean plus
+    N(0, 1e-3^2) noise, its Cholesky factor I), drawing from `generator` instead of torch's
+    global generator, so that the fit depends on its seed alone."""
+    strategy = model.variational_strategy
+    q = strategy._variational_distribution
+    mean = q.variational_mean
+    noise = torch.randn(mean.shape, generator=generator, dtype=mean.dtype).to(mean.device)
+    mean.data.copy_(q.mean_init_std * noise)
+    q.chol_variational_covar.data.copy_(torch.eye(len(mean), dtype=mean.dtype, device=mean.device))
+    strategy.variational_params_initialized.fill_(1)
 
 
 def fit_svgp(
@@ -220,10 +232,12 @@ def fit_svgp(
 ) -> tuple[SVGPModel, list[float]]:
     """Fit an SVGP on the ELBO with minibatches of `batch_size` pairs (Adam, `iterations` steps).
 
-    Minibatches are drawn with a generator seeded by `seed`, so the fit is reproducible.
+    Minibatches and the start of q(u) are drawn from generators seeded by `seed`, so the fit
+    is reproducible.
     """
     model = build_svgp(initial_inducing_points(train_x, inducing_points, seed), ard, prior_mean)
     _initialize(model, train_y)
+    _start_variational(model, torch.Generator().manual_seed(seed))
     model.train()
     elbo = gpytorch.mlls.VariationalELBO(model.likelihood, model, num_data=len(train_y))
     generator = torch.Generator().manual_seed(seed)

@@ -23,10 +23,9 @@ import numpy as np
 import torch
 from torch import nn
 
-from ccgp_torch.errors import DataError
 from ccgp_torch.gp.features import FeatureMap
 from ccgp_torch.gp.features import feature_map as named_feature_map
-from ccgp_torch.gp.models import GPModel, SGPRModel, SVGPModel, prior_constant
+from ccgp_torch.gp.linalg import stable_cholesky
 
 VARIANCE_FLOOR = 1e-12
 
@@ -71,28 +70,29 @@ class LipschitzCertificate:
         return np.where(u >= 1.0, np.inf, r)
 
 
-def stable_cholesky(matrix: torch.Tensor, scale: float, tries: int = 4) -> torch.Tensor:
-    """Cholesky factor of a kernel matrix, adding jitter (1e-10 .. 1e-7 times `scale`) on failure.
-
-    Raises:
-        DataError: when even the largest jitter leaves the matrix indefinite.
-    """
-    chol, info = torch.linalg.cholesky_ex(matrix)
-    jitter = 1e-10 * scale
-    eye = torch.eye(len(matrix), dtype=matrix.dtype, device=matrix.device)
-    for _ in range(tries):
-        if int(info) == 0:
-            return chol
-        warnings.warn(f"Cholesky failed; retrying with jitter {jitter:.1e}", stacklevel=3)
-        chol, info = torch.linalg.cholesky_ex(matrix + jitter * eye)
-        jitter *= 10
-    if int(info) == 0:
-        return chol
-    raise DataError(
-        f"the {len(matrix)} x {len(matrix)} kernel matrix is not positive definite even with "
-        f"jitter {jitter / 10:.1e}: the training states are (near) duplicates or the noise is "
-        "too small; collect more varied data or retrain with a larger noise"
-    )
+def check_tensor(
+    name: str,
+    value: object,
+    shape: tuple[int | None, ...],
+    like: torch.Tensor | None = None,
+) -> torch.Tensor:
+    """`value` as checked at the predictor's door: a floating tensor of `shape` (None: any
+    size), with `like`'s dtype and device, and finite values; else an error naming `name`."""
+    if not isinstance(value, torch.Tensor) or not value.is_floating_point():
+        raise TypeError(f"GPPredictor: '{name}' must be a floating torch.Tensor, got {value!r:.80}")
+    if value.ndim != len(shape) or any(
+        n is not None and n != size for n, size in zip(shape, value.shape, strict=True)
+    ):
+        want = "(" + ", ".join("*" if n is None else str(n) for n in shape) + ")"
+        raise ValueError(f"GPPredictor: '{name}' must have shape {want}, got {tuple(value.shape)}")
+    if like is not None and (value.dtype != like.dtype or value.device != like.device):
+        raise ValueError(
+            f"GPPredictor: '{name}' is {value.dtype} on {value.device}, but the model is "
+            f"{like.dtype} on {like.device}; convert it with .to(dtype=..., device=...)"
+        )
+    if not bool(torch.isfinite(value).all()):
+        raise ValueError(f"GPPredictor: '{name}' holds NaN or infinite values")
+    return value
 
 
 def rbf_kernel(a: torch.Tensor, b: torch.Tensor, inv_ls: torch.Tensor, s2: float) -> torch.Tensor:
@@ -114,7 +114,7 @@ class GPPredictor(nn.Module):
     exact GP, inducing points for SGPR and SVGP):
         E[d(x)]        = c + k(x, C) alpha
         V_latent[d(x)] = s^2 - ||k(x, C) F||^2 + ||k(x, C) G||^2     (G absent for exact)
-    Build one with `exact`, `sgpr`, `svgp`, or `from_model`.
+    Build one with `exact`, `sgpr` or `svgp`, or from a fitted model with gp.kinds.freeze.
 
     Args:
         centers: (m, D); alpha: (m,); var_factor F: (m, m); var_extra G: (m, m) or None.
@@ -144,6 +144,11 @@ class GPPredictor(nn.Module):
         feature_map: str | FeatureMap = "identity",
     ) -> None:
         super().__init__()
+        m = len(check_tensor("centers", centers, (None, None)))
+        check_tensor("alpha", alpha, (m,), centers)
+        check_tensor("var_factor", var_factor, (m, None), centers)
+        if var_extra is not None:
+            check_tensor("var_extra", var_extra, (m, None), centers)
         dtype, device = centers.dtype, centers.device
         inv_ls = 1.0 / lengthscale.to(dtype=dtype, device=device).reshape(-1)
         xs = centers * inv_ls
@@ -180,6 +185,8 @@ class GPPredictor(nn.Module):
         include_noise: bool = True,
     ) -> GPPredictor:
         """The exact GP: K = k(X, X) + sigma^2 I = L L^T, alpha = K^-1 (y - c), F = L^-T."""
+        n = len(check_tensor("train_x", train_x, (None, None)))
+        check_tensor("train_y", train_y, (n,), train_x)
         inv_ls = 1.0 / lengthscale.to(train_x).reshape(-1)
         kernel = rbf_kernel(train_x, train_x, inv_ls, outputscale)
         eye = torch.eye(len(train_x), dtype=train_x.dtype, device=train_x.device)
@@ -216,6 +223,9 @@ class GPPredictor(nn.Module):
             V = s^2 - k_xZ K_ZZ^-1 k_Zx + k_xZ A^-1 k_Zx,
         so F = chol(K_ZZ)^-T and G = chol(A)^-T. With Z = X it is the exact GP.
         """
+        n, dim = check_tensor("train_x", train_x, (None, None)).shape
+        check_tensor("train_y", train_y, (n,), train_x)
+        check_tensor("inducing", inducing, (None, dim), train_x)
         inv_ls = 1.0 / lengthscale.to(train_x).reshape(-1)
         k_zz = rbf_kernel(inducing, inducing, inv_ls, outputscale)
         k_zx = rbf_kernel(inducing, train_x, inv_ls, outputscale)
@@ -258,6 +268,9 @@ class GPPredictor(nn.Module):
         eigenvalues above 1, so sqrt(V) is sqrt(max(1, lambda_max(S_w)))-Lipschitz in the
         kernel metric (1 for the exact GP and SGPR); jitter only shrinks the L^-T k_Zx term.
         """
+        m = len(check_tensor("inducing", inducing, (None, None)))
+        check_tensor("whitened_mean", whitened_mean, (m,), inducing)
+        check_tensor("whitened_chol", whitened_chol, (m, m), inducing)
         inv_ls = 1.0 / lengthscale.to(inducing).reshape(-1)
         k_zz = rbf_kernel(inducing, inducing, inv_ls, outputscale)
         eye = torch.eye(len(inducing), dtype=inducing.dtype, device=inducing.device)
@@ -281,46 +294,6 @@ class GPPredictor(nn.Module):
             kind="svgp",
         )
 
-    @classmethod
-    def from_model(
-        cls, model: GPModel, include_noise: bool = True, feature_map: str | FeatureMap = "identity"
-    ) -> GPPredictor:
-        """Freeze a fitted ExactGPModel, SGPRModel or SVGPModel (trained on `feature_map`'s
-        features of the states)."""
-        predictor = cls._from_model(model, include_noise)
-        predictor.feature_map = _as_feature_map(feature_map)
-        return predictor
-
-    @classmethod
-    def from_checkpoint(cls, model: GPModel, meta: dict, include_noise: bool = True) -> GPPredictor:
-        """Freeze a model loaded by `load_checkpoint`, with the feature map its meta names."""
-        features = named_feature_map(meta.get("feature_map", "identity"), meta)
-        return cls.from_model(model, include_noise, features)
-
-    @classmethod
-    def _from_model(cls, model: GPModel, include_noise: bool) -> GPPredictor:
-        hp = model.rbf
-        args = (
-            hp.base_kernel.lengthscale.detach(),
-            float(hp.outputscale.detach()),
-            float(model.likelihood.noise.detach().reshape(-1)[0]),
-            prior_constant(model),
-            include_noise,
-        )
-        if isinstance(model, SVGPModel):
-            q = model.variational_strategy._variational_distribution
-            return cls.svgp(
-                model.inducing_points.detach(),
-                q.variational_mean.detach(),
-                torch.tril(q.chol_variational_covar.detach()),
-                *args,
-                jitter=model.variational_strategy.jitter_val,
-            )
-        train = (model.train_inputs[0].detach(), model.train_targets.detach())
-        if isinstance(model, SGPRModel):
-            return cls.sgpr(*train, model.inducing_points.detach(), *args)
-        return cls.exact(*train, *args)
-
     def certificate(self) -> LipschitzCertificate:
         """The constants the certified validator needs (fixed by the checkpoint)."""
         inv_ls = self.feature_map.state_scales(self.inv_lengthscale.detach().cpu().numpy())
@@ -329,7 +302,12 @@ class GPPredictor(nn.Module):
         )
 
     def cross_kernel(self, x: torch.Tensor) -> torch.Tensor:
-        """(..., D) -> (..., n) k(x, X)."""
+        """(..., D) features -> (..., n) k(x, X)."""
+        if x.shape[-1] != self.train_scaled.shape[-1]:
+            raise ValueError(
+                f"GPPredictor: 'x' gives {x.shape[-1]} inputs after the {self.feature_map.name} "
+                f"feature map; the model has {self.train_scaled.shape[-1]}"
+            )
         xs = x * self.inv_lengthscale
         sq = xs.square().sum(-1, keepdim=True) + self.train_sq - 2.0 * xs @ self.train_scaled.T
         return self.outputscale * torch.exp(-0.5 * sq.clamp_min(0.0))
@@ -354,6 +332,8 @@ class GPPredictor(nn.Module):
                 )
             )
         inv_ls, train, train_sq, alpha, chol_inv_t, extra = self._numpy
+        if x.ndim != 2 or not np.isfinite(x).all():
+            raise ValueError(f"GPPredictor: 'x' must be a finite (m, D) array, got shape {x.shape}")
         xs = self.feature_map(x) * inv_ls
         sq = np.einsum("md,md->m", xs, xs)[:, None] + train_sq - 2.0 * (xs @ train.T)
         k = self.outputscale * np.exp(-0.5 * np.maximum(sq, 0.0))
@@ -376,12 +356,16 @@ class GPPredictor(nn.Module):
         """Posterior mean and variance of d at states x.
 
         Args:
-            x: (..., D) states in the predictor's dtype and device.
+            x: (..., D) finite states in the predictor's dtype and device.
         Returns:
             mean (...), variance (...) in metres and metres^2; variance is latent + noise when
             include_noise, else latent; clamped at 1e-12 (with a warning) if round-off makes it
             negative.
+        Raises:
+            TypeError, ValueError: naming the argument, for a wrong type, shape, dtype or
+                device, or NaN / infinite values (as the constructors do for theirs).
         """
+        check_tensor("x", x, (None,) * max(x.ndim, 1), self.alpha)
         k = self.cross_kernel(self.feature_map(x))  # (..., n)
         mean = self.mean + k @ self.alpha
         var = self.outputscale - (k @ self.chol_inv_t).square().sum(-1)

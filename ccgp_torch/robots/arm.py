@@ -22,7 +22,7 @@ from scipy.spatial.transform import Rotation
 
 from ccgp_torch.config import ArmRobotConfig
 from ccgp_torch.errors import ConfigError
-from ccgp_torch.paths import densify, random_lines
+from ccgp_torch.polylines import densify, random_lines
 from ccgp_torch.robots.linear import LinearRobot, Rollout
 from ccgp_torch.worlds.scene import Scene
 
@@ -115,7 +115,9 @@ class ArmRobot:
     Args:
         urdf_text: the URDF; end_link: the chain's last link (None: the URDF's leaf link).
         check_spacing: largest joint step between the configurations checked on a motion, rad.
-        joint_settings: the joint-space LinearRobot's noise, weights and limits.
+        joint_settings: the joint-space LinearRobot's noise, weights and limits
+            (ArmRobotConfig's fields). Without them and check_spacing, the arm is its
+            kinematics and geometry only (the fk feature map's), and cannot be rolled out.
     """
 
     turning_radius = None  # plans in R^J (straight edges in joint space)
@@ -124,7 +126,7 @@ class ArmRobot:
         self,
         urdf_text: str,
         end_link: str | None = None,
-        check_spacing: float = 0.02,
+        check_spacing: float | None = None,
         **joint_settings: float,
     ) -> None:
         import pytorch_kinematics as pk
@@ -141,7 +143,9 @@ class ArmRobot:
         self.state_dim = len(self.chain.get_joint_parameter_names())
         self.check_spacing = check_spacing
         self.joint_settings = joint_settings
-        self.joints = LinearRobot(state_dim=self.state_dim, **joint_settings)
+        self.joints = (
+            LinearRobot(state_dim=self.state_dim, **joint_settings) if joint_settings else None
+        )
         self.shapes = collision_shapes(urdf_text, self.chain.get_link_names())
         self.shape_radii = np.array([_bounding_radius(s) for _, s, _ in self.shapes])
 

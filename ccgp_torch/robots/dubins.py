@@ -47,18 +47,20 @@ def _dsinc(u: torch.Tensor) -> torch.Tensor:
 
 @dataclass(frozen=True)
 class DubinsRobot(PlanarRobot):
-    """Dynamics, noise, EKF and tracker of the Dubins car (see the module docstring)."""
+    """Dynamics, noise, EKF and tracker of the Dubins car (see the module docstring). The
+    fields are DubinsRobotConfig's (its defaults and units are the only ones): make one with
+    `from_config`."""
 
-    dt: float = 0.05
-    speed: float = 0.5
-    turning_radius: float = 0.5
-    control_noise: tuple[float, float, float] = (0.1, 0.1, math.radians(10) ** 2)
-    observation_noise: tuple[float, float, float] = (0.1, 0.1, math.radians(5) ** 2)
-    lateral_weight: float = 10.0
-    heading_weight: float = 1.0
-    control_weight: float = 0.1
-    goal_tolerance: float = 0.3
-    max_steps: int = 4000
+    dt: float
+    speed: float
+    turning_radius: float
+    control_noise: tuple[float, float, float]
+    observation_noise: tuple[float, float, float]
+    lateral_weight: float
+    heading_weight: float
+    control_weight: float
+    goal_tolerance: float
+    max_steps: int
 
     state_dim = 3
     search_window = 64  # poses ahead of the current target that the tracker searches

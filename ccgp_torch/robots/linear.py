@@ -18,7 +18,7 @@ import scipy.linalg
 import torch
 
 from ccgp_torch.config import LinearRobotConfig
-from ccgp_torch.paths import densify, random_lines
+from ccgp_torch.polylines import densify, random_lines
 from ccgp_torch.robots.planar import PlanarRobot
 from ccgp_torch.worlds import World
 
@@ -62,16 +62,17 @@ class RolloutRecorder:
 @dataclass(frozen=True)
 class LinearRobot(PlanarRobot):
     """Dynamics, noise, Kalman filter and LQR of the linear robot (all isotropic; 2D for the
-    point robot, one dimension per joint inside ArmRobot)."""
+    point robot, one dimension per joint inside ArmRobot). The fields are LinearRobotConfig's
+    (its defaults and units are the only ones): make one with `from_config`."""
 
-    motion_noise: float = 0.1
-    observation_noise: float = 0.01
-    initial_covariance: float = 0.0
-    state_weight: float = 10.0
-    control_weight: float = 0.1
-    control_limit: float = 0.75
-    goal_tolerance: float = 0.5
-    max_steps: int = 1500
+    motion_noise: float
+    observation_noise: float
+    initial_covariance: float
+    state_weight: float
+    control_weight: float
+    control_limit: float
+    goal_tolerance: float
+    max_steps: int
     state_dim: int = 2
 
     turning_radius = None  # plans in R^n (straight edges)

@@ -12,7 +12,7 @@ import numpy as np  # noqa: E402
 from matplotlib.collections import LineCollection  # noqa: E402
 from matplotlib.patches import Circle, Rectangle  # noqa: E402
 
-from ccgp_torch.evaluate import TrialResults  # noqa: E402
+from ccgp_torch.execution import TrialResults  # noqa: E402
 from ccgp_torch.viz.colors import G_CMAP, g_norm  # noqa: E402
 from ccgp_torch.viz.rerun_log import GField  # noqa: E402
 from ccgp_torch.worlds import Scene, World  # noqa: E402

@@ -214,3 +214,15 @@ def load_world(path: Path | str) -> World | Scene:
     return (
         Scene.from_config(config) if isinstance(config, SceneConfig) else World.from_config(config)
     )
+
+
+def check_world_hash(
+    expected: str | None, world: World | Scene, source: str, error: type[Exception]
+) -> None:
+    """Raise `error` naming `source` when a dataset's or checkpoint's world hash is not the
+    hash of the world a config names."""
+    if expected != world.content_hash():
+        raise error(
+            f"{source}: field 'world_hash' does not match the world named by the config; "
+            "use the config's world for every stage, or recollect / retrain"
+        )

@@ -7,12 +7,12 @@ import pytest
 import torch
 
 from ccgp_torch.config import WorldConfig
-from ccgp_torch.evaluate import execute_path
-from ccgp_torch.paths import densify, path_length
-from ccgp_torch.robots import LinearRobot
+from ccgp_torch.execution import execute_path
+from ccgp_torch.polylines import densify, path_length
 from ccgp_torch.worlds import World
+from tests.helpers import linear_robot
 
-QUIET = LinearRobot(motion_noise=1e-12, observation_noise=1e-12)
+QUIET = linear_robot(motion_noise=1e-12, observation_noise=1e-12)
 
 
 def world(*obstacles: dict) -> World:
@@ -49,7 +49,7 @@ def test_collision_between_states_is_caught():
 def test_noisy_trials_are_reproducible_and_mixed():
     w = world({"type": "box", "center": [5.0, 1.6], "size": [1.0, 1.0]})
     path = np.array([[1.0, 0.5], [9.0, 0.5]])
-    robot = LinearRobot()
+    robot = linear_robot()
     a = execute_path(robot, w, path, trials=200, seed=3)
     b = execute_path(robot, w, path, trials=200, seed=3)
     np.testing.assert_array_equal(a.success, b.success)

@@ -2,15 +2,16 @@
 
 A setup is one world, one dataset and one model (collected and trained by the stages, resuming
 from what is on disk in `DIR/<setup>/`). Each (setup, start/goal pair) is an independent task
-run in a fresh process (OMPL seeds once per process), seeded from the experiment's seed and the
-pair's index, so the numbers do not depend on the number of workers or the backend; its rows
-are written atomically to `DIR/<setup>/cells/pair-NNNNN.json`, and a rerun skips the pairs
-already there.
+seeded from the experiment's seed and the pair's index (ccgp_torch.seeds), so the numbers do
+not depend on the number of workers or the backend; a cell (planner, delta) runs the same
+plan_and_execute as `ccgp plan`. Its rows are written atomically to
+`DIR/<setup>/cells/pair-NNNNN.json`, and a rerun skips the pairs already there.
 """
 
 from __future__ import annotations
 
 import json
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -27,9 +28,10 @@ from ccgp_torch.config import (
 )
 from ccgp_torch.errors import ConfigError, PlanningError
 from ccgp_torch.files import atomic_write_json
-from ccgp_torch.parallel import Backend, map_tasks, task_seeds
-from ccgp_torch.paths import path_length
+from ccgp_torch.gp import GPPredictor
+from ccgp_torch.parallel import Backend, map_tasks
 from ccgp_torch.robots import Robot, make_robot
+from ccgp_torch.seeds import task_seeds
 from ccgp_torch.worlds import Scene, World, load_world
 
 MAX_DRAWS_PER_PAIR = 10_000
@@ -80,99 +82,76 @@ def sample_pairs(
     )
 
 
-def run_pair(
-    setup: str,
-    index: int,
-    start: list[float],
-    goal: list[float],
-    seed: int,
-    checkpoint: str,
-    world_path: str,
-    config_json: str,
-    size_json: str,
-    out: str,
-) -> list[dict[str, Any]]:
-    """All planners and deltas for one start/goal pair of one setup (runs in a fresh process)."""
-    from ccgp_torch.chance import collision_probability
-    from ccgp_torch.evaluate import execute_path
-    from ccgp_torch.gp import GPPredictor, load_checkpoint
-    from ccgp_torch.lqg_mp import plan_lqg_mp
-    from ccgp_torch.planning import plan_path
-    from ccgp_torch.stages import build_validator
+@dataclass(frozen=True)
+class PairTask:
+    """One start/goal pair of one setup: every planner and delta of the sweep plans it.
 
-    config = ExperimentConfig.model_validate_json(config_json)
-    size = ExperimentSize.model_validate_json(size_json)
-    world = load_world(world_path)
-    model, meta = load_checkpoint(checkpoint)
-    predictor = GPPredictor.from_checkpoint(model, meta)
+    `seed` is the pair's plan seed (ccgp_torch.seeds); its rows go to `out`.
+    """
+
+    setup: str
+    index: int
+    start: tuple[float, ...]
+    goal: tuple[float, ...]
+    seed: int
+    world: Path
+    checkpoint: Path
+    config: ExperimentConfig
+    size: ExperimentSize
+    out: Path
+
+
+def run_pair(task: PairTask) -> list[dict[str, Any]]:
+    """All planners and deltas for one start/goal pair of one setup (runs in its own process),
+    each cell through plan_execute with the plan config ExperimentConfig.plan_config gives."""
+    from ccgp_torch.chance import collision_probability
+    from ccgp_torch.plan_execute import load_predictor, lqg_mp_and_execute, plan_and_execute
+
+    config, size = task.config, task.size
+    world = load_world(task.world)
     robot = make_robot(config.robot)
-    s, g = np.asarray(start), np.asarray(goal)
+    predictors: dict[tuple[str, str], GPPredictor] = {}  # by (variance, device)
     rows = []
     for spec in config.planners:
         for delta in size.deltas if spec.uses_delta else (None,):
-            row = {"setup": setup, "pair": index, "planner": spec.name, "delta": delta}
-            if spec.method == "lqg_mp":
-                result = plan_lqg_mp(
-                    world,
-                    robot,
-                    s,
-                    g,
-                    planner=spec.planner,
-                    candidates=size.candidates or spec.candidates,
-                    time_per_candidate=spec.time,
-                    waypoint_spacing=config.waypoint_spacing,
-                    seed=seed,
-                )
-                states = result.states
-                row.update(solved=len(states) > 0, planning_time_s=result.planning_time_s)
-            else:
-                validator = build_validator(spec.validator, predictor, delta, world, robot)
-                try:
-                    result = plan_path(
-                        validator,
-                        robot.state_bounds(world),
-                        s,
-                        g,
-                        planner=spec.planner,
-                        time_limit=spec.time,
-                        goal_threshold=config.goal_threshold,
-                        seed=seed,
-                        turning_radius=robot.turning_radius,
-                    )
-                except PlanningError as exc:  # e.g. a start too near an obstacle for this delta
-                    rows.append({**row, "solved": False, "error": str(exc)})
-                    continue
-                states = result.states
-                row.update(
-                    length=result.length,
-                    solved=result.exact,
-                    planning_time_s=result.planning_time_s,
-                    edges=validator.stats.edges,
-                    edge_time_ms=validator.stats.edge_time_ms,
-                )
-            if row["solved"]:
-                trials = execute_path(
-                    robot,
-                    world,
-                    states,
-                    size.trials,
-                    seed=seed,
-                    waypoint_spacing=config.waypoint_spacing,
-                )
-                row.setdefault("length", path_length(states))
-                row.update(**trials.summary())
-                if config.record_min_distances:
-                    row["min_distances"] = trials.min_distance.tolist()
-                if config.calibration:
-                    mean, var = predictor.predict_numpy(trials.waypoints)
-                    p = collision_probability(*map(torch.as_tensor, (mean, var)))
-                    row["calibration"] = {
-                        "predicted": p.tolist(),
-                        "visits": trials.visits.tolist(),
-                        "hits": trials.hits.tolist(),
-                    }
+            plan = config.plan_config(
+                spec, task.world, task.start, task.goal, task.seed, delta, size.trials
+            )
+            key = (plan.variance, plan.device)
+            if key not in predictors:
+                predictors[key] = load_predictor(task.checkpoint, plan, world, robot)
+            predictor = predictors[key]
+            row = {
+                "setup": task.setup,
+                "pair": task.index,
+                "planner": spec.name,
+                "delta": delta,
+                "start": list(task.start),
+                "goal": list(task.goal),
+            }
+            try:
+                if spec.method == "lqg_mp":
+                    candidates = size.candidates or spec.candidates
+                    outcome = lqg_mp_and_execute(plan, candidates, predictor, world, robot)
+                else:
+                    outcome = plan_and_execute(plan, predictor, world, robot)
+            except PlanningError as exc:  # e.g. a start too near an obstacle for this delta
+                rows.append({**row, "solved": False, "error": str(exc)})
+                continue
+            row.update(outcome.row())
+            trials = outcome.trials
+            if trials is not None and config.record_min_distances:
+                row["min_distances"] = trials.min_distance.tolist()
+            if trials is not None and config.calibration:
+                mean, var = predictor.predict_numpy(trials.waypoints)
+                p = collision_probability(*map(torch.as_tensor, (mean, var)))
+                row["calibration"] = {
+                    "predicted": p.tolist(),
+                    "visits": trials.visits.tolist(),
+                    "hits": trials.hits.tolist(),
+                }
             rows.append(row)
-    atomic_write_json(Path(out), rows)
+    atomic_write_json(task.out, rows)
     return rows
 
 
@@ -223,26 +202,16 @@ def run_experiment(
             if path.is_file():
                 rows += json.loads(path.read_text())
                 continue
-            tasks.append(
-                (
-                    name,
-                    i,
-                    s,
-                    g,
-                    seed,
-                    str(checkpoint),
-                    str(world_path),
-                    config.model_dump_json(),
-                    size.model_dump_json(),
-                    str(path),
-                )
+            task = PairTask(
+                name, i, tuple(s), tuple(g), seed, world_path, checkpoint, config, size, path
             )
+            tasks.append((task,))
     for result in map_tasks(
         run_pair,
         tasks,
         workers=workers or config.workers,
         desc="start/goal pairs",
-        fresh_process=True,
+        isolated=True,
         backend=backend,
         address=address,
     ):

@@ -7,7 +7,7 @@ import json
 import pytest
 import yaml
 
-from tests.conftest import REPO, run_cli, write_yaml
+from tests.helpers import REPO, linear_robot, run_cli, write_yaml
 
 PLANNERS = [
     {"name": "CCGP-MP", "planner": "RRT", "validator": {"kind": "certified"}, "time": 3.0},
@@ -145,11 +145,10 @@ def test_gaussian_pairs_keep_clear_and_in_bounds_or_fail_clearly(tiny_configs):
 
     from ccgp_torch.config import PairSampling
     from ccgp_torch.errors import ConfigError
-    from ccgp_torch.experiments import sample_pairs
-    from ccgp_torch.robots import LinearRobot
+    from ccgp_torch.sweep import sample_pairs
     from ccgp_torch.worlds import load_world
 
-    world, robot = load_world(tiny_configs["world"]), LinearRobot()
+    world, robot = load_world(tiny_configs["world"]), linear_robot()
     sampling = PairSampling(
         start_mean=(0.5, 5.5), goal_mean=(5.5, 0.5), min_clearance=0.2, min_separation=4.0
     )
@@ -193,8 +192,8 @@ def test_arm_experiment_samples_configurations_and_compares_kernels(tmp_path):
     import torch
 
     from ccgp_torch.config import ArmRobotConfig, PairSampling
-    from ccgp_torch.experiments import sample_pairs
     from ccgp_torch.robots import make_robot
+    from ccgp_torch.sweep import sample_pairs
     from ccgp_torch.worlds import load_world
 
     robot, world = make_robot(ArmRobotConfig()), load_world(REPO / "configs/worlds/arm3_shelf.yaml")
@@ -238,3 +237,65 @@ def test_arm_experiment_samples_configurations_and_compares_kernels(tmp_path):
         for s in ("fk", "rbf")
     }
     assert kernels == {"fk": "fk", "rbf": "rbf"}
+
+
+def test_a_sweep_cell_equals_ccgp_plan_with_the_same_settings(experiment, tiny_configs, tmp_path):
+    """One pair through both entry points: the sweep's row and `ccgp plan` run with the pair's
+    seed (ccgp_torch.seeds) and the planner's settings give the same path and executions."""
+    from ccgp_torch.config import PlanConfig, load_config
+    from ccgp_torch.seeds import derive
+    from ccgp_torch.stages import run_plan
+
+    _, out, proc = experiment
+    assert proc.returncode == 0, proc.stderr
+    rows = json.loads((out / "a" / "results.json").read_text())
+    row = next(r for r in rows if r["planner"] == "CCGP-MP" and r["pair"] == 0 and r["solved"])
+    overrides = [
+        f"seed={derive(1, 0)}",
+        f"start={row['start']}",
+        f"goal={row['goal']}",
+        "delta=0.1",
+        "planner=RRT",
+        "time=3.0",
+        "validator.kind=certified",
+        "trials=10",
+    ]
+    config = load_config(PlanConfig, tiny_configs["plan"], overrides)
+    run_plan(config, out / "a" / "main" / "model", tmp_path / "plan")
+    path = json.loads((tmp_path / "plan" / "path.json").read_text())
+    execution = json.loads((tmp_path / "plan" / "metrics.json").read_text())["execution"]
+    assert path["states"] == row["states"]
+    # g's last bits depend on BLAS's thread count (this process vs a one-thread sweep worker).
+    assert path["min_g"] == pytest.approx(row["min_g"], abs=1e-12)
+    assert execution["successes"] == row["successes"] and execution["trials"] == row["trials"]
+    assert execution["collisions"] == row["collisions"]
+
+
+def test_every_planner_setting_of_a_sweep_reaches_its_plan_config(tmp_path):
+    """No field is honoured by `ccgp plan` and ignored by a sweep: every PlannerSettings field
+    of a planner, and the experiment's robot, goal region and spacing, reach the plan config."""
+    from ccgp_torch.config import ExperimentConfig, PlannerSettings, PlannerSpec
+
+    spec = PlannerSpec(
+        name="x",
+        planner="RRTstar",
+        time=1.5,
+        range=0.7,
+        validator={"kind": "dense", "spacing": 0.05},
+        variance="latent",
+        device="auto",
+    )
+    config = ExperimentConfig(
+        world=tmp_path / "w.yaml",
+        collect=tmp_path / "c.yaml",
+        train=tmp_path / "t.yaml",
+        planners=(spec,),
+        goal_threshold=0.2,
+        waypoint_spacing=0.3,
+        robot={"kind": "linear", "motion_noise": 0.05},
+    )
+    plan = config.plan_config(spec, tmp_path / "w.yaml", (1.0, 1.0), (5.0, 5.0), 7, 0.02, 30)
+    for name in PlannerSettings.model_fields:
+        assert getattr(plan, name) == getattr(spec, name), name
+    assert (plan.seed, plan.delta, plan.trials, plan.goal_threshold) == (7, 0.02, 30, 0.2)
+    assert plan.robot == config.robot and plan.waypoint_spacing == 0.3

@@ -51,6 +51,8 @@ class TrialResults:
     def summary(self) -> dict[str, float]:
         return {
             "trials": len(self.success),
+            "successes": int(self.success.sum()),
+            "collisions": int((self.first_collision >= 0).sum()),
             "success_rate": self.success_rate,
             "collision_rate": float((self.first_collision >= 0).mean()),
             "reached_rate": float(self.reached.mean()),

@@ -1,0 +1,206 @@
+"""The GP kinds (exact, sgpr, svgp): each is one class here that knows how to fit its model,
+freeze it into the plan-time predictor, and lay it out in a checkpoint.
+
+Nothing else in the toolkit asks which kind a model is: stages fit with `KINDS[name].fit`,
+checkpoints save and rebuild through `kind_of(model)` and `KINDS[meta.model]`, and `freeze`
+turns any fitted model into a GPPredictor. A new kind is one more class in KINDS (and its name
+in TrainConfig.model, which a test keeps equal to KINDS).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import ClassVar
+
+import torch
+
+from ccgp_torch.gp.features import FeatureMap, feature_map
+from ccgp_torch.gp.fit import fit_exact_gp, fit_sgpr, fit_svgp
+from ccgp_torch.gp.models import (
+    ExactGPModel,
+    GPModel,
+    SGPRModel,
+    SVGPModel,
+    build_exact_gp,
+    build_sgpr,
+    build_svgp,
+    prior_constant,
+)
+from ccgp_torch.gp.predictor import GPPredictor
+
+
+@dataclass(frozen=True)
+class FitOptions:
+    """How to fit a model (TrainConfig's fields, as plain values).
+
+    Attributes:
+        iterations, learning_rate, optimizer: of the optimiser loop (gp/fit.py).
+        ard: one lengthscale per input (False: one for all, the fk kernel's).
+        prior_mean: "constant" or "zero".
+        inducing_points, batch_size: sparse models only.
+        seed: seeds the inducing points' start, minibatches and q(u)'s start.
+    """
+
+    iterations: int = 150
+    learning_rate: float = 0.05
+    optimizer: str = "adam"
+    ard: bool = True
+    prior_mean: str = "constant"
+    inducing_points: int = 100
+    batch_size: int = 1024
+    seed: int = 0
+    progress: bool = True
+
+
+def _posterior_hyperparameters(model: GPModel) -> tuple[torch.Tensor, float, float, float]:
+    """(lengthscale, outputscale, noise, prior mean) of a fitted model, as GPPredictor takes."""
+    rbf = model.rbf
+    return (
+        rbf.base_kernel.lengthscale.detach(),
+        float(rbf.outputscale.detach()),
+        float(model.likelihood.noise.detach().reshape(-1)[0]),
+        prior_constant(model),
+    )
+
+
+class GPKind:
+    """One kind of GP model. Attributes:
+
+    name: its name in configs and checkpoints; model_class: its GPyTorch class.
+    inducing_key: the state_dict key of its inducing points (None: it has none).
+    keeps_data: whether its checkpoint carries the training data (an exact GP and SGPR predict
+        from it; GPyTorch issues #677, #1787).
+    """
+
+    name: ClassVar[str]
+    model_class: ClassVar[type]
+    inducing_key: ClassVar[str | None] = None
+    keeps_data: ClassVar[bool] = True
+
+    def fit(self, x: torch.Tensor, y: torch.Tensor, options: FitOptions):
+        """Fit a model to (x (n, D), y (n,)); returns (model in eval mode, losses)."""
+        raise NotImplementedError
+
+    def freeze(self, model: GPModel, include_noise: bool) -> GPPredictor:
+        """The model's posterior with every solve cached."""
+        raise NotImplementedError
+
+    def rebuild(
+        self,
+        train_x: torch.Tensor | None,
+        train_y: torch.Tensor | None,
+        inducing: torch.Tensor | None,
+        ard: bool,
+        prior_mean: str,
+    ) -> GPModel:
+        """An untrained model of this kind, shaped to receive a checkpoint's weights."""
+        raise NotImplementedError
+
+
+class ExactKind(GPKind):
+    name, model_class = "exact", ExactGPModel
+
+    def fit(self, x, y, options):
+        return fit_exact_gp(
+            x,
+            y,
+            iterations=options.iterations,
+            learning_rate=options.learning_rate,
+            progress=options.progress,
+            optimizer=options.optimizer,
+            ard=options.ard,
+            prior_mean=options.prior_mean,
+        )
+
+    def freeze(self, model, include_noise):
+        train = (model.train_inputs[0].detach(), model.train_targets.detach())
+        return GPPredictor.exact(*train, *_posterior_hyperparameters(model), include_noise)
+
+    def rebuild(self, train_x, train_y, inducing, ard, prior_mean):
+        return build_exact_gp(train_x, train_y, ard, prior_mean)[0]
+
+
+class SGPRKind(GPKind):
+    name, model_class = "sgpr", SGPRModel
+    inducing_key = "covar_module.inducing_points"
+
+    def fit(self, x, y, options):
+        return fit_sgpr(
+            x,
+            y,
+            options.inducing_points,
+            iterations=options.iterations,
+            learning_rate=options.learning_rate,
+            seed=options.seed,
+            progress=options.progress,
+            optimizer=options.optimizer,
+            ard=options.ard,
+            prior_mean=options.prior_mean,
+        )
+
+    def freeze(self, model, include_noise):
+        train = (model.train_inputs[0].detach(), model.train_targets.detach())
+        inducing = model.inducing_points.detach()
+        return GPPredictor.sgpr(*train, inducing, *_posterior_hyperparameters(model), include_noise)
+
+    def rebuild(self, train_x, train_y, inducing, ard, prior_mean):
+        return build_sgpr(train_x, train_y, inducing, ard, prior_mean)
+
+
+class SVGPKind(GPKind):
+    name, model_class = "svgp", SVGPModel
+    inducing_key = "variational_strategy.inducing_points"
+    keeps_data = False  # its inducing points and q(u) are the whole posterior
+
+    def fit(self, x, y, options):
+        return fit_svgp(
+            x,
+            y,
+            options.inducing_points,
+            iterations=options.iterations,
+            learning_rate=options.learning_rate,
+            batch_size=options.batch_size,
+            seed=options.seed,
+            progress=options.progress,
+            ard=options.ard,
+            prior_mean=options.prior_mean,
+        )
+
+    def freeze(self, model, include_noise):
+        q = model.variational_strategy._variational_distribution
+        return GPPredictor.svgp(
+            model.inducing_points.detach(),
+            q.variational_mean.detach(),
+            torch.tril(q.chol_variational_covar.detach()),
+            *_posterior_hyperparameters(model),
+            include_noise,
+            jitter=model.variational_strategy.jitter_val,
+        )
+
+    def rebuild(self, train_x, train_y, inducing, ard, prior_mean):
+        return build_svgp(inducing, ard, prior_mean)
+
+
+KINDS: dict[str, GPKind] = {kind.name: kind for kind in (ExactKind(), SGPRKind(), SVGPKind())}
+
+
+def kind_of(model: GPModel) -> GPKind:
+    """The kind of a fitted model."""
+    for kind in KINDS.values():
+        if type(model) is kind.model_class:
+            return kind
+    raise TypeError(f"{type(model).__name__} is not a GP model of ccgp_torch ({', '.join(KINDS)})")
+
+
+def freeze(
+    model: GPModel, include_noise: bool = True, features: str | FeatureMap = "identity"
+) -> GPPredictor:
+    """The frozen predictor of a fitted model (trained on `features`' features of the states).
+
+    Args:
+        include_noise: whether its variance is predictive (latent + noise) or latent only.
+        features: the feature map's name, or the map (an arm's fk map needs its kinematics).
+    """
+    predictor = kind_of(model).freeze(model, include_noise)
+    predictor.feature_map = features if isinstance(features, FeatureMap) else feature_map(features)
+    return predictor

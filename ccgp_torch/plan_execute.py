@@ -1,0 +1,225 @@
+"""Plan one path and execute it: the one workflow behind `ccgp plan` and every cell of a sweep.
+
+`load_predictor` opens a checkpoint for a plan config, checked against its world and robot.
+`plan_and_execute` builds the validator the config names, plans with OMPL, executes an exact
+solution `config.trials` times with the noisy robot, and evaluates g along the path;
+`lqg_mp_and_execute` does the same with the LQG-MP baseline as the planner. Seeds follow
+ccgp_torch.seeds: OMPL from the config's seed, the executions from execution_seed(seed).
+Files, pictures and recordings are the callers' (stages, sweep, viz/).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ccgp_torch.config import PlanConfig, ValidatorConfig
+from ccgp_torch.devices import resolve_device
+from ccgp_torch.errors import CheckpointError, ConfigError
+from ccgp_torch.execution import TrialResults, execute_path
+from ccgp_torch.gp import GPPredictor, freeze, load_checkpoint
+from ccgp_torch.lqg_mp import plan_lqg_mp
+from ccgp_torch.planning import PlanResult, plan_path
+from ccgp_torch.polylines import path_length
+from ccgp_torch.robots import Robot
+from ccgp_torch.seeds import execution_seed
+from ccgp_torch.validators import (
+    CertifiedValidator,
+    DenseValidator,
+    GeometricValidator,
+    ShgoValidator,
+    Validator,
+)
+from ccgp_torch.worlds import Scene, World, check_world_hash
+
+REPORT_SPACING = 0.005  # metres (an arm: rad) between points where the path's g is reported
+VALIDATORS = {"dense": DenseValidator, "shgo": ShgoValidator, "certified": CertifiedValidator}
+
+
+def load_predictor(
+    checkpoint: Path, config: PlanConfig, world: World | Scene, robot: Robot
+) -> GPPredictor:
+    """The frozen predictor of a checkpoint, on the config's device with its variance, after
+    checking that the checkpoint was trained for this world and robot."""
+    model, meta = load_checkpoint(checkpoint, resolve_device(config.device))
+    source = f"{checkpoint}/meta.json"
+    check_world_hash(meta.world_hash, world, source, CheckpointError)
+    if meta.robot != config.robot.kind:
+        raise CheckpointError(
+            f"{source}: field 'robot' is {meta.robot!r}, but the plan config's robot is "
+            f"{config.robot.kind!r}; train a model for this robot"
+        )
+    if meta.state_dim != robot.state_dim:
+        raise CheckpointError(
+            f"{source}: field 'state_dim' is {meta.state_dim}; the {config.robot.kind} "
+            f"robot's states have {robot.state_dim}"
+        )
+    return freeze(model, config.variance == "predictive", meta.features())
+
+
+def build_validator(
+    config: ValidatorConfig,
+    predictor: GPPredictor,
+    delta: float,
+    world: World | Scene,
+    robot: Robot,
+) -> Validator:
+    """The validator a plan config names, with its settings (geometric ignores delta)."""
+    if config.kind == "geometric":
+        return GeometricValidator(world, robot)
+    return VALIDATORS[config.kind](predictor, delta, **config.model_dump(exclude={"kind"}))
+
+
+@dataclass(frozen=True)
+class PlanOutcome:
+    """What planning and executing one path gave.
+
+    Attributes:
+        config: the plan config it ran.
+        result: the planner's output (LQG-MP: its chosen candidate).
+        validator: the planner's validator, with its counters (None for LQG-MP).
+        trials: the executions of an exact solution (None when unsolved or config.trials = 0).
+        reference: (M, D) the path densified REPORT_SPACING apart (empty when none was found).
+        reference_g: (M,) g along it; threshold_c: c(delta) (the GP's view, for any planner).
+    """
+
+    config: PlanConfig
+    result: PlanResult
+    validator: Validator | None
+    trials: TrialResults | None
+    reference: np.ndarray
+    reference_g: np.ndarray
+    threshold_c: float
+
+    @property
+    def min_g(self) -> float | None:
+        return float(self.reference_g.min()) if len(self.reference_g) else None
+
+    def path_record(self) -> dict[str, Any]:
+        """path.json: the path and what the model says of it."""
+        config, result = self.config, self.result
+        return {
+            "states": result.states.tolist(),
+            "solved": result.solved,
+            "exact": result.exact,
+            "delta": config.delta,
+            "threshold_c": self.threshold_c,
+            "planner": config.planner,
+            "validator": config.validator.kind,
+            "min_g": self.min_g,
+            "planning_time_s": result.planning_time_s,
+            "length": result.length,
+        }
+
+    def row(self) -> dict[str, Any]:
+        """A sweep's row of this cell: solved (exactly), length, times, the path, executions."""
+        result = self.result
+        row: dict[str, Any] = {
+            "solved": result.exact,
+            "length": result.length,
+            "planning_time_s": result.planning_time_s,
+            "states": result.states.tolist(),
+            "min_g": self.min_g,
+        }
+        if self.validator is not None:
+            row.update(
+                edges=self.validator.stats.edges, edge_time_ms=self.validator.stats.edge_time_ms
+            )
+        if self.trials is not None:
+            row.update(self.trials.summary())
+        return row
+
+
+def plan_and_execute(
+    config: PlanConfig,
+    predictor: GPPredictor,
+    world: World | Scene,
+    robot: Robot,
+    progress: bool = False,
+) -> PlanOutcome:
+    """Plan with the validator `config` names, then execute an exact solution.
+
+    Raises:
+        ConfigError: a start or goal with the wrong number of values for the robot.
+        PlanningError: an unknown planner, or a start or goal that is invalid.
+    """
+    for name in ("start", "goal"):
+        if len(getattr(config, name)) != robot.state_dim:
+            raise ConfigError(
+                f"field '{name}': {len(getattr(config, name))} values, but the "
+                f"{config.robot.kind} robot's states have {robot.state_dim}"
+            )
+    validator = build_validator(config.validator, predictor, config.delta, world, robot)
+    result = plan_path(
+        validator,
+        robot.state_bounds(world),
+        np.asarray(config.start),
+        np.asarray(config.goal),
+        planner=config.planner,
+        time_limit=config.time,
+        goal_threshold=config.goal_threshold,
+        step_range=config.range,
+        seed=config.seed,
+        progress=progress,
+        turning_radius=robot.turning_radius,
+    )
+    return _execute(config, predictor, world, robot, result, validator)
+
+
+def lqg_mp_and_execute(
+    config: PlanConfig, candidates: int, predictor: GPPredictor, world: World, robot: Robot
+) -> PlanOutcome:
+    """LQG-MP's path (`candidates` paths planned with config.planner and a plain collision
+    check, config.time seconds each), then its executions."""
+    lqg = plan_lqg_mp(
+        world,
+        robot,
+        np.asarray(config.start),
+        np.asarray(config.goal),
+        planner=config.planner,
+        candidates=candidates,
+        time_per_candidate=config.time,
+        waypoint_spacing=config.waypoint_spacing,
+        seed=config.seed,
+    )
+    found = len(lqg.states) > 0
+    result = PlanResult(
+        states=lqg.states,
+        solved=found,
+        exact=found,
+        planning_time_s=lqg.planning_time_s,
+        tree_vertices=np.zeros((0, robot.state_dim)),
+        tree_edges=np.zeros((0, 2), dtype=np.int64),
+        motion_checks=0,
+        length=path_length(lqg.states),
+    )
+    return _execute(config, predictor, world, robot, result, None)
+
+
+def _execute(
+    config: PlanConfig,
+    predictor: GPPredictor,
+    world: World | Scene,
+    robot: Robot,
+    result: PlanResult,
+    validator: Validator | None,
+) -> PlanOutcome:
+    trials = None
+    if result.exact and config.trials:
+        trials = execute_path(
+            robot,
+            world,
+            result.states,
+            config.trials,
+            seed=execution_seed(config.seed),
+            waypoint_spacing=config.waypoint_spacing,
+        )
+    reporter = DenseValidator(predictor, config.delta)  # counted apart from the planner's
+    reference = np.zeros((0, robot.state_dim))
+    if result.solved:
+        reference = robot.reference_path(result.states, REPORT_SPACING)
+    reference_g = reporter.g(reference) if len(reference) else np.zeros(0)
+    return PlanOutcome(config, result, validator, trials, reference, reference_g, reporter.c)

@@ -1,0 +1,84 @@
+"""Helpers the tests share (fixtures live in conftest.py): paths, tiny worlds, the CLI in a
+subprocess, robots with overrides, and brute-force truths."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import torch
+import yaml
+
+from ccgp_torch.chance import g_value
+from ccgp_torch.config import DubinsRobotConfig, LinearRobotConfig
+from ccgp_torch.gp import GPPredictor
+from ccgp_torch.robots import DubinsRobot, LinearRobot, make_robot
+
+REPO = Path(__file__).resolve().parents[1]
+
+TINY_WORLD = {
+    "format_version": 1,
+    "bounds": [[0.0, 6.0], [0.0, 6.0]],
+    "robot_radius": 0.1,
+    "obstacles": [
+        {"type": "box", "center": [3.0, 3.0], "size": [1.0, 1.0]},
+        {"type": "circle", "center": [1.5, 4.5], "radius": 0.5},
+    ],
+}
+
+
+def write_yaml(path: Path, data: dict) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+def run_cli(*args: str, cwd: Path = REPO) -> subprocess.CompletedProcess:
+    """Run `python -m ccgp_torch.cli ARGS` in a subprocess (so stderr and exit codes are real)."""
+    env = {**os.environ, "RERUN_TELEMETRY_ENABLED": "false"}
+    return subprocess.run(
+        [sys.executable, "-m", "ccgp_torch.cli", *args],
+        cwd=cwd,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+
+
+def brute_min_g(predictor: GPPredictor, a, b, count: int = 10_001) -> np.ndarray:
+    """min of g over `count` evenly spaced points of each edge (E,), in memory-bounded chunks."""
+    a, b = torch.as_tensor(a), torch.as_tensor(b)
+    t = torch.linspace(0, 1, count, dtype=torch.float64)[:, None, None]
+    chunk = max(1, 200_000 // len(a))
+    mins = [g_value(*predictor.predict(a + tc * (b - a))).min(0).values for tc in t.split(chunk)]
+    return torch.stack(mins).min(0).values.numpy()
+
+
+def random_edges(count: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    rng = np.random.default_rng(seed)
+    a = rng.uniform(0, 6, (count, 2))
+    return a, np.clip(a + rng.uniform(-1.5, 1.5, (count, 2)), 0, 6)
+
+
+class PicklePayload:
+    """Opens (creates) the file `marker` when unpickled: a pickle that must never be loaded."""
+
+    def __init__(self, marker: str) -> None:
+        self.marker = marker
+
+    def __reduce__(self):
+        return (open, (self.marker, "w"))
+
+
+def linear_robot(**overrides) -> LinearRobot:
+    """The linear robot of LinearRobotConfig's defaults with `overrides`."""
+    return make_robot(LinearRobotConfig(**overrides))
+
+
+def dubins_robot(**overrides) -> DubinsRobot:
+    """The Dubins car of DubinsRobotConfig's defaults with `overrides`."""
+    return make_robot(DubinsRobotConfig(**overrides))
