@@ -274,6 +274,7 @@ def test_random_scene_keeps_clear_of_the_base():
         )
 
 
+@pytest.mark.slow
 def test_arm_pipeline_collect_train_plan(tmp_path):
     """collect -> train (fk kernel) -> plan in joint space, through the CLI's stages."""
     from ccgp_torch.config import CollectConfig, PlanConfig, TrainConfig, load_config
@@ -331,6 +332,7 @@ def test_robot_and_world_kinds_must_match(tmp_path):
         run_collect(point_in_scene, tmp_path / "b")
 
 
+@pytest.mark.slow
 def test_arm_collection_is_bit_identical_across_runs_and_workers(tmp_path):
     """One seed, one dataset: in process twice and on two workers (python-fcl's sphere-sphere
     distance is not repeatable, so those pairs are computed in closed form)."""

@@ -14,6 +14,8 @@ from ccgp_torch.robots.dubins import dubins_curve
 from ccgp_torch.validators import CertifiedValidator
 from tests.helpers import run_cli, write_yaml
 
+pytestmark = pytest.mark.slow  # subprocesses of the CLI, pools, Ray
+
 
 @pytest.fixture(scope="module")
 def dubins_run(tiny_configs, tmp_path_factory):

@@ -13,6 +13,8 @@ from ccgp_torch.errors import CheckpointError, DataError
 from ccgp_torch.gp import load_checkpoint
 from tests.helpers import PicklePayload, run_cli, write_yaml
 
+pytestmark = pytest.mark.slow  # subprocesses of the CLI, pools, Ray
+
 
 def assert_clean_error(proc, code: int, *needles: str) -> None:
     assert proc.returncode == code, proc.stderr

@@ -69,6 +69,7 @@ def test_outside_distance_matches_fcl_on_the_mesh(world, mesh):
     assert checked > 100
 
 
+@pytest.mark.slow
 def test_segment_distance_is_the_minimum_along_the_segment_or_negative(world):
     g = torch.Generator().manual_seed(3)
     a = torch.as_tensor(_points(400, seed=4))

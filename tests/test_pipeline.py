@@ -10,6 +10,7 @@ import sys
 
 import gpytorch
 import numpy as np
+import pytest
 import torch
 
 from ccgp_torch.chance import g_value, threshold
@@ -17,6 +18,8 @@ from ccgp_torch.data import read_dataset
 from ccgp_torch.gp import load_checkpoint
 from ccgp_torch.polylines import densify
 from tests.helpers import run_cli
+
+pytestmark = pytest.mark.slow  # subprocesses of the CLI, pools, Ray
 
 
 def test_every_stage_succeeds_with_a_clean_stderr(tiny_run):

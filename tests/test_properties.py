@@ -189,6 +189,7 @@ def dataset_and_checkpoint(tiny_run):
     return tiny_run["dirs"]["data"], tiny_run["dirs"]["model"]
 
 
+@pytest.mark.slow
 @SETTINGS
 @given(which=st.sampled_from(["meta.json", "shard-00000.safetensors"]), mutation=mutations)
 def test_mutated_datasets_raise_only_data_error(dataset_and_checkpoint, which, mutation):
@@ -200,6 +201,7 @@ def test_mutated_datasets_raise_only_data_error(dataset_and_checkpoint, which, m
             read_dataset(data)
 
 
+@pytest.mark.slow
 @SETTINGS
 @given(which=st.sampled_from(["meta.json", "weights.safetensors"]), mutation=mutations)
 def test_mutated_checkpoints_raise_only_checkpoint_error(dataset_and_checkpoint, which, mutation):
@@ -216,6 +218,7 @@ def test_mutated_checkpoints_raise_only_checkpoint_error(dataset_and_checkpoint,
     key=st.sampled_from(["format", "format_version", "input_dim", "num_train", "dtype"]),
     value=scalars,
 )
+@pytest.mark.slow
 def test_checkpoint_meta_with_wrong_values_raises_checkpoint_error(
     dataset_and_checkpoint, key, value
 ):
@@ -228,6 +231,7 @@ def test_checkpoint_meta_with_wrong_values_raises_checkpoint_error(
             load_checkpoint(ckpt)
 
 
+@pytest.mark.slow
 def test_a_torch_save_payload_as_a_dataset_shard_is_refused_without_running(
     dataset_and_checkpoint, tmp_path
 ):
@@ -242,6 +246,7 @@ def test_a_torch_save_payload_as_a_dataset_shard_is_refused_without_running(
     assert not marker.exists()
 
 
+@pytest.mark.slow
 def test_distances_in_mutated_shards_stay_finite_or_are_refused(dataset_and_checkpoint, tmp_path):
     """A NaN written into a shard (a valid safetensors file) is caught by the reader."""
     from safetensors.torch import load_file, save_file

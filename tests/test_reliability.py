@@ -10,8 +10,13 @@ import subprocess
 import sys
 import time
 
+import pytest
+
 from ccgp_torch.data import read_dataset
 from tests.helpers import REPO, run_cli, write_yaml
+
+pytestmark = pytest.mark.slow  # subprocesses of the CLI, pools, Ray
+
 
 SHARDS = 24
 

@@ -159,6 +159,7 @@ def test_more_inducing_points_than_data_is_a_config_error(data):
         fit_sgpr(data[0][:10], data[1][:10], inducing_points=20, iterations=1, progress=False)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("model", ["sgpr", "svgp"])
 def test_cli_trains_plans_and_describes_a_sparse_model(model, tiny_run, tmp_path):
     from tests.helpers import run_cli

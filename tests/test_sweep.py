@@ -9,6 +9,9 @@ import yaml
 
 from tests.helpers import REPO, linear_robot, run_cli, write_yaml
 
+pytestmark = pytest.mark.slow  # subprocesses of the CLI, pools, Ray
+
+
 PLANNERS = [
     {"name": "CCGP-MP", "planner": "RRT", "validator": {"kind": "certified"}, "time": 3.0},
     {"name": "RRT", "planner": "RRT", "validator": {"kind": "geometric"}, "time": 3.0},

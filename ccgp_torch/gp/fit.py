@@ -208,7 +208,7 @@ def fit_sgpr(
 def _start_variational(model: SVGPModel, generator: torch.Generator) -> None:
     """Start q(u) as GPyTorch does on the model's first call (the whitened prior's mean plus
     N(0, 1e-3^2) noise, its Cholesky factor I), drawing from `generator` instead of torch's
-    global generator, so that the fit depends on its seed alone."""
+    default generator, so that the fit depends on its seed alone."""
     strategy = model.variational_strategy
     q = strategy._variational_distribution
     mean = q.variational_mean

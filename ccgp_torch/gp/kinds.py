@@ -10,7 +10,7 @@ in TrainConfig.model, which a test keeps equal to KINDS).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import torch
 
@@ -31,7 +31,7 @@ from ccgp_torch.gp.predictor import GPPredictor
 
 @dataclass(frozen=True)
 class FitOptions:
-    """How to fit a model (TrainConfig's fields, as plain values).
+    """How to fit a model: TrainConfig's fields as plain values (its defaults are the only ones).
 
     Attributes:
         iterations, learning_rate, optimizer: of the optimiser loop (gp/fit.py).
@@ -41,15 +41,25 @@ class FitOptions:
         seed: seeds the inducing points' start, minibatches and q(u)'s start.
     """
 
-    iterations: int = 150
-    learning_rate: float = 0.05
-    optimizer: str = "adam"
-    ard: bool = True
-    prior_mean: str = "constant"
-    inducing_points: int = 100
-    batch_size: int = 1024
-    seed: int = 0
+    iterations: int
+    learning_rate: float
+    optimizer: str
+    ard: bool
+    prior_mean: str
+    inducing_points: int
+    batch_size: int
+    seed: int
     progress: bool = True
+
+    def common(self) -> dict[str, Any]:
+        """The arguments every fit function of gp/fit.py takes."""
+        return {
+            "iterations": self.iterations,
+            "learning_rate": self.learning_rate,
+            "progress": self.progress,
+            "ard": self.ard,
+            "prior_mean": self.prior_mean,
+        }
 
 
 def _posterior_hyperparameters(model: GPModel) -> tuple[torch.Tensor, float, float, float]:
@@ -101,16 +111,7 @@ class ExactKind(GPKind):
     name, model_class = "exact", ExactGPModel
 
     def fit(self, x, y, options):
-        return fit_exact_gp(
-            x,
-            y,
-            iterations=options.iterations,
-            learning_rate=options.learning_rate,
-            progress=options.progress,
-            optimizer=options.optimizer,
-            ard=options.ard,
-            prior_mean=options.prior_mean,
-        )
+        return fit_exact_gp(x, y, optimizer=options.optimizer, **options.common())
 
     def freeze(self, model, include_noise):
         train = (model.train_inputs[0].detach(), model.train_targets.detach())
@@ -129,13 +130,9 @@ class SGPRKind(GPKind):
             x,
             y,
             options.inducing_points,
-            iterations=options.iterations,
-            learning_rate=options.learning_rate,
             seed=options.seed,
-            progress=options.progress,
             optimizer=options.optimizer,
-            ard=options.ard,
-            prior_mean=options.prior_mean,
+            **options.common(),
         )
 
     def freeze(self, model, include_noise):
@@ -157,13 +154,9 @@ class SVGPKind(GPKind):
             x,
             y,
             options.inducing_points,
-            iterations=options.iterations,
-            learning_rate=options.learning_rate,
             batch_size=options.batch_size,
             seed=options.seed,
-            progress=options.progress,
-            ard=options.ard,
-            prior_mean=options.prior_mean,
+            **options.common(),
         )
 
     def freeze(self, model, include_noise):
