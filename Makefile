@@ -29,6 +29,7 @@ bench: $(VENV)/.installed
 	$(PY) benchmarks/edge_eval.py --paper-stack
 	$(PY) benchmarks/validator_soundness.py
 	$(PY) benchmarks/planning.py
+	$(PY) benchmarks/shared_machine.py
 	$(PY) benchmarks/train.py
 	$(PY) benchmarks/collect.py
 

@@ -42,7 +42,17 @@ def _add_parallel(p: argparse.ArgumentParser, what: str) -> None:
     p.add_argument("--address", help="Ray cluster address (default: start a local Ray instance)")
 
 
-def _add_common(p: argparse.ArgumentParser) -> None:
+# A --set example per subcommand that its own shipped config accepts (a test checks them).
+SET_EXAMPLES = {
+    "collect": ("configs/collect/linear.yaml", "seed=3", "robot.motion_noise=0.2"),
+    "train": ("configs/train/exact_rbf.yaml", "seed=3", "iterations=100"),
+    "plan": ("configs/plan/ccgp_rrt.yaml", "trials=20", "robot.motion_noise=0.2"),
+    "evaluate": ("configs/experiments/density.yaml", "seed=3", "quick.pairs=5"),
+}
+
+
+def _add_common(p: argparse.ArgumentParser, command: str) -> None:
+    _, *examples = SET_EXAMPLES[command]
     p.add_argument("config", type=Path, help="the stage's YAML config")
     p.add_argument("--out", type=Path, required=True, help="output directory")
     p.add_argument(
@@ -51,7 +61,7 @@ def _add_common(p: argparse.ArgumentParser) -> None:
         action="append",
         default=[],
         metavar="KEY=VALUE",
-        help="override a config field, e.g. --set seed=3 or --set robot.motion_noise=0.2",
+        help=f"override a config field, e.g. --set {examples[0]} or --set {examples[1]}",
     )
 
 
@@ -92,7 +102,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="roll out noisy robots and record (state, distance) pairs",
         description="Collect a dataset; an interrupted run resumes when rerun.",
     )
-    _add_common(p)
+    _add_common(p, "collect")
     _add_parallel(p, "shards")
 
     p = _subcommand(
@@ -101,7 +111,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="fit a GP to a dataset and save a checkpoint",
         description="Fit GP hyperparameters; report held-out RMSE and NLL.",
     )
-    _add_common(p)
+    _add_common(p, "train")
     p.add_argument("--data", type=Path, required=True, help="dataset directory from collect")
 
     p = _subcommand(
@@ -111,7 +121,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Plan with OMPL and the CCGP validator; writes path.json, "
         "metrics.json, plan.rrd and plan.png.",
     )
-    _add_common(p)
+    _add_common(p, "plan")
     p.add_argument("--checkpoint", type=Path, required=True, help="checkpoint directory")
     state = "x y (the car: x y theta; an arm: one angle per joint)"
     p.add_argument("--start", type=float, nargs="+", metavar="V", help=f"start state: {state}")
@@ -131,7 +141,7 @@ def build_parser() -> argparse.ArgumentParser:
         "path, and write results.json, report.md and success.png. An interrupted run resumes: "
         "finished pairs are kept.",
     )
-    _add_common(p)
+    _add_common(p, "evaluate")
     p.add_argument("--quick", action="store_true", help="the experiment's quick size")
     _add_parallel(p, "start/goal pairs")
 
@@ -153,14 +163,38 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+PLAN_FLAGS = ("start", "goal", "delta", "planner", "time")
+
+
 def _flag_overrides(args: argparse.Namespace) -> list[str]:
     """Explicit plan flags, as overrides applied after --set (so they win)."""
     extra = []
-    for name in ("start", "goal", "delta", "planner", "time"):
+    for name in PLAN_FLAGS:
         value = getattr(args, name, None)
         if value is not None:
             extra.append(f"{name}={list(value) if isinstance(value, list) else value}")
     return extra
+
+
+def _flag_of(args: argparse.Namespace, field: str | None) -> str | None:
+    """The flag and value as typed (`--start 12 0.5`) when a flag set `field`, else None."""
+    value = getattr(args, field, None) if field in PLAN_FLAGS else None
+    if value is None:
+        return None
+    values = value if isinstance(value, list) else [value]
+    return " ".join([f"--{field}", *(f"{v:g}" if isinstance(v, float) else str(v) for v in values)])
+
+
+def _message(args: argparse.Namespace, exc: CcgpError) -> tuple[str, int]:
+    """What to print for an error, and the exit code: a bad flag value names the flag and
+    exits 2 (a usage error); a field of the config file names the file."""
+    flag = _flag_of(args, exc.field)
+    if flag:
+        return f"{flag}: {exc.reason}", 2
+    text = str(exc)
+    if exc.field and text.startswith("field '") and getattr(args, "config", None):
+        text = f"{args.config}: {text}"
+    return text, exc.exit_code
 
 
 def _run(args: argparse.Namespace) -> None:
@@ -237,8 +271,9 @@ def main(argv: list[str] | None = None) -> int:
     except CcgpError as exc:
         if args.debug:
             raise
-        print(f"error: {exc}", file=sys.stderr)
-        return exc.exit_code
+        text, code = _message(args, exc)
+        print(f"error: {text}", file=sys.stderr)
+        return code
     except KeyboardInterrupt:
         print("interrupted; rerun the same command to resume", file=sys.stderr)
         return 130

@@ -8,13 +8,15 @@ Paths inside a YAML file are resolved relative to that file.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated, Any, Literal, TypeVar
+from typing import Annotated, Any, Literal, TypeVar, Union
 
 import yaml
 from pydantic import (
     BaseModel,
     ConfigDict,
+    Discriminator,
     Field,
+    Tag,
     ValidationError,
     ValidationInfo,
     field_validator,
@@ -43,6 +45,18 @@ def _resolve_path(value: Path | None, info: ValidationInfo) -> Path | None:
 
 
 # --------------------------------------------------------------------------- worlds
+def kind_union(default: str, *models: type[BaseModel]) -> Any:
+    """A union of config models told apart by their `kind` field, where a mapping without one
+    is the `default` kind (so `--set robot.motion_noise=0.2` works on a config that names no
+    robot, as its default robot is that kind)."""
+
+    def kind_of(value: Any) -> str:
+        return value.get("kind", default) if isinstance(value, dict) else value.kind
+
+    tagged = tuple(Annotated[m, Tag(m.model_fields["kind"].default)] for m in models)
+    return Annotated[Union[tagged], Discriminator(kind_of)]  # noqa: UP007 (a runtime tuple)
+
+
 class BoxSpec(Frozen):
     type: Literal["box"]
     center: tuple[float, float] = Field(description="Box centre (x, y), metres.")
@@ -230,9 +244,7 @@ class ArmRobotConfig(Frozen):
     )
 
 
-RobotConfig = Annotated[
-    LinearRobotConfig | DubinsRobotConfig | ArmRobotConfig, Field(discriminator="kind")
-]
+RobotConfig = kind_union("linear", LinearRobotConfig, DubinsRobotConfig, ArmRobotConfig)
 
 
 # --------------------------------------------------------------------------- stages
@@ -342,13 +354,13 @@ class GeometricValidatorConfig(Frozen):
     )
 
 
-ValidatorConfig = Annotated[
-    DenseValidatorConfig
-    | ShgoValidatorConfig
-    | CertifiedValidatorConfig
-    | GeometricValidatorConfig,
-    Field(discriminator="kind"),
-]
+ValidatorConfig = kind_union(
+    "certified",
+    DenseValidatorConfig,
+    ShgoValidatorConfig,
+    CertifiedValidatorConfig,
+    GeometricValidatorConfig,
+)
 
 
 class PlannerSettings(Frozen):
@@ -357,6 +369,13 @@ class PlannerSettings(Frozen):
     planner: str = Field("RRT", description="OMPL geometric planner by name (RRT, RRTstar, ...).")
     time: float = Field(
         5.0, gt=0, description="Planning time budget, seconds (LQG-MP: per candidate)."
+    )
+    edges: int | None = Field(
+        None,
+        gt=0,
+        description="Edge budget: stop after this many edge checks (the time budget still "
+        "applies). Unlike time, it gives the same plan on any machine and backend; null = "
+        "time only.",
     )
     range: float | None = Field(None, gt=0, description="Planner step size; None = OMPL default.")
     validator: ValidatorConfig = Field(
@@ -367,6 +386,13 @@ class PlannerSettings(Frozen):
         "predictive", description="V[d]: latent + noise (the paper's GPy code) or latent only."
     )
     device: Literal["auto", "cpu", "cuda"] = Field("cpu", description="Where prediction runs.")
+    threads: int | None = Field(
+        1,
+        ge=1,
+        description="torch and BLAS threads while planning. Its matrices are tiny: more "
+        "threads gain little, and lose much on a shared machine (benchmarks/shared_machine.py)"
+        "; null = torch's default.",
+    )
 
 
 class PlanConfig(PlannerSettings, StageConfig):
@@ -390,19 +416,6 @@ class PlanConfig(PlannerSettings, StageConfig):
     waypoint_spacing: float = Field(
         0.5, gt=0, description="Spacing of the waypoints the tracker follows in the trials, m."
     )
-
-    @model_validator(mode="after")
-    def _states_fit_the_robot(self) -> PlanConfig:
-        if self.robot.kind == "arm":  # its joint count is the URDF's: checked by `ccgp plan`
-            return self
-        dim = 3 if self.robot.kind == "dubins" else 2
-        for name in ("start", "goal"):
-            if len(getattr(self, name)) != dim:
-                raise ValueError(
-                    f"{name} needs {dim} values for the {self.robot.kind} robot "
-                    f"({'x, y, theta' if dim == 3 else 'x, y'})"
-                )
-        return self
 
 
 # --------------------------------------------------------------------------- experiments
@@ -581,17 +594,38 @@ def apply_overrides(data: dict[str, Any], overrides: list[str]) -> dict[str, Any
     return data
 
 
-def _format_validation_error(path: Path | str, exc: ValidationError) -> str:
-    lines = [f"{path}: invalid configuration"]
+def _as_written(data: Any, loc: tuple) -> str:
+    """A pydantic error location as the user wrote the key: without the tags pydantic adds for
+    a discriminated union (validator.certified.spacing -> validator.spacing)."""
+    keys, node = [], data
+    for i, part in enumerate(loc):
+        if (
+            isinstance(node, dict)
+            and part in node
+            or isinstance(node, list | tuple)
+            and isinstance(part, int)
+            and part < len(node)
+        ):
+            node = node[part]
+        elif i < len(loc) - 1:  # a union's tag (the last part may be a missing field)
+            continue
+        keys.append(str(part))
+    return ".".join(keys) or "(top level)"
+
+
+def _validation_error(path: Path | str, data: Any, exc: ValidationError) -> ConfigError:
+    lines, fields = [f"{path}: invalid configuration"], []
     for err in exc.errors():
-        field = ".".join(str(p) for p in err["loc"]) or "(top level)"
+        field = _as_written(data, err["loc"])
         msg = err["msg"]
         if err["type"] == "extra_forbidden":
             msg = "unknown field (check its spelling; see the config reference in README.md)"
         elif "input" in err and err["type"] != "missing" and err["loc"]:
             msg = f"{msg} (got {err['input']!r})"
         lines.append(f"  field '{field}': {msg}")
-    return "\n".join(lines)
+        fields.append((field, msg))
+    one = fields[0] if len(fields) == 1 else (None, None)
+    return ConfigError("\n".join(lines), *one)
 
 
 def read_yaml(path: Path) -> dict[str, Any]:
@@ -616,7 +650,7 @@ def validate_config(
     try:
         return model.model_validate(data, context={"base_dir": base_dir})
     except ValidationError as exc:
-        raise ConfigError(_format_validation_error(source, exc)) from None
+        raise _validation_error(source, data, exc) from None
 
 
 def load_config(model: type[Model], path: Path | str, overrides: list[str] = ()) -> Model:

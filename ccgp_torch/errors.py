@@ -5,9 +5,18 @@ The CLI prints these without a traceback and exits with `exit_code`.
 
 
 class CcgpError(Exception):
-    """Base of every error the toolkit raises on purpose."""
+    """Base of every error the toolkit raises on purpose.
+
+    Attributes:
+        field: the config field at fault, when there is one (the CLI then names the flag that
+            set it, if a flag did); reason: what is wrong with it, without the file and field.
+    """
 
     exit_code = 1
+
+    def __init__(self, message: str, field: str | None = None, reason: str | None = None):
+        super().__init__(message)
+        self.field, self.reason = field, reason or message
 
 
 class ConfigError(CcgpError):
@@ -29,6 +38,6 @@ class PlanningError(CcgpError):
 
 
 class NoSolutionError(PlanningError):
-    """The planner found no exact solution within its time budget."""
+    """The planner found no solution within its budget."""
 
     exit_code = 3

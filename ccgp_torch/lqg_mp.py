@@ -106,7 +106,7 @@ def plan_lqg_mp(
             seed=candidate_seed,
         )
         elapsed += result.planning_time_s
-        if not result.exact:
+        if not result.solved:
             continue
         waypoints = densify(result.states, waypoint_spacing)
         score = path_score(world, waypoints, position_covariances(model, len(waypoints) - 1))

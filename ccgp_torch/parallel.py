@@ -13,6 +13,8 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from contextlib import contextmanager
 from typing import Any, Literal
 
+import torch
+from threadpoolctl import threadpool_limits
 from tqdm.auto import tqdm
 
 from ccgp_torch.errors import ConfigError
@@ -33,6 +35,26 @@ def _one_thread_per_worker() -> Iterator[None]:
     finally:
         for name in unset:
             os.environ.pop(name, None)
+
+
+@contextmanager
+def intra_op_threads(count: int | None) -> Iterator[None]:
+    """Run the block with `count` torch and BLAS threads (None: leave them as they are).
+
+    The planner's hot loop works on tiny matrices (a few points against n training states),
+    where extra threads gain little and, on a machine another process keeps busy, spin-wait
+    for cores they do not get: measured in benchmarks/shared_machine.py.
+    """
+    if count is None:
+        yield
+        return
+    before = torch.get_num_threads()
+    torch.set_num_threads(count)
+    try:
+        with threadpool_limits(count):
+            yield
+    finally:
+        torch.set_num_threads(before)
 
 
 def map_tasks(

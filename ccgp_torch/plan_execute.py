@@ -1,7 +1,7 @@
 """Plan one path and execute it: the one workflow behind `ccgp plan` and every cell of a sweep.
 
 `load_predictor` opens a checkpoint for a plan config, checked against its world and robot.
-`plan_and_execute` builds the validator the config names, plans with OMPL, executes an exact
+`plan_and_execute` builds the validator the config names, plans with OMPL, executes a
 solution `config.trials` times with the noisy robot, and evaluates g along the path;
 `lqg_mp_and_execute` does the same with the LQG-MP baseline as the planner. Seeds follow
 ccgp_torch.seeds: OMPL from the config's seed, the executions from execution_seed(seed).
@@ -33,29 +33,38 @@ from ccgp_torch.validators import (
     ShgoValidator,
     Validator,
 )
-from ccgp_torch.worlds import Scene, World, check_world_hash
+from ccgp_torch.worlds import Scene, World, world_mismatch
 
 REPORT_SPACING = 0.005  # metres (an arm: rad) between points where the path's g is reported
+STATE_WORDS = {"linear": "x, y", "dubins": "x, y, theta"}  # an arm: one angle per joint
 VALIDATORS = {"dense": DenseValidator, "shgo": ShgoValidator, "certified": CertifiedValidator}
 
 
 def load_predictor(
-    checkpoint: Path, config: PlanConfig, world: World | Scene, robot: Robot
+    checkpoint: Path | str, config: PlanConfig, world: World | Scene, robot: Robot
 ) -> GPPredictor:
     """The frozen predictor of a checkpoint, on the config's device with its variance, after
     checking that the checkpoint was trained for this world and robot."""
+    checkpoint = Path(checkpoint)
     model, meta = load_checkpoint(checkpoint, resolve_device(config.device))
-    source = f"{checkpoint}/meta.json"
-    check_world_hash(meta.world_hash, world, source, CheckpointError)
+    problems = []
     if meta.robot != config.robot.kind:
-        raise CheckpointError(
-            f"{source}: field 'robot' is {meta.robot!r}, but the plan config's robot is "
-            f"{config.robot.kind!r}; train a model for this robot"
+        problems.append(
+            f"field 'robot': it was trained for the {meta.robot} robot, the plan config's is "
+            f"the {config.robot.kind} robot"
         )
-    if meta.state_dim != robot.state_dim:
+    elif meta.state_dim != robot.state_dim:
+        problems.append(
+            f"field 'state_dim': its states have {meta.state_dim} values, this "
+            f"{config.robot.kind} robot's have {robot.state_dim}"
+        )
+    mismatch = world_mismatch(meta.world_hash, meta.world, world, config.world)
+    if mismatch:
+        problems.append(f"field 'world_hash': {mismatch}")
+    if problems:
         raise CheckpointError(
-            f"{source}: field 'state_dim' is {meta.state_dim}; the {config.robot.kind} "
-            f"robot's states have {robot.state_dim}"
+            f"{checkpoint}/meta.json: trained for another problem: {'; '.join(problems)}. "
+            "Train a model for this robot and world (or plan with the config it was trained for)"
         )
     return freeze(model, config.variance == "predictive", meta.features())
 
@@ -81,9 +90,12 @@ class PlanOutcome:
         config: the plan config it ran.
         result: the planner's output (LQG-MP: its chosen candidate).
         validator: the planner's validator, with its counters (None for LQG-MP).
-        trials: the executions of an exact solution (None when unsolved or config.trials = 0).
-        reference: (M, D) the path densified REPORT_SPACING apart (empty when none was found).
-        reference_g: (M,) g along it; threshold_c: c(delta) (the GP's view, for any planner).
+        trials: the executions of a solution (None when unsolved or config.trials = 0).
+        reference: (M, D) the path (a solution or an approximate one) densified REPORT_SPACING
+            apart (empty when the planner returned none).
+        reference_g: (M,) g along it (the GP's view, for any planner).
+        reporter: the dense validator that computed reference_g (counted apart from the
+            planner's); pictures take their g-field from it.
     """
 
     config: PlanConfig
@@ -92,7 +104,12 @@ class PlanOutcome:
     trials: TrialResults | None
     reference: np.ndarray
     reference_g: np.ndarray
-    threshold_c: float
+    reporter: DenseValidator
+
+    @property
+    def threshold_c(self) -> float:
+        """c(delta) of the plan's delta."""
+        return self.reporter.c
 
     @property
     def min_g(self) -> float | None:
@@ -104,7 +121,7 @@ class PlanOutcome:
         return {
             "states": result.states.tolist(),
             "solved": result.solved,
-            "exact": result.exact,
+            "approximate": result.approximate,
             "delta": config.delta,
             "threshold_c": self.threshold_c,
             "planner": config.planner,
@@ -115,10 +132,10 @@ class PlanOutcome:
         }
 
     def row(self) -> dict[str, Any]:
-        """A sweep's row of this cell: solved (exactly), length, times, the path, executions."""
+        """A sweep's row of this cell: solved, length, times, the path, executions."""
         result = self.result
         row: dict[str, Any] = {
-            "solved": result.exact,
+            "solved": result.solved,
             "length": result.length,
             "planning_time_s": result.planning_time_s,
             "states": result.states.tolist(),
@@ -140,7 +157,7 @@ def plan_and_execute(
     robot: Robot,
     progress: bool = False,
 ) -> PlanOutcome:
-    """Plan with the validator `config` names, then execute an exact solution.
+    """Plan with the validator `config` names, then execute the solution (if found).
 
     Raises:
         ConfigError: a start or goal with the wrong number of values for the robot.
@@ -148,10 +165,13 @@ def plan_and_execute(
     """
     for name in ("start", "goal"):
         if len(getattr(config, name)) != robot.state_dim:
-            raise ConfigError(
-                f"field '{name}': {len(getattr(config, name))} values, but the "
-                f"{config.robot.kind} robot's states have {robot.state_dim}"
+            count = len(getattr(config, name))
+            words = STATE_WORDS.get(config.robot.kind, "one angle per joint")
+            reason = (
+                f"{count} value{'s' * (count != 1)}, but this {config.robot.kind} robot's "
+                f"states have {robot.state_dim} ({words})"
             )
+            raise ConfigError(f"field '{name}': {reason}", name, reason)
     validator = build_validator(config.validator, predictor, config.delta, world, robot)
     result = plan_path(
         validator,
@@ -162,9 +182,12 @@ def plan_and_execute(
         time_limit=config.time,
         goal_threshold=config.goal_threshold,
         step_range=config.range,
+        max_edges=config.edges,
         seed=config.seed,
+        threads=config.threads,
         progress=progress,
         turning_radius=robot.turning_radius,
+        bounds_name=robot.bounds_name,
     )
     return _execute(config, predictor, world, robot, result, validator)
 
@@ -189,7 +212,7 @@ def lqg_mp_and_execute(
     result = PlanResult(
         states=lqg.states,
         solved=found,
-        exact=found,
+        approximate=False,
         planning_time_s=lqg.planning_time_s,
         tree_vertices=np.zeros((0, robot.state_dim)),
         tree_edges=np.zeros((0, 2), dtype=np.int64),
@@ -208,7 +231,7 @@ def _execute(
     validator: Validator | None,
 ) -> PlanOutcome:
     trials = None
-    if result.exact and config.trials:
+    if result.solved and config.trials:
         trials = execute_path(
             robot,
             world,
@@ -217,9 +240,9 @@ def _execute(
             seed=execution_seed(config.seed),
             waypoint_spacing=config.waypoint_spacing,
         )
-    reporter = DenseValidator(predictor, config.delta)  # counted apart from the planner's
+    reporter = DenseValidator(predictor, config.delta)
     reference = np.zeros((0, robot.state_dim))
-    if result.solved:
+    if len(result.states):
         reference = robot.reference_path(result.states, REPORT_SPACING)
     reference_g = reporter.g(reference) if len(reference) else np.zeros(0)
-    return PlanOutcome(config, result, validator, trials, reference, reference_g, reporter.c)
+    return PlanOutcome(config, result, validator, trials, reference, reference_g, reporter)

@@ -19,6 +19,7 @@ from ompl import geometric as og
 from ompl import util as ou
 
 from ccgp_torch.errors import PlanningError
+from ccgp_torch.parallel import intra_op_threads
 from ccgp_torch.polylines import path_length
 from ccgp_torch.seeds import ompl_seed
 from ccgp_torch.validators import Validator
@@ -29,8 +30,10 @@ class PlanResult:
     """What a planner produced, as plain arrays.
 
     Attributes:
-        states: (K, D) waypoints of the solution path (empty when none was found).
-        solved: a path was returned (exact or approximate); exact: it reaches the goal region.
+        states: (K, D) waypoints of the path OMPL returned: a solution, or its approximate
+            solution (the tree's path closest to the goal); empty when it returned none.
+        solved: the path reaches the goal region (OMPL's exact solution).
+        approximate: the path is an approximate solution: it ends outside the goal region.
         planning_time_s: wall time of `solve`.
         tree_vertices: (V, D) planner data vertices; tree_edges: (E, 2) vertex index pairs.
         motion_checks: checkMotion calls made by OMPL.
@@ -39,7 +42,7 @@ class PlanResult:
 
     states: np.ndarray
     solved: bool
-    exact: bool
+    approximate: bool
     planning_time_s: float
     tree_vertices: np.ndarray
     tree_edges: np.ndarray
@@ -56,6 +59,10 @@ def geometric_planners() -> list[str]:
     )
 
 
+# Planners that evaluate the termination condition on a second thread. A condition written in
+# Python would wait there forever for the GIL, which the planning thread holds throughout
+# `solve`, so these get OMPL's own timed condition: no progress bar, no edge budget.
+THREADED_TERMINATION = {"PRM", "PRMstar"}
 BOUNDS_SPACING = 0.02  # metres between the points of a Dubins curve checked against the bounds
 
 
@@ -147,18 +154,22 @@ def _planner_data(si: ob.SpaceInformation, planner: ob.Planner, io: StateIO):
     return vertices.reshape(-1, io.dim), edges.reshape(-1, 2)
 
 
-def _time_budget(seconds: float, bar: Any | None) -> ob.PlannerTerminationCondition:
-    """Stop after `seconds`; with a tqdm `bar`, show the budget spent (in tenths of a second)."""
-    if bar is None:
+def _budget(
+    seconds: float, max_edges: int | None, motions: CCGPMotionValidator, bar: Any | None
+) -> ob.PlannerTerminationCondition:
+    """Stop after `seconds`, or once `max_edges` edges were checked; with a tqdm `bar`, show
+    the time budget spent (in tenths of a second)."""
+    if bar is None and max_edges is None:  # OMPL's own, callable from any thread
         return ob.timedPlannerTerminationCondition(seconds)
     deadline = time.perf_counter() + seconds
 
     def done() -> bool:
         left = deadline - time.perf_counter()
-        spent = round(min(seconds, seconds - left), 1)
-        if spent > bar.n:
-            bar.update(spent - bar.n)
-        return left <= 0
+        if bar is not None:
+            spent = round(min(seconds, seconds - left), 1)
+            if spent > bar.n:
+                bar.update(spent - bar.n)
+        return left <= 0 or (max_edges is not None and motions.calls >= max_edges)
 
     return ob.PlannerTerminationCondition(done)
 
@@ -173,9 +184,12 @@ def plan_path(
     time_limit: float = 5.0,
     goal_threshold: float = 0.05,
     step_range: float | None = None,
+    max_edges: int | None = None,
     seed: int = 0,
+    threads: int | None = 1,
     progress: bool = False,
     turning_radius: float | None = None,
+    bounds_name: str = "the bounds",
 ) -> PlanResult:
     """Plan from start to goal in the box `bounds` with CCGP state and edge validity.
 
@@ -185,30 +199,39 @@ def plan_path(
         start, goal: (D,) states; both must be in bounds and satisfy the chance constraint.
         planner: OMPL geometric planner by name (see `geometric_planners`).
         time_limit: seconds; goal_threshold: goal region radius; step_range: planner range.
+        max_edges: also stop after this many edge checks (a budget that, unlike time, gives
+            the same plan on every machine).
         seed: seeds OMPL's samplers for this plan (see _seed_ompl).
+        threads: torch and BLAS threads while planning (parallel.intra_op_threads).
         progress: show the spent time budget as a progress bar (on a terminal).
         turning_radius: plan in OMPL's DubinsStateSpace with this minimum turning radius:
             states are (x, y, theta), `bounds` bound (x, y), edges are Dubins curves.
+        bounds_name: what the bounds are, in words, for error messages.
     Raises:
         PlanningError: for an unknown planner, or a start or goal that is invalid.
     """
     dubins = turning_radius is not None
     io = StateIO(3 if dubins else len(bounds), turning_radius)
     if planner not in geometric_planners():
-        raise PlanningError(
-            f"field 'planner': unknown OMPL planner {planner!r}; "
-            f"choose one of {', '.join(geometric_planners())}"
+        reason = (
+            f"unknown OMPL planner {planner!r}; choose one of {', '.join(geometric_planners())}"
         )
+        raise PlanningError(f"field 'planner': {reason}", "planner", reason)
     for name, q in (("start", start), ("goal", goal)):
         inside = q[: len(bounds)]  # a car's heading is not bounded
         if np.any(inside < bounds[:, 0]) or np.any(inside > bounds[:, 1]):
-            raise PlanningError(
-                f"field '{name}': {q.tolist()} lies outside the world bounds (an arm: its "
-                f"joint limits) {bounds.tolist()}"
-            )
+            reason = f"{q.tolist()} lies outside {bounds_name} {bounds.tolist()}"
+            raise PlanningError(f"field '{name}': {reason}", name, reason)
         if not validator.check_state(q):
-            raise PlanningError(f"field '{name}': {q.tolist()} fails {validator.constraint}")
+            reason = f"{q.tolist()} fails {validator.constraint}"
+            raise PlanningError(f"field '{name}': {reason}", name, reason)
 
+    threaded = planner in THREADED_TERMINATION
+    if threaded and max_edges is not None:
+        raise PlanningError(
+            f"field 'edges': {planner} checks its budget on a second thread, where only a time "
+            "budget works; remove 'edges' or pick another planner"
+        )
     ou.setLogLevel(ou.LOG_WARN)
     _seed_ompl(seed)
     space = ob.DubinsStateSpace(turning_radius) if dubins else ob.RealVectorStateSpace(len(bounds))
@@ -234,7 +257,7 @@ def plan_path(
     algo.setup()
     t0 = time.perf_counter()
     bar = None
-    if progress:
+    if progress and not threaded:
         from tqdm.auto import tqdm
 
         bar = tqdm(
@@ -244,16 +267,18 @@ def plan_path(
             leave=False,
             disable=None,
         )
-    algo.solve(_time_budget(float(time_limit), bar))
+    with intra_op_threads(threads):
+        algo.solve(_budget(float(time_limit), max_edges, motion_validator, bar))
     elapsed = time.perf_counter() - t0
     if bar is not None:
         bar.close()
-    solved, exact = pdef.hasSolution(), pdef.hasExactSolution()
+    solved = pdef.hasExactSolution()
     states, length = np.zeros((0, io.dim)), 0.0
-    if solved:
+    if pdef.hasSolution():
         path = pdef.getSolutionPath()
         states = np.array([io.get(path.getState(i)) for i in range(path.getStateCount())])
         length = float(path.length()) if dubins else path_length(states)
     vertices, edges = _planner_data(si, algo, io)
     calls = motion_validator.calls
-    return PlanResult(states, solved, exact, elapsed, vertices, edges, calls, length)
+    approximate = len(states) > 0 and not solved
+    return PlanResult(states, solved, approximate, elapsed, vertices, edges, calls, length)

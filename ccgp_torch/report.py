@@ -30,6 +30,14 @@ def _median(values: list[float]) -> float:
     return float(np.median(values)) if values else float("nan")
 
 
+def _cell(value: float | None, spec: str, scale: float = 1.0, unit: str = "") -> str:
+    """A table cell: the number in `spec`, or a dash where there is none (NaN, or null read
+    back from summary.json)."""
+    if value is None or not np.isfinite(value):
+        return "—"
+    return f"{scale * value:{spec}}{unit}"
+
+
 def _groups(rows: list[dict[str, Any]]) -> dict[tuple, list[dict[str, Any]]]:
     groups: dict[tuple, list[dict]] = defaultdict(list)
     for row in rows:
@@ -81,9 +89,10 @@ def _table(summary: list[dict[str, Any]]) -> str:
     for r in summary:
         lines.append(
             f"| {r['setup']} | {r['planner']} | {_delta_text(r['delta'])} | {r['pairs']} | "
-            f"{100 * r['solved']:.0f} % | {100 * r['median_success']:.1f} % | "
-            f"{100 * r['mean_success']:.1f} % | {r['median_length']:.2f} | "
-            f"{r['median_planning_time_s']:.3f} | {r['median_edge_time_ms']:.3f} |"
+            f"{100 * r['solved']:.0f} % | {_cell(r['median_success'], '.1f', 100, ' %')} | "
+            f"{_cell(r['mean_success'], '.1f', 100, ' %')} | {_cell(r['median_length'], '.2f')} | "
+            f"{_cell(r['median_planning_time_s'], '.3f')} | "
+            f"{_cell(r['median_edge_time_ms'], '.3f')} |"
         )
     return "\n".join(lines)
 

@@ -19,7 +19,7 @@ from ccgp_torch.config import CollectConfig, PlanConfig, TrainConfig, dump_confi
 from ccgp_torch.data import read_dataset
 from ccgp_torch.devices import resolve_device
 from ccgp_torch.errors import ConfigError, DataError, NoSolutionError
-from ccgp_torch.files import atomic_write_json, atomic_write_text
+from ccgp_torch.files import atomic_write_json, atomic_write_text, display_path
 from ccgp_torch.gp import KINDS, FitOptions, freeze, save_checkpoint
 from ccgp_torch.gp.features import feature_map, resolve_feature_map
 from ccgp_torch.parallel import Backend
@@ -55,6 +55,7 @@ def run_collect(
         "state_dim": robot.state_dim,
         **({"kinematics": robot.kinematics} if robot.kinematics else {}),
         "world_hash": world.content_hash(),
+        "world": display_path(config.world),
         "label_state": config.label_state,
         "seed": config.seed,
         "config": config.model_dump(mode="json", exclude={"world", "workers"}),
@@ -107,7 +108,11 @@ def run_train(config: TrainConfig, data_dir: Path, out: Path) -> dict[str, Any]:
     """Fit the configured GP to the dataset, report held-out RMSE/NLL, save the checkpoint."""
     data = read_dataset(data_dir)
     world = load_world(config.world)
-    check_world_hash(data.meta.get("world_hash"), world, f"{data_dir}/meta.json", DataError)
+    source = f"{data_dir}/meta.json"
+    meta = data.meta
+    check_world_hash(
+        meta.get("world_hash"), meta.get("world"), world, config.world, source, DataError
+    )
     n = len(data)
     held = int(round(config.holdout_fraction * n))
     if n - held < 2:
@@ -158,6 +163,7 @@ def run_train(config: TrainConfig, data_dir: Path, out: Path) -> dict[str, Any]:
         **features.meta(),
         state_dim=int(x.shape[-1]),
         world_hash=data.meta.get("world_hash"),
+        world=display_path(config.world),
         data_hash=data.content_hash(),
         metrics=metrics,
         train_config=config.model_dump(mode="json", exclude={"world"}),
@@ -178,11 +184,10 @@ def run_plan(
     plan.rrd and plan.png.
 
     Raises:
-        NoSolutionError: after writing every output, when no exact solution was found.
+        NoSolutionError: after writing every output, when no solution was found.
     """
     # Imported here so that collect and train never load OMPL, rerun or matplotlib.
     from ccgp_torch.plan_execute import load_predictor, plan_and_execute
-    from ccgp_torch.validators import DenseValidator
     from ccgp_torch.viz.plan_pictures import write_plan_pictures
 
     world = load_world_for(config.robot.kind, config.world)
@@ -203,11 +208,11 @@ def run_plan(
     }
     atomic_write_json(out / "path.json", path_json)
     _write_run_files(out, config, metrics)
-    reporter = DenseValidator(predictor, config.delta)
-    write_plan_pictures(outcome, reporter, world, robot, out, spawn=spawn, connect=connect)
-    if not result.exact:
+    write_plan_pictures(outcome, world, robot, out, spawn=spawn, connect=connect)
+    if not result.solved:
+        budget = f"{config.time} s" + (f" or {config.edges} edge checks" if config.edges else "")
         raise NoSolutionError(
-            f"{config.planner} found no exact solution within {config.time} s (outputs and the "
+            f"{config.planner} found no solution within {budget} (outputs and the "
             f"partial tree are in {out}); raise --time, raise delta, or check the start and goal"
         )
     return {**metrics, "out": str(out)}

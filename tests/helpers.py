@@ -3,7 +3,9 @@ subprocess, robots with overrides, and brute-force truths."""
 
 from __future__ import annotations
 
+import json
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -47,6 +49,36 @@ def run_cli(*args: str, cwd: Path = REPO) -> subprocess.CompletedProcess:
         text=True,
         timeout=300,
     )
+
+
+def rrd_print(rrd: Path) -> str:
+    """What `rerun rrd print` says of a recording (its entities and their columns)."""
+    rerun = os.path.join(os.path.dirname(sys.executable), "rerun")
+    env = {**os.environ, "RERUN_TELEMETRY_ENABLED": "false"}
+    return subprocess.run(
+        [rerun, "rrd", "print", str(rrd)], capture_output=True, text=True, env=env, check=True
+    ).stdout
+
+
+def rrd_entities(rrd: Path) -> set[str]:
+    """The entity paths of a recording."""
+    return set(re.findall(r" - (/\S+) - ", rrd_print(rrd)))
+
+
+def assert_strict_json(root: Path) -> int:
+    """Parse every .json file under `root` as strict JSON (no NaN or Infinity, which Python's
+    json module reads but the JSON standard forbids); returns how many there were."""
+
+    def reject(constant: str) -> None:
+        raise AssertionError(f"{constant} is not JSON")
+
+    files = sorted(root.rglob("*.json"))
+    for path in files:
+        try:
+            json.loads(path.read_text(), parse_constant=reject)
+        except AssertionError as exc:
+            raise AssertionError(f"{path}: {exc}") from None
+    return len(files)
 
 
 def brute_min_g(predictor: GPPredictor, a, b, count: int = 10_001) -> np.ndarray:

@@ -5,10 +5,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import re
-import subprocess
-import sys
 
 import fcl
 import gpytorch
@@ -24,7 +20,7 @@ from ccgp_torch.gp.predictor import GPPredictor
 from ccgp_torch.robots import ArmRobot, make_robot
 from ccgp_torch.robots.arm import distance_request, read_urdf
 from ccgp_torch.worlds import Scene
-from tests.helpers import REPO
+from tests.helpers import REPO, rrd_entities
 
 PLANAR = ArmRobotConfig()
 SEVEN = ArmRobotConfig(urdf="arm_7dof.urdf")
@@ -290,20 +286,12 @@ def test_arm_pipeline_collect_train_plan(tmp_path):
     assert meta["kinematics"]["end_link"] == "tip" and summary["holdout_rmse"] < 0.2
     plan = load_config(PlanConfig, configs / "plan/arm3.yaml", ["trials=5", "time=30"])
     result = run_plan(plan, tmp_path / "model", tmp_path / "plan")
-    assert result["exact"] and result["min_g"] >= result["threshold_c"]
+    assert result["solved"] and result["min_g"] >= result["threshold_c"]
     assert result["execution"]["trials"] == 5
     assert (tmp_path / "plan/plan.png").stat().st_size > 0
-    rerun = os.path.join(os.path.dirname(sys.executable), "rerun")
-    printed = subprocess.run(
-        [rerun, "rrd", "print", str(tmp_path / "plan/plan.rrd")],
-        capture_output=True,
-        text=True,
-        env={**os.environ, "RERUN_TELEMETRY_ENABLED": "false"},
-        check=True,
-    ).stdout
-    entities = set(re.findall(r" - (/\S+) - ", printed))
+    entities = rrd_entities(tmp_path / "plan/plan.rrd")
     assert {"/world/obstacles/boxes", "/world/obstacles/spheres", "/plan/arm"} <= entities
-    assert {"/plan/tip_path", "/eval/trials/0"} <= entities
+    assert {"/plan/tip_path", "/plan/tree", "/plan/goal", "/eval/trials/0"} <= entities
     short = load_config(PlanConfig, configs / "plan/arm3.yaml", ["start=[0.0, 0.3]"])
     with pytest.raises(ConfigError, match="field 'start'"):
         run_plan(short, tmp_path / "model", tmp_path / "plan2")

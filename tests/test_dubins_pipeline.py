@@ -68,7 +68,7 @@ def test_dubins_pipeline_plans_and_executes_in_bounds(dubins_run):
     assert meta.feature_map == "se2" and meta.input_dim == 4 and meta.state_dim == 3
     path = json.loads((out / "plan" / "path.json").read_text())
     states = np.array(path["states"])
-    assert states.shape[1] == 3 and path["exact"] and path["min_g"] >= path["threshold_c"]
+    assert states.shape[1] == 3 and path["solved"] and path["min_g"] >= path["threshold_c"]
     dense = np.concatenate(
         [dubins_curve(a, b, 0.5, 0.01) for a, b in zip(states[:-1], states[1:], strict=True)]
     )

@@ -3,10 +3,7 @@
 from __future__ import annotations
 
 import json
-import os
 import re
-import subprocess
-import sys
 
 import gpytorch
 import numpy as np
@@ -17,7 +14,7 @@ from ccgp_torch.chance import g_value, threshold
 from ccgp_torch.data import read_dataset
 from ccgp_torch.gp import load_checkpoint
 from ccgp_torch.polylines import densify
-from tests.helpers import run_cli
+from tests.helpers import assert_strict_json, rrd_print, run_cli
 
 pytestmark = pytest.mark.slow  # subprocesses of the CLI, pools, Ray
 
@@ -39,7 +36,7 @@ def test_dataset_has_the_requested_rows_and_world(tiny_run):
 
 def test_plan_is_solved_and_safe_by_gpytorchs_own_predictions(tiny_run):
     path = json.loads((tiny_run["dirs"]["plan"] / "path.json").read_text())
-    assert path["solved"] and path["exact"] and path["planner"] == "RRT"
+    assert path["solved"] and not path["approximate"] and path["planner"] == "RRT"
     assert set(path) >= {"states", "delta", "min_g", "planning_time_s", "length"}
     states = np.array(path["states"])
     np.testing.assert_allclose(states[0], [0.5, 0.5])
@@ -68,12 +65,7 @@ def test_plan_is_solved_and_safe_by_gpytorchs_own_predictions(tiny_run):
 
 
 def test_recording_holds_the_scene_tree_and_path(tiny_run):
-    rrd = tiny_run["dirs"]["plan"] / "plan.rrd"
-    rerun = os.path.join(os.path.dirname(sys.executable), "rerun")
-    env = {**os.environ, "RERUN_TELEMETRY_ENABLED": "false"}
-    printed = subprocess.run(
-        [rerun, "rrd", "print", str(rrd)], capture_output=True, text=True, env=env, check=True
-    ).stdout
+    printed = rrd_print(tiny_run["dirs"]["plan"] / "plan.rrd")
     entities = set(re.findall(r" - (/\S+) - ", printed))
     expected = {
         "/world/obstacles/boxes",
@@ -93,6 +85,7 @@ def test_run_directories_hold_their_resolved_configs(tiny_run):
     for d in tiny_run["dirs"].values():
         assert (d / "config.yaml").is_file() and (d / "metrics.json").is_file()
     assert (tiny_run["dirs"]["plan"] / "plan.png").stat().st_size > 10_000
+    assert assert_strict_json(tiny_run["dirs"]["data"].parent) >= 6
 
 
 def test_collection_is_bit_identical_for_a_seed(tiny_run, tmp_path):

@@ -1,11 +1,16 @@
-"""Planning seeds: a plan depends on its own seed alone, whatever ran before it in the process."""
+"""Planning seeds and budgets: a plan depends on its own seed alone, whatever ran before it in
+the process; an edge budget fixes it on any machine; threaded planners do not hang."""
 
 from __future__ import annotations
 
 import numpy as np
+import pytest
+import torch
 
 from ccgp_torch.config import WorldConfig
+from ccgp_torch.errors import PlanningError
 from ccgp_torch.lqg_mp import plan_lqg_mp
+from ccgp_torch.parallel import intra_op_threads
 from ccgp_torch.planning import plan_path
 from ccgp_torch.seeds import derive, lqg_mp_seeds, task_seeds
 from ccgp_torch.validators import GeometricValidator
@@ -13,13 +18,45 @@ from ccgp_torch.worlds import World
 from tests.helpers import TINY_WORLD, linear_robot
 
 
-def _plan(seed: int, planner: str = "RRT") -> np.ndarray:
+def _plan_result(seed: int, **options):
     world = World.from_config(WorldConfig.model_validate(TINY_WORLD))
     validator = GeometricValidator(world, linear_robot())
     start, goal = np.array([0.5, 0.5]), np.array([5.5, 5.5])
-    result = plan_path(validator, world.bounds, start, goal, time_limit=5.0, seed=seed)
-    assert result.exact
+    return plan_path(validator, world.bounds, start, goal, seed=seed, **options)
+
+
+def _plan(seed: int) -> np.ndarray:
+    result = _plan_result(seed, time_limit=5.0)
+    assert result.solved and not result.approximate
     return result.states
+
+
+def test_an_edge_budget_stops_an_anytime_planner_at_the_same_plan():
+    # RRT* refines until its budget ends: with a time budget, how far it gets depends on the
+    # machine; with an edge budget (and ample time) it stops at the same tree every time.
+    runs = [_plan_result(4, planner="RRTstar", time_limit=60.0, max_edges=400) for _ in range(2)]
+    assert all(r.solved and 400 <= r.motion_checks < 420 for r in runs)
+    assert runs[0].planning_time_s < 30  # it stopped at the edges, not the time
+    assert np.array_equal(runs[0].states, runs[1].states)
+    assert np.array_equal(runs[0].tree_vertices, runs[1].tree_vertices)
+
+
+def test_threaded_planners_finish_and_refuse_an_edge_budget():
+    # PRM checks its termination on a second thread; a Python condition there deadlocked.
+    result = _plan_result(0, planner="PRM", time_limit=0.3, progress=True)
+    assert result.planning_time_s < 5
+    with pytest.raises(PlanningError, match="field 'edges'"):
+        _plan_result(0, planner="PRM", time_limit=0.3, max_edges=10)
+
+
+def test_intra_op_threads_are_set_inside_and_restored_after():
+    from threadpoolctl import threadpool_info
+
+    before = torch.get_num_threads()
+    with intra_op_threads(1):
+        assert torch.get_num_threads() == 1
+        assert all(pool["num_threads"] == 1 for pool in threadpool_info())
+    assert torch.get_num_threads() == before
 
 
 def test_plans_in_one_process_follow_their_own_seeds():

@@ -7,7 +7,7 @@ import json
 import pytest
 import yaml
 
-from tests.helpers import REPO, linear_robot, run_cli, write_yaml
+from tests.helpers import REPO, assert_strict_json, linear_robot, run_cli, write_yaml
 
 pytestmark = pytest.mark.slow  # subprocesses of the CLI, pools, Ray
 
@@ -60,6 +60,11 @@ def test_quick_experiment_writes_results_and_report(experiment):
     report = (out / "a" / "report.md").read_text()
     assert "| main | CCGP-MP | 0.1 | 2 |" in report and "success.png" in report
     assert (out / "a" / "success.png").stat().st_size > 5_000
+    summary = json.loads((out / "a" / "summary.json").read_text())
+    lqg = next(line for line in summary["lines"] if line["planner"] == "LQG-MP")
+    assert lqg["median_edge_time_ms"] is None  # it checks no edges: null, not NaN
+    assert "| — |" in report
+    assert assert_strict_json(out) >= 3
 
 
 def test_resume_keeps_finished_pairs(experiment):

@@ -80,6 +80,7 @@ class CheckpointMeta(_Schema):
     library_versions: dict[str, str]
     robot: str | None = None
     world_hash: str | None = None
+    world: str | None = None  # the world file it was trained for (newer checkpoints)
     data_hash: str | None = None
     metrics: dict[str, Any] = {}
     train_config: dict[str, Any] | None = None

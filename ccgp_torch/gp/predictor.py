@@ -332,6 +332,7 @@ class GPPredictor(nn.Module):
                 )
             )
         inv_ls, train, train_sq, alpha, chol_inv_t, extra = self._numpy
+        x = np.asarray(x, dtype=np.float64)
         if x.ndim != 2 or not np.isfinite(x).all():
             raise ValueError(f"GPPredictor: 'x' must be a finite (m, D) array, got shape {x.shape}")
         xs = self.feature_map(x) * inv_ls

@@ -121,6 +121,7 @@ class ArmRobot:
     """
 
     turning_radius = None  # plans in R^J (straight edges in joint space)
+    bounds_name = "this arm's joint limits"
 
     def __init__(
         self,

@@ -10,6 +10,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.collections import LineCollection  # noqa: E402
+from matplotlib.lines import Line2D  # noqa: E402
 from matplotlib.patches import Circle, Rectangle  # noqa: E402
 
 from ccgp_torch.execution import TrialResults  # noqa: E402
@@ -17,21 +18,50 @@ from ccgp_torch.viz.colors import G_CMAP, g_norm  # noqa: E402
 from ccgp_torch.viz.rerun_log import GField  # noqa: E402
 from ccgp_torch.worlds import Scene, World  # noqa: E402
 
+TREE_STYLE = {"colors": "steelblue", "linewidths": 0.4, "alpha": 0.6, "zorder": 1}
+
+
+def _executions(ax, tracks: list[np.ndarray], success: np.ndarray, dims=(0, 1)) -> list:
+    """Executed trajectories above the path (green: success, red: collision or not reached);
+    the failures on top, so no success hides one. Returns legend handles."""
+    handles = []
+    for ok, color, alpha, lw, z in ((True, "green", 0.3, 0.6, 3), (False, "red", 0.8, 0.9, 4)):
+        picked = [t[:, list(dims)] for t, s in zip(tracks, success, strict=True) if s == ok]
+        if picked:
+            ax.add_collection(LineCollection(picked, colors=color, alpha=alpha, lw=lw, zorder=z))
+            word = "succeeded" if ok else "failed (collided or stopped short)"
+            handles.append(Line2D([], [], color=color, lw=1.5, label=f"{len(picked)} {word}"))
+    return handles
+
+
+def _legend_below(fig, ax, handles: list) -> None:
+    ax.legend(
+        handles=handles,
+        loc="upper center",
+        bbox_to_anchor=(0.5, -0.12),
+        ncol=min(3, len(handles)),
+        fontsize=8,
+        frameon=False,
+    )
+
 
 def plot_plan(
     out: BinaryIO,
     world: World,
     field: GField,
     c: float,
-    tree_vertices: np.ndarray,
-    tree_edges: np.ndarray,
+    tree: list[np.ndarray],
     path: np.ndarray,
+    start: np.ndarray,
+    goal: np.ndarray,
     title: str,
     trials: TrialResults | None = None,
+    approximate: bool = False,
 ) -> None:
-    """Write a PNG to `out`: g-field (the contour g = c in black), obstacles, tree, path and
-    the executed trajectories (green: success, red: failure)."""
-    fig, ax = plt.subplots(figsize=(6.4, 5.6), dpi=110)
+    """Write a PNG to `out`: the g-field (the contour g = c in black), obstacles, the planner's
+    tree (polylines), the path (dashed: an approximate path that ends short of the goal), the
+    executed trajectories, start and goal, with the legend below the map."""
+    fig, ax = plt.subplots(figsize=(6.4, 6.4), dpi=110)
     (x0, x1), (y0, y1) = world.bounds
     image = ax.imshow(
         field.values,
@@ -48,22 +78,26 @@ def plot_plan(
         ax.add_patch(Circle(center, radius, color="0.25"))
     if len(world.edges):  # mesh cross-sections: their outlines
         ax.add_collection(LineCollection(world.edges, colors="0.25", linewidths=1.2))
-    for i, j in tree_edges:
-        ax.plot(*tree_vertices[[i, j]].T, color="steelblue", lw=0.4, alpha=0.6)
-    if trials is not None:
-        for track, steps, ok in zip(trials.trajectories, trials.steps, trials.success, strict=True):
-            ax.plot(*track[: steps + 1, :2].T, color="green" if ok else "red", lw=0.5, alpha=0.35)
+    handles = []
+    if tree:
+        ax.add_collection(LineCollection(tree, **TREE_STYLE))
+        handles.append(Line2D([], [], color="steelblue", lw=1, label="planner tree"))
     if len(path):
-        ax.plot(*path.T, color="navy", lw=2.0, marker="o", ms=3)
-        ax.plot(*path[0], "o", color="blue", ms=8, label="start")
-        ax.plot(*path[-1], "*", color="orange", ms=12, label="goal")
-        ax.legend(loc="upper right", fontsize=8)
-    fig.colorbar(image, ax=ax, label="g(x) = E[d] / sqrt(2 V[d])  (black: g = c)")
+        style = "--" if approximate else "-"
+        label = "closest path (not solved)" if approximate else "planned path"
+        ax.plot(*path.T, style, color="navy", lw=1.4, alpha=0.9, zorder=2, label=label)
+        handles.append(ax.lines[-1])
+    if trials is not None:
+        tracks = [t[: n + 1] for t, n in zip(trials.trajectories, trials.steps, strict=True)]
+        handles += _executions(ax, tracks, trials.success)
+    handles.append(ax.plot(*start, "o", color="blue", ms=8, zorder=5, label="start")[0])
+    handles.append(ax.plot(*goal, "*", color="orange", mec="k", ms=14, zorder=5, label="goal")[0])
+    _legend_below(fig, ax, handles)
+    fig.colorbar(image, ax=ax, label="g(x) = E[d] / sqrt(2 V[d])  (black: g = c)", shrink=0.8)
     ax.set(
         xlim=(x0, x1), ylim=(y0, y1), aspect="equal", title=title, xlabel="x (m)", ylabel="y (m)"
     )
-    fig.tight_layout()
-    fig.savefig(out, format="png")
+    fig.savefig(out, format="png", bbox_inches="tight")
     plt.close(fig)
 
 
@@ -74,48 +108,65 @@ def plot_arm_plan(
     path_g: np.ndarray,
     c: float,
     title: str,
+    tree: list[np.ndarray] | None = None,
+    ends: np.ndarray | None = None,
     trial_tips: list[np.ndarray] | None = None,
     trial_success: np.ndarray | None = None,
 ) -> None:
     """Write a PNG to `out`: an arm's plan from above (x-y) and, for an arm that leaves the
-    plane, from the side (x-z): the obstacles, the arm at a few configurations along the path
-    (light to dark), the tip's path coloured by g, and the executed tip paths (green: success,
-    red: failure).
+    plane, from the side (x-z): the obstacles, the arm at its start and goal and at a few
+    configurations along the path (light to dark blue), the tip's path coloured by g, the
+    planner's tree through the tips of its configurations, and the executed tip paths, with a
+    legend.
 
     Args:
         frames: (K, F, 3) link-frame origins along the densified path; path_g: (K,) g there.
+        tree: (P, 3) tip polylines; ends: (2, F, 3) the link frames at the start and the goal.
     """
-    planar = np.ptp(frames[..., 2]) < 1e-6 if len(frames) else True
+    shown = np.concatenate([f for f in (frames, ends) if f is not None and len(f)])
+    planar = np.ptp(shown[..., 2]) < 1e-6
     views = [((0, 1), "y")] if planar else [((0, 1), "y"), ((0, 2), "z")]
-    fig, axes = plt.subplots(1, len(views), figsize=(6.4 * len(views), 5.6), dpi=110)
+    fig, axes = plt.subplots(1, len(views), figsize=(6.4 * len(views), 6.4), dpi=110)
     axes = np.atleast_1d(axes)
     norm = g_norm(path_g, c)
-    reach = np.abs(frames).max() if len(frames) else 1.0
     extent = np.concatenate(
         [
             scene.box_centers + scene.box_sizes / 2,
             -(scene.box_centers - scene.box_sizes / 2),
             np.abs(scene.sphere_centers) + scene.sphere_radii[:, None],
-            [[reach] * 3],
+            [[np.abs(shown).max()] * 3],
         ]
     ).max(0)
+    segments = None
     for ax, ((a, b), label) in zip(axes, views, strict=True):
+        handles = []
         for center, size in zip(scene.box_centers, scene.box_sizes, strict=True):
             corner = center[[a, b]] - size[[a, b]] / 2
             ax.add_patch(Rectangle(corner, *size[[a, b]], color="0.3", alpha=0.7))
         for center, radius in zip(scene.sphere_centers, scene.sphere_radii, strict=True):
             ax.add_patch(Circle(center[[a, b]], radius, color="0.3", alpha=0.7))
-        for i, tip in enumerate(trial_tips or []):
-            color = "green" if trial_success[i] else "red"
-            ax.plot(tip[:, a], tip[:, b], color=color, lw=0.5, alpha=0.35)
-        poses = np.linspace(0, len(frames) - 1, min(8, len(frames))).round().astype(int)
-        for shade, k in zip(np.linspace(0.25, 1.0, len(poses)), poses, strict=True):
-            ax.plot(frames[k, :, a], frames[k, :, b], "-o", color=plt.cm.Blues(shade), lw=3, ms=3)
-        tips = frames[:, -1][:, [a, b]]
-        segments = LineCollection(np.stack([tips[:-1], tips[1:]], 1), cmap=G_CMAP, norm=norm)
-        segments.set_array(np.minimum(path_g[:-1], path_g[1:]))
-        segments.set_linewidth(2.0)
-        ax.add_collection(segments)
+        if tree:
+            ax.add_collection(LineCollection([t[:, [a, b]] for t in tree], **TREE_STYLE))
+            handles.append(Line2D([], [], color="steelblue", lw=1, label="tree (tip positions)"))
+        poses = np.linspace(0, len(frames) - 1, min(6, len(frames))).round().astype(int)
+        for shade, k in zip(np.linspace(0.3, 0.8, len(poses)), poses, strict=True):
+            ax.plot(frames[k, :, a], frames[k, :, b], "-o", color=plt.cm.Blues(shade), lw=2, ms=2)
+        if len(poses):
+            handles.append(Line2D([], [], color=plt.cm.Blues(0.55), lw=2, label="arm along path"))
+        if ends is not None:
+            for links, color, name in ((ends[0], "tab:cyan", "start"), (ends[1], "navy", "goal")):
+                ax.plot(links[:, a], links[:, b], "-o", color=color, lw=3, ms=3, zorder=5)
+                handles.append(Line2D([], [], color=color, lw=3, label=f"arm at {name}"))
+        if len(frames) >= 2:
+            tips = frames[:, -1][:, [a, b]]
+            segments = LineCollection(np.stack([tips[:-1], tips[1:]], 1), cmap=G_CMAP, norm=norm)
+            segments.set_array(np.minimum(path_g[:-1], path_g[1:]))
+            segments.set_linewidth(2.0)
+            segments.set_zorder(2)
+            ax.add_collection(segments)
+            handles.append(Line2D([], [], color="goldenrod", lw=2, label="tip path (colour: g)"))
+        if trial_tips:
+            handles += _executions(ax, trial_tips, trial_success, (a, b))
         pad = 0.1 * extent.max()
         ax.set(
             aspect="equal",
@@ -124,8 +175,10 @@ def plot_arm_plan(
             xlabel="x (m)",
             ylabel=f"{label} (m)",
         )
-    bar = fig.colorbar(segments, ax=axes, label="g along the tip's path (black: c)")
-    bar.ax.axhline(c, color="k")
+        _legend_below(fig, ax, handles)
+    if segments is not None:
+        bar = fig.colorbar(segments, ax=axes, label="g along the tip's path (black: c)", shrink=0.8)
+        bar.ax.axhline(c, color="k")
     fig.suptitle(title)
-    fig.savefig(out, format="png")
+    fig.savefig(out, format="png", bbox_inches="tight")
     plt.close(fig)

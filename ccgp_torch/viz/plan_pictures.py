@@ -10,7 +10,8 @@ import numpy as np
 from ccgp_torch.files import atomic_write_bytes
 from ccgp_torch.plan_execute import PlanOutcome
 from ccgp_torch.robots import Robot
-from ccgp_torch.validators import DenseValidator, EdgeValidator
+from ccgp_torch.robots.dubins import dubins_curve
+from ccgp_torch.validators import EdgeValidator
 from ccgp_torch.viz.figures import plot_arm_plan, plot_plan
 from ccgp_torch.viz.rerun_log import (
     GField,
@@ -22,6 +23,7 @@ from ccgp_torch.viz.rerun_log import (
 from ccgp_torch.worlds import Scene, World
 
 FIELD_HEADINGS = 8  # a car's g-field picture shows the worst of this many headings
+TREE_SPACING = 0.1  # metres between the drawn points of a car's tree edges
 
 
 def g_field(validator: EdgeValidator, bounds: np.ndarray, resolution: int, state_dim: int = 2):
@@ -40,46 +42,64 @@ def g_field(validator: EdgeValidator, bounds: np.ndarray, resolution: int, state
     return GField(xs, ys, g.reshape(resolution, resolution))
 
 
+def tree_polylines(
+    vertices: np.ndarray, edges: np.ndarray, robot: Robot, arm: bool
+) -> list[np.ndarray]:
+    """The planner's tree as polylines in the picture's space: in the plane for planar robots
+    (a car's edges along their Dubins curves, as it planned them), and for an arm through the
+    tip positions of the tree's configurations (straight between them)."""
+    if not len(edges):
+        return []
+    if arm:
+        return list(robot.joint_positions(vertices)[:, -1][edges])  # (E, 2, 3)
+    if robot.turning_radius is not None:
+        rho = robot.turning_radius
+        return [dubins_curve(vertices[i], vertices[j], rho, TREE_SPACING)[:, :2] for i, j in edges]
+    return list(vertices[edges][..., :2])
+
+
 def write_plan_pictures(
     outcome: PlanOutcome,
-    reporter: DenseValidator,
     world: World | Scene,
     robot: Robot,
     out: Path,
     spawn: bool = False,
     connect: str | None = None,
 ) -> None:
-    """Write out/plan.rrd (or stream it to a viewer) and out/plan.png; `reporter` gives the
-    g-field of planar worlds."""
+    """Write out/plan.rrd (or stream it to a viewer) and out/plan.png: the world, the tree, the
+    path (dashed when it is an approximate one), start and goal, and the executions; a failed
+    plan says so in the title."""
     config, result, trials = outcome.config, outcome.result, outcome.trials
     title = f"{config.planner} + CCGP ({config.validator.kind}), delta = {config.delta}"
     if trials:
         title += f"\n{100 * trials.success_rate:.0f} % of {config.trials} executions succeeded"
+    if not result.solved:
+        budget = f"{config.time} s" + (f" or {config.edges} edges" if config.edges else "")
+        shown = "the tree and the closest path (dashed)" if result.approximate else "the tree"
+        title += f"\nno solution within {budget}: {shown}"
+    arm = isinstance(world, Scene)
+    tree = tree_polylines(result.tree_vertices, result.tree_edges, robot, arm)
+    start, goal = np.asarray(config.start), np.asarray(config.goal)
     rec = open_recording("ccgp_plan", out / "plan.rrd", spawn=spawn, connect=connect)
     png = io.BytesIO()
     dense, dense_g, c = outcome.reference, outcome.reference_g, outcome.threshold_c
-    if isinstance(world, Scene):
-        _arm_pictures(rec, png, world, robot, dense, dense_g, c, title, trials)
+    if arm:
+        ends = robot.joint_positions(np.stack([start, goal]))  # (2, F, 3)
+        frames = robot.joint_positions(dense) if len(dense) else np.zeros((0, *ends.shape[1:]))
+        tips = success = None
+        if trials:  # one batched FK of every trial, then each cut at its last step
+            tip_tracks = robot.joint_positions(trials.trajectories)[..., -1, :]  # (N, T + 1, 3)
+            tips = [t[: n + 1] for t, n in zip(tip_tracks, trials.steps, strict=True)]
+            success = trials.success
+        log_arm_plan(rec, world, frames, dense_g, c, tree, ends, tips, success)
+        plot_arm_plan(png, world, frames, dense_g, c, title, tree, ends, tips, success)
     else:
-        field = g_field(reporter, world.bounds, config.field_resolution, robot.state_dim)
-        # Pictures are in the plane (a car's heading dropped).
-        tree = (result.tree_vertices[:, :2], result.tree_edges)
-        start, goal = np.asarray(config.start)[:2], np.asarray(config.goal)[:2]
-        log_plan(rec, world, field, c, *tree, dense[:, :2], dense_g, start, goal)
+        field = g_field(outcome.reporter, world.bounds, config.field_resolution, robot.state_dim)
+        path = dense[:, :2]  # pictures are in the plane (a car's heading dropped)
+        log_plan(rec, world, field, c, tree, path, dense_g, start[:2], goal[:2])
         if trials:
             log_trials(rec, trials.trajectories[..., :2], trials.steps, trials.success)
-        plot_plan(png, world, field, c, *tree, dense[:, :2], title, trials)
+        ends = (start[:2], goal[:2])
+        plot_plan(png, world, field, c, tree, path, *ends, title, trials, result.approximate)
     rec.flush()
     atomic_write_bytes(out / "plan.png", png.getvalue())
-
-
-def _arm_pictures(rec, png, scene: Scene, robot: Robot, dense, dense_g, c, title, trials) -> None:
-    """An arm's plan.rrd (3D) and plan.png (top and side views) of the densified path."""
-    frames = robot.joint_positions(dense) if len(dense) else np.zeros((0, 1, 3))
-    tips = success = None
-    if trials:  # one batched FK of every trial, then each cut at its last step
-        tip_tracks = robot.joint_positions(trials.trajectories)[..., -1, :]  # (N, T + 1, 3)
-        tips = [t[: n + 1] for t, n in zip(tip_tracks, trials.steps, strict=True)]
-        success = trials.success
-    log_arm_plan(rec, scene, frames, dense_g, c, tips, success)
-    plot_arm_plan(png, scene, frames, dense_g, c, title, tips, success)

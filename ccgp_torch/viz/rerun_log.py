@@ -74,23 +74,22 @@ def log_plan(
     world: World,
     field: GField,
     c: float,
-    tree_vertices: np.ndarray,
-    tree_edges: np.ndarray,
+    tree: list[np.ndarray],
     path: np.ndarray,
     path_g: np.ndarray,
     start: np.ndarray,
     goal: np.ndarray,
 ) -> None:
-    """Log one planning run. path: (K, 2) densified path points, path_g: (K,) g there."""
+    """Log one planning run. tree: the planner's edges as (P, 2) polylines; path: (K, 2)
+    densified path points (a failed plan's closest path, or none), path_g: (K,) g there."""
     log_world(rec, world)
     norm = g_norm(field.values, c)
     rec.log("gp/g_field", rr.Image(g_colors(field.values, c, norm)[::-1].copy()), static=True)
     rec.log("plan/start", rr.Points2D([start], radii=0.12, colors=[30, 90, 230]), static=True)
     rec.log("plan/goal", rr.Points2D([goal], radii=0.12, colors=[230, 160, 20]), static=True)
-    rec.set_time("iteration", sequence=len(tree_vertices))
-    if len(tree_edges):
-        segments = tree_vertices[tree_edges]  # (E, 2, 2)
-        rec.log("plan/tree", rr.LineStrips2D(segments, colors=[150, 150, 200], radii=0.01))
+    rec.set_time("iteration", sequence=len(tree))
+    if tree:
+        rec.log("plan/tree", rr.LineStrips2D(tree, colors=[150, 150, 200], radii=0.01))
     if len(path) >= 2:
         seg_g = np.minimum(path_g[:-1], path_g[1:])
         rec.log(
@@ -130,15 +129,19 @@ def log_arm_plan(
     frames: np.ndarray,
     path_g: np.ndarray,
     c: float,
+    tree: list[np.ndarray],
+    ends: np.ndarray,
     trial_tips: list[np.ndarray] | None = None,
     trial_success: np.ndarray | None = None,
 ) -> None:
-    """Log an arm's plan in 3D: `world/obstacles/*`, the tip's path coloured by g at
-    `plan/tip_path`, the arm itself at `plan/arm` on the `waypoint` timeline, and executed tip
-    paths at `eval/trials/<i>` (green: success, red: failure).
+    """Log an arm's plan in 3D: `world/obstacles/*`, the planner's tree through the tips of its
+    configurations at `plan/tree`, the arm at `plan/start` and `plan/goal`, the tip's path
+    coloured by g at `plan/tip_path`, the arm itself at `plan/arm` on the `waypoint` timeline,
+    and executed tip paths at `eval/trials/<i>` (green: success, red: failure).
 
     Args:
         frames: (K, F, 3) link-frame origins along the densified path; path_g: (K,) g there.
+        tree: (P, 3) tip polylines; ends: (2, F, 3) the link frames at the start and the goal.
         trial_tips: per trial, (T, 3) tip positions; trial_success: (N,) bool.
     """
     gray = [60, 60, 60]
@@ -158,6 +161,15 @@ def log_arm_plan(
             ),
             static=True,
         )
+    if tree:
+        rec.log(
+            "plan/tree", rr.LineStrips3D(tree, colors=[150, 150, 200], radii=0.003), static=True
+        )
+    for name, links, color in (
+        ("start", ends[0], [30, 90, 230]),
+        ("goal", ends[1], [230, 160, 20]),
+    ):
+        rec.log(f"plan/{name}", rr.LineStrips3D([links], colors=color, radii=0.02), static=True)
     norm = g_norm(path_g, c)
     tips = frames[:, -1]
     if len(tips) >= 2:

@@ -24,6 +24,7 @@ from ccgp_torch.config import (
     WorldConfig,
     load_world_config,
 )
+from ccgp_torch.files import display_path
 from ccgp_torch.worlds.mesh import cross_section, ring_edges
 from ccgp_torch.worlds.polygons import polygon_sdf, polygon_segment_distance
 from ccgp_torch.worlds.scene import Scene
@@ -216,13 +217,33 @@ def load_world(path: Path | str) -> World | Scene:
     )
 
 
+def world_mismatch(
+    recorded_hash: str | None, recorded_world: str | None, world: World | Scene, world_path: Path
+) -> str | None:
+    """None when a dataset's or checkpoint's world hash is the hash of `world` (read from
+    `world_path`); else what each side has, in words."""
+    if recorded_hash == world.content_hash():
+        return None
+    theirs = recorded_world or "a world it does not name"
+    return (
+        f"it was made in {theirs} (world hash {str(recorded_hash)[:12]}), the config names "
+        f"{display_path(world_path)} (world hash {world.content_hash()[:12]})"
+    )
+
+
 def check_world_hash(
-    expected: str | None, world: World | Scene, source: str, error: type[Exception]
+    recorded_hash: str | None,
+    recorded_world: str | None,
+    world: World | Scene,
+    world_path: Path,
+    source: str,
+    error: type[Exception],
 ) -> None:
-    """Raise `error` naming `source` when a dataset's or checkpoint's world hash is not the
-    hash of the world a config names."""
-    if expected != world.content_hash():
+    """Raise `error` naming `source` when a dataset's or checkpoint's world is not the one a
+    config names."""
+    problem = world_mismatch(recorded_hash, recorded_world, world, world_path)
+    if problem:
         raise error(
-            f"{source}: field 'world_hash' does not match the world named by the config; "
-            "use the config's world for every stage, or recollect / retrain"
+            f"{source}: field 'world_hash': {problem}; use the config's world for every stage, "
+            "or recollect / retrain"
         )

@@ -1,0 +1,64 @@
+"""The CLI's words: help examples that work, error locations as the user wrote them, flags named
+in their errors."""
+
+from __future__ import annotations
+
+import argparse
+
+import pytest
+
+from ccgp_torch.cli import EXAMPLES, SET_EXAMPLES, _message, build_parser
+from ccgp_torch.config import (
+    CollectConfig,
+    ExperimentConfig,
+    PlanConfig,
+    TrainConfig,
+    load_config,
+)
+from ccgp_torch.errors import ConfigError, PlanningError
+from tests.helpers import REPO
+
+MODELS = {
+    "collect": CollectConfig,
+    "train": TrainConfig,
+    "plan": PlanConfig,
+    "evaluate": ExperimentConfig,
+}
+
+
+def _help(command: str) -> str:
+    parser = build_parser()
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    return sub.choices[command].format_help()
+
+
+@pytest.mark.parametrize("command", sorted(SET_EXAMPLES))
+def test_every_help_example_of_set_is_accepted_by_its_command(command):
+    config, *overrides = SET_EXAMPLES[command]
+    text = " ".join(_help(command).split())  # argparse wraps lines
+    for override in overrides:
+        assert f"--set {override}" in text
+        load_config(MODELS[command], REPO / config, [override])  # raises if it is rejected
+    assert EXAMPLES[command] in text
+
+
+def test_an_unknown_key_is_reported_as_written_not_with_the_union_tag(tmp_path):
+    cfg = tmp_path / "plan.yaml"
+    cfg.write_text("world: w.yaml\nstart: [1, 1]\ngoal: [2, 2]\nvalidator: {kind: certified}\n")
+    with pytest.raises(ConfigError) as err:
+        load_config(PlanConfig, cfg, ["validator.spacng=0.01"])
+    assert "field 'validator.spacng'" in str(err.value) and "certified" not in str(err.value)
+    assert err.value.field == "validator.spacng"
+
+
+def test_a_bad_flag_value_names_the_flag_and_exits_2():
+    args = build_parser().parse_args(
+        ["plan", "p.yaml", "--out", "o", "--checkpoint", "c", "--start", "12", "0.5"]
+    )
+    reason = "[12.0, 0.5] lies outside the world bounds [[0.0, 6.0], [0.0, 6.0]]"
+    text, code = _message(args, PlanningError(f"field 'start': {reason}", "start", reason))
+    assert (text, code) == (f"--start 12 0.5: {reason}", 2)
+    # The same field from the config file names the file and keeps the error's code.
+    args = build_parser().parse_args(["plan", "p.yaml", "--out", "o", "--checkpoint", "c"])
+    text, code = _message(args, PlanningError(f"field 'start': {reason}", "start", reason))
+    assert (text, code) == (f"p.yaml: field 'start': {reason}", 1)
