@@ -36,7 +36,28 @@ _EXPORTS = {
     "plan_path": "ccgp_torch.planning",
     "execute_path": "ccgp_torch.execution",
 }
-__all__ = sorted(_EXPORTS)
+__all__ = [
+    "CollectConfig",
+    "ExperimentConfig",
+    "GPPredictor",
+    "PlanConfig",
+    "PlanOutcome",
+    "TrainConfig",
+    "build_validator",
+    "execute_path",
+    "freeze",
+    "load_checkpoint",
+    "load_config",
+    "load_predictor",
+    "load_world_for",
+    "make_robot",
+    "plan_and_execute",
+    "plan_path",
+    "read_dataset",
+    "run_collect",
+    "run_plan",
+    "run_train",
+]
 
 if TYPE_CHECKING:
     from ccgp_torch.config import (

@@ -34,7 +34,7 @@ def _executions(ax, tracks: list[np.ndarray], success: np.ndarray, dims=(0, 1)) 
     return handles
 
 
-def _legend_below(fig, ax, handles: list) -> None:
+def _legend_below(ax, handles: list) -> None:
     ax.legend(
         handles=handles,
         loc="upper center",
@@ -45,8 +45,13 @@ def _legend_below(fig, ax, handles: list) -> None:
     )
 
 
-def plot_plan(
-    out: BinaryIO,
+def save_png(fig: plt.Figure, out: BinaryIO) -> None:
+    """Write `fig` to `out` as a PNG (the legend below the axes included) and close it."""
+    fig.savefig(out, format="png", bbox_inches="tight")
+    plt.close(fig)
+
+
+def plan_figure(
     world: World,
     field: GField,
     c: float,
@@ -57,8 +62,8 @@ def plot_plan(
     title: str,
     trials: TrialResults | None = None,
     approximate: bool = False,
-) -> None:
-    """Write a PNG to `out`: the g-field (the contour g = c in black), obstacles, the planner's
+) -> plt.Figure:
+    """The plan over the g-field (the contour g = c in black), obstacles, the planner's
     tree (polylines), the path (dashed: an approximate path that ends short of the goal), the
     executed trajectories, start and goal, with the legend below the map."""
     fig, ax = plt.subplots(figsize=(6.4, 6.4), dpi=110)
@@ -92,17 +97,15 @@ def plot_plan(
         handles += _executions(ax, tracks, trials.success)
     handles.append(ax.plot(*start, "o", color="blue", ms=8, zorder=5, label="start")[0])
     handles.append(ax.plot(*goal, "*", color="orange", mec="k", ms=14, zorder=5, label="goal")[0])
-    _legend_below(fig, ax, handles)
+    _legend_below(ax, handles)
     fig.colorbar(image, ax=ax, label="g(x) = E[d] / sqrt(2 V[d])  (black: g = c)", shrink=0.8)
     ax.set(
         xlim=(x0, x1), ylim=(y0, y1), aspect="equal", title=title, xlabel="x (m)", ylabel="y (m)"
     )
-    fig.savefig(out, format="png", bbox_inches="tight")
-    plt.close(fig)
+    return fig
 
 
-def plot_arm_plan(
-    out: BinaryIO,
+def arm_plan_figure(
     scene: Scene,
     frames: np.ndarray,
     path_g: np.ndarray,
@@ -112,8 +115,8 @@ def plot_arm_plan(
     ends: np.ndarray | None = None,
     trial_tips: list[np.ndarray] | None = None,
     trial_success: np.ndarray | None = None,
-) -> None:
-    """Write a PNG to `out`: an arm's plan from above (x-y) and, for an arm that leaves the
+) -> plt.Figure:
+    """An arm's plan from above (x-y) and, for an arm that leaves the
     plane, from the side (x-z): the obstacles, the arm at its start and goal and at a few
     configurations along the path (light to dark blue), the tip's path coloured by g, the
     planner's tree through the tips of its configurations, and the executed tip paths, with a
@@ -175,10 +178,9 @@ def plot_arm_plan(
             xlabel="x (m)",
             ylabel=f"{label} (m)",
         )
-        _legend_below(fig, ax, handles)
+        _legend_below(ax, handles)
     if segments is not None:
         bar = fig.colorbar(segments, ax=axes, label="g along the tip's path (black: c)", shrink=0.8)
         bar.ax.axhline(c, color="k")
     fig.suptitle(title)
-    fig.savefig(out, format="png", bbox_inches="tight")
-    plt.close(fig)
+    return fig

@@ -12,7 +12,7 @@ from ccgp_torch.plan_execute import PlanOutcome
 from ccgp_torch.robots import Robot
 from ccgp_torch.robots.dubins import dubins_curve
 from ccgp_torch.validators import EdgeValidator
-from ccgp_torch.viz.figures import plot_arm_plan, plot_plan
+from ccgp_torch.viz.figures import arm_plan_figure, plan_figure, save_png
 from ccgp_torch.viz.rerun_log import (
     GField,
     log_arm_plan,
@@ -92,7 +92,7 @@ def write_plan_pictures(
             tips = [t[: n + 1] for t, n in zip(tip_tracks, trials.steps, strict=True)]
             success = trials.success
         log_arm_plan(rec, world, frames, dense_g, c, tree, ends, tips, success)
-        plot_arm_plan(png, world, frames, dense_g, c, title, tree, ends, tips, success)
+        save_png(arm_plan_figure(world, frames, dense_g, c, title, tree, ends, tips, success), png)
     else:
         field = g_field(outcome.reporter, world.bounds, config.field_resolution, robot.state_dim)
         path = dense[:, :2]  # pictures are in the plane (a car's heading dropped)
@@ -100,6 +100,7 @@ def write_plan_pictures(
         if trials:
             log_trials(rec, trials.trajectories[..., :2], trials.steps, trials.success)
         ends = (start[:2], goal[:2])
-        plot_plan(png, world, field, c, tree, path, *ends, title, trials, result.approximate)
+        fig = plan_figure(world, field, c, tree, path, *ends, title, trials, result.approximate)
+        save_png(fig, png)
     rec.flush()
     atomic_write_bytes(out / "plan.png", png.getvalue())
