@@ -1,11 +1,14 @@
 """Edge-evaluation speed of each validator on the same models and the same edges.
 
-    python benchmarks/edge_eval.py [--edges 200] [--shgo-edges 40] [--paper-stack]
+    python benchmarks/edge_eval.py [--edges 200] [--heavy-edges 40] [--paper-stack]
 
 Models: exact GPs with n = 100, 500 and 2000 pairs collected in the demo world. Edges: a valid
 start and a random end up to 2.83 m away (OMPL's default RRT range in a 10 x 10 world), the
 same edges for every validator. Each edge is timed alone through `check_edge`, as OMPL calls
-it. `--paper-stack` adds the paper's stack: GPy's GPRegression.predict inside scipy's shgo,
+it. "shgo (paper's call)" is the paper's edge check as its code calls it (rrt_motion_val.py:
+shgo(G, bounds=[(0, 1)], iters=10), SciPy's default simplicial sampling); "shgo n=10 Sobol"
+is a heavier search of the same minimum, timed on the first `--heavy-edges` edges.
+`--paper-stack` adds the paper's stack: GPy's GPRegression.predict inside that same shgo call,
 with the same hyperparameters and data (needs `pip install -e .[paper]`).
 """
 
@@ -25,6 +28,7 @@ from ccgp_torch.gp import freeze
 from ccgp_torch.validators import CertifiedValidator, DenseValidator, ShgoValidator
 
 DELTA = 0.05
+PAPER = "shgo (paper's call)"
 
 
 def time_edges(check, a: torch.Tensor, b: torch.Tensor) -> np.ndarray:
@@ -37,7 +41,7 @@ def time_edges(check, a: torch.Tensor, b: torch.Tensor) -> np.ndarray:
 
 
 def paper_stack_checker(model, delta: float):
-    """GPy GPRegression + shgo(n=10, iters=10, sobol) on g, one GPy predict per call."""
+    """GPy GPRegression + the paper's shgo(iters=10) on g, one GPy predict per call."""
     import GPy
 
     hp = model.hyperparameters()
@@ -56,7 +60,7 @@ def paper_stack_checker(model, delta: float):
             mean, var = gp.predict((a + t[0] * (b - a))[None])  # var includes the noise
             return float((mean[0, 0] + hp["mean"]) / math.sqrt(2 * var[0, 0]))
 
-        res = shgo(g, [(0.0, 1.0)], n=10, iters=10, sampling_method="sobol")
+        res = shgo(g, [(0.0, 1.0)], iters=10)
         return bool(res.success and res.fun > c)
 
     return check
@@ -65,7 +69,7 @@ def paper_stack_checker(model, delta: float):
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--edges", type=int, default=200)
-    parser.add_argument("--shgo-edges", type=int, default=40, help="edges timed with shgo")
+    parser.add_argument("--heavy-edges", type=int, default=40, help="edges of shgo n=10 Sobol")
     parser.add_argument("--sizes", type=int, nargs="+", default=[100, 500, 2000])
     parser.add_argument("--paper-stack", action="store_true")
     args = parser.parse_args()
@@ -80,20 +84,20 @@ def main() -> None:
         validators = {
             "certified": CertifiedValidator(predictor, DELTA),
             "dense (2 cm)": DenseValidator(predictor, DELTA, spacing=0.02),
-            "shgo": ShgoValidator(predictor, DELTA),
+            PAPER: ShgoValidator(predictor, DELTA),
+            "shgo n=10 Sobol": ShgoValidator(predictor, DELTA, n=10, sampling_method="sobol"),
         }
         results = {}
         for name, v in validators.items():
-            k = args.shgo_edges if name == "shgo" else args.edges
+            k = args.heavy_edges if name == "shgo n=10 Sobol" else args.edges
             times = time_edges(v.check_edge, a[:k], b[:k])
             results[name] = (times, v.stats.evaluations / k)
         if args.paper_stack:
-            k = args.shgo_edges
             results["paper stack (GPy + shgo)"] = (
-                time_edges(paper_stack_checker(model, DELTA), a[:k], b[:k]),
+                time_edges(paper_stack_checker(model, DELTA), a, b),
                 float("nan"),
             )
-        shgo_median = np.median(results["shgo"][0])
+        shgo_median = np.median(results[PAPER][0])
         for name, (times, evals) in results.items():
             rows.append(
                 {
@@ -103,7 +107,7 @@ def main() -> None:
                     "median ms": 1e3 * float(np.median(times)),
                     "p95 ms": 1e3 * float(np.percentile(times, 95)),
                     "g-evals / edge": evals,
-                    "speed-up vs shgo": float(shgo_median / np.median(times)),
+                    "speed-up vs paper's call": float(shgo_median / np.median(times)),
                 }
             )
         print(f"n = {n} done", flush=True)

@@ -1,6 +1,6 @@
 """Soundness of each validator against a brute-force minimum of g on every edge.
 
-    python benchmarks/validator_soundness.py [--edges 1000] [--points 100001]
+    python benchmarks/validator_soundness.py [--edges 1000] [--points 100001] [--worlds 3]
 
 Models: exact GPs on 200 pairs from three random worlds (5 boxes + 5 circles each), and a
 synthetic GP with one narrow dip (0.05 m lengthscale) whose edges pass close to the dip,
@@ -53,11 +53,12 @@ def main() -> None:
     parser.add_argument("--edges", type=int, default=1000)
     parser.add_argument("--points", type=int, default=100_001)
     parser.add_argument("--dip-edges", type=int, default=200)
+    parser.add_argument("--worlds", type=int, default=3, help="random worlds (0: the dip only)")
     args = parser.parse_args()
     torch.manual_seed(0)
     c = threshold(DELTA)
     cases = []
-    for seed in range(3):
+    for seed in range(args.worlds):
         world = random_world(5, 5, seed)
         model, _ = train_model(world, 200, seed=seed)
         predictor = freeze(model)
@@ -83,7 +84,8 @@ def main() -> None:
             "certified": CertifiedValidator(predictor, DELTA),
             "dense (2 cm)": DenseValidator(predictor, DELTA, spacing=0.02),
             "dense (10 cm)": DenseValidator(predictor, DELTA, spacing=0.10),
-            "shgo": ShgoValidator(predictor, DELTA),
+            "shgo (paper's call)": ShgoValidator(predictor, DELTA),
+            "shgo n=10 Sobol": ShgoValidator(predictor, DELTA, n=10, sampling_method="sobol"),
         }
         for vname, validator in validators.items():
             verdict = validator.check_edges(a, b)

@@ -51,7 +51,9 @@ def kind_union(default: str, *models: type[BaseModel]) -> Any:
     robot, as its default robot is that kind)."""
 
     def kind_of(value: Any) -> str:
-        return value.get("kind", default) if isinstance(value, dict) else value.kind
+        return (
+            value.get("kind", default) if isinstance(value, dict) else getattr(value, "kind", None)
+        )
 
     tagged = tuple(Annotated[m, Tag(m.model_fields["kind"].default)] for m in models)
     return Annotated[Union[tagged], Discriminator(kind_of)]  # noqa: UP007 (a runtime tuple)
@@ -331,10 +333,16 @@ class DenseValidatorConfig(Frozen):
 
 class ShgoValidatorConfig(Frozen):
     kind: Literal["shgo"] = Field("shgo", description="Validator: the paper's SHGO minimum of g.")
-    n: int = Field(10, gt=0, description="SHGO sampling points per iteration.")
+    n: int | None = Field(
+        None,
+        gt=0,
+        description="SHGO sampling points per iteration; null = SciPy's default, as the paper's "
+        "call shgo(G, [(0, 1)], iters=10). The heavier setting n: 10, sampling_method: sobol "
+        "spends about 20x more g-evaluations per edge.",
+    )
     iters: int = Field(10, gt=0, description="SHGO iterations.")
-    sampling_method: Literal["sobol", "simplicial", "halton"] = Field(
-        "sobol", description="SHGO sampling method."
+    sampling_method: Literal["simplicial", "sobol", "halton"] = Field(
+        "simplicial", description="SHGO sampling method (the paper's: SciPy's default, simplicial)."
     )
 
 

@@ -155,7 +155,7 @@ def _planner_data(si: ob.SpaceInformation, planner: ob.Planner, io: StateIO):
 
 
 def _budget(
-    seconds: float, max_edges: int | None, motions: CCGPMotionValidator, bar: Any | None
+    seconds: float, max_edges: int | None, motions: CCGPMotionValidator | None, bar: Any | None
 ) -> ob.PlannerTerminationCondition:
     """Stop after `seconds`, or once `max_edges` edges were checked; with a tqdm `bar`, show
     the time budget spent (in tenths of a second)."""

@@ -231,19 +231,23 @@ class ShgoValidator(EdgeValidator):
     """The paper's edge check: min over t in [0, 1] of g(x(t)) by scipy.optimize.shgo.
 
     Valid iff SHGO reports success and its minimum exceeds c. One g-evaluation per objective
-    call, as in the paper's code (this is the baseline, so it is kept faithful, not fast).
+    call, as in the paper's code (this is the baseline, so it is kept faithful, not fast). The
+    defaults are the paper's call (rrt_motion_val.py): shgo(G, bounds=[(0, 1)], iters=10), with
+    SciPy's default sampling (simplicial) and n; n=10 with Sobol sampling is a heavier search.
     """
 
     def __init__(
         self,
         predictor: GPPredictor,
         delta: float,
-        n: int = 10,
+        n: int | None = None,
         iters: int = 10,
-        sampling_method: str = "sobol",
+        sampling_method: str = "simplicial",
     ) -> None:
         super().__init__(predictor, delta)
-        self.options = {"n": n, "iters": iters, "sampling_method": sampling_method}
+        self.options = {"iters": iters, "sampling_method": sampling_method}
+        if n is not None:
+            self.options["n"] = n
 
     def _decide(
         self, interpolate: Interpolation, length: float, turn_rate: float | None = None

@@ -124,11 +124,11 @@ def test_planning_time_budget_bar_shows_the_time_spent():
 
     from tqdm import tqdm
 
-    from ccgp_torch.planning import _time_budget
+    from ccgp_torch.planning import _budget
 
     out = io.StringIO()
     bar = tqdm(total=0.3, file=out, mininterval=0)
-    done = _time_budget(0.3, bar)
+    done = _budget(0.3, None, None, bar)
     t0 = time.perf_counter()
     while not done():
         time.sleep(0.01)
