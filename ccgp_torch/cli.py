@@ -18,7 +18,7 @@ from ccgp_torch.config import (
     TrainConfig,
     load_config,
 )
-from ccgp_torch.errors import CcgpError
+from ccgp_torch.errors import CcgpError, ConfigError
 
 EPILOG = """examples:
   ccgp collect configs/collect/linear.yaml --out runs/demo/data
@@ -198,6 +198,11 @@ def _message(args: argparse.Namespace, exc: CcgpError) -> tuple[str, int]:
 
 
 def _run(args: argparse.Namespace) -> None:
+    out = getattr(args, "out", None)
+    if out is not None and out.exists() and not out.is_dir():
+        raise ConfigError(
+            f"--out {out}: is a file; give a directory (new, or a run's to resume)", "out"
+        )
     from ccgp_torch import stages  # heavy imports only once argv is valid
 
     if args.command == "info":

@@ -29,9 +29,10 @@ FORMAT_VERSION = 1
 
 
 class Frozen(BaseModel):
-    """Base of all config models: immutable, unknown keys rejected."""
+    """Base of all config models: immutable, unknown keys rejected, no NaN or infinite numbers
+    (a world with a NaN coordinate would otherwise be collected and then blamed on its data)."""
 
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
 
 
 def _resolve_path(value: Path | None, info: ValidationInfo) -> Path | None:

@@ -223,8 +223,10 @@ def test_fk_certificate_bounds_the_feature_distance(urdf, end):
 
 
 def test_user_urdfs_load_and_bad_ones_are_config_errors(tmp_path):
-    user = tmp_path / "my_arm.urdf"
-    user.write_text(read_urdf("planar_arm_3.urdf").replace("planar_arm_3", "my_arm"))
+    user = tmp_path / "my_arm.urdf"  # as vendors write them: with an XML declaration
+    body = read_urdf("planar_arm_3.urdf").replace("planar_arm_3", "my_arm")
+    user.write_text(body.replace('<?xml version="1.0"?>', '<?xml version="1.0" encoding="utf-8"?>'))
+    assert user.read_text().startswith('<?xml version="1.0" encoding="utf-8"?>')
     mine, shipped = make_robot(ArmRobotConfig(urdf=str(user))), make_robot(PLANAR)
     q = random_configs(shipped, 20, 7)
     world = scene(spheres=[([1.0, 0.5, 0.0], 0.3)])

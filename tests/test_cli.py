@@ -62,3 +62,33 @@ def test_a_bad_flag_value_names_the_flag_and_exits_2():
     args = build_parser().parse_args(["plan", "p.yaml", "--out", "o", "--checkpoint", "c"])
     text, code = _message(args, PlanningError(f"field 'start': {reason}", "start", reason))
     assert (text, code) == (f"p.yaml: field 'start': {reason}", 1)
+
+
+def test_the_package_root_exports_what_a_script_needs():
+    import ccgp_torch
+
+    for name in ccgp_torch.__all__:
+        assert getattr(ccgp_torch, name).__name__ == name
+    with pytest.raises(AttributeError):
+        ccgp_torch.no_such_name  # noqa: B018
+
+
+def test_an_out_that_is_a_file_is_refused_before_any_work(tmp_path, capsys):
+    from ccgp_torch.cli import main
+
+    taken = tmp_path / "taken"
+    taken.write_text("mine")
+    config = str(REPO / "configs/collect/linear.yaml")
+    assert main(["collect", config, "--out", str(taken)]) == 2
+    assert capsys.readouterr().err.startswith(f"error: --out {taken}: is a file")
+    assert taken.read_text() == "mine"
+
+
+def test_a_world_with_nan_or_inf_is_a_config_error(tmp_path):
+    from ccgp_torch.config import load_world_config
+
+    for bad in (".nan", ".inf"):
+        world = tmp_path / "w.yaml"
+        world.write_text(f"bounds: [[0, 10], [0, {bad}]]\n")
+        with pytest.raises(ConfigError, match="field 'bounds.1.1'.*finite"):
+            load_world_config(world)

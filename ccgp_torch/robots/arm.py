@@ -12,6 +12,7 @@ its GJK is accurate to about 1e-4 m on cylinders, far below the data's noise).
 
 from __future__ import annotations
 
+import re
 from importlib import resources
 from pathlib import Path
 
@@ -27,6 +28,7 @@ from ccgp_torch.robots.linear import LinearRobot, Rollout
 from ccgp_torch.worlds.scene import Scene
 
 URDF_DIR = resources.files("ccgp_torch") / "robots" / "urdf"
+XML_DECLARATION = re.compile(r"^\s*<\?xml[^>]*\?>")
 
 
 def read_urdf(urdf: str | Path) -> str:
@@ -132,6 +134,9 @@ class ArmRobot:
     ) -> None:
         import pytorch_kinematics as pk
 
+        # lxml refuses a str that declares its encoding (`<?xml ... encoding="utf-8"?>`, the
+        # first line of most vendor URDFs); the text is already decoded, so drop the line.
+        urdf_text = XML_DECLARATION.sub("", urdf_text, count=1)
         self.urdf_text = urdf_text
         self.end_link = end_link or _leaf_link(urdf_text)
         try:
