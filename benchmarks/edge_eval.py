@@ -95,7 +95,7 @@ def main() -> None:
         if args.paper_stack:
             results["paper stack (GPy + shgo)"] = (
                 time_edges(paper_stack_checker(model, DELTA), a, b),
-                float("nan"),
+                "—",  # GPy's calls are not counted
             )
         shgo_median = np.median(results[PAPER][0])
         for name, (times, evals) in results.items():

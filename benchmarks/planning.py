@@ -5,7 +5,7 @@
 Worlds: bounds [-2, 12]^2, 10, 14, ..., 30 obstacles (half 1 x 1 boxes, half r = 0.5 circles,
 centres uniform in [0.5, 9.5]^2); start ~ N([-0.25, 10], 0.5^2 I), goal ~ N([11, 0], 0.5^2 I),
 redrawn until both satisfy the constraint. One exact GP per world on `--rows` pairs (60 Adam
-steps). SHGO (0.1-0.6 s an edge) plans only the first `--shgo-pairs` pairs. Every
+steps). SHGO (the paper's call, 30-100 ms an edge) plans the first `--shgo-pairs` pairs. Every
 (world, validator) runs in a fresh process with the same OMPL seed, so validators that agree
 grow the same trees. Prints planning time, edges checked, planning time per edge ("edge ms", as
 the paper's Table I counts it) and the solved rate beside
@@ -77,7 +77,7 @@ def plan_task(
         edges = max(v.stats.edges, 1)
         out.append(
             {
-                "solved": r.exact,
+                "solved": r.solved,
                 "time": r.planning_time_s,
                 "edges": v.stats.edges,
                 "edge_ms": 1e3 * r.planning_time_s / edges,
@@ -94,7 +94,7 @@ def main() -> None:
     parser.add_argument(
         "--validators", nargs="+", default=["certified", "dense", "shgo", "geometric"]
     )
-    parser.add_argument("--shgo-pairs", type=int, default=2, help="pairs planned with shgo")
+    parser.add_argument("--shgo-pairs", type=int, default=10, help="pairs planned with shgo")
     parser.add_argument("--obstacles", type=int, nargs="+", default=OBSTACLES)
     args = parser.parse_args()
     rows = []
@@ -108,7 +108,7 @@ def main() -> None:
             for validator in args.validators:
                 chosen = pairs[: args.shgo_pairs] if validator == "shgo" else pairs
                 task = (str(ckpt), world, validator, chosen, args.time)
-                (res,) = map_tasks(plan_task, [task])
+                (res,) = map_tasks(plan_task, [task], isolated=True)
                 solved = [r for r in res if r["solved"]]
                 rows.append(
                     {
