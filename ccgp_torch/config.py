@@ -403,6 +403,11 @@ class PlannerSettings(Frozen):
         "; null = torch's default.",
     )
 
+    @property
+    def budget(self) -> str:
+        """The planning budget in words: `10.0 s`, or `10.0 s or 400 edge checks`."""
+        return f"{self.time} s" + (f" or {self.edges} edge checks" if self.edges else "")
+
 
 class PlanConfig(PlannerSettings, StageConfig):
     start: tuple[float, ...] = Field(
@@ -608,13 +613,9 @@ def _as_written(data: Any, loc: tuple) -> str:
     a discriminated union (validator.certified.spacing -> validator.spacing)."""
     keys, node = [], data
     for i, part in enumerate(loc):
-        if (
-            isinstance(node, dict)
-            and part in node
-            or isinstance(node, list | tuple)
-            and isinstance(part, int)
-            and part < len(node)
-        ):
+        in_dict = isinstance(node, dict) and part in node
+        in_list = isinstance(node, list | tuple) and isinstance(part, int) and part < len(node)
+        if in_dict or in_list:
             node = node[part]
         elif i < len(loc) - 1:  # a union's tag (the last part may be a missing field)
             continue

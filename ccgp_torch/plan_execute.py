@@ -36,7 +36,6 @@ from ccgp_torch.validators import (
 from ccgp_torch.worlds import Scene, World, world_mismatch
 
 REPORT_SPACING = 0.005  # metres (an arm: rad) between points where the path's g is reported
-STATE_WORDS = {"linear": "x, y", "dubins": "x, y, theta"}  # an arm: one angle per joint
 VALIDATORS = {"dense": DenseValidator, "shgo": ShgoValidator, "certified": CertifiedValidator}
 
 
@@ -166,10 +165,9 @@ def plan_and_execute(
     for name in ("start", "goal"):
         if len(getattr(config, name)) != robot.state_dim:
             count = len(getattr(config, name))
-            words = STATE_WORDS.get(config.robot.kind, "one angle per joint")
             reason = (
                 f"{count} value{'s' * (count != 1)}, but this {config.robot.kind} robot's "
-                f"states have {robot.state_dim} ({words})"
+                f"states have {robot.state_dim} ({robot.state_words})"
             )
             raise ConfigError(f"field '{name}': {reason}", name, reason)
     validator = build_validator(config.validator, predictor, config.delta, world, robot)

@@ -24,7 +24,7 @@ from ccgp_torch.gp import KINDS, FitOptions, freeze, save_checkpoint
 from ccgp_torch.gp.features import feature_map, resolve_feature_map
 from ccgp_torch.parallel import Backend
 from ccgp_torch.robots import make_robot
-from ccgp_torch.worlds import Scene, World, check_world_hash, load_world
+from ccgp_torch.worlds import Scene, World, load_world, world_mismatch
 
 
 def load_world_for(robot_kind: str, path: Path) -> World | Scene:
@@ -108,11 +108,14 @@ def run_train(config: TrainConfig, data_dir: Path, out: Path) -> dict[str, Any]:
     """Fit the configured GP to the dataset, report held-out RMSE/NLL, save the checkpoint."""
     data = read_dataset(data_dir)
     world = load_world(config.world)
-    source = f"{data_dir}/meta.json"
-    meta = data.meta
-    check_world_hash(
-        meta.get("world_hash"), meta.get("world"), world, config.world, source, DataError
+    mismatch = world_mismatch(
+        data.meta.get("world_hash"), data.meta.get("world"), world, config.world
     )
+    if mismatch:
+        raise DataError(
+            f"{data_dir}/meta.json: field 'world_hash': {mismatch}; use the config's world for "
+            "every stage, or recollect / retrain"
+        )
     n = len(data)
     held = int(round(config.holdout_fraction * n))
     if n - held < 2:
@@ -210,9 +213,8 @@ def run_plan(
     _write_run_files(out, config, metrics)
     write_plan_pictures(outcome, world, robot, out, spawn=spawn, connect=connect)
     if not result.solved:
-        budget = f"{config.time} s" + (f" or {config.edges} edge checks" if config.edges else "")
         raise NoSolutionError(
-            f"{config.planner} found no solution within {budget} (outputs and the "
+            f"{config.planner} found no solution within {config.budget} (outputs and the "
             f"partial tree are in {out}); raise --time, raise delta, or check the start and goal"
         )
     return {**metrics, "out": str(out)}

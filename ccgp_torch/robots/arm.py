@@ -124,6 +124,7 @@ class ArmRobot:
 
     turning_radius = None  # plans in R^J (straight edges in joint space)
     bounds_name = "this arm's joint limits"
+    state_words = "one angle per joint"
 
     def __init__(
         self,

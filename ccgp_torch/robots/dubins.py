@@ -63,6 +63,7 @@ class DubinsRobot(PlanarRobot):
     max_steps: int
 
     state_dim = 3
+    state_words = "x, y, theta"
     search_window = 64  # poses ahead of the current target that the tracker searches
 
     @classmethod

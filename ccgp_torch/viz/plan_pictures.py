@@ -74,9 +74,8 @@ def write_plan_pictures(
     if trials:
         title += f"\n{100 * trials.success_rate:.0f} % of {config.trials} executions succeeded"
     if not result.solved:
-        budget = f"{config.time} s" + (f" or {config.edges} edges" if config.edges else "")
         shown = "the tree and the closest path (dashed)" if result.approximate else "the tree"
-        title += f"\nno solution within {budget}: {shown}"
+        title += f"\nno solution within {config.budget}: {shown}"
     arm = isinstance(world, Scene)
     tree = tree_polylines(result.tree_vertices, result.tree_edges, robot, arm)
     start, goal = np.asarray(config.start), np.asarray(config.goal)

@@ -222,28 +222,11 @@ def world_mismatch(
 ) -> str | None:
     """None when a dataset's or checkpoint's world hash is the hash of `world` (read from
     `world_path`); else what each side has, in words."""
-    if recorded_hash == world.content_hash():
+    ours = world.content_hash()
+    if recorded_hash == ours:
         return None
     theirs = recorded_world or "a world it does not name"
     return (
         f"it was made in {theirs} (world hash {str(recorded_hash)[:12]}), the config names "
-        f"{display_path(world_path)} (world hash {world.content_hash()[:12]})"
+        f"{display_path(world_path)} (world hash {ours[:12]})"
     )
-
-
-def check_world_hash(
-    recorded_hash: str | None,
-    recorded_world: str | None,
-    world: World | Scene,
-    world_path: Path,
-    source: str,
-    error: type[Exception],
-) -> None:
-    """Raise `error` naming `source` when a dataset's or checkpoint's world is not the one a
-    config names."""
-    problem = world_mismatch(recorded_hash, recorded_world, world, world_path)
-    if problem:
-        raise error(
-            f"{source}: field 'world_hash': {problem}; use the config's world for every stage, "
-            "or recollect / retrain"
-        )
