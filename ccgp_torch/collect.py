@@ -3,7 +3,9 @@
 The paper's data: lines with endpoints uniform over the world bounds grown by `line_margin`
 (the car: Dubins curves; an arm: lines in joint space), tracked by the noisy closed loop
 ignoring collisions. Each step gives one pair: the waypoint the robot was sent to, and the
-signed distance at where it ended up (its estimate or its true state, `label_state`). Shards
+signed distance at where it ended up (its estimate or its true state, `label_state`), or, with
+`label: swept`, the minimum distance over the segment it moved along during the step (the
+event an execution counts as a collision). Shards
 are independent seeded tasks, written atomically; a rerun keeps the shards already on disk.
 """
 
@@ -32,6 +34,7 @@ def collect_pairs(
     line_margin: float,
     waypoint_spacing: float,
     robots_per_batch: int,
+    label: str = "state",
 ) -> tuple[torch.Tensor, torch.Tensor]:
     """Roll out batches of robots along the robot's `training_paths` until `rows` pairs are
     collected: the linear robot and the arm along random straight lines (waypoints
@@ -40,7 +43,8 @@ def collect_pairs(
 
     Returns:
         inputs (rows, D) target waypoints (D = 3 for the car: x, y, theta; the joint angles for
-        an arm), distances (rows,) the robot's signed distance at the label state.
+        an arm), distances (rows,) the robot's signed distance at the label state, or
+        (label "swept") its minimum over the step from the previous label state.
     """
     generator = torch.Generator().manual_seed(seed)
     inputs, distances, total = [], [], 0
@@ -52,7 +56,11 @@ def collect_pairs(
         states = rollout.estimates if label_state == "estimate" else rollout.true_states
         mask = rollout.active & (torch.arange(len(rollout.active)) % stride == 0)[:, None]
         inputs.append(rollout.targets[mask])
-        distances.append(robot.clearance(world, states[mask]))
+        if label == "swept":  # each robot starts at its path's first waypoint
+            previous = torch.cat([paths[0][None, :, 0], states[:-1]])
+            distances.append(robot.swept_clearance(world, previous[mask], states[mask]))
+        else:
+            distances.append(robot.clearance(world, states[mask]))
         total += int(mask.sum())
     return torch.cat(inputs)[:rows], torch.cat(distances)[:rows]
 
@@ -74,6 +82,7 @@ def collect_dataset(
     samples: int,
     seed: int,
     label_state: str,
+    label: str,
     line_margin: float,
     waypoint_spacing: float,
     robots_per_batch: int,
@@ -96,6 +105,7 @@ def collect_dataset(
     rows = [min(shard_size, samples - i * shard_size) for i in range(count)]
     opts = {
         "label_state": label_state,
+        "label": label,
         "line_margin": line_margin,
         "waypoint_spacing": waypoint_spacing,
         "robots_per_batch": robots_per_batch,

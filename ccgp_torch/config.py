@@ -268,6 +268,12 @@ class CollectConfig(StageConfig):
         "estimate",
         description="Whose position labels the distance: the estimator's (the paper) or the true.",
     )
+    label: Literal["state", "swept"] = Field(
+        "state",
+        description="What labels a step: the signed distance at the state it ends in (the paper), "
+        "or the minimum over the segment it moved along (swept: the event an execution counts "
+        "as a collision).",
+    )
     line_margin: float = Field(
         2.0, ge=0, description="Random lines' endpoints are uniform over the bounds grown by this."
     )
@@ -298,10 +304,18 @@ class TrainConfig(StageConfig):
         description="GP inputs: the state, or (x, y, cos theta, sin theta) for (x, y, theta); "
         "auto = se2 for the Dubins car (ignored by kernel fk).",
     )
-    prior_mean: Literal["constant", "zero"] = Field(
+    prior_mean: Literal["constant", "zero", "geometric"] = Field(
         "constant",
-        description="The GP's prior mean: a learned constant (the paper), or 0 m, so that states "
-        "far from the data get P(d < 0) = 1/2 and are refused instead of judged safe.",
+        description="The GP's prior mean: a learned constant; 0 m (the paper's code: GPy's "
+        "default), so that states far from the data get P(d < 0) = 1/2; or geometric: the exact "
+        "signed distance at the nominal state, from the world, with the GP modelling what the "
+        "noise adds to it.",
+    )
+    calibration: Literal["none", "conformal"] = Field(
+        "none",
+        description="Quantiles of the chance constraint: Gaussian (erfinv), or split-conformal "
+        "from the held-out pairs (a finite-sample guarantee P(d < E[d] - q sigma) <= delta on "
+        "data like the collection's; needs holdout_fraction > 0 and delta >= 1 / (held + 1)).",
     )
     inducing_points: int = Field(
         100, gt=0, description="SGPR/SVGP: inducing points (learned; start at training states)."
@@ -324,6 +338,8 @@ class TrainConfig(StageConfig):
     def _optimizer_fits_model(self) -> TrainConfig:
         if self.model == "svgp" and self.optimizer == "lbfgs":
             raise ValueError("optimizer 'lbfgs' needs a full-batch objective; use adam for svgp")
+        if self.calibration == "conformal" and self.holdout_fraction == 0:
+            raise ValueError("calibration 'conformal' needs held-out pairs: holdout_fraction > 0")
         return self
 
 

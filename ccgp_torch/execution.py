@@ -30,8 +30,10 @@ class TrialResults:
         trajectories: (N, T + 1, D) true states from the start, padded with the last state.
         waypoints: (K, D) the reference path the tracker followed (robot.reference_path).
         visits: (K,) steps, over all trials, during which waypoint k was the tracked target.
-        hits: (K,) of those steps, the ones that ended with the true state in collision (d < 0
-            at the state: the event whose probability the GP predicts for input waypoint k).
+        hits: (K,) of those steps, the ones that collided anywhere on the segment the true
+            state moved along (the execution's event; a GP with `label: swept` predicts its
+            probability for input waypoint k, one with `label: state` that of d < 0 at the
+            step's end, a subset).
     """
 
     success: np.ndarray
@@ -87,9 +89,8 @@ def execute_path(
     rows = torch.arange(track.shape[0])[:, None]
     track = track[torch.minimum(rows, steps[None]), torch.arange(trials)]
     index = rollout.target_index[active]
-    in_collision = robot.clearance(world, true[active]) < 0
     visits = torch.bincount(index, minlength=len(path))
-    hits = torch.bincount(index, weights=in_collision.double(), minlength=len(path))
+    hits = torch.bincount(index, weights=collided[active].double(), minlength=len(path))
     return TrialResults(
         success=(rollout.reached & (first < 0)).numpy(),
         reached=rollout.reached.numpy(),

@@ -21,6 +21,8 @@ from ccgp_torch.devices import resolve_device
 from ccgp_torch.errors import CheckpointError, ConfigError
 from ccgp_torch.execution import TrialResults, execute_path
 from ccgp_torch.gp import GPPredictor, freeze, load_checkpoint
+from ccgp_torch.gp.checkpoint import read_calibration
+from ccgp_torch.gp.geometric import GeometricMean
 from ccgp_torch.lqg_mp import plan_lqg_mp
 from ccgp_torch.planning import PlanResult, plan_path
 from ccgp_torch.polylines import path_length
@@ -65,7 +67,12 @@ def load_predictor(
             f"{checkpoint}/meta.json: trained for another problem: {'; '.join(problems)}. "
             "Train a model for this robot and world (or plan with the config it was trained for)"
         )
-    return freeze(model, config.variance == "predictive", meta.features())
+    geometric = GeometricMean(robot, world) if meta.prior_mean == "geometric" else None
+    predictor = freeze(model, config.variance == "predictive", meta.features(), geometric)
+    if meta.calibration == "conformal":
+        x, d = read_calibration(checkpoint)
+        predictor.calibrate(x.to(predictor.alpha), d.to(predictor.alpha))
+    return predictor
 
 
 def build_validator(

@@ -22,6 +22,7 @@ from ccgp_torch.errors import ConfigError, DataError, NoSolutionError
 from ccgp_torch.files import atomic_write_json, atomic_write_text, display_path
 from ccgp_torch.gp import KINDS, FitOptions, freeze, save_checkpoint
 from ccgp_torch.gp.features import feature_map, resolve_feature_map
+from ccgp_torch.gp.geometric import GeometricMean, geometry_of
 from ccgp_torch.parallel import Backend
 from ccgp_torch.robots import make_robot
 from ccgp_torch.worlds import Scene, World, load_world, world_mismatch
@@ -57,6 +58,7 @@ def run_collect(
         "world_hash": world.content_hash(),
         "world": display_path(config.world),
         "label_state": config.label_state,
+        "label": config.label,
         "seed": config.seed,
         "config": config.model_dump(mode="json", exclude={"world", "workers"}),
     }
@@ -68,6 +70,7 @@ def run_collect(
         samples=config.samples,
         seed=config.seed,
         label_state=config.label_state,
+        label=config.label,
         line_margin=config.line_margin,
         waypoint_spacing=config.waypoint_spacing,
         robots_per_batch=config.robots_per_batch,
@@ -138,8 +141,12 @@ def run_train(config: TrainConfig, data_dir: Path, out: Path) -> dict[str, Any]:
             f"{robot} robot's; use kernel rbf"
         )
     features = feature_map(name, data.meta)
+    geometric = None
+    if config.prior_mean == "geometric":  # the GP fits what the noise adds to the map
+        geometric = GeometricMean(geometry_of(robot, data.meta), world)
+    targets = y[held:] if geometric is None else y[held:] - geometric(x[held:])
     t0 = time.perf_counter()
-    model, losses = KINDS[config.model].fit(features(x[held:]), y[held:], fit_options(config))
+    model, losses = KINDS[config.model].fit(features(x[held:]), targets, fit_options(config))
     fit_time = time.perf_counter() - t0
     metrics: dict[str, Any] = {
         "model": config.model,
@@ -151,7 +158,7 @@ def run_train(config: TrainConfig, data_dir: Path, out: Path) -> dict[str, Any]:
         "device": str(device),
     }
     if held:
-        mean, var = freeze(model, features=features).predict(x[:held])
+        mean, var = freeze(model, features=features, geometric=geometric).predict(x[:held])
         err = mean - y[:held]
         metrics["holdout_rmse"] = float(err.square().mean().sqrt())
         metrics["holdout_nll"] = float(
@@ -161,6 +168,7 @@ def run_train(config: TrainConfig, data_dir: Path, out: Path) -> dict[str, Any]:
         out,
         model,
         num_train=n - held,
+        calibration=(x[:held], y[:held]) if config.calibration == "conformal" else None,
         robot=robot,
         kernel=config.kernel,
         **features.meta(),

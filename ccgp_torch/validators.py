@@ -29,7 +29,6 @@ import numpy as np
 import torch
 from scipy.optimize import shgo
 
-from ccgp_torch.chance import threshold
 from ccgp_torch.gp.predictor import GPPredictor
 from ccgp_torch.worlds import Scene, World
 
@@ -183,7 +182,7 @@ class EdgeValidator(Validator):
         super().__init__()
         self.predictor = predictor
         self.delta = delta
-        self.c = threshold(delta)
+        self.c = predictor.threshold(delta)  # erfinv(1 - 2 delta), or the conformal quantile
         self.constraint = (
             f"the chance constraint P(d < 0) <= {delta} (it is in or too near an obstacle; "
             "move it or raise delta)"
@@ -285,6 +284,18 @@ class CertifiedValidator(EdgeValidator):
     (tighter than the linear bound s r, and saturating: an h_i >= L s sqrt(2) certifies the
     whole edge).
 
+    Geometric prior mean. With E[d] = d_geom + E[r] (gp/geometric.py), the GP's part is bounded
+    as above and d_geom by its own Lipschitz bound along the edge: |d_geom(x(t)) - d_geom(x(t'))|
+    <= gamma |t - t'|, gamma = the robot's clearance_rate of the step (the planar disc's distance
+    is 1-Lipschitz in its position, so gamma = the position's step length, or a Dubins curve's
+    planar length: position moves at most the arc length; an arm: sum_j R_j |dq_j|). d_geom may
+    have kinks (corners, equidistant obstacles); a Lipschitz bound does not care. So
+    |h(t) - h(t_i)| <= F(|t - t_i|) := L d_k(rho |t - t_i|) + gamma |t - t_i|, and t_i certifies
+    the tau with F(tau) <= h_i + tol. F is concave (d_k is, for r >= 0) and increasing, so
+    Newton's method on F(tau) = h_i + tol from tau = 0 stays below the root at every step (the
+    tangent of a concave function lies above it): each iterate is a sound radius, a few
+    iterations are close to the best one.
+
     Search. Evaluate h at both ends; then, in rounds, fill every uncovered gap with evenly
     spaced points, as many as would cover it if h there were no lower than at the gap's ends
     (so a gap is usually closed in one round; each round is one batched GP call, whose cost at
@@ -307,7 +318,7 @@ class CertifiedValidator(EdgeValidator):
         super().__init__(predictor, delta)
         self.certificate = predictor.certificate()
         cert = self.certificate
-        self.lipschitz = cert.mean_rkhs_norm + math.sqrt(2.0) * self.c * cert.std_lipschitz
+        self.lipschitz = cert.mean_rkhs_norm + math.sqrt(2.0) * abs(self.c) * cert.std_lipschitz
         self.tol = tol
         self.max_evaluations = max_evaluations
 
@@ -325,24 +336,54 @@ class CertifiedValidator(EdgeValidator):
         else:  # r^2 <= (s_xy |d xy|)^2 + (s_theta |d theta|)^2 per unit of arc length
             speed = math.hypot(float(scales[:2].max()), float(scales[2]) * turn_rate)
         rho = np.array([length * speed])
-        return bool(self._decide_batch(lambda ids, t: interpolate(t), rho)[0])
+        geometric = self.certificate.geometric
+        gamma = np.array([length * geometric.lipschitz if geometric else 0.0])
+        return bool(self._decide_batch(lambda ids, t: interpolate(t), rho, gamma)[0])
 
     def _decide_edges(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """All straight edges refined together."""
         step = b - a
         rho = np.linalg.norm(step * self.certificate.inv_lengthscale, axis=-1)  # exact, ARD
-        return self._decide_batch(lambda ids, t: a[ids] + t[:, None] * step[ids], rho)
+        geometric = self.certificate.geometric
+        gamma = geometric.rate(step) if geometric else np.zeros(len(step))
+        return self._decide_batch(lambda ids, t: a[ids] + t[:, None] * step[ids], rho, gamma)
 
-    def _reach(self, h: np.ndarray, rho: np.ndarray) -> np.ndarray:
-        """Half-width in t of the interval each point certifies (shrunk against round-off)."""
-        with np.errstate(divide="ignore"):
-            r = self.certificate.scaled_radius((h + self.tol) / self.lipschitz) / rho
-        return (1.0 - 1e-9) * r
+    newton_steps = 4  # on the geometric mean's radius equation (each iterate is sound)
+
+    def _reach(self, h: np.ndarray, rho: np.ndarray, gamma: np.ndarray) -> np.ndarray:
+        """Half-width in t of the interval each point certifies (shrunk against round-off):
+        the closed form without a geometric term, Newton from below with one (docstring)."""
+        cert, budget = self.certificate, h + self.tol
+        with np.errstate(divide="ignore", invalid="ignore"):
+            tau = cert.scaled_radius(budget / self.lipschitz) / rho
+        newton = (gamma > 0) & (budget > 0)
+        if newton.any():
+            tau[newton] = self._newton_reach(budget[newton], rho[newton], gamma[newton])
+        tau[budget <= 0] = 0.0
+        return (1.0 - 1e-9) * tau
+
+    def _newton_reach(self, budget: np.ndarray, rho: np.ndarray, gamma: np.ndarray) -> np.ndarray:
+        """The largest tau with L d_k(rho tau) + gamma tau <= budget, from below (gamma > 0)."""
+        cert, tau = self.certificate, np.zeros_like(budget)
+        for _ in range(self.newton_steps):
+            r = rho * tau
+            k = cert.kernel_distance(r)
+            # d/dr of d_k(r) = s sqrt(2 (1 - exp(-r^2 / 2))); its limit at r = 0 is s.
+            with np.errstate(divide="ignore", invalid="ignore"):
+                slope = np.where(k > 0, cert.outputscale * r * np.exp(-0.5 * r * r) / k, 1.0)
+            slope = np.where(k > 0, slope, math.sqrt(cert.outputscale))
+            excess = self.lipschitz * k + gamma * tau - budget
+            tau = tau - excess / (self.lipschitz * slope * rho + gamma)
+        return tau
 
     def _decide_batch(
-        self, points: Callable[[np.ndarray, np.ndarray], np.ndarray], rho: np.ndarray
+        self,
+        points: Callable[[np.ndarray, np.ndarray], np.ndarray],
+        rho: np.ndarray,
+        gamma: np.ndarray,
     ) -> np.ndarray:
-        """Decide E edges; points(edge_ids (m,), t (m,)) -> (m, D), rho (E,) scaled lengths."""
+        """Decide E edges; points(edge_ids (m,), t (m,)) -> (m, D); rho (E,) scaled lengths;
+        gamma (E,) the geometric mean's rates (0 without one)."""
         num = len(rho)
         ids = np.repeat(np.arange(num), 2)
         t = np.tile([0.0, 1.0], num)
@@ -355,7 +396,7 @@ class CertifiedValidator(EdgeValidator):
             ids, t, h = ids[keep], t[keep], h[keep]
             order = np.lexsort((t, ids))  # by edge, then by t
             ids, t, h = ids[order], t[order], h[order]
-            reach = self._reach(h, rho[ids])
+            reach = self._reach(h, rho[ids], gamma[ids])
             left, right = t[:-1] + reach[:-1], t[1:] - reach[1:]
             gap = (ids[1:] == ids[:-1]) & (left < right)
             if not gap.any():

@@ -222,6 +222,25 @@ def test_fk_certificate_bounds_the_feature_distance(urdf, end):
         assert torch.all(lhs <= ((b - a) * scales).norm(dim=-1) + 1e-9)
 
 
+@pytest.mark.parametrize("config", [PLANAR, SEVEN], ids=["planar", "7dof"])
+def test_clearance_rate_bounds_the_fcl_distance_along_motions(config):
+    """|d(q + t step) - d(q + t' step)| <= clearance_rate(step) |t - t'| (the geometric prior
+    mean's Lipschitz bound), against fcl distances along random motions of every size."""
+    robot = make_robot(config)
+    world = scene(boxes=[((0.6, 0.3, 0.3), (0.3, 0.3, 0.6))], spheres=[((-0.4, 0.5, 0.6), 0.2)])
+    a = random_configs(robot, 40, seed=2)
+    step = (torch.rand(a.shape, generator=torch.Generator().manual_seed(3)) - 0.5).double()
+    t = torch.linspace(0, 1, 41, dtype=torch.float64)
+    for scale in (0.05, 1.0):
+        q = a[:, None] + t[:, None] * scale * step[:, None]  # (40, 41, J)
+        d = robot.clearance(world, q).numpy()
+        assert np.isfinite(d).all() and (d < 0).any() and (d > 0).any()
+        slope = np.abs(np.diff(d, axis=1)).max(1) / float(t[1])
+        rate = robot.clearance_rate(scale * step.numpy())
+        assert np.all(slope <= rate + 1e-4)  # fcl's GJK is accurate to ~1e-4 m
+        assert np.all(rate <= robot.clearance_lipschitz * np.linalg.norm(scale * step, axis=1))
+
+
 def test_user_urdfs_load_and_bad_ones_are_config_errors(tmp_path):
     user = tmp_path / "my_arm.urdf"  # as vendors write them: with an XML declaration
     body = read_urdf("planar_arm_3.urdf").replace("planar_arm_3", "my_arm")

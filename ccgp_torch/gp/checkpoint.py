@@ -6,7 +6,9 @@ DIR/meta.json             CheckpointMeta: format, version, package version, mode
 DIR/weights.safetensors   the model's state_dict + (kinds that keep their data) the training
                           data ("train_inputs", "train_targets"): an exact GP reloaded without
                           its data would predict differently (GPyTorch issues #677, #1787).
-                          An SVGP needs only its inducing points and q(u).
+                          An SVGP needs only its inducing points and q(u). A conformal model
+                          adds its held-out calibration pairs ("calibration_inputs", states,
+                          and "calibration_targets", distances; see GPPredictor.calibrate).
 """
 
 from __future__ import annotations
@@ -34,6 +36,7 @@ from ccgp_torch.gp.models import GPModel, prior_mean_of
 CHECKPOINT_FORMAT = "ccgp_checkpoint"
 CHECKPOINT_VERSION = 1
 META, WEIGHTS = "meta.json", "weights.safetensors"
+CALIBRATION = ("calibration_inputs", "calibration_targets")
 
 
 class _Schema(BaseModel):
@@ -68,7 +71,8 @@ class CheckpointMeta(_Schema):
     package_version: str
     model: str
     kernel: Literal["rbf", "fk"]
-    prior_mean: Literal["constant", "zero"] = "constant"
+    prior_mean: Literal["constant", "zero", "geometric"] = "constant"
+    calibration: Literal["none", "conformal"] = "none"
     feature_map: Literal["identity", "se2", "fk"]
     kinematics: Kinematics | None = None
     input_dim: int
@@ -119,12 +123,17 @@ class CheckpointMeta(_Schema):
 
 
 def save_checkpoint(
-    directory: Path | str, model: GPModel, num_train: int | None = None, **fields: Any
+    directory: Path | str,
+    model: GPModel,
+    num_train: int | None = None,
+    calibration: tuple[torch.Tensor, torch.Tensor] | None = None,
+    **fields: Any,
 ) -> CheckpointMeta:
     """Write a fitted GP and its metadata (weights first, then meta.json, both atomic).
 
     Args:
         num_train: the training set size of a kind that does not keep its data (an SVGP).
+        calibration: held-out (states (n, D), distances (n,)) of a conformal model.
         fields: CheckpointMeta fields the model does not know (robot, kernel, feature_map,
             kinematics, state_dim, world_hash, data_hash, metrics, train_config).
     Raises:
@@ -137,7 +146,9 @@ def save_checkpoint(
         tensors["train_inputs"] = model.train_inputs[0].detach().contiguous()
         tensors["train_targets"] = model.train_targets.detach().contiguous()
         num_train = len(tensors["train_targets"])
-    tensors = {k: v.cpu() for k, v in tensors.items()}
+    if calibration is not None:
+        tensors["calibration_inputs"], tensors["calibration_targets"] = calibration
+    tensors = {k: v.detach().cpu().contiguous() for k, v in tensors.items()}
     states = tensors["train_inputs"] if kind.keeps_data else tensors[kind.inducing_key]
     inducing = tensors[kind.inducing_key] if kind.inducing_key else None
     values = {
@@ -147,6 +158,7 @@ def save_checkpoint(
         "model": kind.name,
         "kernel": "rbf",
         "prior_mean": prior_mean_of(model),
+        "calibration": "none" if calibration is None else "conformal",
         "feature_map": "identity",
         "input_dim": int(states.shape[-1]),
         "num_train": int(num_train or 0),
@@ -212,6 +224,9 @@ def load_checkpoint(
     kind = KINDS[meta.model]
     path = directory / WEIGHTS
     tensors = read_safetensors(path, CheckpointError, "the checkpoint is incomplete; retrain")
+    calibration = [tensors.pop(k, None) for k in CALIBRATION]
+    if meta.calibration == "conformal" and any(t is None for t in calibration):
+        raise CheckpointError(f"{path}: the calibration pairs of a conformal model are missing")
     train_x = train_y = inducing = None
     try:
         if kind.inducing_key:
@@ -244,3 +259,13 @@ def load_checkpoint(
         ) from None
     model.eval()
     return model, meta
+
+
+def read_calibration(directory: Path | str) -> tuple[torch.Tensor, torch.Tensor]:
+    """The held-out (states, distances) a conformal checkpoint calibrates with."""
+    path = Path(directory) / WEIGHTS
+    tensors = read_safetensors(path, CheckpointError, "the checkpoint is incomplete; retrain")
+    x, d = (tensors.get(k) for k in CALIBRATION)
+    if x is None or d is None or x.ndim != 2 or d.shape != x.shape[:1]:
+        raise CheckpointError(f"{path}: calibration pairs missing or of mismatched shapes")
+    return x, d

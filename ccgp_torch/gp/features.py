@@ -77,15 +77,7 @@ class ForwardKinematicsFeatures(FeatureMap):
 
     def reach(self) -> np.ndarray:
         """(J,) R_j = sqrt(sum_p R_jp^2) of the module docstring."""
-        q = torch.zeros(1, self.arm.state_dim, dtype=torch.float64)
-        frames = self.arm.frames(q)  # base to tip
-        types = [self.arm.chain.find_frame(name).joint.joint_type for name in frames]
-        if any(t not in ("fixed", "revolute") for t in types):
-            raise CheckpointError("the fk certificate covers revolute joints only")
-        origins = torch.stack([m[0, :3, 3] for m in frames.values()]).numpy()
-        offsets = np.linalg.norm(np.diff(origins, axis=0), axis=1)  # fixed link offsets
-        along = np.concatenate([[0.0], np.cumsum(offsets)])  # summed offsets to each frame
-        moved = [i for i, t in enumerate(types) if t == "revolute"]  # frame each joint turns
+        _, along, moved = self.arm.chain_reach()
         reach = np.clip(along[None, :] - along[moved][:, None], 0.0, None)  # (J, F)
         return np.sqrt(np.square(reach).sum(1))
 

@@ -33,15 +33,19 @@ MAX_CHOLESKY = 100_000
 def _initialize(model: GPModel, train_y: torch.Tensor) -> None:
     """Start from the data's scale (lengthscale 1, outputscale var(y), noise var(y) / 100,
     mean mean(y); with a zero mean, outputscale mean(y^2)), so that the fit does not depend on
-    units."""
+    units. Residuals of the geometric mean are mostly the noise itself: they start with half
+    their second moment in the noise and half in the kernel (from var / 100, Adam ends in a
+    short-lengthscale optimum that interpolates the noise: held-out NLL 0.87 against 0.32)."""
     var = float(train_y.var()) if len(train_y) > 1 else 1.0
-    if prior_mean_of(model) == "constant":
+    kind = prior_mean_of(model)
+    if kind == "constant":
         model.mean_module.constant.data.fill_(float(train_y.mean()))
     else:  # a zero mean: the kernel must carry the data's offset too
         var += float(train_y.mean()) ** 2
-    model.rbf.outputscale = max(var, 1e-6)
+    noise = var / 2 if kind == "geometric" else var / 100
+    model.rbf.outputscale = max(var - noise, 1e-6)
     model.rbf.base_kernel.lengthscale = 1.0
-    model.likelihood.noise = max(var / 100, 2e-4)
+    model.likelihood.noise = max(noise, 2e-4)
 
 
 def _optimise(

@@ -16,6 +16,7 @@ import torch
 
 from ccgp_torch.gp.features import FeatureMap, feature_map
 from ccgp_torch.gp.fit import fit_exact_gp, fit_sgpr, fit_svgp
+from ccgp_torch.gp.geometric import GeometricMean
 from ccgp_torch.gp.models import (
     ExactGPModel,
     GPModel,
@@ -186,14 +187,19 @@ def kind_of(model: GPModel) -> GPKind:
 
 
 def freeze(
-    model: GPModel, include_noise: bool = True, features: str | FeatureMap = "identity"
+    model: GPModel,
+    include_noise: bool = True,
+    features: str | FeatureMap = "identity",
+    geometric: GeometricMean | None = None,
 ) -> GPPredictor:
     """The frozen predictor of a fitted model (trained on `features`' features of the states).
 
     Args:
         include_noise: whether its variance is predictive (latent + noise) or latent only.
         features: the feature map's name, or the map (an arm's fk map needs its kinematics).
+        geometric: the geometric prior mean of a model fitted to d - d_geom (else None).
     """
     predictor = kind_of(model).freeze(model, include_noise)
     predictor.feature_map = features if isinstance(features, FeatureMap) else feature_map(features)
+    predictor.geometric = geometric
     return predictor

@@ -4,7 +4,8 @@
 The RBF has one lengthscale per input (ARD) by default; `ard=False` gives one for all inputs,
 which the forward-kinematics kernel uses on an arm's control points (gp/features.py). The prior
 mean is a learned constant by default; `prior_mean="zero"` fixes it at 0 m, so that far from
-the data the GP predicts P(d < 0) = 1/2 and the chance constraint refuses such states."""
+the data the GP predicts P(d < 0) = 1/2 and the chance constraint refuses such states; with
+`prior_mean="geometric"` the model is fitted to d - d_geom with a zero mean (gp/geometric.py)."""
 
 from __future__ import annotations
 
@@ -43,21 +44,30 @@ class ExactGPModel(gpytorch.models.ExactGP):
         return _hyperparameters(self, self.likelihood)
 
 
+class ResidualMean(gpytorch.means.ZeroMean):
+    """The zero mean of a model whose targets are residuals d - d_geom (prior_mean geometric;
+    the frozen predictor adds d_geom back, see gp/geometric.py)."""
+
+
 def mean_module(prior_mean: str) -> gpytorch.means.Mean:
-    """A learned constant ("constant") or 0 ("zero")."""
+    """A learned constant ("constant"), 0 ("zero"), or 0 on the residuals ("geometric")."""
+    if prior_mean == "geometric":
+        return ResidualMean()
     if prior_mean == "zero":
         return gpytorch.means.ZeroMean()
     return gpytorch.means.ConstantMean()
 
 
 def prior_mean_of(model: GPModel) -> str:
-    """ "constant" or "zero": the model's kind of prior mean."""
+    """ "constant", "zero" or "geometric": the model's kind of prior mean."""
+    if isinstance(model.mean_module, ResidualMean):
+        return "geometric"
     return "zero" if isinstance(model.mean_module, gpytorch.means.ZeroMean) else "constant"
 
 
 def prior_constant(model: GPModel) -> float:
     """The prior mean's value (0 for a zero mean)."""
-    if prior_mean_of(model) == "zero":
+    if prior_mean_of(model) != "constant":
         return 0.0
     return float(model.mean_module.constant.detach())
 

@@ -6,7 +6,7 @@ small matmuls. tests/test_predictor.py checks it against GPyTorch's own predicti
 against the exact GP when its inducing points are the training states).
 
 For the exact GP with K = k(X, X) + sigma^2 I = L L^T and alpha = K^-1 (y - c):
-    E[d(x)]        = c + k(x, X) alpha
+    E[d(x)]        = c + k(x, X) alpha              (+ d_geom(x) with a geometric prior mean)
     V_latent[d(x)] = s^2 - ||L^-1 k(X, x)||^2
     V_pred[d(x)]   = V_latent + sigma^2          (the paper's GPy code used this one)
 Sparse models have the same form over m inducing points, plus one more m x m term (O(m^2)
@@ -23,8 +23,11 @@ import numpy as np
 import torch
 from torch import nn
 
+from ccgp_torch.chance import threshold
+from ccgp_torch.errors import ConfigError
 from ccgp_torch.gp.features import FeatureMap
 from ccgp_torch.gp.features import feature_map as named_feature_map
+from ccgp_torch.gp.geometric import GeometricMean
 from ccgp_torch.gp.linalg import stable_cholesky
 
 VARIANCE_FLOOR = 1e-12
@@ -51,12 +54,15 @@ class LipschitzCertificate:
             for the identity feature map; see gp/features.py).
         std_lipschitz: L_V with |sqrt V(x) - sqrt V(x')| <= L_V d_k(x, x') (1 unless an SVGP's
             variational covariance exceeds the prior somewhere).
+        geometric: the geometric prior mean d_geom, whose own variation along a motion adds
+            to the bound (its `rate` and `lipschitz`), or None (a constant prior mean).
     """
 
     mean_rkhs_norm: float
     outputscale: float
     inv_lengthscale: np.ndarray
     std_lipschitz: float = 1.0
+    geometric: GeometricMean | None = None
 
     def kernel_distance(self, r: np.ndarray) -> np.ndarray:
         """d_k as a function of the scaled distance r (elementwise)."""
@@ -125,6 +131,8 @@ class GPPredictor(nn.Module):
         include_noise: whether `predict` adds the noise variance sigma^2 (default True).
         kind: "exact", "sgpr" or "svgp", for messages.
         feature_map: applied to states before the kernel (gp/features.py; a name or a map).
+        geometric: d_geom added to the mean (the model's targets were d - d_geom; see
+            gp/geometric.py), or None.
     """
 
     def __init__(
@@ -142,6 +150,7 @@ class GPPredictor(nn.Module):
         include_noise: bool = True,
         kind: str = "exact",
         feature_map: str | FeatureMap = "identity",
+        geometric: GeometricMean | None = None,
     ) -> None:
         super().__init__()
         m = len(check_tensor("centers", centers, (None, None)))
@@ -166,6 +175,8 @@ class GPPredictor(nn.Module):
         self.include_noise = include_noise
         self.kind = kind
         self.feature_map = _as_feature_map(feature_map)
+        self.geometric = geometric
+        self.calibration_scores: np.ndarray | None = None  # sorted; see calibrate
         self.negative_variances = 0  # count of clamped variances, reported by the stages
         self._numpy: tuple[np.ndarray | None, ...] | None = None
 
@@ -294,11 +305,46 @@ class GPPredictor(nn.Module):
             kind="svgp",
         )
 
+    def calibrate(self, x: torch.Tensor, d: torch.Tensor) -> None:
+        """Split-conformal calibration on held-out pairs (x (n, D) states, d (n,) distances):
+        keep the sorted standardised residuals s_i = (d_i - E[d(x_i)]) / sqrt(V[d(x_i)]),
+        with this predictor's variance setting, for `threshold`."""
+        mean, var = self.predict(x)
+        scores = ((d - mean) / var.sqrt()).cpu().numpy()
+        self.calibration_scores = np.sort(scores)
+
+    def threshold(self, delta: float) -> float:
+        """The c in g(x) = E[d] / sqrt(2 V[d]) >= c that makes P(d(x) < 0) <= delta.
+
+        Gaussian: c = erfinv(1 - 2 delta). Conformal (after `calibrate` on n pairs): with
+        k = floor(delta (n + 1)) and s_(k) the k-th smallest score, c = -s_(k) / sqrt(2), so
+        g >= c <=> E[d] - q sqrt(V) >= 0 with q = -s_(k); for a new pair exchangeable with the
+        calibration pairs, P(d < E[d] - q sqrt(V)) = P(s < s_(k)) <= k / (n + 1) <= delta
+        (the rank of s among n + 1 is uniform), a finite-sample guarantee that needs no
+        Gaussian assumption. It holds marginally, over the data's distribution of states.
+
+        Raises:
+            ValueError: delta outside (0, 0.5).
+            ConfigError: delta below 1 / (n + 1) (no calibration score is that low).
+        """
+        c = threshold(delta)
+        scores = self.calibration_scores
+        if scores is None:
+            return c
+        k = math.floor(delta * (len(scores) + 1))
+        if k < 1:
+            raise ConfigError(
+                f"field 'delta': {delta} is below 1 / (n + 1) = {1 / (len(scores) + 1):.3g} "
+                f"for the {len(scores)} calibration pairs of this conformal model; raise delta, or "
+                "train with a larger holdout_fraction or more data"
+            )
+        return -float(scores[k - 1]) / math.sqrt(2.0)
+
     def certificate(self) -> LipschitzCertificate:
         """The constants the certified validator needs (fixed by the checkpoint)."""
         inv_ls = self.feature_map.state_scales(self.inv_lengthscale.detach().cpu().numpy())
         return LipschitzCertificate(
-            self.mean_rkhs_norm, self.outputscale, inv_ls, self.std_lipschitz
+            self.mean_rkhs_norm, self.outputscale, inv_ls, self.std_lipschitz, self.geometric
         )
 
     def cross_kernel(self, x: torch.Tensor) -> torch.Tensor:
@@ -339,6 +385,8 @@ class GPPredictor(nn.Module):
         sq = np.einsum("md,md->m", xs, xs)[:, None] + train_sq - 2.0 * (xs @ train.T)
         k = self.outputscale * np.exp(-0.5 * np.maximum(sq, 0.0))
         mean = self.mean + k @ alpha
+        if self.geometric is not None:
+            mean = mean + self.geometric(x)
         v = k @ chol_inv_t
         var = self.outputscale - np.einsum("mn,mn->m", v, v)
         if extra is not None:
@@ -369,6 +417,8 @@ class GPPredictor(nn.Module):
         check_tensor("x", x, (None,) * max(x.ndim, 1), self.alpha)
         k = self.cross_kernel(self.feature_map(x))  # (..., n)
         mean = self.mean + k @ self.alpha
+        if self.geometric is not None:
+            mean = mean + self.geometric(x)
         var = self.outputscale - (k @ self.chol_inv_t).square().sum(-1)
         if self.var_extra is not None:
             var = var + (k @ self.var_extra).square().sum(-1)

@@ -13,6 +13,7 @@ its GJK is accurate to about 1e-4 m on cylinders, far below the data's noise).
 from __future__ import annotations
 
 import re
+from functools import cached_property
 from importlib import resources
 from pathlib import Path
 
@@ -186,6 +187,37 @@ class ArmRobot:
         origins = [m[:, :3, 3] for m in self.frames(q).values()]
         return torch.stack(origins, 1).numpy().reshape(*states.shape[:-1], -1, 3)
 
+    def chain_reach(self) -> tuple[list[str], np.ndarray, list[int]]:
+        """The chain's lengths, which no configuration changes: (frame names base to tip,
+        summed link offsets from the base to each frame's origin, the frame index each
+        revolute joint turns). The distance from joint j's origin to frame f's is at most
+        along[f] - along[moved[j]] (triangle inequality along the chain)."""
+        q = torch.zeros(1, self.state_dim, dtype=torch.float64)
+        frames = self.frames(q)  # base to tip
+        types = [self.chain.find_frame(name).joint.joint_type for name in frames]
+        if any(t not in ("fixed", "revolute") for t in types):
+            raise ConfigError("field 'robot.urdf': Lipschitz bounds cover revolute joints only")
+        origins = torch.stack([m[0, :3, 3] for m in frames.values()]).numpy()
+        offsets = np.linalg.norm(np.diff(origins, axis=0), axis=1)  # fixed link offsets
+        along = np.concatenate([[0.0], np.cumsum(offsets)])
+        moved = [i for i, t in enumerate(types) if t == "revolute"]
+        return list(frames), along, moved
+
+    @cached_property
+    def geometry_reach(self) -> np.ndarray:
+        """(J,) R_j: no point of the collision geometry moved by joint j is farther than R_j
+        from its axis (the chain's summed offsets to the shape's link, plus the shape's offset
+        in its link and its bounding radius)."""
+        names, along, moved = self.chain_reach()
+        reach = np.zeros(self.state_dim)
+        for (link, _, local), radius in zip(self.shapes, self.shape_radii, strict=True):
+            f = names.index(link)
+            own = float(np.linalg.norm(local[:3, 3])) + radius
+            for j, m in enumerate(moved):
+                if f >= m:
+                    reach[j] = max(reach[j], along[f] - along[m] + own)
+        return reach
+
     # ------------------------------------------------------------------ the robot protocol
     def state_bounds(self, world: Scene) -> np.ndarray:
         """(J, 2) the joint limits."""
@@ -236,6 +268,18 @@ class ArmRobot:
                 )
             out[n] = best
         return torch.as_tensor(out).reshape(shape)
+
+    def clearance_rate(self, step: np.ndarray) -> np.ndarray:
+        """(..., J) joint-space motions -> (...) bound of |clearance(q + t step) -
+        clearance(q + t' step)| / |t - t'|: turning joint j at rate w moves no geometry point
+        faster than R_j |w| (geometry_reach), and a distance changes no faster than the points
+        move, so the rate is sum_j R_j |step_j| (for every q)."""
+        return np.abs(step) @ self.geometry_reach
+
+    @property
+    def clearance_lipschitz(self) -> float:
+        """L with |clearance(q) - clearance(q')| <= L ||q - q'|| (Cauchy-Schwarz on the rate)."""
+        return float(np.linalg.norm(self.geometry_reach))
 
     def swept_clearance(self, world: Scene, start: torch.Tensor, end: torch.Tensor):
         """(..., J) twice -> (...) minimum clearance over configurations along each straight

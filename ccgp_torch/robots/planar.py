@@ -30,3 +30,11 @@ class PlanarRobot:
     def swept_clearance(self, world: World, start: torch.Tensor, end: torch.Tensor):
         """(..., D) twice -> (...) minimum signed distance along each straight motion (exact)."""
         return world.segment_distance(start[..., :2], end[..., :2])
+
+    def clearance_rate(self, step: np.ndarray) -> np.ndarray:
+        """(..., D) motions -> (...) bound of the clearance's change per unit of the straight
+        motion: the disc's signed distance (a minimum of 1-Lipschitz distances) is 1-Lipschitz
+        in its position, so the rate is the position's step length."""
+        return np.linalg.norm(step[..., :2], axis=-1)
+
+    clearance_lipschitz = 1.0  # |clearance(x) - clearance(x')| <= ||x - x'||

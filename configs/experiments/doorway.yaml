@@ -1,0 +1,24 @@
+# The doorway world: can CCGP-MP (RRT, delta = 1 %) pass a 2 m door with 2000 pairs and an
+# exact GP? The paper's constant-mean GP against the geometric prior mean (the GP models what
+# the noise adds to the known map). Start in the lower half, goal in the upper half.
+format_version: 1
+seed: 0
+world: ../worlds/doorway.yaml
+collect: ../collect/linear.yaml
+train: ../train/exact_rbf.yaml
+setups:
+  - {name: mean-constant, train_set: [prior_mean=constant]}
+  - {name: mean-geometric, train_set: [prior_mean=geometric]}
+planners:
+  - {name: CCGP-MP, planner: RRT, validator: {kind: certified}, time: 20.0}
+  - {name: RRT, planner: RRT, validator: {kind: geometric}, time: 20.0}
+pair_sampling:
+  start_mean: [3.0, 2.0]
+  start_std: 0.7
+  goal_mean: [7.0, 8.0]
+  goal_std: 0.7
+  min_clearance: 0.5
+  min_separation: 4.0
+full: {pairs: 10, trials: 100, deltas: [0.01]}
+quick: {pairs: 1, trials: 10, deltas: [0.01]}
+workers: 2

@@ -1,0 +1,83 @@
+"""Split-conformal quantiles: the order statistic, coverage on a fresh collection, and a model
+with the geometric mean and conformal quantiles through train -> checkpoint -> plan."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from ccgp_torch.chance import threshold
+from ccgp_torch.collect import collect_pairs
+from ccgp_torch.config import CollectConfig, PlanConfig, TrainConfig, WorldConfig, load_config
+from ccgp_torch.errors import ConfigError
+from ccgp_torch.gp import fit_exact_gp, freeze, load_checkpoint
+from ccgp_torch.plan_execute import load_predictor
+from ccgp_torch.robots import make_robot
+from ccgp_torch.stages import run_collect, run_plan, run_train
+from ccgp_torch.worlds import World
+from tests.helpers import TINY_WORLD, linear_robot
+
+
+@pytest.fixture(scope="module")
+def data():
+    """A model fitted on 400 pairs, 400 calibration pairs and 6000 fresh test pairs."""
+    world = World.from_config(WorldConfig.model_validate(TINY_WORLD))
+    x, d = collect_pairs(linear_robot(), world, 800, 0, "true", 1.0, 0.5, 40)
+    test_x, test_d = collect_pairs(linear_robot(), world, 6000, 1, "true", 1.0, 0.5, 100)
+    model, _ = fit_exact_gp(x[:400], d[:400], iterations=40, learning_rate=0.1, progress=False)
+    return freeze(model), (x[400:], d[400:]), (test_x, test_d)
+
+
+def test_the_threshold_is_the_conformal_order_statistic(data):
+    predictor, (x, d), _ = data
+    assert predictor.threshold(0.05) == threshold(0.05)  # uncalibrated: Gaussian
+    predictor.calibrate(x, d)
+    mean, var = predictor.predict(x)
+    scores = np.sort(((d - mean) / var.sqrt()).numpy())
+    for delta in (0.01, 0.05, 0.2):
+        k = math.floor(delta * 401)
+        assert predictor.threshold(delta) == pytest.approx(-scores[k - 1] / math.sqrt(2))
+    with pytest.raises(ConfigError, match="field 'delta'.*400 calibration pairs"):
+        predictor.threshold(0.002)  # below 1 / 401
+
+
+@pytest.mark.parametrize("delta", [0.02, 0.05, 0.2])
+def test_conformal_quantiles_cover_a_fresh_collection(data, delta):
+    predictor, (x, d), (test_x, test_d) = data
+    predictor.calibrate(x, d)
+    mean, var = predictor.predict(test_x)
+    q = math.sqrt(2) * predictor.threshold(delta)
+    below = float((test_d < mean - q * var.sqrt()).double().mean())
+    # The guarantee is marginal over calibration sets: E[miss] <= delta. One calibration set
+    # of 400 spreads it by ~sqrt(delta / 400); 6000 test pairs add ~sqrt(delta / 6000).
+    spread = 3 * math.sqrt(delta * (1 - delta) * (1 / 400 + 1 / 6000))
+    assert below <= delta + spread
+
+
+def test_a_geometric_conformal_model_trains_saves_and_plans(tmp_path, tiny_configs):
+    collect = load_config(CollectConfig, tiny_configs["collect"], ["label=swept"])
+    run_collect(collect, tmp_path / "data")
+    train = load_config(
+        TrainConfig, tiny_configs["train"], ["prior_mean=geometric", "calibration=conformal"]
+    )
+    summary = run_train(train, tmp_path / "data", tmp_path / "model")
+    model, meta = load_checkpoint(tmp_path / "model")
+    assert (meta.prior_mean, meta.calibration) == ("geometric", "conformal")
+    assert summary["holdout_nll"] < 1.0
+    plan = load_config(PlanConfig, tiny_configs["plan"], ["trials=20"])
+    world = World.from_config(WorldConfig.model_validate(TINY_WORLD))
+    predictor = load_predictor(tmp_path / "model", plan, world, make_robot(plan.robot))
+    assert len(predictor.calibration_scores) == 80  # the held-out 20 % of 400
+    assert predictor.threshold(0.1) != threshold(0.1)
+    far = torch.tensor([[30.0, 30.0]], dtype=torch.float64)
+    assert float(predictor.predict(far)[0]) == pytest.approx(
+        float(world.signed_distance(far)), abs=1e-9
+    )
+    run_plan(plan, tmp_path / "model", tmp_path / "plan")
+    path = json.loads((tmp_path / "plan" / "path.json").read_text())
+    assert path["solved"] and path["min_g"] >= path["threshold_c"] - 1e-6
+    assert path["threshold_c"] == pytest.approx(predictor.threshold(0.1))
