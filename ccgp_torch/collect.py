@@ -36,6 +36,31 @@ def collect_pairs(
     robots_per_batch: int,
     label: str = "state",
 ) -> tuple[torch.Tensor, torch.Tensor]:
+    """`collect_rollouts` without the rollout ids."""
+    return collect_rollouts(
+        robot,
+        world,
+        rows,
+        seed,
+        label_state,
+        line_margin,
+        waypoint_spacing,
+        robots_per_batch,
+        label,
+    )[:2]
+
+
+def collect_rollouts(
+    robot: Robot,
+    world: World | Scene,
+    rows: int,
+    seed: int,
+    label_state: str,
+    line_margin: float,
+    waypoint_spacing: float,
+    robots_per_batch: int,
+    label: str = "state",
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     """Roll out batches of robots along the robot's `training_paths` until `rows` pairs are
     collected: the linear robot and the arm along random straight lines (waypoints
     `waypoint_spacing` apart, a pair per step), the Dubins car along Dubins curves between random
@@ -44,10 +69,11 @@ def collect_pairs(
     Returns:
         inputs (rows, D) target waypoints (D = 3 for the car: x, y, theta; the joint angles for
         an arm), distances (rows,) the robot's signed distance at the label state, or
-        (label "swept") its minimum over the step from the previous label state.
+        (label "swept") its minimum over the step from the previous label state, rollouts
+        (rows,) the index of the rollout each pair is from.
     """
     generator = torch.Generator().manual_seed(seed)
-    inputs, distances, total = [], [], 0
+    inputs, distances, rollouts, total = [], [], [], 0
     while total < rows:
         *paths, stride = robot.training_paths(
             world, robots_per_batch, line_margin, waypoint_spacing, generator
@@ -56,21 +82,23 @@ def collect_pairs(
         states = rollout.estimates if label_state == "estimate" else rollout.true_states
         mask = rollout.active & (torch.arange(len(rollout.active)) % stride == 0)[:, None]
         inputs.append(rollout.targets[mask])
+        robots = torch.arange(mask.shape[1]) + len(rollouts) * robots_per_batch
+        rollouts.append(robots.expand_as(mask)[mask])
         if label == "swept":  # each robot starts at its path's first waypoint
             previous = torch.cat([paths[0][None, :, 0], states[:-1]])
             distances.append(robot.swept_clearance(world, previous[mask], states[mask]))
         else:
             distances.append(robot.clearance(world, states[mask]))
         total += int(mask.sum())
-    return torch.cat(inputs)[:rows], torch.cat(distances)[:rows]
+    return torch.cat(inputs)[:rows], torch.cat(distances)[:rows], torch.cat(rollouts)[:rows]
 
 
 def _collect_shard(
     path: Path, fingerprint: str, rows: int, seed: int, robot: Robot, world: World | Scene, opts
 ) -> int:
     if not shard_is_complete(path, fingerprint, rows):
-        x, d = collect_pairs(robot, world, rows, seed, **opts)
-        write_shard(path, x, d, fingerprint)
+        x, d, ids = collect_rollouts(robot, world, rows, seed, **opts)
+        write_shard(path, x, d, fingerprint, ids)
     return rows
 
 

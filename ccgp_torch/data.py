@@ -1,7 +1,9 @@
 """The dataset format: (state, signed distance) pairs in safetensors shards + a JSON manifest.
 
     DIR/meta.json                 format, version, robot, world hash, config, shard list
-    DIR/shard-00000.safetensors   "inputs" (N, D) float64, "distances" (N,) float64
+    DIR/shard-00000.safetensors   "inputs" (N, D) float64, "distances" (N,) float64,
+                                  "rollouts" (N,) int64: which rollout of the shard each pair
+                                  is from (older shards lack it)
 
 Shards are written atomically and carry their own metadata (index, collection fingerprint),
 so an interrupted collection keeps finished shards and resumes. Reading validates everything
@@ -40,11 +42,15 @@ class Dataset:
         inputs: (N, D) float64 states at which the distance was observed.
         distances: (N,) float64 signed distances, metres.
         meta: the manifest (robot, world_hash, config, ...).
+        rollouts: (N,) int64 the rollout each pair comes from, unique over the dataset (None
+            for older datasets): consecutive pairs of a rollout are alike, so a held-out split
+            that should look like new data holds out whole rollouts.
     """
 
     inputs: torch.Tensor
     distances: torch.Tensor
     meta: dict[str, Any] = field(default_factory=dict)
+    rollouts: torch.Tensor | None = None
 
     def __len__(self) -> int:
         return len(self.distances)
@@ -56,18 +62,46 @@ class Dataset:
         return h.hexdigest()
 
 
+def holdout_split(data: Dataset, fraction: float, seed: int) -> tuple[torch.Tensor, int]:
+    """A permutation of the rows with the held-out ones first, and how many they are: whole
+    rollouts in a random order until they make `fraction` of the rows (random rows for an
+    older dataset without rollout ids). A held-out row whose neighbours on the same rollout
+    were trained on looks easier than new data (conformal quantiles calibrated on such rows
+    under-cover a fresh collection)."""
+    n = len(data)
+    generator = torch.Generator().manual_seed(seed)
+    target = round(fraction * n)
+    if data.rollouts is None:
+        return torch.randperm(n, generator=generator), target
+    _, group = torch.unique(data.rollouts, return_inverse=True)
+    order = torch.randperm(int(group.max()) + 1, generator=generator)
+    rank = torch.empty_like(order)
+    rank[order] = torch.arange(len(order))
+    perm = torch.argsort(rank[group] * n + torch.arange(n))  # rollouts in their random order
+    if target == 0:
+        return perm, 0
+    sizes = torch.cumsum(torch.bincount(group)[order], 0)
+    return perm, int(sizes[torch.searchsorted(sizes, target)])
+
+
 def shard_name(index: int) -> str:
     return f"shard-{index:05d}.safetensors"
 
 
 def write_shard(
-    path: Path, inputs: torch.Tensor, distances: torch.Tensor, fingerprint: str
+    path: Path,
+    inputs: torch.Tensor,
+    distances: torch.Tensor,
+    fingerprint: str,
+    rollouts: torch.Tensor | None = None,
 ) -> None:
     """Write one shard atomically; `fingerprint` identifies the collection that made it."""
     tensors = {
         "inputs": inputs.to(torch.float64).contiguous(),
         "distances": distances.to(torch.float64).contiguous(),
     }
+    if rollouts is not None:
+        tensors["rollouts"] = rollouts.to(torch.int64).contiguous()
     atomic_write_bytes(path, save(tensors, metadata={"fingerprint": fingerprint}))
 
 
@@ -102,32 +136,39 @@ def _read_manifest(directory: Path) -> dict[str, Any]:
     return meta
 
 
-def _read_shard(path: Path, rows: Any) -> tuple[torch.Tensor, torch.Tensor]:
+def _read_shard(path: Path, rows: Any) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor | None]:
     tensors = read_safetensors(path, DataError, "a shard listed in meta.json; rerun collect")
-    x, y = tensors.get("inputs"), tensors.get("distances")
+    x, y, r = tensors.get("inputs"), tensors.get("distances"), tensors.get("rollouts")
     if x is None or y is None or x.ndim != 2 or y.ndim != 1 or len(x) != len(y):
         raise DataError(f"{path}: expected 'inputs' (N, D) and 'distances' (N,) tensors")
+    if r is not None and r.shape != y.shape:
+        raise DataError(f"{path}: 'rollouts' must have one entry per row")
     if len(y) != rows:
         raise DataError(f"{path}: holds {len(y)} rows but meta.json says {rows}")
     if not (torch.isfinite(x).all() and torch.isfinite(y).all()):
         raise DataError(f"{path}: contains NaN or inf values; recollect this dataset")
-    return x.to(torch.float64), y.to(torch.float64)
+    return x.to(torch.float64), y.to(torch.float64), r
 
 
 def read_dataset(directory: Path | str) -> Dataset:
     """Read and validate a dataset directory written by `ccgp collect`."""
     directory = Path(directory)
     meta = _read_manifest(directory)
-    xs, ys = [], []
+    xs, ys, rs = [], [], []
     for i, entry in enumerate(meta["shards"]):
         if not isinstance(entry, dict) or "file" not in entry or "rows" not in entry:
             raise DataError(f"{directory / MANIFEST}: field 'shards.{i}' needs 'file' and 'rows'")
         name = Path(str(entry["file"])).name  # never follow paths out of the dataset directory
-        x, y = _read_shard(directory / name, entry["rows"])
+        x, y, r = _read_shard(directory / name, entry["rows"])
         xs.append(x)
         ys.append(y)
+        rs.append(r)
     if not ys or sum(len(y) for y in ys) == 0:
         raise DataError(f"{directory}: the dataset has no rows")
     if len({x.shape[1] for x in xs}) != 1:
         raise DataError(f"{directory}: shards disagree on the state dimension")
-    return Dataset(torch.cat(xs), torch.cat(ys), meta)
+    rollouts = None
+    if all(r is not None for r in rs):  # shard i's rollout j -> one id over the dataset
+        offsets = torch.cumsum(torch.tensor([0] + [int(r.max()) + 1 for r in rs[:-1]]), 0)
+        rollouts = torch.cat([r + o for r, o in zip(rs, offsets, strict=True)])
+    return Dataset(torch.cat(xs), torch.cat(ys), meta, rollouts)

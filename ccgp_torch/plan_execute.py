@@ -20,7 +20,7 @@ from ccgp_torch.config import PlanConfig, ValidatorConfig
 from ccgp_torch.devices import resolve_device
 from ccgp_torch.errors import CheckpointError, ConfigError
 from ccgp_torch.execution import TrialResults, execute_path
-from ccgp_torch.gp import GPPredictor, freeze, load_checkpoint
+from ccgp_torch.gp import CheckpointMeta, GPModel, GPPredictor, freeze, load_checkpoint
 from ccgp_torch.gp.checkpoint import read_calibration
 from ccgp_torch.gp.geometric import GeometricMean
 from ccgp_torch.lqg_mp import plan_lqg_mp
@@ -67,8 +67,21 @@ def load_predictor(
             f"{checkpoint}/meta.json: trained for another problem: {'; '.join(problems)}. "
             "Train a model for this robot and world (or plan with the config it was trained for)"
         )
+    return frozen_predictor(checkpoint, model, meta, world, robot, config.variance == "predictive")
+
+
+def frozen_predictor(
+    checkpoint: Path | str,
+    model: GPModel,
+    meta: CheckpointMeta,
+    world: World | Scene,
+    robot: Robot,
+    include_noise: bool = True,
+) -> GPPredictor:
+    """A loaded checkpoint's model frozen with all its meta.json names: the feature map, the
+    geometric prior mean (from this world and robot), the conformal calibration pairs."""
     geometric = GeometricMean(robot, world) if meta.prior_mean == "geometric" else None
-    predictor = freeze(model, config.variance == "predictive", meta.features(), geometric)
+    predictor = freeze(model, include_noise, meta.features(), geometric)
     if meta.calibration == "conformal":
         x, d = read_calibration(checkpoint)
         predictor.calibrate(x.to(predictor.alpha), d.to(predictor.alpha))

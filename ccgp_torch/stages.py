@@ -16,7 +16,7 @@ import torch
 
 from ccgp_torch.collect import collect_dataset
 from ccgp_torch.config import CollectConfig, PlanConfig, TrainConfig, dump_config
-from ccgp_torch.data import read_dataset
+from ccgp_torch.data import holdout_split, read_dataset
 from ccgp_torch.devices import resolve_device
 from ccgp_torch.errors import ConfigError, DataError, NoSolutionError
 from ccgp_torch.files import atomic_write_json, atomic_write_text, display_path
@@ -120,12 +120,11 @@ def run_train(config: TrainConfig, data_dir: Path, out: Path) -> dict[str, Any]:
             "every stage, or recollect / retrain"
         )
     n = len(data)
-    held = int(round(config.holdout_fraction * n))
+    perm, held = holdout_split(data, config.holdout_fraction, config.seed)
     if n - held < 2:
         raise DataError(f"{data_dir}: {n} rows leave fewer than 2 to train on; collect more")
     device = resolve_device(config.device)
     dtype = getattr(torch, config.dtype)
-    perm = torch.randperm(n, generator=torch.Generator().manual_seed(config.seed))
     x = data.inputs[perm].to(device=device, dtype=dtype)
     y = data.distances[perm].to(device=device, dtype=dtype)
     robot = data.meta.get("robot")

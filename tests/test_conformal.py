@@ -13,6 +13,7 @@ import torch
 from ccgp_torch.chance import threshold
 from ccgp_torch.collect import collect_pairs
 from ccgp_torch.config import CollectConfig, PlanConfig, TrainConfig, WorldConfig, load_config
+from ccgp_torch.data import Dataset, holdout_split
 from ccgp_torch.errors import ConfigError
 from ccgp_torch.gp import fit_exact_gp, freeze, load_checkpoint
 from ccgp_torch.plan_execute import load_predictor
@@ -71,7 +72,8 @@ def test_a_geometric_conformal_model_trains_saves_and_plans(tmp_path, tiny_confi
     plan = load_config(PlanConfig, tiny_configs["plan"], ["trials=20"])
     world = World.from_config(WorldConfig.model_validate(TINY_WORLD))
     predictor = load_predictor(tmp_path / "model", plan, world, make_robot(plan.robot))
-    assert len(predictor.calibration_scores) == 80  # the held-out 20 % of 400
+    # The held-out whole rollouts: at least 20 % of the 400 rows.
+    assert len(predictor.calibration_scores) == meta.metrics["holdout_rows"] >= 80
     assert predictor.threshold(0.1) != threshold(0.1)
     far = torch.tensor([[30.0, 30.0]], dtype=torch.float64)
     assert float(predictor.predict(far)[0]) == pytest.approx(
@@ -81,3 +83,14 @@ def test_a_geometric_conformal_model_trains_saves_and_plans(tmp_path, tiny_confi
     path = json.loads((tmp_path / "plan" / "path.json").read_text())
     assert path["solved"] and path["min_g"] >= path["threshold_c"] - 1e-6
     assert path["threshold_c"] == pytest.approx(predictor.threshold(0.1))
+
+
+def test_the_holdout_split_keeps_rollouts_whole():
+    rollouts = torch.arange(50).repeat_interleave(torch.arange(1, 51))  # rollout i has i + 1 rows
+    data = Dataset(torch.zeros(len(rollouts), 2), torch.zeros(len(rollouts)), {}, rollouts)
+    perm, held = holdout_split(data, 0.2, seed=4)
+    assert sorted(perm.tolist()) == list(range(len(rollouts)))
+    inside, outside = set(rollouts[perm[:held]].tolist()), set(rollouts[perm[held:]].tolist())
+    assert not inside & outside  # no rollout on both sides
+    assert 0.2 * len(rollouts) <= held < 0.2 * len(rollouts) + 50
+    assert holdout_split(data, 0.0, seed=4)[1] == 0
