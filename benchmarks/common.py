@@ -12,7 +12,8 @@ import torch
 from ccgp_torch.chance import g_value
 from ccgp_torch.collect import collect_pairs
 from ccgp_torch.config import LinearRobotConfig, WorldConfig
-from ccgp_torch.gp import ExactGPModel, GPPredictor, fit_exact_gp
+from ccgp_torch.gp import ExactGPModel, GPPredictor, fit_exact_gp, freeze
+from ccgp_torch.gp.geometric import GeometricMean
 from ccgp_torch.robots import make_robot
 from ccgp_torch.worlds import World, load_world
 
@@ -38,6 +39,43 @@ def train_model(
     t0 = time.perf_counter()
     model, _ = fit_exact_gp(x, d, iterations=iterations, learning_rate=0.1, progress=False)
     return model, time.perf_counter() - t0
+
+
+def train_geometric_model(
+    world: World, rows: int, seed: int = 0, iterations: int = 60
+) -> GPPredictor:
+    """A geometric-mean exact GP (fitted to d - d_geom) on `rows` pairs, with split-conformal
+    quantiles from `rows // 2` pairs of another collection (seed + 1000)."""
+    robot = make_robot(LinearRobotConfig())
+    x, d = collect_pairs(robot, world, rows, seed, "true", 2.0, 0.5, 100, label="swept")
+    geometric = GeometricMean(robot, world)
+    model, _ = fit_exact_gp(
+        x,
+        d - geometric(x),
+        iterations=iterations,
+        learning_rate=0.1,
+        progress=False,
+        prior_mean="geometric",
+    )
+    predictor = freeze(model, geometric=geometric)
+    predictor.calibrate(
+        *collect_pairs(robot, world, rows // 2, seed + 1000, "true", 2.0, 0.5, 100, label="swept")
+    )
+    return predictor
+
+
+def corner_edges(world: World, count: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """Edges that graze the boxes' corners (offsets of 0-0.5 m), where d_geom has a kink."""
+    rng = np.random.default_rng(seed)
+    signs = rng.choice([-1.0, 1.0], (count, 2))
+    box = rng.integers(len(world.box_centers), size=count)
+    corner = world.box_centers[box] + signs * world.box_half_sizes[box]
+    angle = rng.uniform(0, np.pi, count)
+    direction = np.stack([np.cos(angle), np.sin(angle)], -1)
+    normal = np.stack([-direction[:, 1], direction[:, 0]], -1)
+    mid = corner + rng.uniform(-0.5, 0.5, count)[:, None] * normal
+    half = rng.uniform(0.3, 1.4, count)[:, None]
+    return mid - half * direction, mid + half * direction
 
 
 def random_edges(

@@ -2,10 +2,13 @@
 
     python benchmarks/validator_soundness.py [--edges 1000] [--points 100001] [--worlds 3]
 
-Models: exact GPs on 200 pairs from three random worlds (5 boxes + 5 circles each), and a
-synthetic GP with one narrow dip (0.05 m lengthscale) whose edges pass close to the dip,
+Models: exact GPs on 200 pairs from three random worlds (5 boxes + 5 circles each), with the
+constant prior mean, and with the geometric prior mean and split-conformal quantiles (swept
+labels; its edges include `--edges // 4` that graze box corners, where d_geom has a kink);
+and a synthetic GP with one narrow dip (0.05 m lengthscale) whose edges pass close to the dip,
 where sampling methods miss it. Truth: min of g on `--points` evenly spaced points per edge.
-A false accept is an edge a validator accepts whose brute-force minimum is below c.
+A false accept is an edge a validator accepts whose brute-force minimum is below c (the
+model's c: the conformal quantile for the conformal models).
 
 The brute force runs in two passes to fit the machine: every edge on `--points // 10` points,
 then on all `--points` every edge whose first-pass minimum is less than ten times the largest
@@ -21,9 +24,16 @@ import time
 
 import numpy as np
 import torch
-from common import brute_min_g, markdown_table, random_edges, random_world, train_model
+from common import (
+    brute_min_g,
+    corner_edges,
+    markdown_table,
+    random_edges,
+    random_world,
+    train_geometric_model,
+    train_model,
+)
 
-from ccgp_torch.chance import threshold
 from ccgp_torch.gp import GPPredictor, freeze
 from ccgp_torch.validators import CertifiedValidator, DenseValidator, ShgoValidator
 
@@ -56,17 +66,24 @@ def main() -> None:
     parser.add_argument("--worlds", type=int, default=3, help="random worlds (0: the dip only)")
     args = parser.parse_args()
     torch.manual_seed(0)
-    c = threshold(DELTA)
     cases = []
     for seed in range(args.worlds):
         world = random_world(5, 5, seed)
         model, _ = train_model(world, 200, seed=seed)
         predictor = freeze(model)
+        c = predictor.threshold(DELTA)
         a, b = random_edges(world, predictor, args.edges, c, 2.83, seed=seed)
         cases.append((f"random world {seed}", predictor, a.numpy(), b.numpy()))
+        predictor = train_geometric_model(world, 200, seed=seed)
+        c = predictor.threshold(DELTA)
+        a, b = random_edges(world, predictor, args.edges - args.edges // 4, c, 2.83, seed=seed)
+        a2, b2 = corner_edges(world, args.edges // 4, seed=seed)
+        a, b = np.concatenate([a.numpy(), a2]), np.concatenate([b.numpy(), b2])
+        cases.append((f"random world {seed}, geometric + conformal", predictor, a, b))
     cases.append(("narrow dip", *narrow_dip_model(args.dip_edges, seed=0)))
     rows = []
     for name, predictor, a, b in cases:
+        c = predictor.threshold(DELTA)
         t0 = time.perf_counter()
         a_t, b_t = torch.as_tensor(a), torch.as_tensor(b)
         coarse, step = (v.numpy() for v in brute_min_g(predictor, a_t, b_t, args.points // 10))

@@ -265,14 +265,17 @@ class CollectConfig(StageConfig):
     robot: RobotConfig = Field(LinearRobotConfig(), description="The noisy robot (linear, dubins).")
     samples: int = Field(2000, gt=0, description="State-distance pairs to collect.")
     label_state: Literal["estimate", "true"] = Field(
-        "estimate",
-        description="Whose position labels the distance: the estimator's (the paper) or the true.",
+        "true",
+        description="Whose position labels the distance: the estimator's (the paper) or the true "
+        "(the one an execution collides with).",
     )
     label: Literal["state", "swept"] = Field(
-        "state",
-        description="What labels a step: the signed distance at the state it ends in (the paper), "
-        "or the minimum over the segment it moved along (swept: the event an execution counts "
-        "as a collision).",
+        "swept",
+        description="What labels a step: the minimum signed distance over the segment it moved "
+        "along (swept: the event an execution counts as a collision), or the distance at the "
+        "state it ends in (state: the paper's). Swept labels depend on the direction the robot "
+        "came from, which the GP's state input averages over: they are pessimistic in narrow "
+        "passages a path crosses straight (docs/results.md, section 9).",
     )
     line_margin: float = Field(
         2.0, ge=0, description="Random lines' endpoints are uniform over the bounds grown by this."
@@ -305,14 +308,14 @@ class TrainConfig(StageConfig):
         "auto = se2 for the Dubins car (ignored by kernel fk).",
     )
     prior_mean: Literal["constant", "zero", "geometric"] = Field(
-        "constant",
+        "geometric",
         description="The GP's prior mean: a learned constant; 0 m (the paper's code: GPy's "
         "default), so that states far from the data get P(d < 0) = 1/2; or geometric: the exact "
         "signed distance at the nominal state, from the world, with the GP modelling what the "
         "noise adds to it.",
     )
     calibration: Literal["none", "conformal"] = Field(
-        "none",
+        "conformal",
         description="Quantiles of the chance constraint: Gaussian (erfinv), or split-conformal "
         "from the held-out pairs (a finite-sample guarantee P(d < E[d] - q sigma) <= delta on "
         "data like the collection's; needs holdout_fraction > 0 and delta >= 1 / (held + 1)).",

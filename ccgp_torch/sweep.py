@@ -10,6 +10,7 @@ plan_and_execute as `ccgp plan`. Its rows are written atomically to
 
 from __future__ import annotations
 
+import hashlib
 import json
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,11 +25,14 @@ from ccgp_torch.config import (
     ExperimentSize,
     PairSampling,
     TrainConfig,
+    dump_config,
     load_config,
 )
+from ccgp_torch.data import read_dataset
 from ccgp_torch.errors import ConfigError, PlanningError
 from ccgp_torch.files import atomic_write_json
 from ccgp_torch.gp import GPPredictor
+from ccgp_torch.gp.checkpoint import read_checkpoint_meta
 from ccgp_torch.parallel import Backend, map_tasks
 from ccgp_torch.robots import Robot, make_robot
 from ccgp_torch.seeds import task_seeds
@@ -86,7 +90,8 @@ def sample_pairs(
 class PairTask:
     """One start/goal pair of one setup: every planner and delta of the sweep plans it.
 
-    `seed` is the pair's plan seed (ccgp_torch.seeds); its rows go to `out`.
+    `seed` is the pair's plan seed (ccgp_torch.seeds); its rows go to `out`, under the
+    `fingerprint` of what made them (a rerun reuses them only when it matches).
     """
 
     setup: str
@@ -99,12 +104,12 @@ class PairTask:
     config: ExperimentConfig
     size: ExperimentSize
     out: Path
+    fingerprint: str = ""
 
 
 def run_pair(task: PairTask) -> list[dict[str, Any]]:
     """All planners and deltas for one start/goal pair of one setup (runs in its own process),
     each cell through plan_execute with the plan config ExperimentConfig.plan_config gives."""
-    from ccgp_torch.chance import collision_probability
     from ccgp_torch.plan_execute import load_predictor, lqg_mp_and_execute, plan_and_execute
 
     config, size = task.config, task.size
@@ -143,20 +148,20 @@ def run_pair(task: PairTask) -> list[dict[str, Any]]:
             if trials is not None and config.record_min_distances:
                 row["min_distances"] = trials.min_distance.tolist()
             if trials is not None and config.calibration:
-                mean, var = predictor.predict_numpy(trials.waypoints)
-                p = collision_probability(*map(torch.as_tensor, (mean, var)))
+                p = predictor.collision_probability(*predictor.predict_numpy(trials.waypoints))
                 row["calibration"] = {
                     "predicted": p.tolist(),
                     "visits": trials.visits.tolist(),
                     "hits": trials.hits.tolist(),
                 }
             rows.append(row)
-    atomic_write_json(task.out, rows)
+    atomic_write_json(task.out, {"fingerprint": task.fingerprint, "rows": rows})
     return rows
 
 
 def prepare_setups(config: ExperimentConfig, out: Path) -> list[tuple[str, Path, Path]]:
-    """Collect and train every setup that lacks its data or model: (name, world, checkpoint)."""
+    """Collect and train every setup whose data or model is missing or was made by another
+    config (or from other data): (name, world, checkpoint)."""
     from ccgp_torch.stages import run_collect, run_train
 
     prepared = []
@@ -171,12 +176,48 @@ def prepare_setups(config: ExperimentConfig, out: Path) -> list[tuple[str, Path,
                 f"experiment's robot is {config.robot.kind!r}; collect with the executing robot"
             )
         root = out / setup.name
-        if not (root / "data" / "meta.json").is_file():
+        if not _made_by(root / "data", collect_cfg):  # collection resumes its finished shards
             run_collect(collect_cfg, root / "data")
-        if not (root / "model" / "meta.json").is_file():
-            run_train(train_cfg, root / "data", root / "model")
+        data_hash = read_dataset(root / "data").content_hash()
+        model = root / "model"
+        if not _made_by(model, train_cfg) or read_checkpoint_meta(model).data_hash != data_hash:
+            run_train(train_cfg, root / "data", model)
         prepared.append((setup.name, world, root / "model"))
     return prepared
+
+
+def _made_by(directory: Path, config: Any) -> bool:
+    """Whether `directory` holds a finished stage run of exactly this resolved config."""
+    written = directory / "config.yaml"
+    return (
+        (directory / "meta.json").is_file()
+        and written.is_file()
+        and (written.read_text() == dump_config(config))
+    )
+
+
+def _cell_fingerprint(config: ExperimentConfig, size: ExperimentSize, checkpoint: Path) -> str:
+    """What a cell's rows depend on: the experiment's planning settings and size, and the
+    model (its meta.json, which changes with every retraining)."""
+    blob = json.dumps(
+        [
+            config.model_dump(mode="json", exclude={"workers", "quick", "full"}),
+            size.model_dump(mode="json"),
+            (checkpoint / "meta.json").read_text(),
+        ],
+        sort_keys=True,
+    )
+    return hashlib.sha256(blob.encode()).hexdigest()
+
+
+def _cached_rows(path: Path, fingerprint: str) -> list[dict[str, Any]] | None:
+    """The rows of a finished cell made under `fingerprint`, else None."""
+    if not path.is_file():
+        return None
+    cell = json.loads(path.read_text())
+    if isinstance(cell, dict) and cell.get("fingerprint") == fingerprint:
+        return cell["rows"]
+    return None
 
 
 def run_experiment(
@@ -197,13 +238,25 @@ def run_experiment(
         pairs = sample_pairs(robot, world, size.pairs, config.pair_sampling, config.seed)
         cells = out / name / "cells"
         cells.mkdir(parents=True, exist_ok=True)
+        fingerprint = _cell_fingerprint(config, size, checkpoint)
         for i, ((s, g), seed) in enumerate(zip(pairs, seeds, strict=True)):
             path = cells / f"pair-{i:05d}.json"
-            if path.is_file():
-                rows += json.loads(path.read_text())
+            cached = _cached_rows(path, fingerprint)
+            if cached is not None:
+                rows += cached
                 continue
             task = PairTask(
-                name, i, tuple(s), tuple(g), seed, world_path, checkpoint, config, size, path
+                name,
+                i,
+                tuple(s),
+                tuple(g),
+                seed,
+                world_path,
+                checkpoint,
+                config,
+                size,
+                path,
+                fingerprint,
             )
             tasks.append((task,))
     for result in map_tasks(

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import shutil
 
 import pytest
 import yaml
@@ -74,6 +75,27 @@ def test_resume_keeps_finished_pairs(experiment):
     proc = run_cli("evaluate", str(cfg), "--out", str(out / "a"), "--quick")
     assert proc.returncode == 0, proc.stderr
     assert cell.stat().st_mtime_ns == before
+
+
+def test_resume_redoes_what_another_config_made(experiment, tmp_path):
+    """A changed delta reruns the cells; a changed train setting retrains, reusing the data."""
+    cfg, out, _ = experiment
+    first = out / "a"
+    for part in ("main/data", "main/model", "main/cells"):
+        (tmp_path / "b" / part).parent.mkdir(parents=True, exist_ok=True)
+        shutil.copytree(first / part, tmp_path / "b" / part)
+    changed = yaml.safe_load(cfg.read_text())
+    changed["quick"]["deltas"] = [0.2]
+    changed["setups"] = [{"name": "main", "train_set": ["iterations=10"]}]
+    other = write_yaml(cfg.parent / "experiment_changed.yaml", changed)
+    data_meta = (tmp_path / "b" / "main" / "data" / "meta.json").read_text()
+    proc = run_cli("evaluate", str(other), "--out", str(tmp_path / "b"), "--quick")
+    assert proc.returncode == 0, proc.stderr
+    rows = json.loads((tmp_path / "b" / "results.json").read_text())
+    assert {r["delta"] for r in rows} == {0.2, None}  # not the cached delta 0.1
+    train = yaml.safe_load((tmp_path / "b" / "main" / "model" / "config.yaml").read_text())
+    assert train["iterations"] == 10  # retrained with the new setting
+    assert (tmp_path / "b" / "main" / "data" / "meta.json").read_text() == data_meta
 
 
 def test_numbers_do_not_depend_on_worker_count(experiment):

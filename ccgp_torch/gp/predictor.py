@@ -20,6 +20,7 @@ import warnings
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.special
 import torch
 from torch import nn
 
@@ -339,6 +340,16 @@ class GPPredictor(nn.Module):
                 "train with a larger holdout_fraction or more data"
             )
         return -float(scores[k - 1]) / math.sqrt(2.0)
+
+    def collision_probability(self, mean: np.ndarray, var: np.ndarray) -> np.ndarray:
+        """P(d < 0) from predicted mean and variance (elementwise): the Gaussian
+        Phi(-E[d] / sqrt(V)), or, calibrated, the fraction of calibration scores below
+        -E[d] / sqrt(V) (the empirical distribution `threshold` takes its quantiles from)."""
+        z = -np.asarray(mean) / np.sqrt(var)
+        if self.calibration_scores is None:
+            return 0.5 * scipy.special.erfc(-z / math.sqrt(2.0))
+        scores = self.calibration_scores
+        return np.searchsorted(scores, z, side="left") / len(scores)
 
     def certificate(self) -> LipschitzCertificate:
         """The constants the certified validator needs (fixed by the checkpoint)."""

@@ -12,7 +12,8 @@ robot:
   control_limit: 0.1        # rad per step
   goal_tolerance: 0.05
 samples: 2000
-label_state: estimate
+label_state: true         # the paper's setting: estimate, state
+label: swept              # a 0.1 rad step sweeps the links several cm: label the sweep
 waypoint_spacing: 0.1       # rad
 robots_per_batch: 100
 shard_size: 1000

@@ -6,6 +6,7 @@ world: ../worlds/random10.yaml
 robot: {kind: dubins}
 samples: 2000
 label_state: true       # the car's estimate hugs the reference, so label at the true state
+label: state
 line_margin: 0.0
 robots_per_batch: 50
 shard_size: 1000

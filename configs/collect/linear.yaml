@@ -12,7 +12,8 @@ robot:
   goal_tolerance: 0.5
   max_steps: 1500
 samples: 2000
-label_state: estimate      # the paper labels distances at the estimate
+label_state: true          # the paper labels at the estimate: --set label_state=estimate
+label: swept               # min distance over each step's segment (the paper: state)
 line_margin: 2.0
 waypoint_spacing: 0.5
 robots_per_batch: 100

@@ -1,15 +1,26 @@
-# Calibration: predicted P(d < 0) at the waypoints of planned paths against the collision
-# frequency seen in executions, with the distance labelled at the estimate (the paper) or at
-# the true state. RRT's paths (no chance constraint) reach higher predicted probabilities
-# than CCGP-MP's, so the diagram spans more of [0, 1].
+# Calibration: predicted P(d < 0) at the waypoints of planned paths against the frequency of
+# steps that collide in executions (anywhere on the segment the robot moved along: the event
+# an execution counts). The paper's model (constant mean, distances labelled at the estimate)
+# against the geometric prior mean with three labels: the distance at the estimate, at the
+# true state, and the minimum over the step's swept segment (label: swept). RRT's paths (no
+# chance constraint) reach higher predicted probabilities than CCGP-MP's, so the diagram spans
+# more of [0, 1].
 format_version: 1
 seed: 0
 world: ../worlds/random10.yaml
 collect: ../collect/random10.yaml
 train: ../train/random10.yaml
 setups:
-  - {name: label-estimate, collect_set: [label_state=estimate]}
-  - {name: label-true, collect_set: [label_state=true]}
+  - {name: paper, collect_set: [label_state=estimate], train_set: [prior_mean=constant]}
+  - name: geometric-estimate
+    collect_set: [label_state=estimate, label=state]
+    train_set: [prior_mean=geometric]
+  - name: geometric-true
+    collect_set: [label_state=true, label=state]
+    train_set: [prior_mean=geometric]
+  - name: geometric-swept
+    collect_set: [label_state=true, label=swept]
+    train_set: [prior_mean=geometric]
 planners:
   - {name: CCGP-MP, planner: RRT, validator: {kind: certified}, time: 5.0}
   - {name: RRT, planner: RRT, validator: {kind: geometric}, time: 5.0}

@@ -1,14 +1,26 @@
 # The doorway world: can CCGP-MP (RRT, delta = 1 %) pass a 2 m door with 2000 pairs and an
-# exact GP? The paper's constant-mean GP against the geometric prior mean (the GP models what
-# the noise adds to the known map). Start in the lower half, goal in the upper half.
+# exact GP? The paper's constant-mean GP (labels at the estimate) against the geometric prior
+# mean (the GP models what the noise adds to the known map), then with labels at the true state
+# and conformal quantiles, and with swept labels (the shipped defaults). Start in the lower
+# half, goal in the upper half.
 format_version: 1
 seed: 0
 world: ../worlds/doorway.yaml
 collect: ../collect/linear.yaml
 train: ../train/exact_rbf.yaml
 setups:
-  - {name: mean-constant, train_set: [prior_mean=constant]}
-  - {name: mean-geometric, train_set: [prior_mean=geometric]}
+  - name: mean-constant
+    collect_set: [label_state=estimate]
+    train_set: [prior_mean=constant, calibration=none]
+  - name: mean-geometric
+    collect_set: [label_state=estimate]
+    train_set: [prior_mean=geometric, calibration=none]
+  - name: geometric-true-conformal
+    collect_set: [label_state=true, label=state]
+    train_set: [prior_mean=geometric, calibration=conformal]
+  - name: geometric-swept-conformal   # the defaults of configs/collect/linear.yaml, exact_rbf.yaml
+    collect_set: [label_state=true, label=swept]
+    train_set: [prior_mean=geometric, calibration=conformal]
 planners:
   - {name: CCGP-MP, planner: RRT, validator: {kind: certified}, time: 20.0}
   - {name: RRT, planner: RRT, validator: {kind: geometric}, time: 20.0}
@@ -19,6 +31,6 @@ pair_sampling:
   goal_std: 0.7
   min_clearance: 0.5
   min_separation: 4.0
-full: {pairs: 10, trials: 100, deltas: [0.01]}
+full: {pairs: 10, trials: 100, deltas: [0.01, 0.05]}
 quick: {pairs: 1, trials: 10, deltas: [0.01]}
 workers: 2

@@ -4,7 +4,7 @@ seed: 0
 world: ../worlds/arm7_table.yaml
 start: [-2.5, 0.9, 0.0, 0.9, 0.0, 0.3, 0.0]   # joint angles, rad (the tip low, behind)
 goal: [1.5, 0.3, 0.0, 0.9, 0.0, 0.3, 0.0]    # the tip high on the left; the straight line hits the post
-delta: 0.01                 # at 0.05 the paths fail: docs/results.md, section 7
+delta: 0.05                 # with the geometric mean and swept labels (docs/results.md, section 9)
 planner: RRT
 time: 30.0
 goal_threshold: 0.05

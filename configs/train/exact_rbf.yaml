@@ -3,6 +3,8 @@ format_version: 1
 seed: 0
 world: ../worlds/demo.yaml
 model: exact
+prior_mean: geometric    # the GP models d - d_geom (the paper: --set prior_mean=constant)
+calibration: conformal   # split-conformal quantiles from the held-out 20 % (or: none)
 kernel: rbf
 iterations: 100
 learning_rate: 0.1

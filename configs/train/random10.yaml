@@ -3,6 +3,8 @@ format_version: 1
 seed: 0
 world: ../worlds/random10.yaml
 model: exact
+prior_mean: constant     # the paper's setting (a learned constant; its code: zero) and
+calibration: none        # Gaussian quantiles, for the paper-reproduction experiments
 kernel: rbf
 iterations: 100
 learning_rate: 0.1
