@@ -28,6 +28,7 @@ bench: $(VENV)/.installed
 	$(PY) -m pip install --quiet -e ".[paper]"
 	$(PY) benchmarks/edge_eval.py --paper-stack
 	$(PY) benchmarks/validator_soundness.py
+	$(PY) benchmarks/model_quality.py
 	$(PY) benchmarks/planning.py
 	$(PY) benchmarks/shared_machine.py
 	$(PY) benchmarks/train.py

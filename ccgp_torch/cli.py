@@ -257,7 +257,8 @@ def _run(args: argparse.Namespace) -> None:
             f"{s['length']:.2f} {'rad' if cfg.robot.kind == 'arm' else 'm'}, "
             f"{s['waypoints']} waypoints, min g along the path "
             f"{s['min_g']:.3f} {'>=' if s['min_g'] >= s['threshold_c'] else '<'} c "
-            f"{s['threshold_c']:.3f} (delta {s['delta']}, {s['validator']} validator), "
+            f"{s['threshold_c']:.3f} (delta {s['delta']}, {s['quantile']} quantile, "
+            f"{s['validator']} validator), "
             f"{s['validator_stats']['edges']} edges checked -> {s['out']}"
         )
         if s["execution"]:

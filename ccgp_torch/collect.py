@@ -5,7 +5,7 @@ The paper's data: lines with endpoints uniform over the world bounds grown by `l
 ignoring collisions. Each step gives one pair: the waypoint the robot was sent to, and the
 signed distance at where it ended up (its estimate or its true state, `label_state`), or, with
 `label: swept`, the minimum distance over the segment it moved along during the step (the
-event an execution counts as a collision). Shards
+event an execution counts as a collision), for the steps that start free. Shards
 are independent seeded tasks, written atomically; a rerun keeps the shards already on disk.
 """
 
@@ -81,14 +81,20 @@ def collect_rollouts(
         rollout = robot.track(*paths, generator)
         states = rollout.estimates if label_state == "estimate" else rollout.true_states
         mask = rollout.active & (torch.arange(len(rollout.active)) % stride == 0)[:, None]
-        inputs.append(rollout.targets[mask])
-        robots = torch.arange(mask.shape[1]) + len(rollouts) * robots_per_batch
-        rollouts.append(robots.expand_as(mask)[mask])
         if label == "swept":  # each robot starts at its path's first waypoint
             previous = torch.cat([paths[0][None, :, 0], states[:-1]])
+            # Only steps that start free: an execution's first collision happens in a step
+            # that starts free, so P(path collides) <= sum of P(step collides | it starts
+            # free); a step out of an obstacle (collection ignores collisions) is no such step.
+            free = torch.zeros_like(mask)
+            free[mask] = robot.clearance(world, previous[mask]) >= 0
+            mask = mask & free
             distances.append(robot.swept_clearance(world, previous[mask], states[mask]))
         else:
             distances.append(robot.clearance(world, states[mask]))
+        inputs.append(rollout.targets[mask])
+        robots = torch.arange(mask.shape[1]) + len(rollouts) * robots_per_batch
+        rollouts.append(robots.expand_as(mask)[mask])
         total += int(mask.sum())
     return torch.cat(inputs)[:rows], torch.cat(distances)[:rows], torch.cat(rollouts)[:rows]
 

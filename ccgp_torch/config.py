@@ -270,12 +270,13 @@ class CollectConfig(StageConfig):
         "(the one an execution collides with).",
     )
     label: Literal["state", "swept"] = Field(
-        "swept",
-        description="What labels a step: the minimum signed distance over the segment it moved "
-        "along (swept: the event an execution counts as a collision), or the distance at the "
-        "state it ends in (state: the paper's). Swept labels depend on the direction the robot "
-        "came from, which the GP's state input averages over: they are pessimistic in narrow "
-        "passages a path crosses straight (docs/results.md, section 9).",
+        "state",
+        description="What labels a step: the signed distance at the state it ends in (the "
+        "paper's), or the minimum over the segment it moved along, for steps that start free "
+        "(swept: the event an execution counts as a collision). Swept labels calibrate the "
+        "per-step collision frequency better and suit arms, whose steps sweep their links far; "
+        "but they depend on the direction the robot came from, which the GP's state input "
+        "averages over, and close a 2 m doorway (docs/results.md, section 9).",
     )
     line_margin: float = Field(
         2.0, ge=0, description="Random lines' endpoints are uniform over the bounds grown by this."

@@ -226,8 +226,10 @@ def write_report(directory: Path, title: str = "Experiment") -> Path:
             "## Calibration",
             "",
             "Every step of every execution is one observation at the waypoint it tracked: did "
-            "the true state end the step in collision? The GP predicts that probability for "
-            "the waypoint. The diagram pools all solved paths of a setup; ECE is the "
+            "the robot collide anywhere on the segment it moved along during the step (the "
+            "event an execution counts)? The GP predicts P(d < 0) for the waypoint (of its "
+            "label's event: the step's end state, or, with `label: swept`, the step's "
+            "segment). The diagram pools all solved paths of a setup; ECE is the "
             "visit-weighted mean gap between predicted and observed per bin.",
             "",
             "![reliability diagram](reliability.png)",

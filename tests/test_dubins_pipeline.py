@@ -8,11 +8,13 @@ import json
 import numpy as np
 import pytest
 
-from ccgp_torch.gp import freeze, load_checkpoint
+from ccgp_torch.gp import load_checkpoint
+from ccgp_torch.plan_execute import frozen_predictor
 from ccgp_torch.planning import StateIO
 from ccgp_torch.robots.dubins import dubins_curve
 from ccgp_torch.validators import CertifiedValidator
-from tests.helpers import run_cli, write_yaml
+from ccgp_torch.worlds import load_world
+from tests.helpers import dubins_robot, run_cli, write_yaml
 
 pytestmark = pytest.mark.slow  # subprocesses of the CLI, pools, Ray
 
@@ -77,12 +79,14 @@ def test_dubins_pipeline_plans_and_executes_in_bounds(dubins_run):
     assert execution["trials"] == 10
 
 
-def test_certified_is_sound_on_dubins_curves(dubins_run):
+def test_certified_is_sound_on_dubins_curves(dubins_run, tiny_configs):
     from ompl import base as ob
 
     out, _ = dubins_run
     model, meta = load_checkpoint(out / "model")
-    predictor = freeze(model, features=meta.features())
+    assert meta.prior_mean == "geometric"  # the default: the curve bound has its d_geom term
+    world = load_world(tiny_configs["world"])
+    predictor = frozen_predictor(out / "model", model, meta, world, dubins_robot())
     validator = CertifiedValidator(predictor, delta=0.1)
     space = ob.DubinsStateSpace(0.5)
     s1, s2, scratch = space.allocState(), space.allocState(), space.allocState()

@@ -14,6 +14,7 @@ from ccgp_torch.chance import g_value, threshold
 from ccgp_torch.data import read_dataset
 from ccgp_torch.gp import load_checkpoint
 from ccgp_torch.polylines import densify
+from ccgp_torch.worlds import load_world
 from tests.helpers import assert_strict_json, rrd_print, run_cli
 
 pytestmark = pytest.mark.slow  # subprocesses of the CLI, pools, Ray
@@ -30,7 +31,11 @@ def test_dataset_has_the_requested_rows_and_world(tiny_run):
     data = read_dataset(tiny_run["dirs"]["data"])
     assert len(data) == 400 and data.inputs.shape == (400, 2)
     assert [s["rows"] for s in data.meta["shards"]] == [150, 150, 100]
-    assert data.meta["label_state"] == "estimate" and len(data.meta["world_hash"]) == 64
+    assert (
+        data.meta["label_state"] == "true"
+        and data.meta["label"] == "state"
+        and len(data.meta["world_hash"]) == 64
+    )
     assert (data.distances < 0).any() and (data.distances > 0).any()
 
 
@@ -45,14 +50,19 @@ def test_plan_is_solved_and_safe_by_gpytorchs_own_predictions(tiny_run):
     np.testing.assert_allclose(
         np.linalg.norm(np.diff(states, axis=0), axis=1).sum(), path["length"]
     )
-    # Independent check: GPyTorch's own predictive distribution along the densified path.
-    model, _ = load_checkpoint(tiny_run["dirs"]["model"])
+    # Independent check: GPyTorch's own predictive distribution of the residual d - d_geom
+    # (the default geometric prior mean) plus the world's exact distance, along the path.
+    model, meta = load_checkpoint(tiny_run["dirs"]["model"])
+    assert (meta.prior_mean, meta.calibration) == ("geometric", "conformal")
     points = torch.as_tensor(densify(states, 0.005))
     with torch.no_grad(), gpytorch.settings.max_cholesky_size(10_000):
         pred = model.likelihood(model(points))
-    g = g_value(pred.mean, pred.variance)
-    # Every edge was certified (the default validator), so g >= c holds between the samples too.
-    assert float(g.min()) >= threshold(0.1) - 1e-6
+    world = load_world(tiny_run["configs"]["world"])
+    g = g_value(pred.mean + world.signed_distance(points), pred.variance)
+    # Every edge was certified (the default validator), so g >= c holds between the samples
+    # too; c is the conformal quantile of delta = 0.1 (the Gaussian erfinv(0.8) is another).
+    assert path["threshold_c"] != threshold(0.1)
+    assert float(g.min()) >= path["threshold_c"] - 1e-6
     assert abs(float(g.min()) - path["min_g"]) < 1e-6
     metrics = json.loads((tiny_run["dirs"]["plan"] / "metrics.json").read_text())
     assert metrics["validator"] == "certified" and metrics["validator_stats"]["undecided"] == 0

@@ -3,6 +3,8 @@ certified validator's soundness on them, and their checkpoints."""
 
 from __future__ import annotations
 
+import re
+
 import gpytorch
 import numpy as np
 import pytest
@@ -180,7 +182,7 @@ def test_cli_trains_plans_and_describes_a_sparse_model(model, tiny_run, tmp_path
         *extra,
     )
     assert proc.returncode == 0, proc.stderr
-    assert f"train: {model} GP on 320 pairs" in proc.stdout
+    assert re.search(rf"train: {model} GP on 3\d\d pairs", proc.stdout)  # whole rollouts held out
     info = run_cli("info", str(tmp_path / "m"))
     assert f"{model} GP" in info.stdout and "50 inducing points" in info.stdout
     proc = run_cli(

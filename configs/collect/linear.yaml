@@ -13,7 +13,7 @@ robot:
   max_steps: 1500
 samples: 2000
 label_state: true          # the paper labels at the estimate: --set label_state=estimate
-label: swept               # min distance over each step's segment (the paper: state)
+label: state               # the distance where the step ends (or swept: docs/results.md, 9)
 line_margin: 2.0
 waypoint_spacing: 0.5
 robots_per_batch: 100

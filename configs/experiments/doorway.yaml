@@ -1,7 +1,7 @@
 # The doorway world: can CCGP-MP (RRT, delta = 1 %) pass a 2 m door with 2000 pairs and an
 # exact GP? The paper's constant-mean GP (labels at the estimate) against the geometric prior
 # mean (the GP models what the noise adds to the known map), then with labels at the true state
-# and conformal quantiles, and with swept labels (the shipped defaults). Start in the lower
+# and conformal quantiles (the shipped defaults), and with swept labels. Start in the lower
 # half, goal in the upper half.
 format_version: 1
 seed: 0
@@ -10,15 +10,15 @@ collect: ../collect/linear.yaml
 train: ../train/exact_rbf.yaml
 setups:
   - name: mean-constant
-    collect_set: [label_state=estimate]
+    collect_set: [label_state=estimate, label=state]
     train_set: [prior_mean=constant, calibration=none]
   - name: mean-geometric
-    collect_set: [label_state=estimate]
+    collect_set: [label_state=estimate, label=state]
     train_set: [prior_mean=geometric, calibration=none]
-  - name: geometric-true-conformal
+  - name: geometric-true-conformal    # the defaults of configs/collect/linear.yaml, exact_rbf.yaml
     collect_set: [label_state=true, label=state]
     train_set: [prior_mean=geometric, calibration=conformal]
-  - name: geometric-swept-conformal   # the defaults of configs/collect/linear.yaml, exact_rbf.yaml
+  - name: geometric-swept-conformal
     collect_set: [label_state=true, label=swept]
     train_set: [prior_mean=geometric, calibration=conformal]
 planners:
