@@ -25,29 +25,9 @@ from ccgp_torch.seeds import task_seeds
 from ccgp_torch.worlds import Scene, World
 
 
-def collect_pairs(
-    robot: Robot,
-    world: World | Scene,
-    rows: int,
-    seed: int,
-    label_state: str,
-    line_margin: float,
-    waypoint_spacing: float,
-    robots_per_batch: int,
-    label: str = "state",
-) -> tuple[torch.Tensor, torch.Tensor]:
-    """`collect_rollouts` without the rollout ids."""
-    return collect_rollouts(
-        robot,
-        world,
-        rows,
-        seed,
-        label_state,
-        line_margin,
-        waypoint_spacing,
-        robots_per_batch,
-        label,
-    )[:2]
+def collect_pairs(*args, **kwargs) -> tuple[torch.Tensor, torch.Tensor]:
+    """`collect_rollouts` (the same arguments) without the rollout ids."""
+    return collect_rollouts(*args, **kwargs)[:2]
 
 
 def collect_rollouts(

@@ -14,7 +14,7 @@ from ccgp_torch.gp.geometric import GeometricMean
 from ccgp_torch.robots.planar import PlanarRobot
 from ccgp_torch.validators import CertifiedValidator
 from ccgp_torch.worlds import World
-from tests.helpers import brute_min_g, linear_robot, random_edges
+from tests.helpers import assert_certified_sound, brute_min_g, linear_robot, random_edges
 
 BOXES = {
     "bounds": [[0, 6], [0, 6]],
@@ -93,12 +93,7 @@ def test_certified_with_a_geometric_mean_never_accepts_a_bad_edge(fitted, world,
     a, b = np.concatenate([a1, a2]), np.concatenate([b1, b2])
     for delta in (0.01, 0.2):
         validator = CertifiedValidator(predictor, delta=delta)
-        verdict = validator.check_edges(a, b)
-        truth = brute_min_g(predictor, a, b, count=4001)
-        assert not np.any(verdict & (truth < validator.c - 1e-6)), "false accept"
-        assert validator.stats.undecided == 0
-        clear = truth >= validator.c + 1e-3
-        assert int((verdict & clear).sum()) == int(clear.sum()) > 20
+        verdict = assert_certified_sound(validator, a, b, count=4001)
         # The same edges as curves (the looser Lipschitz bound) agree.
         curves = [
             validator.check_curve(lambda t, p=p, q=q: p + t[:, None] * (q - p), np.hypot(*(q - p)))

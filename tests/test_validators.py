@@ -17,7 +17,13 @@ from ccgp_torch.validators import (
     straight,
 )
 from ccgp_torch.worlds import World
-from tests.helpers import TINY_WORLD, brute_min_g, linear_robot, random_edges
+from tests.helpers import (
+    TINY_WORLD,
+    assert_certified_sound,
+    brute_min_g,
+    linear_robot,
+    random_edges,
+)
 
 
 @pytest.fixture(scope="module")
@@ -85,14 +91,8 @@ def models() -> list[GPPredictor]:
 def test_certified_never_accepts_an_edge_that_brute_force_rejects(models):
     for i, predictor in enumerate(models):
         a, b = random_edges(150, seed=i)
-        validator = CertifiedValidator(predictor, delta=0.05)
-        verdict = validator.check_edges(a, b)
-        truth = brute_min_g(predictor, a, b, count=1001)
-        assert not np.any(verdict & (truth < validator.c - 1e-6)), "false accept"
-        assert validator.stats.undecided == 0
-        # It is not trivially conservative either: it accepts nearly all truly valid edges.
-        clear = truth >= validator.c + 1e-3
-        assert int((verdict & clear).sum()) == int(clear.sum()) > 20
+        # Sound, and not trivially conservative: it accepts every clearly valid edge.
+        assert_certified_sound(CertifiedValidator(predictor, delta=0.05), a, b, count=1001)
 
 
 def narrow_dip_predictor() -> GPPredictor:
