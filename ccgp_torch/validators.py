@@ -370,7 +370,7 @@ class CertifiedValidator(EdgeValidator):
             k = cert.kernel_distance(r)
             # d/dr of d_k(r) = s sqrt(2 (1 - exp(-r^2 / 2))); its limit at r = 0 is s.
             with np.errstate(divide="ignore", invalid="ignore"):
-                slope = np.where(k > 0, cert.outputscale * r * np.exp(-0.5 * r * r) / k, 1.0)
+                slope = cert.outputscale * r * np.exp(-0.5 * r * r) / k
             slope = np.where(k > 0, slope, math.sqrt(cert.outputscale))
             excess = self.lipschitz * k + gamma * tau - budget
             tau = tau - excess / (self.lipschitz * slope * rho + gamma)
