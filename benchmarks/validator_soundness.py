@@ -64,6 +64,7 @@ def main() -> None:
     parser.add_argument("--points", type=int, default=100_001)
     parser.add_argument("--dip-edges", type=int, default=200)
     parser.add_argument("--worlds", type=int, default=3, help="random worlds (0: the dip only)")
+    parser.add_argument("--no-shgo", action="store_true", help="skip the two SHGO validators")
     args = parser.parse_args()
     torch.manual_seed(0)
     cases = []
@@ -101,9 +102,12 @@ def main() -> None:
             "certified": CertifiedValidator(predictor, DELTA),
             "dense (2 cm)": DenseValidator(predictor, DELTA, spacing=0.02),
             "dense (10 cm)": DenseValidator(predictor, DELTA, spacing=0.10),
-            "shgo (paper's call)": ShgoValidator(predictor, DELTA),
-            "shgo n=10 Sobol": ShgoValidator(predictor, DELTA, n=10, sampling_method="sobol"),
         }
+        if not args.no_shgo:  # one g-evaluation per SHGO call: minutes per model
+            validators["shgo (paper's call)"] = ShgoValidator(predictor, DELTA)
+            validators["shgo n=10 Sobol"] = ShgoValidator(
+                predictor, DELTA, n=10, sampling_method="sobol"
+            )
         for vname, validator in validators.items():
             verdict = validator.check_edges(a, b)
             rows.append(
