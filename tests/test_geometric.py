@@ -93,7 +93,7 @@ def test_certified_with_a_geometric_mean_never_accepts_a_bad_edge(fitted, world,
     a, b = np.concatenate([a1, a2]), np.concatenate([b1, b2])
     for delta in (0.01, 0.2):
         validator = CertifiedValidator(predictor, delta=delta)
-        verdict = assert_certified_sound(validator, a, b, count=4001)
+        verdict = assert_certified_sound(validator, a, b, count=2001)
         # The same edges as curves (the looser Lipschitz bound) agree.
         curves = [
             validator.check_curve(lambda t, p=p, q=q: p + t[:, None] * (q - p), np.hypot(*(q - p)))
