@@ -266,7 +266,8 @@ def _run(args: argparse.Namespace) -> None:
             print(
                 f"execute: {e['trials']} trials of the path with the noisy robot, "
                 f"{100 * e['success_rate']:.0f} % succeeded, {100 * e['collision_rate']:.0f} % "
-                f"collided, median clearance {e['median_min_distance']:.2f} m"
+                f"collided, median clearance {e['median_min_distance']:.2f} m; path failure "
+                f"at most {100 * s['risk_mc_upper']:.1f} % (95 % Clopper-Pearson)"
             )
 
 

@@ -26,6 +26,7 @@ from ccgp_torch.gp.geometric import GeometricMean
 from ccgp_torch.lqg_mp import plan_lqg_mp
 from ccgp_torch.planning import PlanResult, plan_path
 from ccgp_torch.polylines import path_length
+from ccgp_torch.risk import clopper_pearson_upper
 from ccgp_torch.robots import Robot
 from ccgp_torch.seeds import execution_seed
 from ccgp_torch.validators import (
@@ -151,6 +152,19 @@ class PlanOutcome:
             "min_g": self.min_g,
             "planning_time_s": result.planning_time_s,
             "length": result.length,
+            **self.risk_record(),
+        }
+
+    def risk_record(self) -> dict[str, Any]:
+        """The executions' failure rate (`risk_mc`: not reaching the goal collision-free) and
+        its 95 % Clopper-Pearson upper bound (`risk_mc_upper`); empty without executions."""
+        if self.trials is None:
+            return {}
+        trials = len(self.trials.success)
+        failures = trials - int(self.trials.success.sum())
+        return {
+            "risk_mc": failures / trials,
+            "risk_mc_upper": clopper_pearson_upper(failures, trials),
         }
 
     def row(self) -> dict[str, Any]:

@@ -72,6 +72,9 @@ def test_plan_is_solved_and_safe_by_gpytorchs_own_predictions(tiny_run):
         execution["success_rate"] + execution["collision_rate"] >= execution["reached_rate"] - 1e-9
     )
     assert metrics["validator_stats"]["edges"] >= metrics["motion_checks"] > 0
+    # The executions' path failure and its Clopper-Pearson bound are in path.json.
+    assert path["risk_mc"] == pytest.approx(1 - execution["success_rate"])
+    assert path["risk_mc"] <= path["risk_mc_upper"] <= 1
 
 
 def test_recording_holds_the_scene_tree_and_path(tiny_run):
