@@ -23,7 +23,7 @@ from ccgp_torch.files import atomic_write_json, atomic_write_text, display_path
 from ccgp_torch.gp import KINDS, FitOptions, freeze, save_checkpoint
 from ccgp_torch.gp.features import feature_map, resolve_feature_map
 from ccgp_torch.gp.geometric import GeometricMean, geometry_of
-from ccgp_torch.parallel import Backend
+from ccgp_torch.parallel import Backend, intra_op_threads
 from ccgp_torch.robots import make_robot
 from ccgp_torch.worlds import Scene, World, load_world, world_mismatch
 
@@ -202,8 +202,11 @@ def run_plan(
 
     world = load_world_for(config.robot.kind, config.world)
     robot = make_robot(config.robot)
-    predictor = load_predictor(checkpoint, config, world, robot)
-    outcome = plan_and_execute(config, predictor, world, robot, progress=True)
+    # The whole stage on the planner's threads: reductions then sum in one order, so the
+    # conformal quantile and the reported g are bit-identical between runs.
+    with intra_op_threads(config.threads):
+        predictor = load_predictor(checkpoint, config, world, robot)
+        outcome = plan_and_execute(config, predictor, world, robot, progress=True)
     path_json = outcome.path_record()
     result, validator, trials = outcome.result, outcome.validator, outcome.trials
     metrics = {
