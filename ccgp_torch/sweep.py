@@ -104,7 +104,7 @@ class PairTask:
     config: ExperimentConfig
     size: ExperimentSize
     out: Path
-    fingerprint: str = ""
+    fingerprint: str
 
 
 def run_pair(task: PairTask) -> list[dict[str, Any]]:

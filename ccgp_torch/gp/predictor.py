@@ -20,11 +20,10 @@ import warnings
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.special
 import torch
 from torch import nn
 
-from ccgp_torch.chance import threshold
+from ccgp_torch.chance import collision_probability, threshold
 from ccgp_torch.errors import ConfigError
 from ccgp_torch.gp.features import FeatureMap
 from ccgp_torch.gp.features import feature_map as named_feature_map
@@ -345,11 +344,11 @@ class GPPredictor(nn.Module):
         """P(d < 0) from predicted mean and variance (elementwise): the Gaussian
         Phi(-E[d] / sqrt(V)), or, calibrated, the fraction of calibration scores below
         -E[d] / sqrt(V) (the empirical distribution `threshold` takes its quantiles from)."""
-        z = -np.asarray(mean) / np.sqrt(var)
+        mean, var = np.asarray(mean), np.asarray(var)
         if self.calibration_scores is None:
-            return 0.5 * scipy.special.erfc(-z / math.sqrt(2.0))
+            return collision_probability(torch.as_tensor(mean), torch.as_tensor(var)).numpy()
         scores = self.calibration_scores
-        return np.searchsorted(scores, z, side="left") / len(scores)
+        return np.searchsorted(scores, -mean / np.sqrt(var), side="left") / len(scores)
 
     def certificate(self) -> LipschitzCertificate:
         """The constants the certified validator needs (fixed by the checkpoint)."""
