@@ -1,7 +1,8 @@
 """The `ccgp` command: collect, train and plan from YAML configs.
 
 Errors of the toolkit's own families print as one readable message (no traceback unless
---debug) and exit non-zero: 2 for a bad config, 3 when no solution was found, 1 otherwise.
+--debug) and exit non-zero: 2 for a bad config, 3 when no solution was found (or none within
+the path budget `risk`), 4 when no path passed a required verification, 1 otherwise.
 """
 
 from __future__ import annotations
@@ -127,6 +128,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--start", type=float, nargs="+", metavar="V", help=f"start state: {state}")
     p.add_argument("--goal", type=float, nargs="+", metavar="V", help="goal state, as --start")
     p.add_argument("--delta", type=float, help="allowed collision probability per state")
+    p.add_argument("--risk", type=float, help="collision budget for the whole path's execution")
     p.add_argument("--planner", help="OMPL geometric planner, e.g. RRT or RRTstar")
     p.add_argument("--time", type=float, help="planning time budget, seconds")
     viewer = p.add_mutually_exclusive_group()
@@ -163,7 +165,7 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-PLAN_FLAGS = ("start", "goal", "delta", "planner", "time")
+PLAN_FLAGS = ("start", "goal", "delta", "risk", "planner", "time")
 
 
 def _flag_overrides(args: argparse.Namespace) -> list[str]:
@@ -269,6 +271,28 @@ def _run(args: argparse.Namespace) -> None:
                 f"collided, median clearance {e['median_min_distance']:.2f} m; path failure "
                 f"at most {100 * s['risk_mc_upper']:.1f} % (95 % Clopper-Pearson)"
             )
+        print(_risk_line(s))
+
+
+def _risk_line(s: dict) -> str:
+    """The plan summary's risk line: the model's path bound, and with a budget the allocation
+    and the verification."""
+    line = (
+        f"risk: the model bounds the path's collision probability by {100 * s['risk_bound']:.2f} %"
+    )
+    if "risk" not in s:
+        return line + " (Boole over the tracker's steps; set --risk to plan to a budget)"
+    line += (
+        f", budget {100 * s['risk']:g} %, after {len(s['allocation'])} planning round(s) "
+        f"(per-state delta {s['delta']:.4g})"
+    )
+    for v in s.get("verification", []):
+        line += (
+            f"; verified: {v['failures']} of {v['trials']} executions failed "
+            f"({100 * v['risk_mc']:.2f} %, at most {100 * v['risk_mc_upper']:.2f} % at "
+            f"{100 * v['confidence']:g} %, {'passed' if v['passed'] else 'over budget'})"
+        )
+    return line
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -392,6 +392,21 @@ ValidatorConfig = kind_union(
 )
 
 
+class VerifyConfig(Frozen):
+    """Verification of a planned path by executions in the true world (with `risk`)."""
+
+    trials: int = Field(1000, gt=0, description="Executions of the path that verify it.")
+    confidence: float = Field(
+        0.95, gt=0, lt=1, description="Confidence of the Clopper-Pearson upper bound."
+    )
+    required: bool = Field(
+        False,
+        description="Return only a path whose upper bound is <= risk: else tighten the "
+        "allocation and replan (at most `rounds` times), then fail with exit code 4.",
+    )
+    rounds: int = Field(3, ge=1, description="Verification rounds at most (with required).")
+
+
 class PlannerSettings(Frozen):
     """How a path is planned: the fields a plan config and a sweep's planner share."""
 
@@ -423,6 +438,20 @@ class PlannerSettings(Frozen):
         "; null = torch's default.",
     )
 
+    risk_rounds: int = Field(
+        6, ge=1, description="With risk: planning rounds of the risk allocation at most."
+    )
+    risk_tightness: float = Field(
+        0.7,
+        gt=0,
+        le=1,
+        description="With risk: stop reallocating once the bound is in [tightness * risk, "
+        "risk] (a bound far below the budget means a needlessly long path).",
+    )
+    verify: VerifyConfig | None = Field(
+        None, description="With risk: verify the path by executions (null = the bound only)."
+    )
+
     @property
     def budget(self) -> str:
         """The planning budget in words: `10.0 s`, or `10.0 s or 400 edge checks`."""
@@ -437,6 +466,14 @@ class PlanConfig(PlannerSettings, StageConfig):
     )
     goal: tuple[float, ...] = Field(description="Goal state, as the start.", min_length=1)
     delta: float = Field(0.05, gt=0, lt=0.5, description="Allowed P(d < 0) at every state.")
+    risk: float | None = Field(
+        None,
+        gt=0,
+        lt=1,
+        description="The path's collision budget (the whole execution); null = plan to delta "
+        "per state. With risk, delta is ignored: the per-state allocation starts at risk / 2 "
+        "and is rescaled by risk / risk_bound between rounds.",
+    )
     goal_threshold: float = Field(0.05, gt=0, description="Goal region radius, metres.")
     field_resolution: int = Field(
         120, ge=8, le=2000, description="Pixels per side of the logged g-field image."
@@ -460,11 +497,14 @@ class PlannerSpec(PlannerSettings):
     name: str = Field(description="Label in tables and figures, e.g. CCGP-MP.")
     method: Literal["ompl", "lqg_mp"] = Field("ompl", description="OMPL planner or LQG-MP.")
     candidates: int = Field(100, gt=0, description="LQG-MP: RRT candidate paths.")
+    budgeted: bool = Field(
+        False, description="Plan to the size's risks (path budgets) instead of its deltas."
+    )
 
     @property
     def uses_delta(self) -> bool:
         """Whether the plan depends on delta (the chance-constrained ones)."""
-        return self.method == "ompl" and self.validator.kind != "geometric"
+        return self.method == "ompl" and self.validator.kind != "geometric" and not self.budgeted
 
 
 class ExperimentSize(Frozen):
@@ -472,6 +512,9 @@ class ExperimentSize(Frozen):
     trials: int = Field(gt=0, description="Executions per planned path.")
     deltas: tuple[Annotated[float, Field(gt=0, lt=0.5)], ...] = Field(
         description="Collision probabilities per state."
+    )
+    risks: tuple[Annotated[float, Field(gt=0, lt=1)], ...] = Field(
+        (), description="Path collision budgets of the budgeted planners."
     )
     candidates: int | None = Field(None, gt=0, description="Overrides LQG-MP's candidates.")
 
@@ -562,6 +605,7 @@ class ExperimentConfig(StageConfig):
         seed: int,
         delta: float | None,
         trials: int,
+        risk: float | None = None,
     ) -> PlanConfig:
         """The plan config of one cell of the sweep: the planner's settings, this experiment's
         robot, goal region and waypoint spacing (a delta-free planner keeps the default delta,
@@ -572,6 +616,7 @@ class ExperimentConfig(StageConfig):
             start=tuple(start),
             goal=tuple(goal),
             **({} if delta is None else {"delta": delta}),
+            risk=risk,
             goal_threshold=self.goal_threshold,
             trials=trials,
             robot=self.robot,
@@ -583,6 +628,14 @@ class ExperimentConfig(StageConfig):
     def _lqg_mp_is_linear(self) -> ExperimentConfig:
         if self.robot.kind != "linear" and any(p.method == "lqg_mp" for p in self.planners):
             raise ValueError("LQG-MP is implemented for the linear robot only")
+        budgeted = [p for p in self.planners if p.budgeted]
+        if any(p.method != "ompl" or p.validator.kind == "geometric" for p in budgeted):
+            raise ValueError("a budgeted planner needs an OMPL planner with a GP validator")
+        for name in ("full", "quick"):
+            if budgeted and not getattr(self, name).risks:
+                raise ValueError(
+                    f"{name}.risks is empty, but planner {budgeted[0].name} is budgeted"
+                )
         return self
 
     @field_validator("setups")

@@ -41,3 +41,9 @@ class NoSolutionError(PlanningError):
     """The planner found no solution within its budget."""
 
     exit_code = 3
+
+
+class VerificationError(PlanningError):
+    """No path passed verification by execution within its rounds (`verify.required`)."""
+
+    exit_code = 4

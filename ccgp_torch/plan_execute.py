@@ -1,16 +1,17 @@
 """Plan one path and execute it: the one workflow behind `ccgp plan` and every cell of a sweep.
 
 `load_predictor` opens a checkpoint for a plan config, checked against its world and robot.
-`plan_and_execute` builds the validator the config names, plans with OMPL, executes a
-solution `config.trials` times with the noisy robot, and evaluates g along the path;
-`lqg_mp_and_execute` does the same with the LQG-MP baseline as the planner. Seeds follow
-ccgp_torch.seeds: OMPL from the config's seed, the executions from execution_seed(seed).
-Files, pictures and recordings are the callers' (stages, sweep, viz/).
+`plan_and_execute` builds the validator the config names, plans with OMPL (`plan_once`; with
+a path budget `risk`, the allocation rounds of ccgp_torch.budget), and `finish`es: executes a
+solution `config.trials` times with the noisy robot, bounds its risk with the model and
+evaluates g along the path; `lqg_mp_and_execute` does the same with the LQG-MP baseline as
+the planner. Seeds follow ccgp_torch.seeds: OMPL from the config's seed, the executions from
+execution_seed(seed). Files, pictures and recordings are the callers' (stages, sweep, viz/).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -18,7 +19,7 @@ import numpy as np
 
 from ccgp_torch.config import PlanConfig, ValidatorConfig
 from ccgp_torch.devices import resolve_device
-from ccgp_torch.errors import CheckpointError, ConfigError
+from ccgp_torch.errors import CcgpError, CheckpointError, ConfigError
 from ccgp_torch.execution import TrialResults, execute_path
 from ccgp_torch.gp import CheckpointMeta, GPModel, GPPredictor, freeze, load_checkpoint
 from ccgp_torch.gp.checkpoint import read_calibration
@@ -26,9 +27,9 @@ from ccgp_torch.gp.geometric import GeometricMean
 from ccgp_torch.lqg_mp import plan_lqg_mp
 from ccgp_torch.planning import PlanResult, plan_path
 from ccgp_torch.polylines import path_length
-from ccgp_torch.risk import clopper_pearson_upper
+from ccgp_torch.risk import PathRiskBound, clopper_pearson_upper, path_risk_bound
 from ccgp_torch.robots import Robot
-from ccgp_torch.seeds import execution_seed
+from ccgp_torch.seeds import bound_seed, execution_seed
 from ccgp_torch.validators import (
     CertifiedValidator,
     DenseValidator,
@@ -116,6 +117,11 @@ class PlanOutcome:
         reference_g: (M,) g along it (the GP's view, for any planner).
         reporter: the dense validator that computed reference_g (counted apart from the
             planner's); pictures take their g-field from it.
+        bound: the model's path risk bound (ccgp_torch.risk; None when there is no path).
+        allocation: with `risk`, the rounds of the risk allocation (budget.AllocationRound).
+        verification: with `risk` and `verify`, its rounds (budget.Verification).
+        failure: with `risk`, why no path is returned (result.solved is then False); the
+            stage raises it after writing its outputs.
     """
 
     config: PlanConfig
@@ -125,6 +131,10 @@ class PlanOutcome:
     reference: np.ndarray
     reference_g: np.ndarray
     reporter: DenseValidator
+    bound: PathRiskBound | None = None
+    allocation: tuple[Any, ...] = ()
+    verification: tuple[Any, ...] = ()
+    failure: CcgpError | None = field(default=None, compare=False)
 
     @property
     def threshold_c(self) -> float:
@@ -156,16 +166,25 @@ class PlanOutcome:
         }
 
     def risk_record(self) -> dict[str, Any]:
-        """The executions' failure rate (`risk_mc`: not reaching the goal collision-free) and
-        its 95 % Clopper-Pearson upper bound (`risk_mc_upper`); empty without executions."""
-        if self.trials is None:
-            return {}
-        trials = len(self.trials.success)
-        failures = trials - int(self.trials.success.sum())
-        return {
-            "risk_mc": failures / trials,
-            "risk_mc_upper": clopper_pearson_upper(failures, trials),
-        }
+        """What is known of the path's risk: the budget (`risk`), the model's bound
+        (`risk_bound`), the executions' failure rate (`risk_mc`: not reaching the goal
+        collision-free) and its 95 % Clopper-Pearson upper bound (`risk_mc_upper`), and the
+        allocation and verification rounds; each only where it applies."""
+        record: dict[str, Any] = {}
+        if self.config.risk is not None:
+            record["risk"] = self.config.risk
+        if self.bound is not None:
+            record["risk_bound"] = self.bound.bound
+        if self.trials is not None:
+            trials = len(self.trials.success)
+            failures = trials - int(self.trials.success.sum())
+            record["risk_mc"] = failures / trials
+            record["risk_mc_upper"] = clopper_pearson_upper(failures, trials)
+        if self.allocation:
+            record["allocation"] = [vars(r) for r in self.allocation]
+        if self.verification:
+            record["verification"] = [vars(v) for v in self.verification]
+        return record
 
     def row(self) -> dict[str, Any]:
         """A sweep's row of this cell: solved, length, times, the path, executions."""
@@ -176,7 +195,10 @@ class PlanOutcome:
             "planning_time_s": result.planning_time_s,
             "states": result.states.tolist(),
             "min_g": self.min_g,
+            **self.risk_record(),
         }
+        if self.config.risk is not None:
+            row["allocated_delta"] = self.config.delta
         if self.validator is not None:
             row.update(
                 edges=self.validator.stats.edges, edge_time_ms=self.validator.stats.edge_time_ms
@@ -193,12 +215,29 @@ def plan_and_execute(
     robot: Robot,
     progress: bool = False,
 ) -> PlanOutcome:
-    """Plan with the validator `config` names, then execute the solution (if found).
+    """Plan with the validator `config` names (to the path budget `config.risk` when it has
+    one: budget.plan_to_risk), then `finish` the solution (if found).
 
     Raises:
         ConfigError: a start or goal with the wrong number of values for the robot.
         PlanningError: an unknown planner, or a start or goal that is invalid.
     """
+    if config.risk is not None:
+        from ccgp_torch.budget import plan_to_risk  # it calls back into this module
+
+        return plan_to_risk(config, predictor, world, robot, progress)
+    result, validator = plan_once(config, predictor, world, robot, progress)
+    return finish(config, predictor, world, robot, result, validator)
+
+
+def plan_once(
+    config: PlanConfig,
+    predictor: GPPredictor,
+    world: World | Scene,
+    robot: Robot,
+    progress: bool = False,
+) -> tuple[PlanResult, Validator]:
+    """One OMPL plan at config.delta with the validator the config names."""
     for name in ("start", "goal"):
         if len(getattr(config, name)) != robot.state_dim:
             count = len(getattr(config, name))
@@ -224,7 +263,7 @@ def plan_and_execute(
         turning_radius=robot.turning_radius,
         bounds_name=robot.bounds_name,
     )
-    return _execute(config, predictor, world, robot, result, validator)
+    return result, validator
 
 
 def lqg_mp_and_execute(
@@ -254,17 +293,20 @@ def lqg_mp_and_execute(
         motion_checks=0,
         length=path_length(lqg.states),
     )
-    return _execute(config, predictor, world, robot, result, None)
+    return finish(config, predictor, world, robot, result, None)
 
 
-def _execute(
+def finish(
     config: PlanConfig,
     predictor: GPPredictor,
     world: World | Scene,
     robot: Robot,
     result: PlanResult,
     validator: Validator | None,
+    **budget: Any,
 ) -> PlanOutcome:
+    """The PlanOutcome of a planned path: its executions (when solved), the model's risk
+    bound, and g along it; `budget` holds the allocation's records (PlanOutcome's fields)."""
     trials = None
     if result.solved and config.trials:
         trials = execute_path(
@@ -280,4 +322,11 @@ def _execute(
     if len(result.states):
         reference = robot.reference_path(result.states, REPORT_SPACING)
     reference_g = reporter.g(reference) if len(reference) else np.zeros(0)
-    return PlanOutcome(config, result, validator, trials, reference, reference_g, reporter)
+    bound = None
+    if len(result.states):
+        bound = path_risk_bound(
+            predictor, robot, result.states, config.waypoint_spacing, bound_seed(config.seed)
+        )
+    return PlanOutcome(
+        config, result, validator, trials, reference, reference_g, reporter, bound, **budget
+    )

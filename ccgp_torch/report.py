@@ -18,7 +18,14 @@ import numpy as np
 
 from ccgp_torch.errors import DataError
 from ccgp_torch.files import atomic_write_bytes, atomic_write_json, atomic_write_text
-from ccgp_torch.viz.report_figures import box_figure, min_distance_figure, reliability_figure
+from ccgp_torch.risk import exceeds_budget
+from ccgp_torch.viz.report_figures import (
+    box_figure,
+    min_distance_figure,
+    reliability_figure,
+    risk_figure,
+    row_level,
+)
 
 # Bin edges of predicted P(d < 0) for the reliability diagram: fine near 0, where chance-
 # constrained paths live.
@@ -39,27 +46,41 @@ def _cell(value: float | None, spec: str, scale: float = 1.0, unit: str = "") ->
 
 
 def _groups(rows: list[dict[str, Any]]) -> dict[tuple, list[dict[str, Any]]]:
+    """Rows by (setup, planner, level): the level is the delta, or a budgeted planner's risk."""
     groups: dict[tuple, list[dict]] = defaultdict(list)
     for row in rows:
-        groups[(row.get("setup", "main"), row["planner"], row["delta"])].append(row)
+        groups[(row.get("setup", "main"), row["planner"], row_level(row))].append(row)
     return groups
 
 
 def _sort_key(line: dict[str, Any]) -> tuple:
-    return (line["setup"], line["delta"] is not None, line["delta"] or 0.0, line["planner"])
+    level = (line.get("risk") is not None, line.get("risk") or line["delta"] or 0.0)
+    return (
+        line["setup"],
+        line["delta"] is not None or line.get("risk") is not None,
+        level,
+        line["planner"],
+    )
+
+
+def _level_fields(level: tuple[str, float] | None) -> dict[str, float | None]:
+    return {
+        "delta": level[1] if level and level[0] == "δ" else None,
+        "risk": level[1] if level and level[0] == "Δ" else None,
+    }
 
 
 def summarise(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    """One line per (setup, planner, delta): solved fraction, success, lengths, times."""
+    """One line per (setup, planner, level): solved fraction, success, lengths, times."""
     out = []
-    for (setup, planner, delta), group in _groups(rows).items():
+    for (setup, planner, level), group in _groups(rows).items():
         solved = [r for r in group if r["solved"]]
         success = [r["success_rate"] for r in solved]
         out.append(
             {
                 "setup": setup,
                 "planner": planner,
-                "delta": delta,
+                **_level_fields(level),
                 "pairs": len(group),
                 "solved": len(solved) / len(group),
                 "median_success": _median(success),
@@ -76,19 +97,22 @@ def summarise(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     return sorted(out, key=_sort_key)
 
 
-def _delta_text(delta: float | None) -> str:
-    return "—" if delta is None else f"{delta:g}"
+def _level_text(line: dict[str, Any]) -> str:
+    if line.get("risk") is not None:
+        return f"Δ = {line['risk']:g}"
+    return "—" if line["delta"] is None else f"{line['delta']:g}"
 
 
 def _table(summary: list[dict[str, Any]]) -> str:
     lines = [
-        "| setup | planner | δ | pairs | solved | median success | mean success "
-        "| median length (m; arms: rad) | median planning time (s) | median edge time (ms) |",
+        "| setup | planner | δ (or path budget Δ) | pairs | solved | median success | mean "
+        "success | median length (m; arms: rad) | median planning time (s) | median edge time "
+        "(ms) |",
         "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in summary:
         lines.append(
-            f"| {r['setup']} | {r['planner']} | {_delta_text(r['delta'])} | {r['pairs']} | "
+            f"| {r['setup']} | {r['planner']} | {_level_text(r)} | {r['pairs']} | "
             f"{100 * r['solved']:.0f} % | {_cell(r['median_success'], '.1f', 100, ' %')} | "
             f"{_cell(r['mean_success'], '.1f', 100, ' %')} | {_cell(r['median_length'], '.2f')} | "
             f"{_cell(r['median_planning_time_s'], '.3f')} | "
@@ -135,7 +159,7 @@ def state_vs_path(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     failure rate (1 - success) is larger. Per-state figures use waypoints with >= MIN_VISITS steps.
     """
     out = []
-    for (setup, planner, delta), group in _groups(rows).items():
+    for (setup, planner, level), group in _groups(rows).items():
         cal = [r for r in group if "calibration" in r]
         if not cal:
             continue
@@ -150,7 +174,7 @@ def state_vs_path(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
             {
                 "setup": setup,
                 "planner": planner,
-                "delta": delta,
+                **_level_fields(level),
                 "paths": len(cal),
                 "median_worst_predicted": _median(worst_pred),
                 "median_worst_observed": _median(worst_obs),
@@ -169,10 +193,153 @@ def _calibration_table(lines: list[dict[str, Any]]) -> str:
     ]
     for r in lines:
         out.append(
-            f"| {r['setup']} | {r['planner']} | {_delta_text(r['delta'])} | {r['paths']} | "
+            f"| {r['setup']} | {r['planner']} | {_level_text(r)} | {r['paths']} | "
             f"{100 * r['median_worst_predicted']:.2f} % | {100 * r['median_worst_observed']:.2f} % "
             f"| {100 * r['mean_path_failure']:.1f} % | {100 * r['ece']:.2f} % |"
         )
+    return "\n".join(out)
+
+
+# --------------------------------------------------------------------------- path risk
+def _failures(row: dict[str, Any]) -> int:
+    return row["trials"] - row["successes"]
+
+
+def risk_summary(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Per (setup, planner, level), over solved paths with executions and a model bound: the
+    observed path failure (mean, median), for a budgeted planner the fraction of paths that
+    fail the one-sided binomial test of "failure <= Δ" at 5 %, and the bound's coverage: the
+    fraction of paths whose failures do not reject "failure <= risk_bound" at 5 % (the bound
+    holds within binomial noise), and the median ratio bound / observed (paths with failures)."""
+    out = []
+    for (setup, planner, level), group in _groups(rows).items():
+        paths = [r for r in group if r["solved"] and "trials" in r and "risk_bound" in r]
+        if not paths:
+            continue
+        failure = [1 - r["success_rate"] for r in paths]
+        line = {
+            "setup": setup,
+            "planner": planner,
+            **_level_fields(level),
+            "paths": len(paths),
+            "mean_failure": float(np.mean(failure)),
+            "median_failure": _median(failure),
+            "bound_holds": float(
+                np.mean(
+                    [not exceeds_budget(_failures(r), r["trials"], r["risk_bound"]) for r in paths]
+                )
+            ),
+            "median_bound_ratio": _median(
+                [r["risk_bound"] / (1 - r["success_rate"]) for r in paths if _failures(r)]
+            ),
+            "median_length": _median([r["length"] for r in paths]),
+        }
+        if line["risk"] is not None:
+            line["fail_test"] = float(
+                np.mean([exceeds_budget(_failures(r), r["trials"], line["risk"]) for r in paths])
+            )
+            line["median_allocated_delta"] = _median([r["allocated_delta"] for r in paths])
+        out.append(line)
+    return sorted(out, key=_sort_key)
+
+
+def _interpolate(x: float, xs: list[float], ys: list[float]) -> float | None:
+    """y at x, linear between the first pair of consecutive points that brackets x (None if
+    none does)."""
+    for k in range(len(xs) - 1):
+        x0, x1, y0, y1 = xs[k], xs[k + 1], ys[k], ys[k + 1]
+        if min(x0, x1) <= x <= max(x0, x1):
+            return float(y0 if x0 == x1 else y0 + (x - x0) / (x1 - x0) * (y1 - y0))
+    return None
+
+
+def matched_lengths(lines: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Budgeted paths against the others at equal observed failure (from risk_summary lines):
+    per budgeted (planner, Δ) and per-state planner, the δ* whose median observed failure is
+    Δ and the per-state median length there (both interpolated linearly between the swept
+    deltas); per delta-free planner (e.g. LQG-MP) with median failure f, the budgeted median
+    length at Δ = f (interpolated between the swept budgets). Ratios are budgeted / other."""
+    out = []
+    for setup in dict.fromkeys(line["setup"] for line in lines):
+        mine = [line for line in lines if line["setup"] == setup]
+        budgeted = defaultdict(list)
+        per_state = defaultdict(list)
+        free = [line for line in mine if line["delta"] is None and line["risk"] is None]
+        for line in mine:
+            if line["risk"] is not None:
+                budgeted[line["planner"]].append(line)
+            elif line["delta"] is not None:
+                per_state[line["planner"]].append(line)
+        for name, levels in budgeted.items():
+            for b in levels:
+                for other, ref in per_state.items():
+                    failure = [r["median_failure"] for r in ref]
+                    delta = _interpolate(b["risk"], failure, [r["delta"] for r in ref])
+                    if delta is None:
+                        continue
+                    length = _interpolate(
+                        delta, [r["delta"] for r in ref], [r["median_length"] for r in ref]
+                    )
+                    out.append(
+                        {
+                            "setup": setup,
+                            "budgeted": name,
+                            "risk": b["risk"],
+                            "other": other,
+                            "other_delta": delta,
+                            "budgeted_length": b["median_length"],
+                            "other_length": length,
+                            "ratio": b["median_length"] / length,
+                        }
+                    )
+            risks = [b["risk"] for b in levels]
+            for other in free:
+                length = _interpolate(
+                    other["median_failure"], risks, [b["median_length"] for b in levels]
+                )
+                if length is not None:
+                    out.append(
+                        {
+                            "setup": setup,
+                            "budgeted": name,
+                            "risk": other["median_failure"],
+                            "other": other["planner"],
+                            "other_delta": None,
+                            "budgeted_length": length,
+                            "other_length": other["median_length"],
+                            "ratio": length / other["median_length"],
+                        }
+                    )
+    return out
+
+
+def _risk_tables(lines: list[dict[str, Any]], matched: list[dict[str, Any]]) -> str:
+    out = [
+        "| setup | planner | δ (or Δ) | paths | mean failure | median failure | fail the test "
+        "of failure ≤ Δ | bound holds | median bound / observed | median allocated δ |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in lines:
+        fail_test = _cell(r.get("fail_test"), ".1f", 100, " %")
+        out.append(
+            f"| {r['setup']} | {r['planner']} | {_level_text(r)} | {r['paths']} | "
+            f"{100 * r['mean_failure']:.2f} % | {100 * r['median_failure']:.2f} % | {fail_test} | "
+            f"{100 * r['bound_holds']:.1f} % | {_cell(r['median_bound_ratio'], '.2f')} | "
+            f"{_cell(r.get('median_allocated_delta'), '.4f')} |"
+        )
+    if matched:
+        out += [
+            "",
+            "| setup | budgeted planner | at Δ | against | its δ at equal median failure | "
+            "budgeted median length | its median length | ratio |",
+            "|---|---|---|---|---|---|---|---|",
+        ]
+        for m in matched:
+            out.append(
+                f"| {m['setup']} | {m['budgeted']} | {m['risk']:.4f} | {m['other']} | "
+                f"{_cell(m['other_delta'], '.4f')} | {m['budgeted_length']:.2f} | "
+                f"{m['other_length']:.2f} | {m['ratio']:.3f} |"
+            )
     return "\n".join(out)
 
 
@@ -235,6 +402,26 @@ def write_report(directory: Path, title: str = "Experiment") -> Path:
             "![reliability diagram](reliability.png)",
             "",
             _calibration_table(summary["state_vs_path"]),
+            "",
+        ]
+    lines = risk_summary(rows)
+    if any(line["risk"] is not None for line in lines):
+        summary["risk"] = lines
+        summary["matched_lengths"] = matched_lengths(lines)
+        atomic_write_bytes(directory / "risk.png", risk_figure(rows))
+        text += [
+            "## Path risk",
+            "",
+            "A budgeted planner plans to the path's collision budget Δ (risk allocation on the "
+            "model's bound, ccgp_torch/budget.py). Failure = 1 − success of a path's "
+            "executions. A path fails the test of failure ≤ Δ when its failures reject it at "
+            "the 5 % level (one-sided binomial). The bound holds on a path when its failures do "
+            "not reject failure ≤ risk_bound at 5 %. The second table compares paths at equal "
+            "observed failure (interpolated between the swept levels).",
+            "",
+            "![path risk](risk.png)",
+            "",
+            _risk_tables(lines, summary["matched_lengths"]),
             "",
         ]
     atomic_write_json(directory / "summary.json", summary)

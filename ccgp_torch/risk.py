@@ -1,9 +1,80 @@
-"""A path's collision risk as executions show it: the observed failure and its one-sided
-Clopper-Pearson upper bound (the start of path-level risk; see DESIGN.md, section 5)."""
+"""A path's collision risk: the model's bound over the steps the tracker takes, and what
+executions show (the observed failure with its one-sided Clopper-Pearson bound).
+
+The bound (`path_risk_bound`) is Boole's inequality over the execution's steps:
+
+    P(some step collides) <= sum_t P(step t collides) = sum_k E[n_k] p_k,
+
+where n_k counts the steps whose tracked target is waypoint k and p_k = P(d < 0 | target k) is
+the GP's (calibrated) probability at that waypoint. Assumptions, stated once:
+- the per-step event is the one the labels measure: with `label: swept` it is the event an
+  execution counts (a collision anywhere on the step's segment); with `label: state` (d < 0 at
+  the step's end) it is a subset of it, and the bound can be optimistic;
+- P(step t collides | target k) = p_k: the GP was trained on rollouts of the same tracker, whose
+  steps towards a target are distributed as an execution's are;
+- E[n_k] is the mean of R tracker rollouts of the robot's own noise model (no world: the
+  tracker never looks at obstacles), a fixed seed, so the bound is deterministic.
+Boole needs no independence between steps; it counts a collision that lasts two steps twice,
+which is where its slack comes from.
+"""
 
 from __future__ import annotations
 
-from scipy.stats import beta
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from scipy.stats import beta, binom
+
+from ccgp_torch.gp import GPPredictor
+from ccgp_torch.robots import Robot
+
+BOUND_ROLLOUTS = 256  # tracker rollouts behind E[n_k]; the bound's relative noise ~ 1/sqrt(256 K)
+
+
+@dataclass(frozen=True)
+class PathRiskBound:
+    """The model's path risk: `bound` = sum_k visits[k] * p[k] (clipped to 1 when reported).
+
+    Attributes:
+        waypoints: (K, D) the tracker's reference path (robot.reference_path).
+        p: (K,) P(the step collides | target waypoint k), from the GP.
+        visits: (K,) expected steps with target k.
+    """
+
+    waypoints: np.ndarray
+    p: np.ndarray
+    visits: np.ndarray
+
+    @property
+    def bound(self) -> float:
+        return float(min(1.0, self.visits @ self.p))
+
+
+def expected_visits(robot: Robot, waypoints: np.ndarray, seed: int, rollouts: int) -> np.ndarray:
+    """(K,) the mean number of steps the robot's tracker spends with waypoint k as its target,
+    over `rollouts` noisy rollouts (no world; seeded)."""
+    path = torch.as_tensor(waypoints)
+    batch = path.expand(rollouts, *path.shape).contiguous()
+    lengths = torch.full((rollouts,), len(path))
+    rollout = robot.track(batch, lengths, torch.Generator().manual_seed(seed))
+    index = rollout.target_index[rollout.active]
+    return torch.bincount(index, minlength=len(path)).double().numpy() / rollouts
+
+
+def path_risk_bound(
+    predictor: GPPredictor,
+    robot: Robot,
+    states: np.ndarray,
+    waypoint_spacing: float,
+    seed: int,
+    rollouts: int = BOUND_ROLLOUTS,
+) -> PathRiskBound:
+    """Boole's bound on the probability that executing the path `states` (M, D) collides, for
+    the tracker following it at `waypoint_spacing` (see the module docstring)."""
+    waypoints = robot.reference_path(np.asarray(states, dtype=np.float64), waypoint_spacing)
+    p = predictor.collision_probability(*predictor.predict_numpy(waypoints))
+    return PathRiskBound(waypoints, p, expected_visits(robot, waypoints, seed, rollouts))
 
 
 def clopper_pearson_upper(failures: int, trials: int, confidence: float = 0.95) -> float:
@@ -15,3 +86,9 @@ def clopper_pearson_upper(failures: int, trials: int, confidence: float = 0.95) 
     if failures == trials:
         return 1.0
     return float(beta.ppf(confidence, failures + 1, trials - failures))
+
+
+def exceeds_budget(failures: int, trials: int, budget: float, level: float = 0.05) -> bool:
+    """The one-sided binomial test of "failure <= budget": rejected when
+    P(Binomial(trials, budget) >= failures) < level."""
+    return bool(binom.sf(failures - 1, trials, budget) < level)

@@ -16,6 +16,8 @@ the backend. The keys:
         planning (OMPL)               ompl_seed(p)         reseeded before every plan
         execution trials              derive(p, 0)         torch.Generator of the trials
         LQG-MP candidate k            derive(p, 1, k)      its plan's seed p' (-> ompl_seed(p'))
+        risk bound's tracker rollouts derive(p, 2)         torch.Generator (risk.expected_visits)
+        verification round v          derive(p, 3, v)      torch.Generator of its executions
 """
 
 from __future__ import annotations
@@ -24,6 +26,8 @@ import numpy as np
 
 EXECUTION = 0  # key of the execution trials under a plan seed
 LQG_MP = 1  # key of LQG-MP's candidates under a plan seed
+BOUND = 2  # key of the risk bound's tracker rollouts
+VERIFICATION = 3  # key of the verification executions
 
 
 def derive(seed: int, *key: int) -> int:
@@ -50,3 +54,14 @@ def execution_seed(plan_seed: int) -> int:
 def lqg_mp_seeds(plan_seed: int, candidates: int) -> list[int]:
     """The plan seeds of LQG-MP's candidate paths (distinct, so the candidates differ)."""
     return [derive(plan_seed, LQG_MP, k) for k in range(candidates)]
+
+
+def bound_seed(plan_seed: int) -> int:
+    """The seed of the tracker rollouts behind a plan's risk bound."""
+    return derive(plan_seed, BOUND)
+
+
+def verification_seed(plan_seed: int, round_: int) -> int:
+    """The seed of a plan's verification executions in round `round_` (apart from its
+    evaluation trials, so that a sweep's measurement never reuses what selected the path)."""
+    return derive(plan_seed, VERIFICATION, round_)

@@ -222,6 +222,8 @@ def run_plan(
     atomic_write_json(out / "path.json", path_json)
     _write_run_files(out, config, metrics)
     write_plan_pictures(outcome, world, robot, out, spawn=spawn, connect=connect)
+    if outcome.failure is not None:
+        raise outcome.failure
     if not result.solved:
         raise NoSolutionError(
             f"{config.planner} found no solution within {config.budget} (outputs and the "

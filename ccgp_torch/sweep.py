@@ -1,4 +1,5 @@
-"""Experiment sweeps: setups x start/goal pairs x delta x planners, every path executed N times.
+"""Experiment sweeps: setups x start/goal pairs x delta (or a budgeted planner's risk) x
+planners, every path executed N times.
 
 A setup is one world, one dataset and one model (collected and trained by the stages, resuming
 from what is on disk in `DIR/<setup>/`). Each (setup, start/goal pair) is an independent task
@@ -118,9 +119,12 @@ def run_pair(task: PairTask) -> list[dict[str, Any]]:
     predictors: dict[tuple[str, str], GPPredictor] = {}  # by (variance, device)
     rows = []
     for spec in config.planners:
-        for delta in size.deltas if spec.uses_delta else (None,):
+        levels = [(None, r) for r in size.risks] if spec.budgeted else [(None, None)]
+        if spec.uses_delta:
+            levels = [(d, None) for d in size.deltas]
+        for delta, risk in levels:
             plan = config.plan_config(
-                spec, task.world, task.start, task.goal, task.seed, delta, size.trials
+                spec, task.world, task.start, task.goal, task.seed, delta, size.trials, risk
             )
             key = (plan.variance, plan.device)
             if key not in predictors:
@@ -131,6 +135,7 @@ def run_pair(task: PairTask) -> list[dict[str, Any]]:
                 "pair": task.index,
                 "planner": spec.name,
                 "delta": delta,
+                "risk": risk,
                 "start": list(task.start),
                 "goal": list(task.goal),
             }
@@ -144,6 +149,8 @@ def run_pair(task: PairTask) -> list[dict[str, Any]]:
                 rows.append({**row, "solved": False, "error": str(exc)})
                 continue
             row.update(outcome.row())
+            if outcome.failure is not None:
+                row["error"] = str(outcome.failure)
             trials = outcome.trials
             if trials is not None and config.record_min_distances:
                 row["min_distances"] = trials.min_distance.tolist()
@@ -198,11 +205,12 @@ def _made_by(directory: Path, config: Any) -> bool:
 
 def _cell_fingerprint(config: ExperimentConfig, size: ExperimentSize, checkpoint: Path) -> str:
     """What a cell's rows depend on: the experiment's planning settings and size, and the
-    model (its meta.json, which changes with every retraining)."""
+    model (its meta.json, which changes with every retraining). Not the number of pairs: pair
+    i and its seed are the same for any count, so a sweep can grow."""
     blob = json.dumps(
         [
             config.model_dump(mode="json", exclude={"workers", "quick", "full"}),
-            size.model_dump(mode="json"),
+            size.model_dump(mode="json", exclude={"pairs"}),
             (checkpoint / "meta.json").read_text(),
         ],
         sort_keys=True,
@@ -270,6 +278,14 @@ def run_experiment(
     ):
         rows += result
     order = {setup.name: k for k, setup in enumerate(config.setups)}
-    rows.sort(key=lambda r: (order[r["setup"]], r["pair"], r["planner"], r["delta"] or 0.0))
+    rows.sort(
+        key=lambda r: (
+            order[r["setup"]],
+            r["pair"],
+            r["planner"],
+            r["delta"] or 0.0,
+            r.get("risk") or 0.0,
+        )
+    )
     atomic_write_json(out / "results.json", rows)
     return rows

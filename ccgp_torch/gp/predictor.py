@@ -20,6 +20,7 @@ import warnings
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.special
 import torch
 from torch import nn
 
@@ -313,6 +314,12 @@ class GPPredictor(nn.Module):
         scores = ((d - mean) / var.sqrt()).cpu().numpy()
         self.calibration_scores = np.sort(scores)
 
+    @property
+    def min_delta(self) -> float:
+        """The smallest delta `threshold` accepts: 1 / (n + 1) when calibrated on n pairs."""
+        scores = self.calibration_scores
+        return 0.0 if scores is None else 1.0 / (len(scores) + 1)
+
     def threshold(self, delta: float) -> float:
         """The c in g(x) = E[d] / sqrt(2 V[d]) >= c that makes P(d(x) < 0) <= delta.
 
@@ -343,12 +350,20 @@ class GPPredictor(nn.Module):
     def collision_probability(self, mean: np.ndarray, var: np.ndarray) -> np.ndarray:
         """P(d < 0) from predicted mean and variance (elementwise): the Gaussian
         Phi(-E[d] / sqrt(V)), or, calibrated, the fraction of calibration scores below
-        -E[d] / sqrt(V) (the empirical distribution `threshold` takes its quantiles from)."""
+        t = -E[d] / sqrt(V) (the empirical distribution `threshold` takes its quantiles from).
+        Below the smallest score s_(1) the empirical fraction is 0, which would call every
+        state far from obstacles certain: there the Gaussian tail takes over, scaled to 1/n
+        at s_(1) (continuous, and it decays as the Gaussian model's does)."""
         mean, var = np.asarray(mean), np.asarray(var)
         if self.calibration_scores is None:
             return collision_probability(torch.as_tensor(mean), torch.as_tensor(var)).numpy()
-        scores = self.calibration_scores
-        return np.searchsorted(scores, -mean / np.sqrt(var), side="left") / len(scores)
+        scores, n = self.calibration_scores, len(self.calibration_scores)
+        t = -mean / np.sqrt(var)
+        log_tail = scipy.special.log_ndtr(np.minimum(t, scores[0])) - scipy.special.log_ndtr(
+            scores[0]
+        )
+        tail = np.exp(log_tail) / n
+        return np.where(t <= scores[0], tail, np.searchsorted(scores, t, side="left") / n)
 
     def certificate(self) -> LipschitzCertificate:
         """The constants the certified validator needs (fixed by the checkpoint)."""

@@ -1,0 +1,149 @@
+"""Planning to a path budget: the risk allocation and verification loop (ccgp_torch.budget)
+against planners and executions whose answers are known in closed form, and `ccgp plan
+--risk` end to end."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from ccgp_torch import budget
+from ccgp_torch.config import PlanConfig, VerifyConfig
+from ccgp_torch.errors import NoSolutionError, VerificationError
+from ccgp_torch.planning import PlanResult
+from tests.helpers import run_cli
+
+
+@dataclass
+class FakeProblem:
+    """A planner whose path at delta has a known bound, worst waypoint and true failure."""
+
+    bound: callable  # delta -> the model's bound of the path planned at delta
+    solvable_from: float = 0.0  # no path below this delta
+    optimism: float = 1.0  # true failure = optimism * bound
+
+    def plan_once(self, config, predictor, world, robot, progress):
+        delta = config.delta
+        solved = delta >= self.solvable_from
+        result = PlanResult(
+            states=np.array([[delta, 0.0], [1.0, 1.0]]),
+            solved=solved,
+            approximate=not solved,
+            planning_time_s=0.01,
+            tree_vertices=np.zeros((0, 2)),
+            tree_edges=np.zeros((0, 2), dtype=np.int64),
+            motion_checks=1,
+            length=10.0 - 10 * delta,  # riskier paths are shorter
+        )
+        return result, None
+
+    def path_risk_bound(self, predictor, robot, states, spacing, seed):
+        delta = float(states[0, 0])
+        return SimpleNamespace(bound=self.bound(delta), p=np.array([0.8 * delta]))
+
+    def execute_path(self, robot, world, states, trials, seed, waypoint_spacing):
+        failures = round(trials * self.optimism * self.bound(float(states[0, 0])))
+        return SimpleNamespace(success=np.arange(trials) >= failures)
+
+
+@pytest.fixture
+def problem(monkeypatch):
+    def install(p: FakeProblem) -> FakeProblem:
+        for name in ("plan_once", "path_risk_bound", "execute_path"):
+            monkeypatch.setattr(budget, name, getattr(p, name))
+        monkeypatch.setattr(budget, "finish", lambda config, *a, **kw: (config, a[3], kw))
+        return p
+
+    return install
+
+
+def _plan(**fields):
+    config = PlanConfig(world="w.yaml", start=(0.0, 0.0), goal=(1.0, 1.0), **fields)
+    predictor = SimpleNamespace(min_delta=0.0)
+    return budget.plan_to_risk(config, predictor, None, None)
+
+
+def test_a_bound_within_the_tight_band_stops_at_once(problem):
+    problem(FakeProblem(bound=lambda d: 2 * d))
+    config, result, record = _plan(risk=0.05)
+    assert len(record["allocation"]) == 1 and record["failure"] is None
+    assert config.delta == 0.025 and result.solved
+
+
+def test_over_the_budget_rescales_the_delta_the_path_uses(problem):
+    # bound 4 delta: delta 0.025 -> 0.1; the path's worst waypoint 0.8 delta = 0.02 is
+    # rescaled by 0.05 / 0.1 -> 0.01, whose bound 0.04 is in [0.7, 1] x 0.05.
+    problem(FakeProblem(bound=lambda d: 4 * d))
+    config, result, record = _plan(risk=0.05)
+    assert [r.delta for r in record["allocation"]] == pytest.approx([0.025, 0.01])
+    assert config.delta == pytest.approx(0.01) and record["allocation"][-1].risk_bound <= 0.05
+
+
+def test_unsolvable_deltas_are_bisected_and_the_shortest_feasible_path_kept(problem):
+    problem(FakeProblem(bound=lambda d: 1.2 * d, solvable_from=0.03))
+    config, result, record = _plan(risk=0.05)
+    rounds = record["allocation"]
+    assert not rounds[0].solved and rounds[1].delta == pytest.approx(0.05)
+    feasible = [r for r in rounds if r.solved and r.risk_bound <= 0.05]
+    assert feasible and record["failure"] is None
+    assert config.delta == max(r.delta for r in feasible)  # the shortest of them
+    assert all(r.delta >= 0.03 or not r.solved for r in rounds)
+
+
+def test_no_path_within_the_budget_is_a_no_solution_error(problem):
+    problem(FakeProblem(bound=lambda d: 10 * d + 0.08))  # never below 0.08
+    config, result, record = _plan(risk=0.05, risk_rounds=4)
+    assert isinstance(record["failure"], NoSolutionError)
+    assert "field 'risk'" in str(record["failure"]) and "4 rounds" in str(record["failure"])
+    assert not result.solved and record["failure"].exit_code == 3
+
+
+def test_a_failed_verification_tightens_the_target_and_replans(problem):
+    # True failure 1.5 x the bound: the first path (bound 0.05) fails 7.5 %, over 0.05; the
+    # target shrinks by 0.05 / upper and the next path passes.
+    problem(FakeProblem(bound=lambda d: 2 * d, optimism=1.5))
+    verify = VerifyConfig(trials=2000, required=True, rounds=3)
+    config, result, record = _plan(risk=0.05, verify=verify)
+    checks = record["verification"]
+    assert [c.passed for c in checks] == [False, True] and record["failure"] is None
+    assert checks[0].risk_mc == pytest.approx(0.075) and checks[0].risk_mc_upper > 0.075
+    assert checks[1].risk_mc_upper <= 0.05 and config.delta < 0.025
+
+
+def test_verification_that_never_passes_is_a_verification_error(problem):
+    problem(FakeProblem(bound=lambda d: 2 * d, optimism=40.0))
+    verify = VerifyConfig(trials=500, required=True, rounds=2)
+    config, result, record = _plan(risk=0.05, verify=verify)
+    assert isinstance(record["failure"], VerificationError)
+    assert record["failure"].exit_code == 4 and len(record["verification"]) == 2
+    assert not result.solved and "field 'verify'" in str(record["failure"])
+
+
+def test_unrequired_verification_reports_and_returns_the_path(problem):
+    problem(FakeProblem(bound=lambda d: 2 * d, optimism=3.0))
+    config, result, record = _plan(risk=0.05, verify=VerifyConfig(trials=1000))
+    assert len(record["verification"]) == 1 and not record["verification"][0].passed
+    assert result.solved and record["failure"] is None
+
+
+def test_plan_with_a_risk_budget_end_to_end(tiny_run, tmp_path):
+    """`ccgp plan --risk` on the tiny world: path.json holds the budget, the bound within it,
+    the allocation rounds, the verification, and the allocated delta."""
+    c, model = tiny_run["configs"], tiny_run["dirs"]["model"]
+    out = tmp_path / "plan"
+    proc = run_cli(
+        "plan", str(c["plan"]), "--checkpoint", str(model), "--out", str(out),
+        "--risk", "0.3", "--set", "verify.trials=300", "--set", "trials=50",
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    path = json.loads((out / "path.json").read_text())
+    assert path["risk"] == 0.3 and path["risk_bound"] <= 0.3 and path["solved"]
+    rounds = path["allocation"]
+    assert rounds[0]["delta"] == 0.15 and any(r["delta"] == path["delta"] for r in rounds)
+    (check,) = path["verification"]
+    assert check["trials"] == 300 and 0 <= check["risk_mc"] <= check["risk_mc_upper"] <= 1
+    assert "risk: the model bounds" in proc.stdout and "budget 30 %" in proc.stdout
