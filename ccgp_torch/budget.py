@@ -155,6 +155,7 @@ def _allocate(
     lowest = predictor.min_delta * (1 + 1e-9)
     best, last, error = None, None, None
     low, high = 0.0, 1.0  # deltas known too low (no path, or a needlessly safe one) / too high
+    previous = None  # the last round's path
     for _ in range(config.risk_rounds):
         delta = float(np.clip(delta, lowest, MAX_DELTA))
         try:
@@ -182,6 +183,9 @@ def _allocate(
             break
         if bound == 0.0 or (bound > target and delta <= lowest):
             break  # nothing to rescale by, or no lower delta to try
+        if bound < target and previous is not None and np.array_equal(previous, result.states):
+            break  # a higher delta gave the same path: the planner has no riskier one to give
+        previous = result.states
         if bound > target:
             high = min(high, delta)
             # Rescale the delta the path uses (its worst waypoint's probability): a delta

@@ -631,11 +631,6 @@ class ExperimentConfig(StageConfig):
         budgeted = [p for p in self.planners if p.budgeted]
         if any(p.method != "ompl" or p.validator.kind == "geometric" for p in budgeted):
             raise ValueError("a budgeted planner needs an OMPL planner with a GP validator")
-        for name in ("full", "quick"):
-            if budgeted and not getattr(self, name).risks:
-                raise ValueError(
-                    f"{name}.risks is empty, but planner {budgeted[0].name} is budgeted"
-                )
         return self
 
     @field_validator("setups")

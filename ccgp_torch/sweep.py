@@ -238,6 +238,14 @@ def run_experiment(
 ) -> list[dict[str, Any]]:
     """Run (or resume) an experiment into `out`; returns every row."""
     size = config.quick if quick else config.full
+    budgeted = [p.name for p in config.planners if p.budgeted]
+    if budgeted and not size.risks:
+        which = "quick" if quick else "full"
+        raise ConfigError(
+            f"field '{which}.risks': empty, but planner {budgeted[0]!r} plans to path budgets; "
+            "list them, e.g. risks: [0.05]",
+            f"{which}.risks",
+        )
     seeds = task_seeds(config.seed, size.pairs)
     tasks, rows = [], []
     robot = make_robot(config.robot)

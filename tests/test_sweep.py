@@ -19,6 +19,13 @@ PLANNERS = [
     # Budgets far above what the tiny world needs: a plan that stops at its first solution is
     # then the same however loaded the machine is (a timed-out candidate would not be).
     {"name": "LQG-MP", "method": "lqg_mp", "planner": "RRT", "time": 5.0},
+    {
+        "name": "CCGP-MP (risk)",
+        "planner": "RRT",
+        "validator": {"kind": "certified"},
+        "time": 3.0,
+        "budgeted": True,
+    },
 ]
 
 
@@ -33,7 +40,13 @@ def experiment(tiny_configs, tmp_path_factory):
             "collect": "collect.yaml",
             "train": "train.yaml",
             "planners": PLANNERS,
-            "quick": {"pairs": 2, "trials": 10, "deltas": [0.1], "candidates": 2},
+            "quick": {
+                "pairs": 2,
+                "trials": 10,
+                "deltas": [0.1],
+                "risks": [0.3],
+                "candidates": 2,
+            },
             "pair_sampling": {"min_clearance": 0.3, "min_separation": 3.0},
             "calibration": True,
         },
@@ -46,6 +59,9 @@ def experiment(tiny_configs, tmp_path_factory):
 def _outcomes(directory):
     rows = json.loads((directory / "results.json").read_text())
     timings = {"planning_time_s", "edge_time_ms"}
+    for r in rows:
+        for step in r.get("allocation", []):
+            step.pop("planning_time_s")
     return [{k: v for k, v in r.items() if k not in timings} for r in rows]
 
 
@@ -54,10 +70,15 @@ def test_quick_experiment_writes_results_and_report(experiment):
     assert proc.returncode == 0, proc.stderr
     assert "Traceback" not in proc.stderr and "leaked" not in proc.stderr
     rows = json.loads((out / "a" / "results.json").read_text())
-    assert len(rows) == 2 * 3 and {r["planner"] for r in rows} == {"CCGP-MP", "RRT", "LQG-MP"}
+    assert len(rows) == 2 * 4
+    assert {r["planner"] for r in rows} == {"CCGP-MP", "RRT", "LQG-MP", "CCGP-MP (risk)"}
     for r in rows:
         if r["solved"]:
             assert r["trials"] == 10 and 0 <= r["success_rate"] <= 1 and r["length"] > 0
+            assert 0 <= r["risk_bound"] <= 1  # every path gets the model's bound
+        if r["planner"] == "CCGP-MP (risk)":
+            assert r["risk"] == 0.3 and r["delta"] is None and r["allocation"]
+            assert not r["solved"] or r["risk_bound"] <= 0.3
     report = (out / "a" / "report.md").read_text()
     assert "| main | CCGP-MP | 0.1 | 2 |" in report and "success.png" in report
     assert (out / "a" / "success.png").stat().st_size > 5_000
@@ -65,6 +86,8 @@ def test_quick_experiment_writes_results_and_report(experiment):
     lqg = next(line for line in summary["lines"] if line["planner"] == "LQG-MP")
     assert lqg["median_edge_time_ms"] is None  # it checks no edges: null, not NaN
     assert "| — |" in report
+    assert "## Path risk" in report and "| main | CCGP-MP (risk) | Δ = 0.3 |" in report
+    assert (out / "a" / "risk.png").stat().st_size > 5_000
     assert assert_strict_json(out) >= 3
 
 
