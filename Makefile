@@ -16,10 +16,11 @@ $(VENV)/.installed: pyproject.toml
 	touch $@
 
 demo: $(VENV)/.installed
-	$(VENV)/bin/ccgp collect configs/collect/linear.yaml --out runs/demo/data
+	$(VENV)/bin/ccgp collect configs/collect/linear.yaml --set label=swept --out runs/demo/data
 	$(PY) -m train configs/train/exact_rbf.yaml --data runs/demo/data --out runs/demo/model
 	$(PY) -m plan configs/plan/ccgp_rrt.yaml --checkpoint runs/demo/model --out runs/demo/plan
-	@echo "demo done: open runs/demo/plan/plan.png, or view runs/demo/plan/plan.rrd with '$(VENV)/bin/rerun runs/demo/plan/plan.rrd'"
+	$(PY) -m plan configs/plan/ccgp_risk.yaml --checkpoint runs/demo/model --out runs/demo/plan_risk
+	@echo "demo done: open runs/demo/plan/plan.png and runs/demo/plan_risk/plan.png, or view a recording with '$(VENV)/bin/rerun runs/demo/plan/plan.rrd'"
 
 test: $(VENV)/.installed
 	$(PY) -m pytest

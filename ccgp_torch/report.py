@@ -257,8 +257,9 @@ def matched_lengths(lines: list[dict[str, Any]]) -> list[dict[str, Any]]:
     """Budgeted paths against the others at equal observed failure (from risk_summary lines):
     per budgeted (planner, Δ) and per-state planner, the δ* whose median observed failure is
     Δ and the per-state median length there (both interpolated linearly between the swept
-    deltas); per delta-free planner (e.g. LQG-MP) with median failure f, the budgeted median
-    length at Δ = f (interpolated between the swept budgets). Ratios are budgeted / other."""
+    deltas); per delta-free planner (e.g. LQG-MP) with mean failure f (the average P(fail) a
+    budget bounds), the budgeted median length at Δ = f (interpolated between the budgets).
+    Ratios are budgeted / other."""
     out = []
     for setup in dict.fromkeys(line["setup"] for line in lines):
         mine = [line for line in lines if line["setup"] == setup]
@@ -295,14 +296,14 @@ def matched_lengths(lines: list[dict[str, Any]]) -> list[dict[str, Any]]:
             risks = [b["risk"] for b in levels]
             for other in free:
                 length = _interpolate(
-                    other["median_failure"], risks, [b["median_length"] for b in levels]
+                    other["mean_failure"], risks, [b["median_length"] for b in levels]
                 )
                 if length is not None:
                     out.append(
                         {
                             "setup": setup,
                             "budgeted": name,
-                            "risk": other["median_failure"],
+                            "risk": other["mean_failure"],
                             "other": other["planner"],
                             "other_delta": None,
                             "budgeted_length": length,
@@ -313,7 +314,44 @@ def matched_lengths(lines: list[dict[str, Any]]) -> list[dict[str, Any]]:
     return out
 
 
-def _risk_tables(lines: list[dict[str, Any]], matched: list[dict[str, Any]]) -> str:
+def paired_lengths(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Each budgeted (planner, Δ) against each delta-free planner on the pairs both solved (the
+    hard pairs a budget leaves unsolved would otherwise bias the medians): median length and
+    mean and median failure of each, and the median per-pair length ratio budgeted / other."""
+    out = []
+    groups = _groups([r for r in rows if r["solved"] and "trials" in r])
+    for (setup, name, level), mine in groups.items():
+        if level is None or level[0] != "Δ":
+            continue
+        for (other_setup, other, other_level), theirs in groups.items():
+            if other_setup != setup or other_level is not None:
+                continue
+            by_pair = {r["pair"]: r for r in theirs}
+            both = [(r, by_pair[r["pair"]]) for r in mine if r["pair"] in by_pair]
+            if not both:
+                continue
+            out.append(
+                {
+                    "setup": setup,
+                    "budgeted": name,
+                    "risk": level[1],
+                    "other": other,
+                    "pairs": len(both),
+                    "budgeted_length": _median([a["length"] for a, _ in both]),
+                    "other_length": _median([b["length"] for _, b in both]),
+                    "length_ratio": _median([a["length"] / b["length"] for a, b in both]),
+                    "budgeted_failure": float(np.mean([1 - a["success_rate"] for a, _ in both])),
+                    "other_failure": float(np.mean([1 - b["success_rate"] for _, b in both])),
+                    "budgeted_median_failure": _median([1 - a["success_rate"] for a, _ in both]),
+                    "other_median_failure": _median([1 - b["success_rate"] for _, b in both]),
+                }
+            )
+    return out
+
+
+def _risk_tables(
+    lines: list[dict[str, Any]], matched: list[dict[str, Any]], paired: list[dict[str, Any]]
+) -> str:
     out = [
         "| setup | planner | δ (or Δ) | paths | mean failure | median failure | fail the test "
         "of failure ≤ Δ | bound holds | median bound / observed | median allocated δ |",
@@ -339,6 +377,22 @@ def _risk_tables(lines: list[dict[str, Any]], matched: list[dict[str, Any]]) -> 
                 f"| {m['setup']} | {m['budgeted']} | {m['risk']:.4f} | {m['other']} | "
                 f"{_cell(m['other_delta'], '.4f')} | {m['budgeted_length']:.2f} | "
                 f"{m['other_length']:.2f} | {m['ratio']:.3f} |"
+            )
+    if paired:
+        out += [
+            "",
+            "| setup | budgeted planner | Δ | against | pairs both solved | budgeted median length "
+            "| its median length | median length ratio | budgeted failure: mean, median | its "
+            "failure: mean, median |",
+            "|---|---|---|---|---|---|---|---|---|---|",
+        ]
+        for m in paired:
+            out.append(
+                f"| {m['setup']} | {m['budgeted']} | {m['risk']:g} | {m['other']} | "
+                f"{m['pairs']} | {m['budgeted_length']:.2f} | {m['other_length']:.2f} | "
+                f"{m['length_ratio']:.3f} | {100 * m['budgeted_failure']:.2f} %, "
+                f"{100 * m['budgeted_median_failure']:.2f} % | {100 * m['other_failure']:.2f} %, "
+                f"{100 * m['other_median_failure']:.2f} % |"
             )
     return "\n".join(out)
 
@@ -408,6 +462,7 @@ def write_report(directory: Path, title: str = "Experiment") -> Path:
     if any(line["risk"] is not None for line in lines):
         summary["risk"] = lines
         summary["matched_lengths"] = matched_lengths(lines)
+        summary["paired_lengths"] = paired_lengths(rows)
         atomic_write_bytes(directory / "risk.png", risk_figure(rows))
         text += [
             "## Path risk",
@@ -417,11 +472,12 @@ def write_report(directory: Path, title: str = "Experiment") -> Path:
             "executions. A path fails the test of failure ≤ Δ when its failures reject it at "
             "the 5 % level (one-sided binomial). The bound holds on a path when its failures do "
             "not reject failure ≤ risk_bound at 5 %. The second table compares paths at equal "
-            "observed failure (interpolated between the swept levels).",
+            "observed failure (interpolated between the swept levels), the third the budgeted "
+            "paths with the δ-free planners' on the pairs both solved.",
             "",
             "![path risk](risk.png)",
             "",
-            _risk_tables(lines, summary["matched_lengths"]),
+            _risk_tables(lines, summary["matched_lengths"], summary["paired_lengths"]),
             "",
         ]
     atomic_write_json(directory / "summary.json", summary)

@@ -5,13 +5,13 @@ from __future__ import annotations
 
 import pytest
 
-from ccgp_torch.report import matched_lengths, risk_summary
+from ccgp_torch.report import matched_lengths, paired_lengths, risk_summary
 
 
-def _row(planner, failures, bound, length, delta=None, risk=None, trials=1000):
+def _row(planner, failures, bound, length, delta=None, risk=None, trials=1000, pair=0):
     return {
         "setup": "main",
-        "pair": 0,
+        "pair": pair,
         "planner": planner,
         "delta": delta,
         "risk": risk,
@@ -47,7 +47,7 @@ def test_lengths_are_compared_at_equal_observed_failure():
         # budgeted at 4 %: compared with the per-state paths at delta 0.03 (length 9)
         _row("B", 30, 0.04, 9.5, risk=0.04),
         _row("B", 5, 0.01, 12.0, risk=0.01),
-        # a delta-free planner failing 2.5 %: the budgeted length at risk 0.025 (10.75)
+        # a delta-free planner failing 2.5 %: the budgeted length at risk 0.025
         _row("L", 25, 0.3, 11.0),
     ]
     matched = matched_lengths(risk_summary(rows))
@@ -59,3 +59,20 @@ def test_lengths_are_compared_at_equal_observed_failure():
     assert lqg["risk"] == pytest.approx(0.025)
     assert lqg["budgeted_length"] == pytest.approx(12.0 + (0.025 - 0.01) / 0.03 * (9.5 - 12.0))
     assert lqg["ratio"] == pytest.approx(lqg["budgeted_length"] / 11.0)
+
+
+def test_budgeted_and_delta_free_paths_are_compared_on_the_pairs_both_solved():
+    rows = [
+        _row("B", 10, 0.05, 9.0, risk=0.05, pair=0),
+        _row("B", 30, 0.05, 8.0, risk=0.05, pair=1),
+        _row("B", 0, 0.05, 30.0, risk=0.05, pair=2),  # LQG-MP did not solve pair 2
+        _row("L", 20, 0.2, 10.0, pair=0),
+        _row("L", 50, 0.2, 10.0, pair=1),
+        {**_row("L", 0, 0.2, 5.0, pair=2), "solved": False},
+    ]
+    (m,) = paired_lengths(rows)
+    assert (m["budgeted"], m["risk"], m["other"], m["pairs"]) == ("B", 0.05, "L", 2)
+    assert m["budgeted_length"] == pytest.approx(8.5) and m["other_length"] == 10.0
+    assert m["length_ratio"] == pytest.approx((0.9 + 0.8) / 2)
+    assert m["budgeted_failure"] == pytest.approx(0.02)
+    assert m["other_failure"] == pytest.approx(0.035)
