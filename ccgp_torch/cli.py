@@ -146,6 +146,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_common(p, "evaluate")
     p.add_argument("--quick", action="store_true", help="the experiment's quick size")
     _add_parallel(p, "start/goal pairs")
+    _add_ompl_log(p)
 
     p = _subcommand(
         sub,
@@ -154,6 +155,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Rewrite report.md, summary.json and the figures from DIR/results.json.",
     )
     p.add_argument("directory", type=Path, help="an experiment's output directory")
+    _add_ompl_log(p)
 
     p = _subcommand(
         sub,
@@ -163,6 +165,15 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("path", type=Path, help="a dataset or checkpoint directory")
     return parser
+
+
+def _add_ompl_log(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--ompl-log",
+        action="store_true",
+        help="also write DIR/ompl/<setup>.log, OMPL's benchmark log format (for "
+        "ompl_benchmark_statistics.py and Planner Arena)",
+    )
 
 
 PLAN_FLAGS = ("start", "goal", "delta", "risk", "planner", "time")
@@ -228,6 +239,11 @@ def _run(args: argparse.Namespace) -> None:
             print(f"evaluate: {len(rows)} rows -> {args.out / 'results.json'}")
         out = args.out if args.command == "evaluate" else args.directory
         print(f"report: {write_report(out, title=out.name)}")
+        if args.ompl_log:
+            from ccgp_torch.ompl_log import write_ompl_logs
+
+            for path in write_ompl_logs(out):
+                print(f"ompl log: {path} (ompl_benchmark_statistics {path} -d benchmark.db)")
     elif args.command == "collect":
         cfg = load_config(CollectConfig, args.config, args.overrides)
         if args.workers:

@@ -398,15 +398,19 @@ def _risk_tables(
 
 
 # --------------------------------------------------------------------------- the report
-def write_report(directory: Path, title: str = "Experiment") -> Path:
-    """Write DIR/report.md, DIR/summary.json and the figures from DIR/results.json."""
-    path = directory / "results.json"
+def read_rows(path: Path) -> list[dict[str, Any]]:
+    """An experiment's results.json, or a DataError naming it."""
     try:
-        rows = json.loads(path.read_text())
+        return json.loads(path.read_text())
     except FileNotFoundError:
         raise DataError(f"{path}: missing; run `ccgp evaluate` first") from None
     except ValueError as exc:
         raise DataError(f"{path}: not valid JSON ({exc})") from None
+
+
+def write_report(directory: Path, title: str = "Experiment") -> Path:
+    """Write DIR/report.md, DIR/summary.json and the figures from DIR/results.json."""
+    rows = read_rows(directory / "results.json")
     summary = {"lines": summarise(rows)}
     atomic_write_bytes(directory / "success.png", box_figure(rows))
     lengths = box_figure(rows, "length", 1.0, "path length (m; an arm's: rad)")

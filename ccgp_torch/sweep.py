@@ -31,7 +31,7 @@ from ccgp_torch.config import (
 )
 from ccgp_torch.data import read_dataset
 from ccgp_torch.errors import ConfigError, PlanningError
-from ccgp_torch.files import atomic_write_json
+from ccgp_torch.files import atomic_write_json, atomic_write_text
 from ccgp_torch.gp import GPPredictor
 from ccgp_torch.gp.checkpoint import read_checkpoint_meta
 from ccgp_torch.parallel import Backend, map_tasks
@@ -285,6 +285,7 @@ def run_experiment(
         address=address,
     ):
         rows += result
+    atomic_write_text(out / "config.yaml", dump_config(config))
     order = {setup.name: k for k, setup in enumerate(config.setups)}
     rows.sort(
         key=lambda r: (

@@ -91,6 +91,15 @@ def test_quick_experiment_writes_results_and_report(experiment):
     assert assert_strict_json(out) >= 3
 
 
+def test_report_writes_an_ompl_log(experiment):
+    _, out, _ = experiment
+    proc = run_cli("report", str(out / "a"), "--ompl-log")
+    assert proc.returncode == 0, proc.stderr
+    log = (out / "a" / "ompl" / "main.log").read_text()
+    assert log.startswith("ccgp_torch version 0\nExperiment main\n") and "CCGP-MP (δ = 0.1)" in log
+    assert "ompl_benchmark_statistics" in proc.stdout
+
+
 def test_resume_keeps_finished_pairs(experiment):
     cfg, out, _ = experiment
     cell = out / "a" / "main" / "cells" / "pair-00000.json"
