@@ -253,65 +253,74 @@ def _interpolate(x: float, xs: list[float], ys: list[float]) -> float | None:
     return None
 
 
-def matched_lengths(lines: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    """Budgeted paths against the others at equal observed failure (from risk_summary lines):
-    per budgeted (planner, Δ) and per-state planner, the δ* whose median observed failure is
-    Δ and the per-state median length there (both interpolated linearly between the swept
-    deltas); per delta-free planner (e.g. LQG-MP) with mean failure f (the average P(fail) a
-    budget bounds), the budgeted median length at Δ = f (interpolated between the budgets).
-    Ratios are budgeted / other."""
+def matched_lengths(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Budgeted paths against the others at equal observed failure, on the pairs that every
+    compared group solved (a budget or a small δ leaves the hard pairs unsolved, which would
+    bias the medians): per budgeted (planner, Δ) and per-state planner, the δ* whose median
+    observed failure is Δ and the per-state median length there (both interpolated linearly
+    between the swept deltas); per delta-free planner (e.g. LQG-MP) with mean failure f (the
+    average P(fail) a budget bounds), the budgeted median length at Δ = f (interpolated between
+    the budgets). Ratios are budgeted / other."""
+    levels: dict[tuple, dict[float | None, dict[int, dict]]] = defaultdict(dict)
+    for (setup, planner, level), group in _groups(rows).items():
+        solved = {r["pair"]: r for r in group if r["solved"] and "trials" in r}
+        kind = None if level is None else level[0]
+        levels[(setup, planner, kind)][None if level is None else level[1]] = solved
+
+    def median_of(by_pair: dict[int, dict], pairs: set[int], key: str) -> float:
+        return _median([by_pair[p][key] if key == "length" else 1 - by_pair[p]["success_rate"]
+                        for p in pairs])  # fmt: skip
+
     out = []
-    for setup in dict.fromkeys(line["setup"] for line in lines):
-        mine = [line for line in lines if line["setup"] == setup]
-        budgeted = defaultdict(list)
-        per_state = defaultdict(list)
-        free = [line for line in mine if line["delta"] is None and line["risk"] is None]
-        for line in mine:
-            if line["risk"] is not None:
-                budgeted[line["planner"]].append(line)
-            elif line["delta"] is not None:
-                per_state[line["planner"]].append(line)
-        for name, levels in budgeted.items():
-            for b in levels:
-                for other, ref in per_state.items():
-                    failure = [r["median_failure"] for r in ref]
-                    delta = _interpolate(b["risk"], failure, [r["delta"] for r in ref])
+    for (setup, name, kind), budgets in levels.items():
+        if kind != "Δ":
+            continue
+        risks = sorted(budgets)
+        for (other_setup, other, other_kind), theirs in levels.items():
+            if other_setup != setup or other_kind == "Δ":
+                continue
+            if other_kind == "δ":
+                deltas = sorted(theirs)
+                for risk in risks:
+                    common = set(budgets[risk]).intersection(*(theirs[d] for d in deltas))
+                    failure = [median_of(theirs[d], common, "failure") for d in deltas]
+                    delta = _interpolate(risk, failure, deltas) if common else None
                     if delta is None:
                         continue
                     length = _interpolate(
-                        delta, [r["delta"] for r in ref], [r["median_length"] for r in ref]
+                        delta, deltas, [median_of(theirs[d], common, "length") for d in deltas]
                     )
-                    out.append(
-                        {
-                            "setup": setup,
-                            "budgeted": name,
-                            "risk": b["risk"],
-                            "other": other,
-                            "other_delta": delta,
-                            "budgeted_length": b["median_length"],
-                            "other_length": length,
-                            "ratio": b["median_length"] / length,
-                        }
-                    )
-            risks = [b["risk"] for b in levels]
-            for other in free:
-                length = _interpolate(
-                    other["mean_failure"], risks, [b["median_length"] for b in levels]
-                )
+                    mine = median_of(budgets[risk], common, "length")
+                    out.append(_match(setup, name, risk, other, delta, len(common), mine, length))
+            else:
+                common = set(theirs[None]).intersection(*(budgets[r] for r in risks))
+                if not common:
+                    continue
+                failure = float(np.mean([1 - theirs[None][p]["success_rate"] for p in common]))
+                lengths = [median_of(budgets[r], common, "length") for r in risks]
+                length = _interpolate(failure, risks, lengths)
                 if length is not None:
+                    theirs_length = median_of(theirs[None], common, "length")
                     out.append(
-                        {
-                            "setup": setup,
-                            "budgeted": name,
-                            "risk": other["mean_failure"],
-                            "other": other["planner"],
-                            "other_delta": None,
-                            "budgeted_length": length,
-                            "other_length": other["median_length"],
-                            "ratio": length / other["median_length"],
-                        }
+                        _match(
+                            setup, name, failure, other, None, len(common), length, theirs_length
+                        )
                     )
     return out
+
+
+def _match(setup, budgeted, risk, other, delta, pairs, length, other_length) -> dict[str, Any]:
+    return {
+        "setup": setup,
+        "budgeted": budgeted,
+        "risk": risk,
+        "other": other,
+        "other_delta": delta,
+        "pairs": pairs,
+        "budgeted_length": length,
+        "other_length": other_length,
+        "ratio": length / other_length,
+    }
 
 
 def paired_lengths(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
@@ -369,13 +378,13 @@ def _risk_tables(
         out += [
             "",
             "| setup | budgeted planner | at Δ | against | its δ at equal median failure | "
-            "budgeted median length | its median length | ratio |",
-            "|---|---|---|---|---|---|---|---|",
+            "pairs all solved | budgeted median length | its median length | ratio |",
+            "|---|---|---|---|---|---|---|---|---|",
         ]
         for m in matched:
             out.append(
                 f"| {m['setup']} | {m['budgeted']} | {m['risk']:.4f} | {m['other']} | "
-                f"{_cell(m['other_delta'], '.4f')} | {m['budgeted_length']:.2f} | "
+                f"{_cell(m['other_delta'], '.4f')} | {m['pairs']} | {m['budgeted_length']:.2f} | "
                 f"{m['other_length']:.2f} | {m['ratio']:.3f} |"
             )
     if paired:
@@ -465,7 +474,7 @@ def write_report(directory: Path, title: str = "Experiment") -> Path:
     lines = risk_summary(rows)
     if any(line["risk"] is not None for line in lines):
         summary["risk"] = lines
-        summary["matched_lengths"] = matched_lengths(lines)
+        summary["matched_lengths"] = matched_lengths(rows)
         summary["paired_lengths"] = paired_lengths(rows)
         atomic_write_bytes(directory / "risk.png", risk_figure(rows))
         text += [

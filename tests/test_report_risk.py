@@ -39,24 +39,32 @@ def test_budget_test_and_bound_coverage_per_path():
     assert line["mean_failure"] == pytest.approx(0.11 / 3) and line["median_length"] == 10.0
 
 
-def test_lengths_are_compared_at_equal_observed_failure():
-    rows = [
-        # per-state: median failure 2 % at delta 0.01 (length 10), 6 % at 0.05 (length 8)
-        _row("P", 20, 0.1, 10.0, delta=0.01),
-        _row("P", 60, 0.2, 8.0, delta=0.05),
-        # budgeted at 4 %: compared with the per-state paths at delta 0.03 (length 9)
-        _row("B", 30, 0.04, 9.5, risk=0.04),
-        _row("B", 5, 0.01, 12.0, risk=0.01),
-        # a delta-free planner failing 2.5 %: the budgeted length at risk 0.025
-        _row("L", 25, 0.3, 11.0),
+def test_lengths_are_compared_at_equal_observed_failure_on_common_pairs():
+    rows = []
+    for pair in (0, 1):  # both pairs alike
+        rows += [
+            # per-state: failure 2 % at delta 0.01 (length 10), 6 % at 0.05 (length 8)
+            _row("P", 20, 0.1, 10.0, delta=0.01, pair=pair),
+            _row("P", 60, 0.2, 8.0, delta=0.05, pair=pair),
+            # budgeted at 4 %: against the per-state paths at delta 0.03 (length 9)
+            _row("B", 30, 0.04, 9.5, risk=0.04, pair=pair),
+            _row("B", 5, 0.01, 12.0, risk=0.01, pair=pair),
+            # a delta-free planner failing 2.5 %: the budgeted length at risk 0.025
+            _row("L", 25, 0.3, 11.0, pair=pair),
+        ]
+    # A pair that only the budgeted planner solved, very long: not compared.
+    rows += [
+        _row("B", 0, 0.04, 50.0, risk=0.04, pair=2),
+        _row("B", 0, 0.01, 50.0, risk=0.01, pair=2),
     ]
-    matched = matched_lengths(risk_summary(rows))
+    rows += [{**_row("P", 0, 0.1, 1.0, delta=d, pair=2), "solved": False} for d in (0.01, 0.05)]
+    matched = matched_lengths(rows)
     at_4 = next(m for m in matched if m["other"] == "P" and m["risk"] == 0.04)
-    assert at_4["other_delta"] == pytest.approx(0.03)
+    assert at_4["pairs"] == 2 and at_4["other_delta"] == pytest.approx(0.03)
     assert at_4["other_length"] == pytest.approx(9.0) and at_4["ratio"] == pytest.approx(9.5 / 9)
     assert not [m for m in matched if m["other"] == "P" and m["risk"] == 0.01]  # below 2 %
     lqg = next(m for m in matched if m["other"] == "L")
-    assert lqg["risk"] == pytest.approx(0.025)
+    assert lqg["risk"] == pytest.approx(0.025) and lqg["pairs"] == 2
     assert lqg["budgeted_length"] == pytest.approx(12.0 + (0.025 - 0.01) / 0.03 * (9.5 - 12.0))
     assert lqg["ratio"] == pytest.approx(lqg["budgeted_length"] / 11.0)
 
