@@ -32,6 +32,7 @@ from ccgp_torch.config import (
     Setup,
     ShgoValidatorConfig,
     TrainConfig,
+    VerifyConfig,
     WorldConfig,
 )
 from ccgp_torch.files import atomic_write_text
@@ -73,6 +74,7 @@ def reference_markdown() -> str:
         ("SHGO validator (`validator:` in a plan config)", ShgoValidatorConfig),
         ("Geometric validator (`validator:` in a plan config)", GeometricValidatorConfig),
         ("Plan (`configs/plan/`)", PlanConfig),
+        ("Verification by execution (`verify:` in a plan config or planner)", VerifyConfig),
         ("Experiment (`configs/experiments/`)", ExperimentConfig),
         ("A planner of an experiment (`planners:`)", PlannerSpec),
         ("An experiment's size (`full:`, `quick:`)", ExperimentSize),

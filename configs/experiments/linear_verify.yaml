@@ -15,7 +15,7 @@ setups:
   - {name: obstacles-30, world: ../worlds/density30.yaml, collect_set: [label=swept]}
 planners:
   - {name: "CCGP-MP (risk, verified)", planner: RRT, validator: {kind: certified}, time: 5.0,
-     budgeted: true, verify: {trials: 1000, required: true}}
+     budgeted: true, risk_tightness: 0.3, verify: {trials: 1000, required: true}}
 full: {pairs: 50, trials: 1000, deltas: [], risks: [0.05]}
 quick: {pairs: 2, trials: 20, deltas: [], risks: [0.05]}
 pair_sampling: {min_clearance: 1.25, min_separation: 5.0}   # uniform over the bounds
