@@ -20,23 +20,17 @@ from pathlib import Path
 import numpy as np
 import torch
 from common import markdown_table
-from scipy.special import log_ndtr
 from scipy.stats import norm
 
 from ccgp_torch.collect import collect_pairs
 from ccgp_torch.config import CollectConfig, PlanConfig, load_config
+from ccgp_torch.gp.predictor import calibrated_probability
 from ccgp_torch.plan_execute import load_predictor
 from ccgp_torch.risk import exceeds_budget, expected_visits
 from ccgp_torch.robots import make_robot
 from ccgp_torch.worlds import load_world
 
 CLEARANCE_BINS = np.array([-np.inf, 0.0, 0.25, 0.5, 0.75, 1.0, 1.5, 2.0, np.inf])
-
-
-def empirical(scores: np.ndarray, t: np.ndarray) -> np.ndarray:
-    """GPPredictor.collision_probability's calibrated form for sorted `scores`."""
-    tail = np.exp(log_ndtr(np.minimum(t, scores[0])) - log_ndtr(scores[0])) / len(scores)
-    return np.where(t <= scores[0], tail, np.searchsorted(scores, t) / len(scores))
 
 
 def main() -> None:
@@ -82,13 +76,14 @@ def main() -> None:
         visits = expected_visits(robot, waypoints, 0, 128)
         clearance = predictor.geometric(torch.as_tensor(waypoints)).numpy()
         group = np.digitize(clearance, CLEARANCE_BINS)
-        mondrian = [empirical(bins[b], ti) for b, ti in zip(group, t, strict=True)]
+        mondrian = [calibrated_probability(bins[b], ti) for b, ti in zip(group, t, strict=True)]
         bounds["shipped"].append(visits @ predictor.collision_probability(m, v))
         bounds["gaussian"].append(visits @ norm.cdf(t))
-        bounds["fresh"].append(visits @ empirical(fresh, t))
+        bounds["fresh"].append(visits @ calibrated_probability(fresh, t))
         bounds["mondrian"].append(visits @ np.array(mondrian))
         observed.append((r["trials"] - r["successes"], r["trials"]))
     failures = np.array([f / n for f, n in observed])
+    some = failures > 0
     table = []
     for name, values in bounds.items():
         b = np.minimum(1.0, np.array(values))
@@ -98,7 +93,7 @@ def main() -> None:
                 "probabilities": name,
                 "paths": len(b),
                 "bound holds": float(np.mean(holds)),
-                "median bound / observed": float(np.median((b / failures)[failures > 0])),
+                "median bound / observed": float(np.median(b[some] / failures[some])),
             }
         )
     print(markdown_table(table, list(table[0])))

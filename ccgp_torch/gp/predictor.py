@@ -114,6 +114,15 @@ def _inverse_factor(matrix: torch.Tensor, scale: float) -> tuple[torch.Tensor, t
     return chol, torch.linalg.solve_triangular(chol, eye, upper=False).T
 
 
+def calibrated_probability(scores: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """P(s < t) from sorted calibration `scores` of standardised residuals: the fraction of
+    scores below t, and below the smallest score s_(1) the Gaussian tail scaled to 1/n there
+    (GPPredictor.collision_probability)."""
+    n, low = len(scores), scores[0]
+    tail = np.exp(scipy.special.log_ndtr(np.minimum(t, low)) - scipy.special.log_ndtr(low)) / n
+    return np.where(t <= low, tail, np.searchsorted(scores, t, side="left") / n)
+
+
 class GPPredictor(nn.Module):
     """Mean and variance of d for batches of states, from a fitted RBF GP (exact or sparse).
 
@@ -357,13 +366,7 @@ class GPPredictor(nn.Module):
         mean, var = np.asarray(mean), np.asarray(var)
         if self.calibration_scores is None:
             return collision_probability(torch.as_tensor(mean), torch.as_tensor(var)).numpy()
-        scores, n = self.calibration_scores, len(self.calibration_scores)
-        t = -mean / np.sqrt(var)
-        log_tail = scipy.special.log_ndtr(np.minimum(t, scores[0])) - scipy.special.log_ndtr(
-            scores[0]
-        )
-        tail = np.exp(log_tail) / n
-        return np.where(t <= scores[0], tail, np.searchsorted(scores, t, side="left") / n)
+        return calibrated_probability(self.calibration_scores, -mean / np.sqrt(var))
 
     def certificate(self) -> LipschitzCertificate:
         """The constants the certified validator needs (fixed by the checkpoint)."""
