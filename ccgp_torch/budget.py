@@ -6,16 +6,18 @@ risk allocation (Ono & Williams): plan at δ, bound the path's risk B with the m
 the budget, the δ rescaled is the one the path uses: its worst waypoint's probability), until
 tightness·Δ <= B <= Δ or `risk_rounds` are spent; it returns the shortest path whose bound is
 within the budget (a bound far below Δ would mean a needlessly long path). A round that finds
-no path doubles δ. With `verify`, the chosen path is executed `verify.trials` times in the true
-world; with `verify.required`, a path whose Clopper-Pearson upper bound exceeds Δ is not
-returned: the target the bound must meet shrinks by Δ / upper and the allocation reruns, at
-most `verify.rounds` times (this catches model error the bound cannot see).
+no path doubles δ. With `verify`, the chosen path is executed up to `verify.trials` times in the
+true world (four batches that stop once the verdict is clear, Bonferroni-corrected); with
+`verify.required`, a path whose Clopper-Pearson upper bound exceeds Δ is not returned: the
+target the bound must meet shrinks by Δ / upper and the allocation reruns, at most
+`verify.rounds` times (this catches model error the bound cannot see).
 
 It calls the planner and the executor (plan_execute); neither calls it.
 """
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, replace
 
@@ -34,6 +36,7 @@ from ccgp_torch.validators import Validator
 from ccgp_torch.worlds import Scene, World
 
 MAX_DELTA = 0.49  # a per-state delta below 1/2 (c(delta) > 0)
+VERIFY_LOOKS = 4  # batches of a verification, each a chance to stop early
 
 
 @dataclass(frozen=True)
@@ -210,23 +213,38 @@ def _between(delta: float, low: float, high: float) -> float:
 def _verify(
     config: PlanConfig, world: World | Scene, robot: Robot, chosen: _Candidate, round_: int
 ) -> Verification:
-    """Execute the chosen path verify.trials times (its own seed) against the budget."""
+    """Execute the chosen path up to verify.trials times (their own seeds) against the budget,
+    in VERIFY_LOOKS equal batches: stop at the first look whose upper bound is within the
+    budget, or once no later look could bring it there. Each look's bound is at confidence
+    1 - (1 - confidence) / VERIFY_LOOKS (Bonferroni), so the verdict keeps `confidence` however
+    early it comes."""
     verify = config.verify
-    trials = execute_path(
-        robot,
-        world,
-        chosen.result.states,
-        verify.trials,
-        seed=verification_seed(config.seed, round_),
-        waypoint_spacing=config.waypoint_spacing,
-    )
-    failures = verify.trials - int(trials.success.sum())
-    upper = clopper_pearson_upper(failures, verify.trials, verify.confidence)
+    confidence = 1 - (1 - verify.confidence) / VERIFY_LOOKS
+    batch = math.ceil(verify.trials / VERIFY_LOOKS)
+    failures = trials = 0
+    for look in range(VERIFY_LOOKS):
+        count = min(batch, verify.trials - trials)
+        if count <= 0:
+            break
+        executions = execute_path(
+            robot,
+            world,
+            chosen.result.states,
+            count,
+            seed=verification_seed(config.seed, round_, look),
+            waypoint_spacing=config.waypoint_spacing,
+        )
+        failures += count - int(executions.success.sum())
+        trials += count
+        upper = clopper_pearson_upper(failures, trials, confidence)
+        best_case = clopper_pearson_upper(failures, verify.trials, confidence)
+        if upper <= config.risk or best_case > config.risk:
+            break
     return Verification(
         chosen.delta,
-        verify.trials,
+        trials,
         failures,
-        failures / verify.trials,
+        failures / trials,
         upper,
         verify.confidence,
         upper <= config.risk,

@@ -395,9 +395,18 @@ ValidatorConfig = kind_union(
 class VerifyConfig(Frozen):
     """Verification of a planned path by executions in the true world (with `risk`)."""
 
-    trials: int = Field(1000, gt=0, description="Executions of the path that verify it.")
+    trials: int = Field(
+        1000,
+        gt=0,
+        description="Executions of the path that verify it, at most: four batches, stopping "
+        "at the first whose upper bound is within the budget (or once none could be).",
+    )
     confidence: float = Field(
-        0.95, gt=0, lt=1, description="Confidence of the Clopper-Pearson upper bound."
+        0.95,
+        gt=0,
+        lt=1,
+        description="Confidence of the verdict (each batch's Clopper-Pearson bound at 1 - (1 - "
+        "confidence) / 4, Bonferroni over the four looks).",
     )
     required: bool = Field(
         False,

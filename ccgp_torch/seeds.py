@@ -17,7 +17,7 @@ the backend. The keys:
         execution trials              derive(p, 0)         torch.Generator of the trials
         LQG-MP candidate k            derive(p, 1, k)      its plan's seed p' (-> ompl_seed(p'))
         risk bound's tracker rollouts derive(p, 2)         torch.Generator (risk.expected_visits)
-        verification round v          derive(p, 3, v)      torch.Generator of its executions
+        verification round v, look l  derive(p, 3, v, l)   torch.Generator of its executions
 """
 
 from __future__ import annotations
@@ -61,7 +61,8 @@ def bound_seed(plan_seed: int) -> int:
     return derive(plan_seed, BOUND)
 
 
-def verification_seed(plan_seed: int, round_: int) -> int:
-    """The seed of a plan's verification executions in round `round_` (apart from its
-    evaluation trials, so that a sweep's measurement never reuses what selected the path)."""
-    return derive(plan_seed, VERIFICATION, round_)
+def verification_seed(plan_seed: int, round_: int, look: int) -> int:
+    """The seed of a plan's verification executions in round `round_`, batch `look` (apart
+    from its evaluation trials, so that a sweep's measurement never reuses what selected the
+    path)."""
+    return derive(plan_seed, VERIFICATION, round_, look)

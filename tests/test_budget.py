@@ -103,15 +103,18 @@ def test_no_path_within_the_budget_is_a_no_solution_error(problem):
 
 
 def test_a_failed_verification_tightens_the_target_and_replans(problem):
-    # True failure 1.5 x the bound: the first path (bound 0.05) fails 7.5 %, over 0.05; the
-    # target shrinks by 0.05 / upper and the next path passes.
+    # True failure 1.5 x the bound: the first path (bound 0.05) fails 7.5 % of the executions;
+    # the target shrinks by 0.05 / upper until a path passes.
     problem(FakeProblem(bound=lambda d: 2 * d, optimism=1.5))
-    verify = VerifyConfig(trials=2000, required=True, rounds=3)
+    verify = VerifyConfig(trials=4000, required=True, rounds=3)
     config, result, record = _plan(risk=0.05, verify=verify)
     checks = record["verification"]
-    assert [c.passed for c in checks] == [False, True] and record["failure"] is None
-    assert checks[0].risk_mc == pytest.approx(0.075) and checks[0].risk_mc_upper > 0.075
-    assert checks[1].risk_mc_upper <= 0.05 and config.delta < 0.025
+    assert [c.passed for c in checks] == [False] * (len(checks) - 1) + [True]
+    assert len(checks) >= 2 and record["failure"] is None
+    # ruled out at the third look: 225 failures of 4000 could no longer pass
+    assert checks[0].trials == 3000 and checks[0].risk_mc == pytest.approx(0.075)
+    assert checks[0].risk_mc_upper > 0.075
+    assert checks[-1].risk_mc_upper <= 0.05 and config.delta < 0.025
 
 
 def test_verification_that_never_passes_is_a_verification_error(problem):
@@ -145,5 +148,19 @@ def test_plan_with_a_risk_budget_end_to_end(tiny_run, tmp_path):
     rounds = path["allocation"]
     assert rounds[0]["delta"] == 0.15 and any(r["delta"] == path["delta"] for r in rounds)
     (check,) = path["verification"]
-    assert check["trials"] == 300 and 0 <= check["risk_mc"] <= check["risk_mc_upper"] <= 1
+    assert check["trials"] in (75, 150, 225, 300)  # four looks of 75, stopping when clear
+    assert 0 <= check["risk_mc"] <= check["risk_mc_upper"] <= 1
     assert "risk: the model bounds" in proc.stdout and "budget 30 %" in proc.stdout
+
+
+def test_verification_stops_at_the_first_look_that_decides(problem):
+    # A path failing 1 % passes at the first look of 250 (upper bound at 98.75 % < 5 %); one
+    # failing 40 % is ruled out there too (even 750 more successes could not pass it).
+    problem(FakeProblem(bound=lambda d: 2 * d, optimism=0.2))
+    _, _, record = _plan(risk=0.05, verify=VerifyConfig(trials=1000))
+    (check,) = record["verification"]
+    assert check.trials == 250 and check.failures == 2 and check.passed
+    problem(FakeProblem(bound=lambda d: 2 * d, optimism=8.0))
+    _, _, record = _plan(risk=0.05, verify=VerifyConfig(trials=1000))
+    (check,) = record["verification"]
+    assert check.trials == 250 and check.failures == 100 and not check.passed
