@@ -497,6 +497,12 @@ class PlanConfig(PlannerSettings, StageConfig):
         0.5, gt=0, description="Spacing of the waypoints the tracker follows in the trials, m."
     )
 
+    @model_validator(mode="after")
+    def _verify_needs_a_budget(self) -> PlanConfig:
+        if self.verify is not None and self.risk is None:
+            raise ValueError("verify needs a path budget: set risk (e.g. risk: 0.05)")
+        return self
+
 
 # --------------------------------------------------------------------------- experiments
 class PlannerSpec(PlannerSettings):
@@ -640,6 +646,9 @@ class ExperimentConfig(StageConfig):
         budgeted = [p for p in self.planners if p.budgeted]
         if any(p.method != "ompl" or p.validator.kind == "geometric" for p in budgeted):
             raise ValueError("a budgeted planner needs an OMPL planner with a GP validator")
+        unbudgeted = [p.name for p in self.planners if p.verify is not None and not p.budgeted]
+        if unbudgeted:
+            raise ValueError(f"planner {unbudgeted[0]!r} sets verify but is not budgeted: true")
         return self
 
     @field_validator("setups")

@@ -164,3 +164,10 @@ def test_verification_stops_at_the_first_look_that_decides(problem):
     _, _, record = _plan(risk=0.05, verify=VerifyConfig(trials=1000))
     (check,) = record["verification"]
     assert check.trials == 250 and check.failures == 100 and not check.passed
+
+
+def test_verify_without_a_budget_is_a_config_error():
+    from pydantic import ValidationError
+
+    with pytest.raises(ValidationError, match="verify needs a path budget"):
+        PlanConfig(world="w.yaml", start=(0.0, 0.0), goal=(1.0, 1.0), verify=VerifyConfig())
