@@ -29,7 +29,7 @@ from ccgp_torch.execution import execute_path
 from ccgp_torch.gp import GPPredictor
 from ccgp_torch.plan_execute import PlanOutcome, finish, plan_once
 from ccgp_torch.planning import PlanResult
-from ccgp_torch.risk import clopper_pearson_upper, path_risk_bound
+from ccgp_torch.risk import PathRiskBound, clopper_pearson_upper, path_risk_bound
 from ccgp_torch.robots import Robot
 from ccgp_torch.seeds import bound_seed, verification_seed
 from ccgp_torch.validators import Validator
@@ -70,6 +70,7 @@ class _Candidate:
     delta: float
     result: PlanResult
     validator: Validator
+    bound: PathRiskBound
 
 
 def plan_to_risk(
@@ -119,8 +120,14 @@ def plan_to_risk(
             f"{checks[-1].failures} of {checks[-1].trials} executions failed, upper bound "
             f"{checks[-1].risk_mc_upper:.4f} > risk {budget:g}); raise risk or verify.rounds"
         )
+    bound = None
     if failure is None:
-        result, validator, delta = chosen.result, chosen.validator, chosen.delta
+        result, validator, delta, bound = (
+            chosen.result,
+            chosen.validator,
+            chosen.delta,
+            chosen.bound,
+        )
     else:  # the last round's tree (and path, if any) for the pictures, marked unsolved
         result, validator, delta = last
         result = replace(result, solved=False)
@@ -132,6 +139,7 @@ def plan_to_risk(
         robot,
         result,
         validator,
+        bound,
         allocation=tuple(rounds),
         verification=tuple(checks),
         failure=failure,
@@ -181,7 +189,7 @@ def _allocate(
         bound = path_bound.bound
         rounds.append(AllocationRound(delta, True, result.length, bound, result.planning_time_s))
         if bound <= target and (best is None or result.length < best.result.length):
-            best = _Candidate(delta, result, validator)
+            best = _Candidate(delta, result, validator, path_bound)
         if config.risk_tightness * target <= bound <= target:
             break
         if bound == 0.0 or (bound > target and delta <= lowest):

@@ -303,10 +303,12 @@ def finish(
     robot: Robot,
     result: PlanResult,
     validator: Validator | None,
+    bound: PathRiskBound | None = None,
     **budget: Any,
 ) -> PlanOutcome:
     """The PlanOutcome of a planned path: its executions (when solved), the model's risk
-    bound, and g along it; `budget` holds the allocation's records (PlanOutcome's fields)."""
+    bound (`bound` when the caller has it already), and g along it; `budget` holds the
+    allocation's records (PlanOutcome's fields)."""
     trials = None
     if result.solved and config.trials:
         trials = execute_path(
@@ -322,8 +324,7 @@ def finish(
     if len(result.states):
         reference = robot.reference_path(result.states, REPORT_SPACING)
     reference_g = reporter.g(reference) if len(reference) else np.zeros(0)
-    bound = None
-    if len(result.states):
+    if bound is None and len(result.states):
         bound = path_risk_bound(
             predictor, robot, result.states, config.waypoint_spacing, bound_seed(config.seed)
         )

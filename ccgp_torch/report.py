@@ -205,6 +205,11 @@ def _failures(row: dict[str, Any]) -> int:
     return row["trials"] - row["successes"]
 
 
+def _executed(row: dict[str, Any]) -> bool:
+    """A solved path whose executions the row records."""
+    return row["solved"] and "trials" in row
+
+
 def risk_summary(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     """Per (setup, planner, level), over solved paths with executions and a model bound: the
     observed path failure (mean, median), for a budgeted planner the fraction of paths that
@@ -213,7 +218,7 @@ def risk_summary(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     holds within binomial noise), and the median ratio bound / observed (paths with failures)."""
     out = []
     for (setup, planner, level), group in _groups(rows).items():
-        paths = [r for r in group if r["solved"] and "trials" in r and "risk_bound" in r]
+        paths = [r for r in group if _executed(r) and "risk_bound" in r]
         if not paths:
             continue
         failure = [1 - r["success_rate"] for r in paths]
@@ -263,7 +268,7 @@ def matched_lengths(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     the budgets). Ratios are budgeted / other."""
     levels: dict[tuple, dict[float | None, dict[int, dict]]] = defaultdict(dict)
     for (setup, planner, level), group in _groups(rows).items():
-        solved = {r["pair"]: r for r in group if r["solved"] and "trials" in r}
+        solved = {r["pair"]: r for r in group if _executed(r)}
         kind = None if level is None else level[0]
         levels[(setup, planner, kind)][None if level is None else level[1]] = solved
 
@@ -328,7 +333,7 @@ def paired_lengths(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     hard pairs a budget leaves unsolved would otherwise bias the medians): median length and
     mean and median failure of each, and the median per-pair length ratio budgeted / other."""
     out = []
-    groups = _groups([r for r in rows if r["solved"] and "trials" in r])
+    groups = _groups([r for r in rows if _executed(r)])
     for (setup, name, level), mine in groups.items():
         if level is None or level[0] != "Δ":
             continue

@@ -119,9 +119,12 @@ def run_pair(task: PairTask) -> list[dict[str, Any]]:
     predictors: dict[tuple[str, str], GPPredictor] = {}  # by (variance, device)
     rows = []
     for spec in config.planners:
-        levels = [(None, r) for r in size.risks] if spec.budgeted else [(None, None)]
         if spec.uses_delta:
             levels = [(d, None) for d in size.deltas]
+        elif spec.budgeted:
+            levels = [(None, r) for r in size.risks]
+        else:
+            levels = [(None, None)]
         for delta, risk in levels:
             plan = config.plan_config(
                 spec, task.world, task.start, task.goal, task.seed, delta, size.trials, risk

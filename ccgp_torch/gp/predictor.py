@@ -350,7 +350,7 @@ class GPPredictor(nn.Module):
         k = math.floor(delta * (len(scores) + 1))
         if k < 1:
             raise ConfigError(
-                f"field 'delta': {delta} is below 1 / (n + 1) = {1 / (len(scores) + 1):.3g} "
+                f"field 'delta': {delta} is below 1 / (n + 1) = {self.min_delta:.3g} "
                 f"for the {len(scores)} calibration pairs of this conformal model; raise delta, or "
                 "train with a larger holdout_fraction or more data"
             )
