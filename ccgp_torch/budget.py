@@ -184,7 +184,12 @@ def _allocate(
             continue
         last = (result, validator, delta)
         path_bound = path_risk_bound(
-            predictor, robot, result.states, config.waypoint_spacing, bound_seed(config.seed)
+            predictor,
+            robot,
+            result.states,
+            config.waypoint_spacing,
+            bound_seed(config.seed),
+            step_model=config.risk_model,
         )
         bound = path_bound.bound
         rounds.append(AllocationRound(delta, True, result.length, bound, result.planning_time_s))

@@ -7,6 +7,7 @@ Paths inside a YAML file are resolved relative to that file.
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Annotated, Any, Literal, TypeVar, Union
 
@@ -126,18 +127,51 @@ class WorldConfig(Frozen):
 
 
 # --------------------------------------------------------------------------- 3D scenes
+Quaternion = tuple[float, float, float, float]
+IDENTITY: Quaternion = (0.0, 0.0, 0.0, 1.0)
+
+
+def _unit_quaternion(value: Quaternion) -> Quaternion:
+    norm = math.sqrt(sum(c * c for c in value))
+    if not 0.5 < norm < 2.0:  # a typo, not rounding: MoveIt writes unit quaternions
+        raise ValueError(
+            f"an orientation is a unit quaternion (x, y, z, w); {value} has norm {norm:.3g}"
+        )
+    return tuple(c / norm for c in value)
+
+
 class Box3Spec(Frozen):
     type: Literal["box"]
     center: tuple[float, float, float] = Field(description="Box centre (x, y, z), metres.")
     size: tuple[
         Annotated[float, Field(gt=0)], Annotated[float, Field(gt=0)], Annotated[float, Field(gt=0)]
-    ] = Field(description="Full extents along x, y, z, metres.")
+    ] = Field(description="Full extents along the box's own x, y, z, metres.")
+    orientation: Quaternion = Field(
+        IDENTITY, description="The box's rotation, a quaternion (x, y, z, w) as in ROS."
+    )
+
+    _unit = field_validator("orientation")(_unit_quaternion)
 
 
 class SphereSpec(Frozen):
     type: Literal["sphere"]
     center: tuple[float, float, float] = Field(description="Sphere centre (x, y, z), metres.")
     radius: float = Field(gt=0, description="Radius, metres.")
+
+
+class CylinderSpec(Frozen):
+    type: Literal["cylinder"]
+    center: tuple[float, float, float] = Field(description="Cylinder centre (x, y, z), metres.")
+    radius: float = Field(gt=0, description="Radius, metres.")
+    length: float = Field(gt=0, description="Length along the cylinder's own z axis, metres.")
+    orientation: Quaternion = Field(
+        IDENTITY, description="The cylinder's rotation, a quaternion (x, y, z, w) as in ROS."
+    )
+
+    _unit = field_validator("orientation")(_unit_quaternion)
+
+
+SceneObstacle = Annotated[Box3Spec | SphereSpec | CylinderSpec, Field(discriminator="type")]
 
 
 class RandomScene(Frozen):
@@ -166,10 +200,19 @@ class SceneConfig(Frozen):
 
     format_version: Literal[1] = Field(FORMAT_VERSION, description="File format version.")
     kind: Literal["scene"] = Field(description="Marks a 3D scene.")
-    obstacles: tuple[Annotated[Box3Spec | SphereSpec, Field(discriminator="type")], ...] = Field(
-        (), description="Listed obstacles."
-    )
+    obstacles: tuple[SceneObstacle, ...] = Field((), description="Listed obstacles.")
     random: RandomScene | None = Field(None, description="Random obstacles to add.")
+
+
+class MoveItSceneConfig(Frozen):
+    """A 3D scene read from a MoveIt PlanningScene YAML (its `world.collision_objects`: box,
+    cylinder and sphere primitives with their poses), for arms."""
+
+    format_version: Literal[1] = Field(FORMAT_VERSION, description="File format version.")
+    kind: Literal["moveit"] = Field(description="Marks a MoveIt planning scene.")
+    scene: Path = Field(description="The PlanningScene YAML, relative to this file.")
+
+    _resolve = field_validator("scene")(_resolve_path)
 
 
 # --------------------------------------------------------------------------- robots
@@ -456,6 +499,12 @@ class PlannerSettings(Frozen):
         le=1,
         description="With risk: stop reallocating once the bound is in [tightness * risk, "
         "risk] (a bound far below the budget means a needlessly long path).",
+    )
+    risk_model: Literal["calibrated", "gaussian"] = Field(
+        "calibrated",
+        description="The per-step collision probability in the path's risk bound: the "
+        "calibrated (conformal) fraction of held-out scores, or the GP's Gaussian "
+        "Phi(-E[d] / sqrt(V)), tighter where the model is right (docs/results.md 10.1).",
     )
     verify: VerifyConfig | None = Field(
         None, description="With risk: verify the path by executions (null = the bound only)."
@@ -756,10 +805,12 @@ def load_config(model: type[Model], path: Path | str, overrides: list[str] = ())
     return validate_config(model, data, path, path.resolve().parent)
 
 
-def load_world_config(path: Path | str) -> WorldConfig | SceneConfig:
-    """Read and validate a world YAML file: a 2D world, or a 3D scene (`kind: scene`)."""
+def load_world_config(path: Path | str) -> WorldConfig | SceneConfig | MoveItSceneConfig:
+    """Read and validate a world YAML file: a 2D world, a 3D scene (`kind: scene`), or a
+    MoveIt planning scene (`kind: moveit`)."""
     path = Path(path)
-    model = SceneConfig if read_yaml(path).get("kind") == "scene" else WorldConfig
+    kind = read_yaml(path).get("kind")
+    model = {"scene": SceneConfig, "moveit": MoveItSceneConfig}.get(kind, WorldConfig)
     return load_config(model, path)
 
 

@@ -326,7 +326,12 @@ def finish(
     reference_g = reporter.g(reference) if len(reference) else np.zeros(0)
     if bound is None and len(result.states):
         bound = path_risk_bound(
-            predictor, robot, result.states, config.waypoint_spacing, bound_seed(config.seed)
+            predictor,
+            robot,
+            result.states,
+            config.waypoint_spacing,
+            bound_seed(config.seed),
+            step_model=config.risk_model,
         )
     return PlanOutcome(
         config, result, validator, trials, reference, reference_g, reporter, bound, **budget

@@ -69,11 +69,15 @@ def path_risk_bound(
     waypoint_spacing: float,
     seed: int,
     rollouts: int = BOUND_ROLLOUTS,
+    step_model: str = "calibrated",
 ) -> PathRiskBound:
     """Boole's bound on the probability that executing the path `states` (M, D) collides, for
-    the tracker following it at `waypoint_spacing` (see the module docstring)."""
+    the tracker following it at `waypoint_spacing` (see the module docstring). `step_model`
+    gives p_k: "calibrated" (the conformal fraction, GPPredictor.collision_probability) or
+    "gaussian" (the GP's own Phi(-E[d] / sqrt(V)))."""
     waypoints = robot.reference_path(np.asarray(states, dtype=np.float64), waypoint_spacing)
-    p = predictor.collision_probability(*predictor.predict_numpy(waypoints))
+    mean, var = predictor.predict_numpy(waypoints)
+    p = predictor.collision_probability(mean, var, calibrated=step_model == "calibrated")
     return PathRiskBound(waypoints, p, expected_visits(robot, waypoints, seed, rollouts))
 
 

@@ -41,7 +41,7 @@ class FakeProblem:
         )
         return result, None
 
-    def path_risk_bound(self, predictor, robot, states, spacing, seed):
+    def path_risk_bound(self, predictor, robot, states, spacing, seed, step_model):
         delta = float(states[0, 0])
         return SimpleNamespace(bound=self.bound(delta), p=np.array([0.8 * delta]))
 

@@ -100,6 +100,10 @@ def test_the_bound_is_the_visit_weighted_sum_of_waypoint_probabilities(conformal
     assert bound.bound == pytest.approx(min(1.0, float(bound.visits @ p)))
     through = path_risk_bound(predictor, robot, np.array([[0.5, 3.0], [5.5, 3.0]]), 0.5, 0, 64)
     assert through.bound == 1.0 and bound.bound < 1.0  # through the box: clipped to certain
+    gaussian = path_risk_bound(predictor, robot, states, 0.5, 0, 64, step_model="gaussian")
+    mean, var = predictor.predict_numpy(bound.waypoints)
+    np.testing.assert_allclose(gaussian.p, norm.cdf(-mean / np.sqrt(var)), rtol=1e-12)
+    np.testing.assert_array_equal(gaussian.visits, bound.visits)
 
 
 def test_calibrated_probabilities_have_a_gaussian_tail_below_the_scores(conformal):

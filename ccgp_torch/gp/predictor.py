@@ -356,15 +356,17 @@ class GPPredictor(nn.Module):
             )
         return -float(scores[k - 1]) / math.sqrt(2.0)
 
-    def collision_probability(self, mean: np.ndarray, var: np.ndarray) -> np.ndarray:
+    def collision_probability(
+        self, mean: np.ndarray, var: np.ndarray, calibrated: bool = True
+    ) -> np.ndarray:
         """P(d < 0) from predicted mean and variance (elementwise): the Gaussian
-        Phi(-E[d] / sqrt(V)), or, calibrated, the fraction of calibration scores below
-        t = -E[d] / sqrt(V) (the empirical distribution `threshold` takes its quantiles from).
-        Below the smallest score s_(1) the empirical fraction is 0, which would call every
-        state far from obstacles certain: there the Gaussian tail takes over, scaled to 1/n
-        at s_(1) (continuous, and it decays as the Gaussian model's does)."""
+        Phi(-E[d] / sqrt(V)) (uncalibrated, or with `calibrated=False`), or the fraction of
+        calibration scores below t = -E[d] / sqrt(V) (the empirical distribution `threshold`
+        takes its quantiles from). Below the smallest score s_(1) the empirical fraction is 0,
+        which would call every state far from obstacles certain: there the Gaussian tail takes
+        over, scaled to 1/n at s_(1) (continuous, and it decays as the Gaussian model's does)."""
         mean, var = np.asarray(mean), np.asarray(var)
-        if self.calibration_scores is None:
+        if self.calibration_scores is None or not calibrated:
             return collision_probability(torch.as_tensor(mean), torch.as_tensor(var)).numpy()
         return calibrated_probability(self.calibration_scores, -mean / np.sqrt(var))
 

@@ -11,7 +11,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.collections import LineCollection  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
-from matplotlib.patches import Circle, Rectangle  # noqa: E402
+from matplotlib.patches import Circle, Polygon, Rectangle  # noqa: E402
+from scipy.spatial import ConvexHull  # noqa: E402
 
 from ccgp_torch.execution import TrialResults  # noqa: E402
 from ccgp_torch.viz.colors import G_CMAP, g_norm  # noqa: E402
@@ -132,10 +133,10 @@ def arm_plan_figure(
     fig, axes = plt.subplots(1, len(views), figsize=(6.4 * len(views), 6.4), dpi=110)
     axes = np.atleast_1d(axes)
     norm = g_norm(path_g, c)
+    hulls = scene.hull_points()  # boxes and cylinders: drawn as their projections' hulls
     extent = np.concatenate(
         [
-            scene.box_centers + scene.box_sizes / 2,
-            -(scene.box_centers - scene.box_sizes / 2),
+            *(np.abs(h) for h in hulls),
             np.abs(scene.sphere_centers) + scene.sphere_radii[:, None],
             [[np.abs(shown).max()] * 3],
         ]
@@ -143,9 +144,9 @@ def arm_plan_figure(
     segments = None
     for ax, ((a, b), label) in zip(axes, views, strict=True):
         handles = []
-        for center, size in zip(scene.box_centers, scene.box_sizes, strict=True):
-            corner = center[[a, b]] - size[[a, b]] / 2
-            ax.add_patch(Rectangle(corner, *size[[a, b]], color="0.3", alpha=0.7))
+        for points in hulls:
+            flat = points[:, [a, b]]
+            ax.add_patch(Polygon(flat[ConvexHull(flat).vertices], color="0.3", alpha=0.7))
         for center, radius in zip(scene.sphere_centers, scene.sphere_radii, strict=True):
             ax.add_patch(Circle(center[[a, b]], radius, color="0.3", alpha=0.7))
         if tree:

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import rerun as rr
+from scipy.spatial.transform import Rotation
 
 from ccgp_torch.viz.colors import g_colors, g_norm
 from ccgp_torch.worlds import Scene, World
@@ -148,7 +149,24 @@ def log_arm_plan(
     if len(scene.box_centers):
         rec.log(
             "world/obstacles/boxes",
-            rr.Boxes3D(centers=scene.box_centers, half_sizes=scene.box_sizes / 2, colors=gray),
+            rr.Boxes3D(
+                centers=scene.box_centers,
+                half_sizes=scene.box_sizes / 2,
+                quaternions=Rotation.from_matrix(scene.box_rotations).as_quat(),
+                colors=gray,
+            ),
+            static=True,
+        )
+    if len(scene.cylinder_centers):
+        rec.log(
+            "world/obstacles/cylinders",
+            rr.Cylinders3D(
+                centers=scene.cylinder_centers,
+                lengths=scene.cylinder_lengths,
+                radii=scene.cylinder_radii,
+                quaternions=Rotation.from_matrix(scene.cylinder_rotations).as_quat(),
+                colors=gray,
+            ),
             static=True,
         )
     if len(scene.sphere_centers):

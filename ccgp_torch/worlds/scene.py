@@ -1,4 +1,5 @@
-"""A 3D world of boxes and spheres, for robot arms, with python-fcl collision objects.
+"""A 3D world of oriented boxes, spheres and cylinders, for robot arms, with python-fcl
+collision objects; read from a scene YAML or from a MoveIt PlanningScene.
 
 The arm's signed distance to it (robots/arm.py) is python-fcl's: exact distance between
 separated convex shapes, and minus the penetration depth (EPA) between overlapping ones.
@@ -8,27 +9,55 @@ from __future__ import annotations
 
 import hashlib
 import json
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from pathlib import Path
 
 import fcl
 import numpy as np
+from scipy.spatial.transform import Rotation
 
-from ccgp_torch.config import Box3Spec, SceneConfig, SphereSpec
+from ccgp_torch.config import (
+    Box3Spec,
+    CylinderSpec,
+    MoveItSceneConfig,
+    SceneConfig,
+    SphereSpec,
+    read_yaml,
+    validate_config,
+)
+from ccgp_torch.errors import ConfigError
+
+
+def _no_rotations() -> np.ndarray:
+    return np.zeros((0, 3, 3))
 
 
 @dataclass(frozen=True)
 class Scene:
-    """Obstacles of a 3D world (float64 numpy arrays).
+    """Obstacles of a 3D world (float64 numpy arrays), in the robot base's frame.
 
     Attributes:
-        box_centers: (B, 3); box_sizes: (B, 3) full extents (axis-aligned).
+        box_centers: (B, 3); box_sizes: (B, 3) full extents along the box's own axes;
+            box_rotations: (B, 3, 3) box frame -> world (identity when not given).
         sphere_centers: (S, 3); sphere_radii: (S,).
+        cylinder_centers: (C, 3); cylinder_radii, cylinder_lengths: (C,) (the length along the
+            cylinder's own z axis, as in fcl and MoveIt); cylinder_rotations: (C, 3, 3).
     """
 
     box_centers: np.ndarray
     box_sizes: np.ndarray
     sphere_centers: np.ndarray
     sphere_radii: np.ndarray
+    box_rotations: np.ndarray = field(default_factory=_no_rotations)
+    cylinder_centers: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    cylinder_radii: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    cylinder_lengths: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    cylinder_rotations: np.ndarray = field(default_factory=_no_rotations)
+
+    def __post_init__(self) -> None:
+        if len(self.box_rotations) != len(self.box_centers):  # axis-aligned boxes
+            identity = np.broadcast_to(np.eye(3), (len(self.box_centers), 3, 3)).copy()
+            object.__setattr__(self, "box_rotations", identity)
 
     @classmethod
     def from_config(cls, config: SceneConfig) -> Scene:
@@ -39,7 +68,9 @@ class Scene:
         """
         boxes = [o for o in config.obstacles if isinstance(o, Box3Spec)]
         spheres = [o for o in config.obstacles if isinstance(o, SphereSpec)]
+        cylinders = [o for o in config.obstacles if isinstance(o, CylinderSpec)]
         box_c, box_s = [b.center for b in boxes], [b.size for b in boxes]
+        box_q = [b.orientation for b in boxes]
         sph_c, sph_r = [s.center for s in spheres], [s.radius for s in spheres]
         r = config.random
         if r is not None:
@@ -54,54 +85,230 @@ class Scene:
                         centers.append(c.tolist())
                         count -= 1
             box_s += [(r.box_size,) * 3] * r.boxes
+            box_q += [(0.0, 0.0, 0.0, 1.0)] * r.boxes
             sph_r += [r.sphere_radius] * r.spheres
         return cls(
             box_centers=np.asarray(box_c, dtype=np.float64).reshape(-1, 3),
             box_sizes=np.asarray(box_s, dtype=np.float64).reshape(-1, 3),
             sphere_centers=np.asarray(sph_c, dtype=np.float64).reshape(-1, 3),
             sphere_radii=np.asarray(sph_r, dtype=np.float64).reshape(-1),
+            box_rotations=_matrices(box_q),
+            cylinder_centers=np.asarray([c.center for c in cylinders]).reshape(-1, 3),
+            cylinder_radii=np.asarray([c.radius for c in cylinders], dtype=np.float64),
+            cylinder_lengths=np.asarray([c.length for c in cylinders], dtype=np.float64),
+            cylinder_rotations=_matrices([c.orientation for c in cylinders]),
         )
+
+    @classmethod
+    def from_moveit(cls, config: MoveItSceneConfig) -> Scene:
+        """The collision objects of a MoveIt PlanningScene YAML (moveit_msgs/PlanningScene:
+        `world.collision_objects`, each with `primitives` and `primitive_poses` and, where
+        present, an object `pose` that the primitive poses are relative to). The scene's
+        frame is taken to be the robot base's (the MotionBenchMaker scenes' virtual joint is
+        the identity)."""
+        return cls.from_config(moveit_scene_config(config.scene))
 
     @property
     def num_obstacles(self) -> int:
-        return len(self.box_centers) + len(self.sphere_centers)
+        return len(self.box_centers) + len(self.sphere_centers) + len(self.cylinder_centers)
 
     def content_hash(self) -> str:
-        """sha256 of the scene's geometry: datasets and checkpoints record it."""
+        """sha256 of the scene's geometry: datasets and checkpoints record it. An
+        axis-aligned scene of boxes and spheres hashes as it did before rotations and
+        cylinders existed, so its checkpoints stay valid."""
         payload = {
             "boxes": np.concatenate([self.box_centers, self.box_sizes], 1).tolist(),
             "spheres": np.concatenate(
                 [self.sphere_centers, self.sphere_radii[:, None]], 1
             ).tolist(),
         }
+        if not np.array_equal(
+            self.box_rotations, np.broadcast_to(np.eye(3), (len(self.box_rotations), 3, 3))
+        ):
+            payload["box_rotations"] = self.box_rotations.tolist()
+        if len(self.cylinder_centers):
+            payload["cylinders"] = np.concatenate(
+                [
+                    self.cylinder_centers,
+                    self.cylinder_radii[:, None],
+                    self.cylinder_lengths[:, None],
+                    self.cylinder_rotations.reshape(-1, 9),
+                ],
+                1,
+            ).tolist()
         return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()
+
+    def signed_distance(self, points: np.ndarray) -> np.ndarray:
+        """(..., 3) points -> (..., O) the exact signed distance to each obstacle (boxes,
+        spheres, cylinders; negative inside), computed in each obstacle's own frame."""
+        p = points[..., None, :]
+        box_local = np.einsum("...bj,bjk->...bk", p - self.box_centers, self.box_rotations)
+        box = _box_sdf(np.abs(box_local) - self.box_sizes / 2)
+        sphere = np.linalg.norm(p - self.sphere_centers, axis=-1) - self.sphere_radii
+        local = np.einsum("...cj,cjk->...ck", p - self.cylinder_centers, self.cylinder_rotations)
+        excess = np.stack(
+            [
+                np.linalg.norm(local[..., :2], axis=-1) - self.cylinder_radii,
+                np.abs(local[..., 2]) - self.cylinder_lengths / 2,
+            ],
+            -1,
+        )
+        return np.concatenate([box, sphere, _box_sdf(excess)], -1)
 
     def lower_bounds(self, centers: np.ndarray, radii: np.ndarray) -> np.ndarray:
         """(..., 3) centres and (...) radii of balls -> (..., O) a lower bound of the signed
-        distance between anything inside each ball and each obstacle (boxes first).
+        distance between anything inside each ball and each obstacle (boxes, spheres,
+        cylinders).
 
-        The signed distance to a box or sphere is 1-Lipschitz and a ball's penetration depth
-        is its radius minus its centre's signed distance, so sdf(centre) - radius bounds both
-        the distance and minus the depth of whatever the ball encloses.
+        The signed distance to a convex obstacle is 1-Lipschitz and a ball's penetration
+        depth is its radius minus its centre's signed distance, so sdf(centre) - radius bounds
+        both the distance and minus the depth of whatever the ball encloses.
         """
-        p = centers[..., None, :]
-        excess = np.abs(p - self.box_centers) - self.box_sizes / 2  # (..., B, 3)
-        box = np.linalg.norm(np.maximum(excess, 0), axis=-1) + np.minimum(excess.max(-1), 0)
-        sphere = np.linalg.norm(p - self.sphere_centers, axis=-1) - self.sphere_radii
-        return np.concatenate([box, sphere], -1) - radii[..., None]
+        return self.signed_distance(centers) - radii[..., None]
 
     def sphere_mask(self) -> np.ndarray:
         """(O,) which obstacles, in the order of `lower_bounds`, are spheres."""
-        return np.r_[np.zeros(len(self.box_centers), bool), np.ones(len(self.sphere_centers), bool)]
+        kinds = [
+            np.zeros(len(self.box_centers), bool),
+            np.ones(len(self.sphere_centers), bool),
+            np.zeros(len(self.cylinder_centers), bool),
+        ]
+        return np.concatenate(kinds)
 
     def collision_objects(self) -> list[fcl.CollisionObject]:
         """One python-fcl object per obstacle, in the order of `lower_bounds`."""
         objects = [
-            fcl.CollisionObject(fcl.Box(*size), fcl.Transform(center))
-            for center, size in zip(self.box_centers, self.box_sizes, strict=True)
+            fcl.CollisionObject(fcl.Box(*size), fcl.Transform(rotation, center))
+            for center, size, rotation in zip(
+                self.box_centers, self.box_sizes, self.box_rotations, strict=True
+            )
         ]
         objects += [
             fcl.CollisionObject(fcl.Sphere(float(radius)), fcl.Transform(center))
             for center, radius in zip(self.sphere_centers, self.sphere_radii, strict=True)
         ]
+        objects += [
+            fcl.CollisionObject(fcl.Cylinder(float(r), float(length)), fcl.Transform(rot, c))
+            for c, r, length, rot in zip(
+                self.cylinder_centers,
+                self.cylinder_radii,
+                self.cylinder_lengths,
+                self.cylinder_rotations,
+                strict=True,
+            )
+        ]
         return objects
+
+    def hull_points(self) -> list[np.ndarray]:
+        """Per box and cylinder, (P, 3) points whose convex hull is it (a cylinder's rims as
+        48-gons), for pictures of the scene from any side."""
+        corners = np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T / 2
+        out = [
+            c + (corners * s) @ r.T
+            for c, s, r in zip(self.box_centers, self.box_sizes, self.box_rotations, strict=True)
+        ]
+        angle = np.linspace(0, 2 * np.pi, 48, endpoint=False)
+        for c, radius, length, r in zip(
+            self.cylinder_centers,
+            self.cylinder_radii,
+            self.cylinder_lengths,
+            self.cylinder_rotations,
+            strict=True,
+        ):
+            rim = np.column_stack([radius * np.cos(angle), radius * np.sin(angle)])
+            ends = [np.column_stack([rim, np.full(48, z)]) for z in (-length / 2, length / 2)]
+            out.append(c + np.concatenate(ends) @ r.T)
+        return out
+
+
+def _box_sdf(excess: np.ndarray) -> np.ndarray:
+    """The signed distance from per-axis excesses over a box's half extents (..., k)."""
+    return np.linalg.norm(np.maximum(excess, 0), axis=-1) + np.minimum(excess.max(-1), 0)
+
+
+def _matrices(quaternions: list) -> np.ndarray:
+    """(N, 3, 3) rotation matrices of (x, y, z, w) quaternions."""
+    if not quaternions:
+        return _no_rotations()
+    return Rotation.from_quat(np.asarray(quaternions, dtype=np.float64)).as_matrix()
+
+
+# --------------------------------------------------------------------------- MoveIt scenes
+def _vector(value, names: str, where: str) -> list[float]:
+    """A ROS vector written as a list or as a mapping ({x: .., y: .., ...})."""
+    if isinstance(value, dict):
+        value = [value.get(n) for n in names]
+    if not isinstance(value, list | tuple) or len(value) != len(names):
+        raise ValueError(f"{where}: expected {len(names)} numbers ({', '.join(names)})")
+    return [float(v) for v in value]
+
+
+def _pose(value, where: str) -> tuple[np.ndarray, Rotation]:
+    if value is None:
+        return np.zeros(3), Rotation.identity()
+    if not isinstance(value, dict):
+        raise ValueError(f"{where}: expected a pose with position and orientation")
+    position = _vector(value.get("position", [0, 0, 0]), "xyz", f"{where}.position")
+    orientation = _vector(value.get("orientation", [0, 0, 0, 1]), "xyzw", f"{where}.orientation")
+    return np.array(position), Rotation.from_quat(orientation)
+
+
+def moveit_scene_config(path: Path) -> SceneConfig:
+    """The SceneConfig of a MoveIt PlanningScene YAML's collision objects.
+
+    Raises:
+        ConfigError: naming the file and the field, for a missing file, a malformed object or
+            geometry other than box, sphere and cylinder primitives.
+    """
+    data = read_yaml(path)
+    objects = (data.get("world") or {}).get("collision_objects")
+    if not isinstance(objects, list):
+        raise ConfigError(f"{path}: field 'world.collision_objects' is missing or not a list")
+    obstacles = []
+    for i, obj in enumerate(objects):
+        where = f"world.collision_objects[{i}]"
+        try:
+            name = obj.get("id", "") if isinstance(obj, dict) else ""
+            if not isinstance(obj, dict):
+                raise ValueError(f"{where}: expected a mapping")
+            if obj.get("meshes") or obj.get("planes"):
+                raise ValueError(f"{where} ({name!r}): meshes and planes are not supported")
+            primitives, poses = obj.get("primitives") or [], obj.get("primitive_poses") or []
+            if len(primitives) != len(poses):
+                raise ValueError(
+                    f"{where} ({name!r}): {len(primitives)} primitives, {len(poses)} poses"
+                )
+            origin, turn = _pose(obj.get("pose"), f"{where}.pose")
+            for k, (primitive, pose) in enumerate(zip(primitives, poses, strict=True)):
+                here = f"{where}.primitives[{k}]"
+                position, rotation = _pose(pose, f"{where}.primitive_poses[{k}]")
+                center = (origin + turn.apply(position)).tolist()
+                quaternion = (turn * rotation).as_quat().tolist()
+                obstacles.append(_primitive(primitive, center, quaternion, here))
+        except ValueError as exc:
+            raise ConfigError(f"{path}: field {exc}") from None
+    return validate_config(SceneConfig, {"kind": "scene", "obstacles": obstacles}, path, None)
+
+
+def _primitive(primitive, center: list[float], quaternion: list[float], where: str) -> dict:
+    """A scene obstacle of a shape_msgs/SolidPrimitive (box [x, y, z], sphere [radius],
+    cylinder [height, radius])."""
+    if not isinstance(primitive, dict):
+        raise ValueError(f"{where}: expected a mapping with type and dimensions")
+    kind, dims = str(primitive.get("type", "")).lower(), primitive.get("dimensions")
+    sizes = {"box": 3, "sphere": 1, "cylinder": 2}
+    if kind not in sizes:
+        raise ValueError(f"{where}.type: {kind!r} (box, sphere and cylinder are supported)")
+    if not isinstance(dims, list) or len(dims) != sizes[kind]:
+        raise ValueError(f"{where}.dimensions: a {kind} has {sizes[kind]} numbers")
+    if kind == "box":
+        return {"type": "box", "center": center, "size": dims, "orientation": quaternion}
+    if kind == "sphere":
+        return {"type": "sphere", "center": center, "radius": dims[0]}
+    return {
+        "type": "cylinder",
+        "center": center,
+        "length": dims[0],
+        "radius": dims[1],
+        "orientation": quaternion,
+    }

@@ -20,6 +20,7 @@ from ccgp_torch.config import (
     BoxSpec,
     CircleSpec,
     MeshSpec,
+    MoveItSceneConfig,
     SceneConfig,
     WorldConfig,
     load_world_config,
@@ -210,11 +211,14 @@ class World:
 
 
 def load_world(path: Path | str) -> World | Scene:
-    """Read a world YAML file (see configs/worlds/): a 2D World, or a 3D Scene for arms."""
+    """Read a world YAML file (see configs/worlds/): a 2D World, or a 3D Scene for arms (a
+    scene YAML, or a MoveIt planning scene)."""
     config = load_world_config(path)
-    return (
-        Scene.from_config(config) if isinstance(config, SceneConfig) else World.from_config(config)
-    )
+    if isinstance(config, MoveItSceneConfig):
+        return Scene.from_moveit(config)
+    if isinstance(config, SceneConfig):
+        return Scene.from_config(config)
+    return World.from_config(config)
 
 
 def world_mismatch(
