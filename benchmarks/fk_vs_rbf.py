@@ -67,7 +67,7 @@ def main() -> None:
         u = torch.rand(args.test, robot.state_dim, generator=torch.Generator().manual_seed(1))
         x_test = bounds[:, 0] + u.double() * (bounds[:, 1] - bounds[:, 0])
         d_test = robot.clearance(world, x_test)
-        fk = ForwardKinematicsFeatures(robot.urdf_text, robot.end_link)
+        fk = ForwardKinematicsFeatures(robot.kinematics)
         for n in args.sizes:
             for kernel, features in (("rbf", FeatureMap()), ("fk", fk)):
                 t0 = time.perf_counter()

@@ -275,6 +275,25 @@ class ArmRobotConfig(Frozen):
         "(planar_arm_3.urdf, arm_7dof.urdf).",
     )
     end_link: str | None = Field(None, description="Last link of the chain; null = the URDF's.")
+    base_link: str | None = Field(None, description="First link of the chain; null = the root.")
+    srdf: Path | None = Field(
+        None,
+        description="MoveIt SRDF (relative to this file): its disable_collisions pairs, and "
+        "the chain of `group`.",
+    )
+    group: str | None = Field(
+        None, description="An SRDF group whose chain is planned (sets base_link and end_link)."
+    )
+    held_joints: dict[str, float] = Field(
+        {},
+        description="Values of movable joints off the planned chain (e.g. the Panda's "
+        "fingers), rad or m; unlisted ones are held at 0, within their limits.",
+    )
+    self_collision: bool = Field(
+        False,
+        description="Also keep the arm's links apart (fcl), except the SRDF's disabled pairs "
+        "or, without an SRDF, links joined by a joint.",
+    )
     motion_noise: float = Field(1e-3, gt=0, description="Variance of m per joint, rad^2.")
     observation_noise: float = Field(1e-4, gt=0, description="Variance of n per joint, rad^2.")
     initial_covariance: float = Field(
@@ -288,6 +307,8 @@ class ArmRobotConfig(Frozen):
     check_spacing: float = Field(
         0.02, gt=0, description="Largest joint step between checked configurations on a motion."
     )
+
+    _resolve = field_validator("srdf")(_resolve_path)
 
 
 RobotConfig = kind_union("linear", LinearRobotConfig, DubinsRobotConfig, ArmRobotConfig)

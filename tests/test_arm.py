@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 
 import fcl
 import gpytorch
@@ -134,20 +135,21 @@ def test_pruned_search_equals_all_pairs():
     frames = robot.frames(q)
     request = distance_request()
     obstacles = world.collision_objects()
-    radii = np.r_[np.zeros(len(world.box_centers)), world.sphere_radii]
+    spheres_checked = 0
     for n in range(len(q)):
         want = np.inf
         for link, shape, local in robot.shapes:
             pose = frames[link][n].numpy() @ local
             link_obj = fcl.CollisionObject(shape, fcl.Transform(pose[:3, :3], pose[:3, 3]))
             for o, obstacle in enumerate(obstacles):
-                if world.sphere_mask()[o] and isinstance(shape, fcl.Sphere):  # the closed form
-                    gap = pose[:3, 3] - obstacle.getTranslation()
-                    d = np.linalg.norm(gap) - shape.radius - radii[o]
-                else:
-                    d = fcl.distance(link_obj, obstacle, request, fcl.DistanceResult())
+                d = fcl.distance(link_obj, obstacle, request, fcl.DistanceResult())
+                if isinstance(shape, fcl.Sphere):  # the closed form, which fcl approximates
+                    exact = world.signed_distance(pose[:3, 3])[o] - shape.radius
+                    assert d == pytest.approx(exact, abs=5e-4)  # GJK: ~1e-4 at 0.6 m
+                    d, spheres_checked = exact, spheres_checked + 1
                 want = min(want, d)
         assert got[n] == pytest.approx(want, abs=1e-12)
+    assert spheres_checked > 0
 
 
 def test_arm_tracks_a_joint_space_path():
@@ -169,7 +171,7 @@ def test_fk_features_equal_gpytorch_fk_kernel():
     """The frozen predictor on fk features equals GPyTorch's exact GP with the
     ForwardKinematicsKernel on joint angles (same hyperparameters)."""
     text = read_urdf("arm_7dof.urdf")
-    features = ForwardKinematicsFeatures(text, "flange")
+    features = ForwardKinematicsFeatures({"urdf": text, "end_link": "flange"})
     robot = ArmRobot(text)
     x = random_configs(robot, 60, 4)
     y = torch.sin(x).sum(-1)
@@ -211,7 +213,7 @@ def test_fk_features_equal_gpytorch_fk_kernel():
 def test_fk_certificate_bounds_the_feature_distance(urdf, end):
     """||P(q) - P(q')|| / l <= ||(q - q') * state_scales|| (brute force over random pairs, small
     and large steps)."""
-    features = ForwardKinematicsFeatures(read_urdf(urdf), end)
+    features = ForwardKinematicsFeatures({"urdf": read_urdf(urdf), "end_link": end})
     rng = torch.Generator().manual_seed(6)
     dim = features.arm.state_dim
     a = (torch.rand(4000, dim, generator=rng, dtype=torch.float64) * 2 - 1) * math.pi
@@ -244,21 +246,33 @@ def test_clearance_rate_bounds_the_fcl_distance_along_motions(config):
 def test_user_urdfs_load_and_bad_ones_are_config_errors(tmp_path):
     user = tmp_path / "my_arm.urdf"  # as vendors write them: with an XML declaration
     body = read_urdf("planar_arm_3.urdf").replace("planar_arm_3", "my_arm")
-    user.write_text(body.replace('<?xml version="1.0"?>', '<?xml version="1.0" encoding="utf-8"?>'))
-    assert user.read_text().startswith('<?xml version="1.0" encoding="utf-8"?>')
+    user.write_text('<?xml version="1.0" encoding="utf-8"?>\n' + body)
     mine, shipped = make_robot(ArmRobotConfig(urdf=str(user))), make_robot(PLANAR)
     q = random_configs(shipped, 20, 7)
     world = scene(spheres=[([1.0, 0.5, 0.0], 0.3)])
     assert torch.equal(mine.clearance(world, q), shipped.clearance(world, q))
     with pytest.raises(ConfigError, match="robot.urdf"):
         make_robot(ArmRobotConfig(urdf="no_such_arm.urdf"))
-    text = read_urdf("planar_arm_3.urdf").replace(
-        '<sphere radius="0.05"/>', '<mesh filename="link.stl"/>', 1
+    # a mesh beside a link's primitives is ignored (a spherized URDF keeps its meshes) ...
+    mesh = (
+        '<collision><geometry><mesh filename="package://my_arm/link.stl"/></geometry></collision>'
     )
-    path = tmp_path / "mesh_arm.urdf"
-    path.write_text(text)
-    with pytest.raises(ConfigError, match="Mesh collision geometry"):
-        make_robot(ArmRobotConfig(urdf=str(path)))
+    beside = tmp_path / "beside.urdf"
+    beside.write_text(body.replace("</link>", mesh + "</link>", 1))
+    q_world = (world, q)
+    assert torch.equal(
+        make_robot(ArmRobotConfig(urdf=str(beside))).clearance(*q_world),
+        shipped.clearance(*q_world),
+    )
+    # ... but a link whose collision geometry is meshes only is refused, by name
+    only = tmp_path / "mesh_arm.urdf"
+    only.write_text(
+        re.sub(
+            r'<link name="link2">.*?</link>', f'<link name="link2">{mesh}</link>', body, flags=re.S
+        )
+    )
+    with pytest.raises(ConfigError, match="'link2' has only mesh collision geometry"):
+        make_robot(ArmRobotConfig(urdf=str(only)))
     with pytest.raises(ConfigError, match="no serial chain"):
         make_robot(ArmRobotConfig(end_link="no_such_link"))
 

@@ -53,10 +53,15 @@ class Hyperparameters(_Schema):
 
 
 class Kinematics(_Schema):
-    """An arm's URDF text and the last link of its chain (the fk feature map needs them)."""
+    """An arm's geometry (ArmRobot.kinematics: the fk feature map and the geometric mean
+    rebuild the arm from it); an older checkpoint has the URDF text and end link only."""
 
     urdf: str
     end_link: str
+    base_link: str | None = None
+    held_joints: dict[str, float] | None = None
+    self_collision: bool | None = None
+    disabled_pairs: list[tuple[str, str]] | None = None
 
 
 class CheckpointMeta(_Schema):
@@ -118,7 +123,7 @@ class CheckpointMeta(_Schema):
 
     def features(self) -> FeatureMap:
         """The feature map the model was trained on."""
-        kinematics = self.kinematics.model_dump() if self.kinematics else None
+        kinematics = self.kinematics.model_dump(exclude_none=True) if self.kinematics else None
         return feature_map(self.feature_map, {"kinematics": kinematics})
 
 

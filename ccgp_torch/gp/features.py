@@ -62,11 +62,10 @@ class ForwardKinematicsFeatures(FeatureMap):
 
     name = "fk"
 
-    def __init__(self, urdf_text: str, end_link: str) -> None:
+    def __init__(self, kinematics: dict[str, Any]) -> None:
         from ccgp_torch.robots.arm import ArmRobot
 
-        self.urdf_text, self.end_link = urdf_text, end_link
-        self.arm = ArmRobot(urdf_text, end_link)
+        self.arm = ArmRobot.from_kinematics(kinematics)
 
     def __call__(self, x: Any) -> Any:
         if isinstance(x, torch.Tensor):  # the chain lives on the CPU; so does its FK
@@ -88,7 +87,7 @@ class ForwardKinematicsFeatures(FeatureMap):
     def meta(self) -> dict[str, Any]:
         return {
             "feature_map": self.name,
-            "kinematics": {"urdf": self.urdf_text, "end_link": self.end_link},
+            "kinematics": self.arm.kinematics,
         }
 
 
@@ -107,7 +106,7 @@ def feature_map(name: str, meta: dict[str, Any] | None = None) -> FeatureMap:
     kinematics = (meta or {}).get("kinematics")
     if not isinstance(kinematics, dict):
         raise CheckpointError("feature map 'fk' needs the arm's 'kinematics' in meta.json")
-    return ForwardKinematicsFeatures(kinematics["urdf"], kinematics["end_link"])
+    return ForwardKinematicsFeatures(kinematics)
 
 
 def resolve_feature_map(name: str, kernel: str, robot: str | None) -> str:

@@ -55,5 +55,4 @@ def geometry_of(robot_kind: str | None, meta: dict[str, Any]) -> Robot:
 
     if robot_kind != "arm":
         return PlanarRobot()
-    kinematics = meta["kinematics"]
-    return ArmRobot(kinematics["urdf"], kinematics["end_link"])
+    return ArmRobot.from_kinematics(meta["kinematics"])

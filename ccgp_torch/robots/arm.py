@@ -12,38 +12,30 @@ its GJK is accurate to about 1e-4 m on cylinders, far below the data's noise).
 
 from __future__ import annotations
 
-import re
 from functools import cached_property
-from importlib import resources
-from pathlib import Path
+from typing import Any
 
 import fcl
 import numpy as np
 import torch
-from scipy.spatial.transform import Rotation
 
 from ccgp_torch.config import ArmRobotConfig
 from ccgp_torch.errors import ConfigError
 from ccgp_torch.polylines import densify, random_lines
 from ccgp_torch.robots.linear import LinearRobot, Rollout
+from ccgp_torch.robots.urdf import (
+    adjacent_pairs,
+    carried_links,
+    collision_shapes,
+    leaf_link,
+    parse_urdf,
+    quiet_parser,
+    read_srdf,
+    read_urdf,
+    srdf_chain,
+    srdf_disabled_pairs,
+)
 from ccgp_torch.worlds.scene import Scene
-
-URDF_DIR = resources.files("ccgp_torch") / "robots" / "urdf"
-XML_DECLARATION = re.compile(r"^\s*<\?xml[^>]*\?>")
-
-
-def read_urdf(urdf: str | Path) -> str:
-    """The text of a URDF: a file path, or the name of one shipped in ccgp_torch/robots/urdf."""
-    path = Path(urdf)
-    if path.is_file():
-        return path.read_text()
-    shipped = URDF_DIR / str(urdf)
-    if shipped.is_file():
-        return shipped.read_text()
-    names = sorted(p.name for p in URDF_DIR.iterdir() if p.name.endswith(".urdf"))
-    raise ConfigError(
-        f"field 'robot.urdf': {urdf!r} is neither a file nor a shipped URDF ({', '.join(names)})"
-    )
 
 
 def distance_request() -> fcl.DistanceRequest:
@@ -52,46 +44,6 @@ def distance_request() -> fcl.DistanceRequest:
     return fcl.DistanceRequest(
         enable_signed_distance=True, gjk_solver_type=fcl.GJKSolverType.GST_INDEP
     )
-
-
-def _matrix(xyz, rpy) -> np.ndarray:
-    """4 x 4 transform of a URDF origin (roll-pitch-yaw about fixed axes: Rz Ry Rx)."""
-    out = np.eye(4)
-    out[:3, :3] = Rotation.from_euler("xyz", rpy).as_matrix()
-    out[:3, 3] = xyz
-    return out
-
-
-def collision_shapes(urdf_text: str, links: list[str]) -> list[tuple[str, object, np.ndarray]]:
-    """(link, fcl geometry, 4 x 4 pose in the link frame) of every collision primitive.
-
-    Raises:
-        ConfigError: for collision geometry other than box, cylinder and sphere (meshes).
-    """
-    from pytorch_kinematics.urdf_parser_py.urdf import URDF, Box, Cylinder, Sphere
-
-    robot = URDF.from_xml_string(urdf_text)
-    shapes = []
-    for link in robot.links:
-        if link.name not in links:
-            continue
-        for collision in link.collisions:
-            geometry, origin = collision.geometry, collision.origin
-            if isinstance(geometry, Box):
-                shape = fcl.Box(*geometry.size)
-            elif isinstance(geometry, Cylinder):
-                shape = fcl.Cylinder(geometry.radius, geometry.length)
-            elif isinstance(geometry, Sphere):
-                shape = fcl.Sphere(geometry.radius)
-            else:
-                raise ConfigError(
-                    f"field 'robot.urdf': link {link.name!r} has {type(geometry).__name__} "
-                    "collision geometry; only box, cylinder and sphere are supported"
-                )
-            xyz = origin.xyz if origin is not None else (0, 0, 0)
-            rpy = origin.rpy if origin is not None else (0, 0, 0)
-            shapes.append((link.name, shape, _matrix(xyz, rpy)))
-    return shapes
 
 
 def _bounding_radius(shape) -> float:
@@ -103,21 +55,18 @@ def _bounding_radius(shape) -> float:
     return float(shape.radius)
 
 
-def _leaf_link(urdf_text: str) -> str:
-    """The URDF's last link: the one no joint has as its parent (the first, if several)."""
-    from pytorch_kinematics.urdf_parser_py.urdf import URDF
-
-    robot = URDF.from_xml_string(urdf_text)
-    parents = {j.parent for j in robot.joints}
-    return next(link.name for link in robot.links if link.name not in parents)
-
-
 class ArmRobot:
     """The arm's kinematics, collision geometry and joint-space noisy closed loop.
 
     Args:
-        urdf_text: the URDF; end_link: the chain's last link (None: the URDF's leaf link).
+        urdf_text: the URDF. end_link, base_link: the planned chain's ends (None: the URDF's
+            leaf link, its root). Links off the chain ride on the chain link they are rigid
+            with, their joints held at `held_joints` (name -> value; others at 0, within their
+            limits): a gripper on a fixed joint, the Panda's fingers.
         check_spacing: largest joint step between the configurations checked on a motion, rad.
+        self_collision: the clearance is also the distance between the arm's own links, over
+            the link pairs not in `disabled_pairs` (an SRDF's; None: links joined by a
+            joint) and not rigid with each other.
         joint_settings: the joint-space LinearRobot's noise, weights and limits
             (ArmRobotConfig's fields). Without them and check_spacing, the arm is its
             kinematics and geometry only (the fk feature map's), and cannot be rolled out.
@@ -132,20 +81,32 @@ class ArmRobot:
         urdf_text: str,
         end_link: str | None = None,
         check_spacing: float | None = None,
+        *,
+        base_link: str | None = None,
+        held_joints: dict[str, float] | None = None,
+        self_collision: bool = False,
+        disabled_pairs: list[tuple[str, str]] | None = None,
         **joint_settings: float,
     ) -> None:
         import pytorch_kinematics as pk
 
-        # lxml refuses a str that declares its encoding (`<?xml ... encoding="utf-8"?>`, the
-        # first line of most vendor URDFs); the text is already decoded, so drop the line.
-        urdf_text = XML_DECLARATION.sub("", urdf_text, count=1)
+        robot = parse_urdf(urdf_text)
         self.urdf_text = urdf_text
-        self.end_link = end_link or _leaf_link(urdf_text)
+        self.end_link = end_link or leaf_link(robot)
+        self.base_link = base_link
+        self.held_joints = dict(held_joints or {})
+        self.self_collision = self_collision
+        self.disabled_pairs = None if disabled_pairs is None else [tuple(p) for p in disabled_pairs]
         try:
-            chain = pk.build_serial_chain_from_urdf(urdf_text, self.end_link)
+            with quiet_parser():
+                chain = pk.build_serial_chain_from_urdf(
+                    urdf_text, self.end_link, root_link_name=base_link or ""
+                )
         except Exception as exc:  # pk raises bare KeyError/ValueError for a bad URDF or link
             raise ConfigError(
-                f"field 'robot.urdf': no serial chain to link {self.end_link!r}: {exc!r}"
+                f"field 'robot.urdf': no serial chain to link {self.end_link!r}"
+                + (f" from {base_link!r}" if base_link else "")
+                + f": {exc!r}"
             ) from None
         self.chain = chain.to(dtype=torch.float64)
         self.state_dim = len(self.chain.get_joint_parameter_names())
@@ -154,26 +115,92 @@ class ArmRobot:
         self.joints = (
             LinearRobot(state_dim=self.state_dim, **joint_settings) if joint_settings else None
         )
-        self.shapes = collision_shapes(urdf_text, self.chain.get_link_names())
+        place = carried_links(robot, self.chain.get_link_names(), self.held_joints)
+        shapes = collision_shapes(robot, place)
+        self.shape_links = [s[0] for s in shapes]  # each primitive's own link, for the SRDF
+        self.shapes = [s[1:] for s in shapes]  # (chain link carrying it, fcl geometry, pose)
         self.shape_radii = np.array([_bounding_radius(s) for _, s, _ in self.shapes])
+        self.self_pairs = self._self_pairs(robot) if self_collision else np.zeros((0, 2), int)
+
+    def _self_pairs(self, robot) -> np.ndarray:
+        """(P, 2) indices of the shape pairs the self-collision check measures: on links not
+        disabled, and not rigid with each other (their distance never changes)."""
+        disabled = set(self.disabled_pairs if self.disabled_pairs is not None else [])
+        if self.disabled_pairs is None:
+            disabled = set(adjacent_pairs(robot))
+        frames = list(self.frames(torch.zeros(1, self.state_dim)))
+        body = np.cumsum(
+            [self.chain.find_frame(f).joint.joint_type != "fixed" for f in frames]
+        )  # rigid body of each chain frame: a new one after each moving joint
+        rigid = {f: b for f, b in zip(frames, body, strict=True)}
+        pairs = [
+            (i, j)
+            for i in range(len(self.shapes))
+            for j in range(i + 1, len(self.shapes))
+            if rigid[self.shapes[i][0]] != rigid[self.shapes[j][0]]
+            and tuple(sorted((self.shape_links[i], self.shape_links[j]))) not in disabled
+        ]
+        return np.array(pairs, dtype=int).reshape(-1, 2)
 
     @classmethod
     def from_config(cls, config: ArmRobotConfig) -> ArmRobot:
-        settings = config.model_dump(exclude={"kind", "urdf", "end_link", "check_spacing"})
-        return cls(read_urdf(config.urdf), config.end_link, config.check_spacing, **settings)
+        geometry = {"kind", "urdf", "end_link", "base_link", "check_spacing", "srdf", "group"}
+        settings = config.model_dump(exclude=geometry | {"held_joints", "self_collision"})
+        base, end, disabled = config.base_link, config.end_link, None
+        if config.srdf is not None:
+            srdf = read_srdf(config.srdf)
+            disabled = srdf_disabled_pairs(srdf)
+            if config.group is not None:
+                base, end = srdf_chain(srdf, config.group)
+        elif config.group is not None:
+            raise ConfigError("field 'robot.group': a group needs the SRDF that defines it (srdf)")
+        return cls(
+            read_urdf(config.urdf),
+            end,
+            config.check_spacing,
+            base_link=base,
+            held_joints=config.held_joints,
+            self_collision=config.self_collision,
+            disabled_pairs=disabled,
+            **settings,
+        )
+
+    @classmethod
+    def from_kinematics(cls, kinematics: dict[str, Any]) -> ArmRobot:
+        """The arm's geometry as a dataset or checkpoint records it (`kinematics`)."""
+        return cls(
+            kinematics["urdf"],
+            kinematics["end_link"],
+            base_link=kinematics.get("base_link"),
+            held_joints=kinematics.get("held_joints"),
+            self_collision=kinematics.get("self_collision", False),
+            disabled_pairs=kinematics.get("disabled_pairs"),
+        )
 
     def __reduce__(self):  # pickled as its arguments (pytorch_kinematics chains and fcl do not)
         args = (self.urdf_text, self.end_link, self.check_spacing)
-        return _rebuild, (args, self.joint_settings)
+        return _rebuild, (args, {**self._geometry(), **self.joint_settings})
 
     def __repr__(self) -> str:
         return f"ArmRobot({self.end_link!r}, {self.state_dim} joints)"
 
     # ------------------------------------------------------------------ kinematics
+    def _geometry(self) -> dict[str, Any]:
+        """The geometry's arguments beyond the URDF and end link, where they are not the
+        defaults (so an arm without them records what it always did)."""
+        extra = {
+            "base_link": self.base_link,
+            "held_joints": self.held_joints or None,
+            "self_collision": self.self_collision or None,
+            "disabled_pairs": self.disabled_pairs,
+        }
+        return {k: v for k, v in extra.items() if v is not None}
+
     @property
-    def kinematics(self) -> dict[str, str]:
-        """The URDF and end link, recorded in datasets so that the fk kernel can rebuild them."""
-        return {"urdf": self.urdf_text, "end_link": self.end_link}
+    def kinematics(self) -> dict[str, Any]:
+        """The URDF, end link and the rest of the geometry, recorded in datasets so that the
+        fk kernel and the geometric mean can rebuild them (ArmRobot.from_kinematics)."""
+        return {"urdf": self.urdf_text, "end_link": self.end_link, **self._geometry()}
 
     def frames(self, q: torch.Tensor) -> dict[str, torch.Tensor]:
         """(N, J) -> link name -> (N, 4, 4) world transforms (float64)."""
@@ -226,32 +253,38 @@ class ArmRobot:
 
     def clearance(self, world: Scene, states: torch.Tensor) -> torch.Tensor:
         """(..., J) configurations -> (...) signed distance between the arm's collision geometry
-        and the nearest obstacle (python-fcl; +inf in an empty scene).
+        and the nearest obstacle, and (with self_collision) between its own links
+        (python-fcl; +inf when there is nothing to be near).
 
-        Pairs are visited in order of a lower bound (Scene.lower_bounds of each primitive's
-        bounding ball) and skipped once the bound exceeds the best distance found: the result
-        is the minimum over all pairs, exactly.
+        Pairs are visited in order of a lower bound (the signed distance between their
+        bounding balls: Scene.lower_bounds, or centre distance minus radii) and skipped once
+        the bound exceeds the best distance found: the result is the minimum over all pairs,
+        exactly. A sphere's bound is its signed distance (the obstacles are convex, so a
+        sphere's penetration depth is its radius minus its centre's signed distance too) and
+        is used as is: python-fcl's GJK answer is off by ~1e-6 and varies between calls.
         """
         shape = states.shape[:-1]
         q = states.reshape(-1, self.state_dim)
         out = np.full(len(q), np.inf)
-        if world.num_obstacles == 0 or not self.shapes or len(q) == 0:
+        if not self.shapes or len(q) == 0 or world.num_obstacles + len(self.self_pairs) == 0:
             return torch.as_tensor(out).reshape(shape)
         frames = self.frames(q)
         poses = np.stack(
             [frames[link].numpy() @ local for link, _, local in self.shapes], 1
         )  # (N, S, 4, 4)
-        bound = world.lower_bounds(poses[..., :3, 3], self.shape_radii)  # (N, S, O)
+        centers = poses[..., :3, 3]
+        bound = world.lower_bounds(centers, self.shape_radii)  # (N, S, O)
+        a, b = self.self_pairs.T
+        apart = np.linalg.norm(centers[:, a] - centers[:, b], axis=-1)
+        own = apart - self.shape_radii[a] - self.shape_radii[b]  # (N, P)
+        flat = np.concatenate([bound.reshape(len(q), -1), own], 1)
+        spheres = np.array([isinstance(shape, fcl.Sphere) for _, shape, _ in self.shapes])
+        exact = np.r_[np.repeat(spheres, world.num_obstacles), spheres[a] & spheres[b]]
         obstacles = world.collision_objects()
         links = [fcl.CollisionObject(s) for _, s, _ in self.shapes]
         request = distance_request()
-        flat = bound.reshape(len(q), -1)
         order = np.argsort(flat, axis=1)
-        num_obstacles = len(obstacles)
-        # Sphere against sphere the bound is the signed distance itself, exactly, and is used
-        # as is: python-fcl's GJK answer is off by ~1e-6 and varies between identical calls.
-        spheres = np.array([isinstance(shape, fcl.Sphere) for _, shape, _ in self.shapes])
-        exact = (spheres[:, None] & world.sphere_mask()[None, :]).reshape(-1)
+        num_pairs = len(self.shapes) * world.num_obstacles
         for n in range(len(q)):
             best = np.inf
             for pair in order[n]:
@@ -260,12 +293,18 @@ class ArmRobot:
                 if exact[pair]:
                     best = flat[n, pair]
                     continue
-                s, o = divmod(int(pair), num_obstacles)
-                pose = poses[n, s]
-                links[s].setTransform(fcl.Transform(pose[:3, :3], pose[:3, 3]))
-                best = min(
-                    best, fcl.distance(links[s], obstacles[o], request, fcl.DistanceResult())
+                if pair < num_pairs:
+                    s, o = divmod(int(pair), world.num_obstacles)
+                    first, second = s, obstacles[o]
+                else:
+                    s, t = self.self_pairs[pair - num_pairs]
+                    first, second = s, links[t]
+                    links[t].setTransform(fcl.Transform(poses[n, t, :3, :3], poses[n, t, :3, 3]))
+                links[first].setTransform(
+                    fcl.Transform(poses[n, first, :3, :3], poses[n, first, :3, 3])
                 )
+                distance = fcl.distance(links[first], second, request, fcl.DistanceResult())
+                best = min(best, distance)
             out[n] = best
         return torch.as_tensor(out).reshape(shape)
 
@@ -273,7 +312,10 @@ class ArmRobot:
         """(..., J) joint-space motions -> (...) bound of |clearance(q + t step) -
         clearance(q + t' step)| / |t - t'|: turning joint j at rate w moves no geometry point
         faster than R_j |w| (geometry_reach), and a distance changes no faster than the points
-        move, so the rate is sum_j R_j |step_j| (for every q)."""
+        move, so the rate is sum_j R_j |step_j| (for every q). The same holds between two
+        links: joints before both move them rigidly together, and each later joint moves the
+        farther link's points relative to the nearer link's frame at most at R_j |w|. A
+        minimum of functions with this rate has it too."""
         return np.abs(step) @ self.geometry_reach
 
     @property
@@ -313,5 +355,5 @@ class ArmRobot:
         return self.joints.track(waypoints, lengths, generator, max_steps)
 
 
-def _rebuild(args: tuple, joint_settings: dict) -> ArmRobot:
-    return ArmRobot(*args, **joint_settings)
+def _rebuild(args: tuple, settings: dict) -> ArmRobot:
+    return ArmRobot(*args, **settings)

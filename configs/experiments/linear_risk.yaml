@@ -4,7 +4,8 @@
 # sweep finds the δ whose observed path failure is Δ, and LQG-MP scores whole paths. The
 # model labels the event an execution counts (label: swept), so its bound can hold. RRT*
 # stops after 500 edge checks (about 2 s here), so the paths do not depend on the machine's load.
-# The two budgeted planners differ in the bound's per-step probability (risk_model).
+# Every path's bound takes its per-step probabilities from the GP's Gaussian (risk_model);
+# docs/results.md 10.1 has the run with the calibrated ones too.
 # Run: ccgp evaluate configs/experiments/linear_risk.yaml --out runs/linear_risk
 format_version: 1
 seed: 0
@@ -15,11 +16,11 @@ setups:
   - {name: swept, collect_set: [label=swept]}
 planners:
   - {name: "CCGP-MP* (risk)", planner: RRTstar, validator: {kind: certified}, edges: 500,
-     time: 20.0, budgeted: true, risk_rounds: 4}
-  - {name: "CCGP-MP* (risk, Gaussian)", planner: RRTstar, validator: {kind: certified},
-     edges: 500, time: 20.0, budgeted: true, risk_rounds: 4, risk_model: gaussian}
-  - {name: CCGP-MP*, planner: RRTstar, validator: {kind: certified}, edges: 500, time: 20.0}
-  - {name: LQG-MP, method: lqg_mp, planner: RRT, candidates: 100, time: 1.0}
+     time: 20.0, budgeted: true, risk_rounds: 4, risk_model: gaussian}
+  - {name: CCGP-MP*, planner: RRTstar, validator: {kind: certified}, edges: 500, time: 20.0,
+     risk_model: gaussian}
+  - {name: LQG-MP, method: lqg_mp, planner: RRT, candidates: 100, time: 1.0,
+     risk_model: gaussian}
 full: {pairs: 200, trials: 1000, deltas: [0.0025, 0.005, 0.01, 0.02, 0.05, 0.1, 0.2],
        risks: [0.01, 0.05, 0.1]}
 quick: {pairs: 2, trials: 20, deltas: [0.01, 0.05], risks: [0.05], candidates: 3}

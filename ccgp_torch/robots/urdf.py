@@ -1,0 +1,210 @@
+"""Reading vendor URDFs and SRDFs: the text, the collision primitives of every link that moves
+with the planned chain, and the link pairs a self-collision check skips.
+
+Parsing is pytorch_kinematics' (its urdf_parser_py); what it does not do is here: links off
+the planned chain (a gripper on a fixed joint, fingers held at a value) carried by the chain
+link they are rigid with, and MoveIt's SRDF (`disable_collisions`, a group's chain).
+"""
+
+from __future__ import annotations
+
+import logging
+import re
+import xml.etree.ElementTree as ElementTree
+from collections.abc import Iterator
+from contextlib import contextmanager
+from importlib import resources
+from pathlib import Path
+
+import fcl
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from ccgp_torch.errors import ConfigError
+
+log = logging.getLogger(__name__)
+URDF_DIR = resources.files("ccgp_torch") / "robots" / "urdf"
+XML_DECLARATION = re.compile(r"^\s*<\?xml[^>]*\?>")
+
+
+def read_urdf(urdf: str | Path) -> str:
+    """The text of a URDF: a file path, or the name of one shipped in ccgp_torch/robots/urdf.
+    The XML declaration is dropped: lxml refuses a str that declares its encoding
+    (`<?xml ... encoding="utf-8"?>`, the first line of most vendor URDFs)."""
+    path = Path(urdf)
+    shipped = URDF_DIR / str(urdf)
+    if path.is_file():
+        text = path.read_text()
+    elif shipped.is_file():
+        text = shipped.read_text()
+    else:
+        names = sorted(p.name for p in URDF_DIR.iterdir() if p.name.endswith(".urdf"))
+        raise ConfigError(
+            f"field 'robot.urdf': {urdf!r} is neither a file nor a shipped URDF "
+            f"({', '.join(names)})"
+        )
+    return XML_DECLARATION.sub("", text, count=1)
+
+
+@contextmanager
+def quiet_parser() -> Iterator[list[str]]:
+    """urdf_parser_py writes a line to stderr per unknown tag or attribute, on every parse
+    (vendor URDFs carry many: gazebo, contact, xacro paths); collect them instead."""
+    from pytorch_kinematics.urdf_parser_py.xml_reflection import core
+
+    messages: list[str] = []
+    previous, core.on_error = core.on_error, messages.append
+    try:
+        yield messages
+    finally:
+        core.on_error = previous
+
+
+def parse_urdf(text: str):
+    """The urdf_parser_py robot of a URDF text; what the parser skipped goes to the debug log."""
+    from pytorch_kinematics.urdf_parser_py.urdf import URDF
+
+    with quiet_parser() as skipped:
+        robot = URDF.from_xml_string(XML_DECLARATION.sub("", text, count=1))
+    if skipped:
+        log.debug("the URDF parser skipped %d tags and attributes: %s", len(skipped), skipped)
+    return robot
+
+
+def leaf_link(robot) -> str:
+    """The URDF's last link: the one no joint has as its parent (the first, if several)."""
+    parents = {j.parent for j in robot.joints}
+    return next(link.name for link in robot.links if link.name not in parents)
+
+
+def origin_matrix(origin) -> np.ndarray:
+    """4 x 4 transform of a URDF origin (roll-pitch-yaw about fixed axes: Rz Ry Rx)."""
+    out = np.eye(4)
+    if origin is not None:
+        out[:3, :3] = Rotation.from_euler("xyz", origin.rpy or (0, 0, 0)).as_matrix()
+        out[:3, 3] = origin.xyz or (0, 0, 0)
+    return out
+
+
+def joint_matrix(joint, value: float) -> np.ndarray:
+    """Parent link -> child link transform of a joint held at `value` (rad or m)."""
+    motion = np.eye(4)
+    axis = np.asarray(joint.axis if joint.axis is not None else (1.0, 0.0, 0.0), dtype=float)
+    if joint.type in ("revolute", "continuous"):
+        motion[:3, :3] = Rotation.from_rotvec(axis / np.linalg.norm(axis) * value).as_matrix()
+    elif joint.type == "prismatic":
+        motion[:3, 3] = axis / np.linalg.norm(axis) * value
+    elif joint.type != "fixed":
+        raise ConfigError(f"field 'robot.urdf': joint {joint.name!r} is {joint.type}")
+    return origin_matrix(joint.origin) @ motion
+
+
+def held_value(joint, held: dict[str, float]) -> float:
+    """A joint off the planned chain: its value in `held`, else 0, within its limits."""
+    value = float(held.get(joint.name, 0.0))
+    limit = joint.limit
+    if limit is not None and joint.type != "continuous":
+        low = limit.lower if limit.lower is not None else -np.inf
+        high = limit.upper if limit.upper is not None else np.inf
+        value = float(np.clip(value, low, high))
+    return value
+
+
+def carried_links(robot, chain_links: list[str], held: dict[str, float]) -> dict[str, tuple]:
+    """Every link rigid with a chain link once the joints off the chain are held: link ->
+    (the chain link that carries it, its 4 x 4 pose in that link's frame). Chain links carry
+    themselves; a link reached through no joint (a disconnected URDF) is left out.
+
+    Raises:
+        ConfigError: `held` names a joint that is not off the chain.
+    """
+    place = {name: (name, np.eye(4)) for name in chain_links}
+    off_chain = [j for j in robot.joints if not (j.parent in place and j.child in place)]
+    unknown = set(held) - {j.name for j in off_chain if j.type != "fixed"}
+    if unknown:
+        raise ConfigError(
+            f"field 'robot.held_joints': {sorted(unknown)} are not movable joints off the "
+            "planned chain"
+        )
+    grown = True
+    while grown:  # a tree: each joint joins a placed link to a new one at most once
+        grown = False
+        for joint in off_chain:
+            transform = joint_matrix(joint, held_value(joint, held))
+            if joint.parent in place and joint.child not in place:
+                anchor, pose = place[joint.parent]
+                place[joint.child] = (anchor, pose @ transform)
+                grown = True
+            elif joint.child in place and joint.parent not in place:
+                anchor, pose = place[joint.child]
+                place[joint.parent] = (anchor, pose @ np.linalg.inv(transform))
+                grown = True
+    return place
+
+
+def collision_shapes(robot, place: dict[str, tuple]) -> list[tuple[str, str, object, np.ndarray]]:
+    """(link, carrying chain link, fcl geometry, 4 x 4 pose in the carrying link's frame) of
+    every collision primitive of the placed links. Meshes beside primitives on a link are
+    ignored (noted in the log): a spherized URDF keeps its meshes for pictures.
+
+    Raises:
+        ConfigError: a link whose collision geometry is meshes only.
+    """
+    from pytorch_kinematics.urdf_parser_py.urdf import Box, Cylinder, Sphere
+
+    shapes, ignored = [], []
+    for link in robot.links:
+        if link.name not in place:
+            continue
+        anchor, pose = place[link.name]
+        primitives = 0
+        for collision in link.collisions:
+            geometry = collision.geometry
+            if isinstance(geometry, Box):
+                shape = fcl.Box(*geometry.size)
+            elif isinstance(geometry, Cylinder):
+                shape = fcl.Cylinder(geometry.radius, geometry.length)
+            elif isinstance(geometry, Sphere):
+                shape = fcl.Sphere(geometry.radius)
+            else:
+                ignored.append(link.name)
+                continue
+            primitives += 1
+            shapes.append((link.name, anchor, shape, pose @ origin_matrix(collision.origin)))
+        if link.name in ignored and not primitives:
+            raise ConfigError(
+                f"field 'robot.urdf': link {link.name!r} has only mesh collision geometry; "
+                "collision is checked on box, cylinder and sphere primitives (use a "
+                "spherized URDF, e.g. the MotionBenchMaker panda_spherized.urdf)"
+            )
+    if ignored:
+        log.info("mesh collision geometry ignored beside primitives on %s", sorted(set(ignored)))
+    return shapes
+
+
+def read_srdf(path: str | Path) -> ElementTree.Element:
+    try:
+        return ElementTree.parse(path).getroot()
+    except (OSError, ElementTree.ParseError) as exc:
+        raise ConfigError(f"field 'robot.srdf': {path}: {exc}") from None
+
+
+def srdf_disabled_pairs(srdf: ElementTree.Element) -> list[tuple[str, str]]:
+    """The link pairs an SRDF's `disable_collisions` lists (sorted within each pair)."""
+    pairs = srdf.iter("disable_collisions")
+    return sorted({tuple(sorted((e.get("link1"), e.get("link2")))) for e in pairs})
+
+
+def srdf_chain(srdf: ElementTree.Element, group: str) -> tuple[str, str]:
+    """(base_link, tip_link) of an SRDF group defined by a chain."""
+    for element in srdf.iter("group"):
+        chain = element.find("chain")
+        if element.get("name") == group and chain is not None:
+            return chain.get("base_link"), chain.get("tip_link")
+    groups = sorted(e.get("name") for e in srdf.iter("group") if e.find("chain") is not None)
+    raise ConfigError(f"field 'robot.group': no chain group {group!r} in the SRDF ({groups})")
+
+
+def adjacent_pairs(robot) -> list[tuple[str, str]]:
+    """Link pairs joined by a joint: what a self-collision check skips without an SRDF."""
+    return sorted({tuple(sorted((j.parent, j.child))) for j in robot.joints})
