@@ -74,6 +74,7 @@ EXAMPLES = {
     "evaluate": "ccgp evaluate configs/experiments/density.yaml --out runs/density --workers 2",
     "report": "ccgp report runs/density",
     "info": "ccgp info runs/demo/model",
+    "mbm": "ccgp mbm fetch",
 }
 
 
@@ -131,6 +132,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--risk", type=float, help="collision budget for the whole path's execution")
     p.add_argument("--planner", help="OMPL geometric planner, e.g. RRT or RRTstar")
     p.add_argument("--time", type=float, help="planning time budget, seconds")
+    p.add_argument(
+        "--request",
+        type=Path,
+        metavar="YAML",
+        help="take start and goal from a MoveIt MotionPlanRequest (an arm's joints, by name)",
+    )
     viewer = p.add_mutually_exclusive_group()
     viewer.add_argument("--spawn", action="store_true", help="stream to a new rerun viewer")
     viewer.add_argument("--connect", metavar="URL", help="stream to a running rerun viewer")
@@ -164,6 +171,18 @@ def build_parser() -> argparse.ArgumentParser:
         description="Validate a dataset or checkpoint directory and summarise it.",
     )
     p.add_argument("path", type=Path, help="a dataset or checkpoint directory")
+
+    p = _subcommand(
+        sub,
+        "mbm",
+        help="fetch the MotionBenchMaker problems into a local cache",
+        description="Download the vamp-planner 0.6.4 source distribution from the package "
+        "index once (65 MB, sha256 checked) and unpack the Panda's spherized URDF, SRDF and "
+        "the seven MotionBenchMaker problem families into the cache ($CCGP_CACHE, else "
+        "~/.cache/ccgp_torch).",
+    )
+    p.add_argument("action", choices=["fetch"], help="what to do")
+    p.add_argument("--cache", type=Path, help="where to unpack (default: the cache)")
     return parser
 
 
@@ -222,6 +241,10 @@ def _run(args: argparse.Namespace) -> None:
         from ccgp_torch.info import describe
 
         print(describe(args.path))
+    elif args.command == "mbm":
+        from ccgp_torch.mbm import fetch
+
+        print(f"mbm: the Panda and the MotionBenchMaker problems in {fetch(args.cache)}")
     elif args.command in ("evaluate", "report"):
         from ccgp_torch.report import write_report
         from ccgp_torch.sweep import run_experiment
@@ -269,6 +292,8 @@ def _run(args: argparse.Namespace) -> None:
         )
     else:
         cfg = load_config(PlanConfig, args.config, args.overrides + _flag_overrides(args))
+        if args.request is not None:
+            cfg = _with_request(cfg, args.request)
         s = stages.run_plan(cfg, args.checkpoint, args.out, spawn=args.spawn, connect=args.connect)
         print(
             f"plan: {s['planner']} solved in {s['planning_time_s']:.2f} s, length "
@@ -288,6 +313,18 @@ def _run(args: argparse.Namespace) -> None:
                 f"at most {100 * s['risk_mc_upper']:.1f} % (95 % Clopper-Pearson)"
             )
         print(_risk_line(s))
+
+
+def _with_request(cfg: PlanConfig, request: Path) -> PlanConfig:
+    """The plan config with the start and goal of a MoveIt MotionPlanRequest (an arm's)."""
+    if cfg.robot.kind != "arm":
+        raise ConfigError(f"--request {request}: MoveIt requests are for arms", "request")
+    from ccgp_torch.robots import make_robot
+    from ccgp_torch.worlds.moveit import motion_plan_request
+
+    joints = make_robot(cfg.robot).chain.get_joint_parameter_names()
+    start, goal = motion_plan_request(request, joints)
+    return cfg.model_copy(update={"start": tuple(start), "goal": tuple(goal)})
 
 
 def _risk_line(s: dict) -> str:

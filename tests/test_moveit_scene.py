@@ -12,11 +12,13 @@ import pytest
 import yaml
 from scipy.spatial.transform import Rotation
 
-from ccgp_torch.config import SceneConfig, validate_config
+from ccgp_torch.cli import _with_request
+from ccgp_torch.config import PlanConfig, SceneConfig, load_config, validate_config
 from ccgp_torch.errors import ConfigError
 from ccgp_torch.robots.arm import distance_request
 from ccgp_torch.worlds import load_world
 from ccgp_torch.worlds.scene import Scene
+from tests.helpers import REPO
 
 TURN = Rotation.from_euler("xyz", [0.4, -0.7, 1.1])
 Q = TURN.as_quat().tolist()
@@ -169,3 +171,27 @@ def test_a_bad_moveit_scene_names_the_file_and_field(tmp_path, change, words):
     with pytest.raises(ConfigError, match="scene.yaml") as info:
         load_world(write_moveit(tmp_path, bad))
     assert words in str(info.value)
+
+
+REQUEST = {
+    "group_name": "arm",
+    "start_state": {"joint_state": {"name": ["finger", "joint3", "joint1", "joint2"],
+                                    "position": [0.04, 0.3, 0.1, 0.2]}},
+    "goal_constraints": [{"joint_constraints": [
+        {"joint_name": "joint2", "position": -0.2}, {"joint_name": "joint1", "position": -0.1},
+        {"joint_name": "joint3", "position": -0.3}]}],
+}  # fmt: skip
+
+
+def test_a_motion_plan_request_gives_start_and_goal_by_joint_name(tmp_path):
+    path, request = tmp_path / "request.yaml", json.loads(json.dumps(REQUEST))
+    path.write_text(yaml.safe_dump(request))
+    config = load_config(PlanConfig, REPO / "configs" / "plan" / "arm3.yaml")
+    planned = _with_request(config, path)
+    assert planned.start == (0.1, 0.2, 0.3) and planned.goal == (-0.1, -0.2, -0.3)
+    request["goal_constraints"][0]["joint_constraints"].pop()
+    path.write_text(yaml.safe_dump(request))
+    with pytest.raises(ConfigError, match="request.yaml: field goal_constraints.*joint3"):
+        _with_request(config, path)
+    with pytest.raises(ConfigError, match="for arms"):
+        _with_request(load_config(PlanConfig, REPO / "configs" / "plan" / "ccgp_rrt.yaml"), path)

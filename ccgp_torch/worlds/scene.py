@@ -10,7 +10,6 @@ from __future__ import annotations
 import hashlib
 import json
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import fcl
 import numpy as np
@@ -22,10 +21,7 @@ from ccgp_torch.config import (
     MoveItSceneConfig,
     SceneConfig,
     SphereSpec,
-    read_yaml,
-    validate_config,
 )
-from ccgp_torch.errors import ConfigError
 
 
 def _no_rotations() -> np.ndarray:
@@ -106,6 +102,8 @@ class Scene:
         present, an object `pose` that the primitive poses are relative to). The scene's
         frame is taken to be the robot base's (the MotionBenchMaker scenes' virtual joint is
         the identity)."""
+        from ccgp_torch.worlds.moveit import moveit_scene_config
+
         return cls.from_config(moveit_scene_config(config.scene))
 
     @property
@@ -231,84 +229,3 @@ def _matrices(quaternions: list) -> np.ndarray:
     if not quaternions:
         return _no_rotations()
     return Rotation.from_quat(np.asarray(quaternions, dtype=np.float64)).as_matrix()
-
-
-# --------------------------------------------------------------------------- MoveIt scenes
-def _vector(value, names: str, where: str) -> list[float]:
-    """A ROS vector written as a list or as a mapping ({x: .., y: .., ...})."""
-    if isinstance(value, dict):
-        value = [value.get(n) for n in names]
-    if not isinstance(value, list | tuple) or len(value) != len(names):
-        raise ValueError(f"{where}: expected {len(names)} numbers ({', '.join(names)})")
-    return [float(v) for v in value]
-
-
-def _pose(value, where: str) -> tuple[np.ndarray, Rotation]:
-    if value is None:
-        return np.zeros(3), Rotation.identity()
-    if not isinstance(value, dict):
-        raise ValueError(f"{where}: expected a pose with position and orientation")
-    position = _vector(value.get("position", [0, 0, 0]), "xyz", f"{where}.position")
-    orientation = _vector(value.get("orientation", [0, 0, 0, 1]), "xyzw", f"{where}.orientation")
-    return np.array(position), Rotation.from_quat(orientation)
-
-
-def moveit_scene_config(path: Path) -> SceneConfig:
-    """The SceneConfig of a MoveIt PlanningScene YAML's collision objects.
-
-    Raises:
-        ConfigError: naming the file and the field, for a missing file, a malformed object or
-            geometry other than box, sphere and cylinder primitives.
-    """
-    data = read_yaml(path)
-    objects = (data.get("world") or {}).get("collision_objects")
-    if not isinstance(objects, list):
-        raise ConfigError(f"{path}: field 'world.collision_objects' is missing or not a list")
-    obstacles = []
-    for i, obj in enumerate(objects):
-        where = f"world.collision_objects[{i}]"
-        try:
-            name = obj.get("id", "") if isinstance(obj, dict) else ""
-            if not isinstance(obj, dict):
-                raise ValueError(f"{where}: expected a mapping")
-            if obj.get("meshes") or obj.get("planes"):
-                raise ValueError(f"{where} ({name!r}): meshes and planes are not supported")
-            primitives, poses = obj.get("primitives") or [], obj.get("primitive_poses") or []
-            if len(primitives) != len(poses):
-                raise ValueError(
-                    f"{where} ({name!r}): {len(primitives)} primitives, {len(poses)} poses"
-                )
-            origin, turn = _pose(obj.get("pose"), f"{where}.pose")
-            for k, (primitive, pose) in enumerate(zip(primitives, poses, strict=True)):
-                here = f"{where}.primitives[{k}]"
-                position, rotation = _pose(pose, f"{where}.primitive_poses[{k}]")
-                center = (origin + turn.apply(position)).tolist()
-                quaternion = (turn * rotation).as_quat().tolist()
-                obstacles.append(_primitive(primitive, center, quaternion, here))
-        except ValueError as exc:
-            raise ConfigError(f"{path}: field {exc}") from None
-    return validate_config(SceneConfig, {"kind": "scene", "obstacles": obstacles}, path, None)
-
-
-def _primitive(primitive, center: list[float], quaternion: list[float], where: str) -> dict:
-    """A scene obstacle of a shape_msgs/SolidPrimitive (box [x, y, z], sphere [radius],
-    cylinder [height, radius])."""
-    if not isinstance(primitive, dict):
-        raise ValueError(f"{where}: expected a mapping with type and dimensions")
-    kind, dims = str(primitive.get("type", "")).lower(), primitive.get("dimensions")
-    sizes = {"box": 3, "sphere": 1, "cylinder": 2}
-    if kind not in sizes:
-        raise ValueError(f"{where}.type: {kind!r} (box, sphere and cylinder are supported)")
-    if not isinstance(dims, list) or len(dims) != sizes[kind]:
-        raise ValueError(f"{where}.dimensions: a {kind} has {sizes[kind]} numbers")
-    if kind == "box":
-        return {"type": "box", "center": center, "size": dims, "orientation": quaternion}
-    if kind == "sphere":
-        return {"type": "sphere", "center": center, "radius": dims[0]}
-    return {
-        "type": "cylinder",
-        "center": center,
-        "length": dims[0],
-        "radius": dims[1],
-        "orientation": quaternion,
-    }
