@@ -265,9 +265,8 @@ class ArmRobot:
         """
         shape = states.shape[:-1]
         q = states.reshape(-1, self.state_dim)
-        out = np.full(len(q), np.inf)
         if not self.shapes or len(q) == 0 or world.num_obstacles + len(self.self_pairs) == 0:
-            return torch.as_tensor(out).reshape(shape)
+            return torch.full(shape, torch.inf, dtype=torch.float64)
         frames = self.frames(q)
         poses = np.stack(
             [frames[link].numpy() @ local for link, _, local in self.shapes], 1
@@ -283,16 +282,15 @@ class ArmRobot:
         obstacles = world.collision_objects()
         links = [fcl.CollisionObject(s) for _, s, _ in self.shapes]
         request = distance_request()
-        order = np.argsort(flat, axis=1)
+        out = np.where(exact, flat, np.inf).min(1)  # the exact pairs at once (all: spheres)
+        inexact = np.flatnonzero(~exact)
+        order = inexact[np.argsort(flat[:, inexact], axis=1)]
         num_pairs = len(self.shapes) * world.num_obstacles
         for n in range(len(q)):
-            best = np.inf
+            best = out[n]
             for pair in order[n]:
                 if flat[n, pair] >= best:
                     break
-                if exact[pair]:
-                    best = flat[n, pair]
-                    continue
                 if pair < num_pairs:
                     s, o = divmod(int(pair), world.num_obstacles)
                     first, second = s, obstacles[o]

@@ -1,0 +1,183 @@
+"""The Panda on MotionBenchMaker problems: CCGP-MP against RRTConnect with the plain check.
+
+    ccgp mbm fetch                       # once: the problems and the Panda into the cache
+    python benchmarks/mbm.py [--families table_pick box bookshelf_small] [--problems 20]
+                             [--samples 3000] [--delta 0.05] [--time 30] [--trials 100]
+                             [--out runs/mbm]
+
+Per problem (its MoveIt scene and request): collect `--samples` (state, swept distance) pairs
+of the spherized Panda with self-collision (the SRDF's pairs) under the 7-DoF arm's joint
+noise (configs/collect/arm7.yaml), fit the exact FK-kernel GP of configs/train/arm7_fk.yaml
+(geometric mean, conformal quantiles), plan CCGP-MP (RRT, certified validator, per-state
+delta) and the baseline RRTConnect with the plain collision check, and execute each path
+`--trials` times with the noisy arm and its tracker. Per family: solve rate, median planning
+time, median path length (rad) and median execution success of the solved paths. Problems
+already finished in `--out` are read back, not redone.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from common import markdown_table
+
+from ccgp_torch import stages
+from ccgp_torch.config import (
+    CollectConfig,
+    PlanConfig,
+    TrainConfig,
+    load_config,
+    validate_config,
+)
+from ccgp_torch.errors import CcgpError
+from ccgp_torch.files import atomic_write_json, atomic_write_text
+from ccgp_torch.mbm import cache_dir, problems
+from ccgp_torch.parallel import intra_op_threads
+from ccgp_torch.plan_execute import load_predictor, plan_and_execute
+from ccgp_torch.robots import make_robot
+from ccgp_torch.stages import load_world_for
+from ccgp_torch.worlds.moveit import motion_plan_request
+
+REPO = Path(__file__).resolve().parents[1]
+ARM7 = load_config(CollectConfig, REPO / "configs" / "collect" / "arm7.yaml")
+NOISE = ARM7.robot.model_dump(exclude={"urdf", "end_link"})
+
+
+def panda(cache: Path) -> dict[str, Any]:
+    return {
+        **NOISE,
+        "urdf": str(cache / "panda_spherized.urdf"),
+        "srdf": str(cache / "panda.srdf"),
+        "group": "panda_arm",
+        "self_collision": True,
+    }
+
+
+def solve(problem, args, cache: Path, out: Path) -> dict[str, Any]:
+    """Collect, fit, plan both planners and execute one problem; its row per planner."""
+    out.mkdir(parents=True, exist_ok=True)
+    world = out / "world.yaml"
+    atomic_write_text(world, f"format_version: 1\nkind: moveit\nscene: {problem.scene}\n")
+    robot = panda(cache)
+    collect = ARM7.model_copy(
+        update={"world": world, "samples": args.samples, "seed": problem.index}
+    ).model_dump(mode="json")
+    collect["robot"] = robot
+    collect = validate_config(CollectConfig, collect, "mbm collect", None)
+    began = time.perf_counter()
+    stages.run_collect(collect, out / "data")
+    train = load_config(TrainConfig, REPO / "configs" / "train" / "arm7_fk.yaml")
+    train = train.model_copy(update={"world": world, "seed": problem.index})
+    stages.run_train(train, out / "data", out / "model")
+    model_s = time.perf_counter() - began
+    arm = make_robot(collect.robot)
+    start, goal = motion_plan_request(problem.request, arm.chain.get_joint_parameter_names())
+    scene = load_world_for("arm", world)
+    rows = []
+    for name, planner, validator, delta in (
+        ("CCGP-MP", "RRT", "certified", args.delta),
+        ("RRTConnect", "RRTConnect", "geometric", args.delta),
+    ):
+        config = validate_config(
+            PlanConfig,
+            {
+                "world": str(world),
+                "seed": problem.index,
+                "start": start,
+                "goal": goal,
+                "delta": delta,
+                "planner": planner,
+                "time": args.time,
+                "validator": {"kind": validator},
+                "robot": robot,
+                "waypoint_spacing": collect.waypoint_spacing,
+                "trials": args.trials,
+            },
+            f"mbm plan {name}",
+            None,
+        )
+        row = {"family": problem.family, "problem": problem.index, "planner": name}
+        try:
+            with intra_op_threads(config.threads):
+                predictor = load_predictor(out / "model", config, scene, arm)
+                row |= plan_and_execute(config, predictor, scene, arm).row()
+        except CcgpError as exc:  # e.g. a start or goal that fails the chance constraint
+            row |= {"solved": False, "error": str(exc).splitlines()[0]}
+        row["model_s"] = model_s
+        rows.append({k: v for k, v in row.items() if k != "states"})
+    atomic_write_json(out / "rows.json", rows)
+    return rows
+
+
+COLUMNS = [
+    "family",
+    "planner",
+    "problems",
+    "solved",
+    "start or goal refused",
+    "median planning time (s)",
+    "median length (rad)",
+    "median execution success",
+    "collect + fit (s)",
+]
+
+
+def summarise(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """One table row per family and planner (medians over the solved problems)."""
+    table = []
+    for family in dict.fromkeys(r["family"] for r in rows):
+        for planner in ("CCGP-MP", "RRTConnect"):
+            group = [r for r in rows if r["family"] == family and r["planner"] == planner]
+            solved = [r for r in group if r["solved"]]
+
+            def median(key: str, solved=solved) -> float:
+                return float(np.median([r[key] for r in solved])) if solved else float("nan")
+
+            values = [
+                family,
+                planner,
+                len(group),
+                f"{100 * len(solved) / len(group):.0f} %",
+                sum("error" in r for r in group),
+                median("planning_time_s"),
+                median("length"),
+                f"{100 * median('success_rate'):.1f} %",
+                float(np.median([r["model_s"] for r in group])),
+            ]
+            table.append(dict(zip(COLUMNS, values, strict=True)))
+    return table
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--families", nargs="+", default=["table_pick", "box", "bookshelf_small"])
+    parser.add_argument("--problems", type=int, default=20)
+    parser.add_argument("--samples", type=int, default=3000)
+    parser.add_argument("--delta", type=float, default=0.05)
+    parser.add_argument("--time", type=float, default=30.0)
+    parser.add_argument("--trials", type=int, default=100)
+    parser.add_argument("--out", type=Path, default=REPO / "runs" / "mbm")
+    parser.add_argument("--cache", type=Path, default=None)
+    args = parser.parse_args()
+    cache = args.cache or cache_dir()
+    rows, began = [], time.perf_counter()
+    for family in args.families:
+        for problem in problems(family, args.problems, cache):
+            out = args.out / family / f"{problem.index:04d}"
+            done = out / "rows.json"
+            done = json.loads(done.read_text()) if done.exists() else None
+            rows += done or solve(problem, args, cache, out)
+            for r in rows[-2:]:
+                outcome = r.get("error") or f"success {r.get('success_rate')}"
+                print(f"{family} {problem.index} {r['planner']}: {outcome}", flush=True)
+    print(markdown_table(summarise(rows), COLUMNS))
+    print(f"wall time {time.perf_counter() - began:.0f} s")
+
+
+if __name__ == "__main__":
+    main()
