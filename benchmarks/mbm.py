@@ -2,17 +2,17 @@
 
     ccgp mbm fetch                       # once: the problems and the Panda into the cache
     python benchmarks/mbm.py [--families table_pick box bookshelf_small] [--problems 20]
-                             [--samples 3000] [--delta 0.05] [--time 30] [--trials 100]
+                             [--samples 1500] [--delta 0.05] [--time 30] [--trials 100]
                              [--out runs/mbm]
 
 Per problem (its MoveIt scene and request): collect `--samples` (state, swept distance) pairs
 of the spherized Panda with self-collision (the SRDF's pairs) under the 7-DoF arm's joint
-noise (configs/collect/arm7.yaml), fit the exact FK-kernel GP of configs/train/arm7_fk.yaml
-(geometric mean, conformal quantiles), plan CCGP-MP (RRT, certified validator, per-state
-delta) and the baseline RRTConnect with the plain collision check, and execute each path
-`--trials` times with the noisy arm and its tracker. Per family: solve rate, median planning
-time, median path length (rad) and median execution success of the solved paths. Problems
-already finished in `--out` are read back, not redone.
+noise (configs/collect/panda.yaml), fit the exact FK-kernel GP of configs/train/panda_fk.yaml
+(geometric mean, conformal quantiles), plan CCGP-MP (configs/plan/panda.yaml: RRT, certified
+validator, per-state delta) and the baseline RRTConnect with the plain collision check, and
+execute each path `--trials` times with the noisy arm and its tracker. Per family: solve
+rate, median planning time, median path length (rad) and median execution success of the
+solved paths. Problems already finished in `--out` are read back, not redone.
 """
 
 from __future__ import annotations
@@ -29,10 +29,10 @@ from common import markdown_table
 from ccgp_torch import stages
 from ccgp_torch.config import (
     CollectConfig,
+    GeometricValidatorConfig,
     PlanConfig,
     TrainConfig,
     load_config,
-    validate_config,
 )
 from ccgp_torch.errors import CcgpError
 from ccgp_torch.files import atomic_write_json, atomic_write_text
@@ -44,63 +44,34 @@ from ccgp_torch.stages import load_world_for
 from ccgp_torch.worlds.moveit import motion_plan_request
 
 REPO = Path(__file__).resolve().parents[1]
-ARM7 = load_config(CollectConfig, REPO / "configs" / "collect" / "arm7.yaml")
-NOISE = ARM7.robot.model_dump(exclude={"urdf", "end_link"})
+CONFIGS = REPO / "configs"
 
 
-def panda(cache: Path) -> dict[str, Any]:
-    return {
-        **NOISE,
-        "urdf": str(cache / "panda_spherized.urdf"),
-        "srdf": str(cache / "panda.srdf"),
-        "group": "panda_arm",
-        "self_collision": True,
-    }
-
-
-def solve(problem, args, cache: Path, out: Path) -> dict[str, Any]:
+def solve(problem, args, out: Path) -> list[dict[str, Any]]:
     """Collect, fit, plan both planners and execute one problem; its row per planner."""
     out.mkdir(parents=True, exist_ok=True)
     world = out / "world.yaml"
     atomic_write_text(world, f"format_version: 1\nkind: moveit\nscene: {problem.scene}\n")
-    robot = panda(cache)
-    collect = ARM7.model_copy(
-        update={"world": world, "samples": args.samples, "seed": problem.index}
-    ).model_dump(mode="json")
-    collect["robot"] = robot
-    collect = validate_config(CollectConfig, collect, "mbm collect", None)
+    common = {"world": world, "seed": problem.index}
+    collect = load_config(CollectConfig, CONFIGS / "collect" / "panda.yaml")
+    collect = collect.model_copy(update={**common, "samples": args.samples})
     began = time.perf_counter()
     stages.run_collect(collect, out / "data")
-    train = load_config(TrainConfig, REPO / "configs" / "train" / "arm7_fk.yaml")
-    train = train.model_copy(update={"world": world, "seed": problem.index})
-    stages.run_train(train, out / "data", out / "model")
+    train = load_config(TrainConfig, CONFIGS / "train" / "panda_fk.yaml")
+    stages.run_train(train.model_copy(update=common), out / "data", out / "model")
     model_s = time.perf_counter() - began
     arm = make_robot(collect.robot)
     start, goal = motion_plan_request(problem.request, arm.chain.get_joint_parameter_names())
     scene = load_world_for("arm", world)
     rows = []
-    for name, planner, validator, delta in (
-        ("CCGP-MP", "RRT", "certified", args.delta),
-        ("RRTConnect", "RRTConnect", "geometric", args.delta),
+    plan = load_config(PlanConfig, CONFIGS / "plan" / "panda.yaml")
+    settings = {**common, "start": tuple(start), "goal": tuple(goal), "delta": args.delta}
+    settings |= {"time": args.time, "trials": args.trials}
+    for name, planner, validator in (
+        ("CCGP-MP", "RRT", plan.validator),
+        ("RRTConnect", "RRTConnect", GeometricValidatorConfig()),
     ):
-        config = validate_config(
-            PlanConfig,
-            {
-                "world": str(world),
-                "seed": problem.index,
-                "start": start,
-                "goal": goal,
-                "delta": delta,
-                "planner": planner,
-                "time": args.time,
-                "validator": {"kind": validator},
-                "robot": robot,
-                "waypoint_spacing": collect.waypoint_spacing,
-                "trials": args.trials,
-            },
-            f"mbm plan {name}",
-            None,
-        )
+        config = plan.model_copy(update={**settings, "planner": planner, "validator": validator})
         row = {"family": problem.family, "problem": problem.index, "planner": name}
         try:
             with intra_op_threads(config.threads):
@@ -157,7 +128,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--families", nargs="+", default=["table_pick", "box", "bookshelf_small"])
     parser.add_argument("--problems", type=int, default=20)
-    parser.add_argument("--samples", type=int, default=3000)
+    parser.add_argument("--samples", type=int, default=1500)
     parser.add_argument("--delta", type=float, default=0.05)
     parser.add_argument("--time", type=float, default=30.0)
     parser.add_argument("--trials", type=int, default=100)
@@ -171,7 +142,7 @@ def main() -> None:
             out = args.out / family / f"{problem.index:04d}"
             done = out / "rows.json"
             done = json.loads(done.read_text()) if done.exists() else None
-            rows += done or solve(problem, args, cache, out)
+            rows += done or solve(problem, args, out)
             for r in rows[-2:]:
                 outcome = r.get("error") or f"success {r.get('success_rate')}"
                 print(f"{family} {problem.index} {r['planner']}: {outcome}", flush=True)

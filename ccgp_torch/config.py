@@ -41,6 +41,7 @@ def _resolve_path(value: Path | None, info: ValidationInfo) -> Path | None:
     base = (info.context or {}).get("base_dir")
     if value is None:
         return None
+    value = value.expanduser()
     if base is not None and not value.is_absolute():
         value = Path(base) / value
     return value.resolve() if base is not None else value
@@ -271,15 +272,15 @@ class ArmRobotConfig(Frozen):
     kind: Literal["arm"] = Field("arm", description="Robot model.")
     urdf: str = Field(
         "planar_arm_3.urdf",
-        description="URDF file: a path, or a name shipped in ccgp_torch/robots/urdf "
-        "(planar_arm_3.urdf, arm_7dof.urdf).",
+        description="URDF file: a path (relative to this file), or a name shipped in "
+        "ccgp_torch/robots/urdf (planar_arm_3.urdf, arm_7dof.urdf, panda/panda_spherized.urdf).",
     )
     end_link: str | None = Field(None, description="Last link of the chain; null = the URDF's.")
     base_link: str | None = Field(None, description="First link of the chain; null = the root.")
-    srdf: Path | None = Field(
+    srdf: str | None = Field(
         None,
-        description="MoveIt SRDF (relative to this file): its disable_collisions pairs, and "
-        "the chain of `group`.",
+        description="MoveIt SRDF, a path or a shipped name as urdf (panda/panda.srdf): its "
+        "disable_collisions pairs, and the chain of `group`.",
     )
     group: str | None = Field(
         None, description="An SRDF group whose chain is planned (sets base_link and end_link)."
@@ -308,7 +309,16 @@ class ArmRobotConfig(Frozen):
         0.02, gt=0, description="Largest joint step between checked configurations on a motion."
     )
 
-    _resolve = field_validator("srdf")(_resolve_path)
+    @field_validator("urdf", "srdf")
+    @classmethod
+    def _relative_to_the_yaml(cls, value: str | None, info: ValidationInfo) -> str | None:
+        """A file beside the YAML that names it wins over one of that name in the working
+        directory or shipped with the package (read_urdf, read_srdf)."""
+        base = (info.context or {}).get("base_dir")
+        if value is None or base is None or Path(value).expanduser().is_absolute():
+            return value if value is None else str(Path(value).expanduser())
+        beside = Path(base) / value
+        return str(beside.resolve()) if beside.is_file() else value
 
 
 RobotConfig = kind_union("linear", LinearRobotConfig, DubinsRobotConfig, ArmRobotConfig)

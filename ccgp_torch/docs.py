@@ -14,8 +14,10 @@ from pydantic import BaseModel
 
 from ccgp_torch.config import (
     ArmRobotConfig,
+    Box3Spec,
     CertifiedValidatorConfig,
     CollectConfig,
+    CylinderSpec,
     DenseValidatorConfig,
     DubinsRobotConfig,
     ExperimentConfig,
@@ -23,6 +25,7 @@ from ccgp_torch.config import (
     GeometricValidatorConfig,
     LinearRobotConfig,
     MeshSpec,
+    MoveItSceneConfig,
     PairSampling,
     PlanConfig,
     PlannerSpec,
@@ -65,6 +68,9 @@ def reference_markdown() -> str:
         ("Linear robot (`robot:` in a collect config)", LinearRobotConfig),
         ("Dubins car (`robot: {kind: dubins, ...}`)", DubinsRobotConfig),
         ("3D scene (`kind: scene` world YAML, for arms)", SceneConfig),
+        ("Box of a scene (`{type: box, ...}` in `obstacles:`)", Box3Spec),
+        ("Cylinder of a scene (`{type: cylinder, ...}` in `obstacles:`)", CylinderSpec),
+        ("MoveIt planning scene (`kind: moveit` world YAML, for arms)", MoveItSceneConfig),
         ("Random obstacles of a scene (`random:` in a scene)", RandomScene),
         ("Arm (`robot: {kind: arm, ...}`)", ArmRobotConfig),
         ("Collect (`configs/collect/`)", CollectConfig),

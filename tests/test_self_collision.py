@@ -1,4 +1,5 @@
-"""Vendor URDFs and self-collision: the MotionBenchMaker Panda loads unchanged (tests/data/panda),
+"""Vendor URDFs and self-collision: the MotionBenchMaker Panda loads unchanged (shipped in
+ccgp_torch/robots/urdf/panda),
 links off the chain ride along, and the arm's own link distances match fcl and closed forms."""
 
 from __future__ import annotations
@@ -17,12 +18,12 @@ from ccgp_torch.robots.urdf import parse_urdf, read_srdf, read_urdf, srdf_disabl
 from ccgp_torch.worlds.scene import Scene
 from tests.helpers import REPO
 
-PANDA = REPO / "tests" / "data" / "panda"
+PANDA = REPO / "ccgp_torch" / "robots" / "urdf" / "panda"
 EMPTY = Scene(np.zeros((0, 3)), np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0))
 
 
 def panda(**settings) -> ArmRobot:
-    files = {"urdf": str(PANDA / "panda_spherized.urdf"), "srdf": PANDA / "panda.srdf"}
+    files = {"urdf": "panda/panda_spherized.urdf", "srdf": "panda/panda.srdf"}  # shipped
     defaults = {"group": "panda_arm", "self_collision": True}
     return make_robot(ArmRobotConfig(**files, **{**defaults, **settings}))
 
@@ -67,7 +68,7 @@ def test_a_prismatic_finger_is_held_at_its_value(tmp_path):
     moving = text.replace(joint, joint.replace("fixed", "prismatic") + limit)
     path = tmp_path / "panda_prismatic.urdf"
     path.write_text(moving)
-    config = {"urdf": str(path), "srdf": PANDA / "panda.srdf", "group": "panda_arm"}
+    config = {"urdf": str(path), "srdf": str(PANDA / "panda.srdf"), "group": "panda_arm"}
     rest, open_ = (
         make_robot(ArmRobotConfig(**config, held_joints=h))
         for h in ({}, {"panda_finger_joint1": 0.03})
@@ -176,4 +177,4 @@ def test_bad_robot_geometry_settings_are_config_errors(tmp_path):
     bad = tmp_path / "bad.srdf"
     bad.write_text("<robot><group")
     with pytest.raises(ConfigError, match="robot.srdf"):
-        make_robot(ArmRobotConfig(urdf=str(PANDA / "panda_spherized.urdf"), srdf=bad))
+        make_robot(ArmRobotConfig(urdf=str(PANDA / "panda_spherized.urdf"), srdf=str(bad)))

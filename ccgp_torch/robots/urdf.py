@@ -27,23 +27,24 @@ URDF_DIR = resources.files("ccgp_torch") / "robots" / "urdf"
 XML_DECLARATION = re.compile(r"^\s*<\?xml[^>]*\?>")
 
 
-def read_urdf(urdf: str | Path) -> str:
-    """The text of a URDF: a file path, or the name of one shipped in ccgp_torch/robots/urdf.
-    The XML declaration is dropped: lxml refuses a str that declares its encoding
-    (`<?xml ... encoding="utf-8"?>`, the first line of most vendor URDFs)."""
-    path = Path(urdf)
-    shipped = URDF_DIR / str(urdf)
+def _robot_file(name: str | Path, field: str, suffix: str) -> str:
+    """The text of a robot file: a path, or the name of one shipped in ccgp_torch/robots/urdf."""
+    path, shipped = Path(name), URDF_DIR / str(name)
     if path.is_file():
-        text = path.read_text()
-    elif shipped.is_file():
-        text = shipped.read_text()
-    else:
-        names = sorted(p.name for p in URDF_DIR.iterdir() if p.name.endswith(".urdf"))
-        raise ConfigError(
-            f"field 'robot.urdf': {urdf!r} is neither a file nor a shipped URDF "
-            f"({', '.join(names)})"
-        )
-    return XML_DECLARATION.sub("", text, count=1)
+        return path.read_text()
+    if shipped.is_file():
+        return shipped.read_text()
+    names = sorted(str(p.relative_to(URDF_DIR)) for p in Path(str(URDF_DIR)).rglob(f"*{suffix}"))
+    raise ConfigError(
+        f"field '{field}': {str(name)!r} is neither a file nor a shipped one ({', '.join(names)})"
+    )
+
+
+def read_urdf(urdf: str | Path) -> str:
+    """The text of a URDF (a path or a shipped name). The XML declaration is dropped: lxml
+    refuses a str that declares its encoding (`<?xml ... encoding="utf-8"?>`, the first line
+    of most vendor URDFs)."""
+    return XML_DECLARATION.sub("", _robot_file(urdf, "robot.urdf", ".urdf"), count=1)
 
 
 @contextmanager
@@ -182,11 +183,13 @@ def collision_shapes(robot, place: dict[str, tuple]) -> list[tuple[str, str, obj
     return shapes
 
 
-def read_srdf(path: str | Path) -> ElementTree.Element:
+def read_srdf(srdf: str | Path) -> ElementTree.Element:
+    """An SRDF's XML (a path or a shipped name)."""
+    text = _robot_file(srdf, "robot.srdf", ".srdf")
     try:
-        return ElementTree.parse(path).getroot()
-    except (OSError, ElementTree.ParseError) as exc:
-        raise ConfigError(f"field 'robot.srdf': {path}: {exc}") from None
+        return ElementTree.fromstring(text)
+    except ElementTree.ParseError as exc:
+        raise ConfigError(f"field 'robot.srdf': {srdf}: {exc}") from None
 
 
 def srdf_disabled_pairs(srdf: ElementTree.Element) -> list[tuple[str, str]]:

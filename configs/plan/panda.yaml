@@ -1,0 +1,25 @@
+# CCGP-MP for the MotionBenchMaker Panda: RRT in joint space with the certified validator. The
+# start and goal here are the MBM "ready" pose and a pose above the box; a MoveIt request
+# replaces them: --request ~/.cache/ccgp_torch/mbm/vamp-planner-0.6.4/problems/box_panda/request0001.yaml
+format_version: 1
+seed: 0
+world: ../worlds/mbm_box_0001.yaml
+start: [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]
+goal: [0.0, -0.3, 0.0, -1.8, 0.0, 1.571, 0.785]
+delta: 0.05
+planner: RRT
+time: 30.0
+goal_threshold: 0.05
+validator: {kind: certified}
+robot:
+  kind: arm
+  urdf: panda/panda_spherized.urdf
+  srdf: panda/panda.srdf
+  group: panda_arm
+  self_collision: true
+  motion_noise: 0.001
+  observation_noise: 0.0001
+  control_limit: 0.1
+  goal_tolerance: 0.05
+waypoint_spacing: 0.1
+trials: 100
