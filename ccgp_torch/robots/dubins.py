@@ -24,6 +24,7 @@ import scipy.linalg
 import torch
 
 from ccgp_torch.config import DubinsRobotConfig
+from ccgp_torch.robots.dubins_path import DubinsSegments
 from ccgp_torch.robots.linear import Rollout, RolloutRecorder
 from ccgp_torch.robots.planar import PlanarRobot
 from ccgp_torch.worlds import World
@@ -260,7 +261,12 @@ def dubins_curve(start: np.ndarray, goal: np.ndarray, turning_radius: float, spa
         state.setX(float(pose[0]))
         state.setY(float(pose[1]))
         state.setYaw(float(pose[2]))
-    count = max(2, math.ceil(space.distance(a, b) / spacing) + 1)
+    length = space.distance(a, b)
+    count = max(2, math.ceil(length / spacing) + 1)
+    space.interpolate(a, b, 0.5, c)
+    segments = DubinsSegments.shortest(start, goal, turning_radius)
+    if segments.matches(length, np.array([c.getX(), c.getY(), c.getYaw()])):
+        return segments.poses(np.linspace(0.0, 1.0, count))  # OMPL's curve, in closed form
     out = np.empty((count, 3))
     for i, t in enumerate(np.linspace(0.0, 1.0, count)):
         space.interpolate(a, b, float(t), c)

@@ -1,0 +1,127 @@
+"""Shortest Dubins paths in closed form, so that a curve's poses come batched in numpy.
+
+OMPL's DubinsStateSpace plans and interpolates the curves, but its Python bindings expose a
+path's length only (not its word and segment lengths), and interpolating one pose per call
+from Python dominated the Dubins car's curve check (README, Benchmarks). This is the same
+construction as OMPL's (Shkel & Lumelsky's six words, the shortest kept, OMPL's
+DubinsStateSpace.cpp formulas), written by hand because no maintained library exposes the
+segments; `DubinsSegments.matches` checks a path against OMPL's own interpolation, and callers
+fall back to OMPL where it does not match (ties between words of equal length).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+EPS = 1e-6
+LEFT, STRAIGHT, RIGHT = 1, 0, -1
+WORDS = {
+    "LSL": (LEFT, STRAIGHT, LEFT),
+    "RSR": (RIGHT, STRAIGHT, RIGHT),
+    "RSL": (RIGHT, STRAIGHT, LEFT),
+    "LSR": (LEFT, STRAIGHT, RIGHT),
+    "RLR": (RIGHT, LEFT, RIGHT),
+    "LRL": (LEFT, RIGHT, LEFT),
+}
+
+
+def _mod2pi(x: float) -> float:
+    return x - 2 * math.pi * math.floor(x / (2 * math.pi))
+
+
+def _words(d: float, alpha: float, beta: float) -> dict[str, tuple[float, float, float]]:
+    """The feasible words' normalised segment lengths (t, p, q) (OMPL's dubinsLSL, ...)."""
+    ca, sa, cb, sb = math.cos(alpha), math.sin(alpha), math.cos(beta), math.sin(beta)
+    out = {}
+    tmp = 2 + d * d - 2 * (ca * cb + sa * sb - d * (sa - sb))
+    if tmp >= -EPS:
+        theta = math.atan2(cb - ca, d + sa - sb)
+        out["LSL"] = (_mod2pi(theta - alpha), math.sqrt(max(tmp, 0)), _mod2pi(beta - theta))
+    tmp = 2 + d * d - 2 * (ca * cb + sa * sb - d * (sb - sa))
+    if tmp >= -EPS:
+        theta = math.atan2(ca - cb, d - sa + sb)
+        out["RSR"] = (_mod2pi(alpha - theta), math.sqrt(max(tmp, 0)), _mod2pi(theta - beta))
+    tmp = d * d - 2 + 2 * (ca * cb + sa * sb - d * (sa + sb))
+    if tmp >= -EPS:
+        p = math.sqrt(max(tmp, 0))
+        theta = math.atan2(ca + cb, d - sa - sb) - math.atan2(2, p)
+        out["RSL"] = (_mod2pi(alpha - theta), p, _mod2pi(beta - theta))
+    tmp = -2 + d * d + 2 * (ca * cb + sa * sb + d * (sa + sb))
+    if tmp >= -EPS:
+        p = math.sqrt(max(tmp, 0))
+        theta = math.atan2(-ca - cb, d + sa + sb) - math.atan2(-2, p)
+        out["LSR"] = (_mod2pi(theta - alpha), p, _mod2pi(theta - beta))
+    tmp = 0.125 * (6 - d * d + 2 * (ca * cb + sa * sb + d * (sa - sb)))
+    if abs(tmp) < 1:
+        p = 2 * math.pi - math.acos(tmp)
+        theta = math.atan2(ca - cb, d - sa + sb)
+        t = _mod2pi(alpha - theta + 0.5 * p)
+        out["RLR"] = (t, p, _mod2pi(alpha - beta - t + p))
+    tmp = 0.125 * (6 - d * d + 2 * (ca * cb + sa * sb - d * (sa - sb)))
+    if abs(tmp) < 1:
+        p = 2 * math.pi - math.acos(tmp)
+        theta = math.atan2(-ca + cb, d + sa - sb)
+        t = _mod2pi(-alpha + theta + 0.5 * p)
+        out["LRL"] = (t, p, _mod2pi(beta - alpha - t + p))
+    return out
+
+
+@dataclass(frozen=True)
+class DubinsSegments:
+    """The shortest Dubins path from `start` (x, y, theta) with turning radius `radius`:
+    three segments of kinds `turns` (LEFT, STRAIGHT, RIGHT) and arc lengths `lengths` (m)."""
+
+    start: np.ndarray
+    radius: float
+    turns: tuple[int, int, int]
+    lengths: np.ndarray
+
+    @classmethod
+    def shortest(cls, start: np.ndarray, goal: np.ndarray, radius: float) -> DubinsSegments:
+        dx, dy = goal[0] - start[0], goal[1] - start[1]
+        d = math.hypot(dx, dy) / radius
+        th = math.atan2(dy, dx)
+        alpha, beta = _mod2pi(start[2] - th), _mod2pi(goal[2] - th)
+        if d < EPS and abs(alpha - beta) < EPS:
+            word, lengths = "LSL", (0.0, d, 0.0)
+        else:
+            word, lengths = min(_words(d, alpha, beta).items(), key=lambda w: sum(w[1]))
+        return cls(np.asarray(start, float), radius, WORDS[word], np.asarray(lengths) * radius)
+
+    @property
+    def length(self) -> float:
+        return float(self.lengths.sum())
+
+    def poses(self, t: np.ndarray) -> np.ndarray:
+        """(n,) fractions of the length -> (n, 3) poses (x, y, theta in [-pi, pi)), as OMPL's
+        interpolate gives them."""
+        s = np.clip(np.asarray(t, float), 0.0, 1.0) * self.length
+        x = np.full_like(s, self.start[0])
+        y = np.full_like(s, self.start[1])
+        theta = np.full_like(s, self.start[2])
+        r = self.radius
+        for turn, length in zip(self.turns, self.lengths, strict=True):
+            v = np.clip(s, 0.0, length)
+            s = s - v
+            if turn == STRAIGHT:
+                x, y = x + v * np.cos(theta), y + v * np.sin(theta)
+            else:  # an arc of radius r about the centre on the turn's side
+                turned = theta + turn * v / r
+                x = x + turn * r * (np.sin(turned) - np.sin(theta))
+                y = y - turn * r * (np.cos(turned) - np.cos(theta))
+                theta = turned
+        theta = np.mod(theta + np.pi, 2 * np.pi) - np.pi
+        return np.stack([x, y, theta], -1)
+
+    def matches(self, ompl_length: float, ompl_middle: np.ndarray, tol: float = 1e-7) -> bool:
+        """Whether this is OMPL's curve: the same length and the same pose half-way."""
+        middle = self.poses(np.array([0.5]))[0]
+        turn = abs((middle[2] - ompl_middle[2] + np.pi) % (2 * np.pi) - np.pi)
+        return (
+            abs(self.length - ompl_length) <= tol * max(1.0, ompl_length)
+            and np.hypot(*(middle[:2] - ompl_middle[:2])) <= tol * max(1.0, ompl_length)
+            and turn <= tol
+        )
