@@ -34,6 +34,7 @@ from ccgp_torch.robots.urdf import (
     read_urdf,
     srdf_chain,
     srdf_disabled_pairs,
+    strip_declaration,
 )
 from ccgp_torch.worlds.scene import Scene
 
@@ -90,8 +91,8 @@ class ArmRobot:
     ) -> None:
         import pytorch_kinematics as pk
 
+        self.urdf_text = urdf_text = strip_declaration(urdf_text)
         robot = parse_urdf(urdf_text)
-        self.urdf_text = urdf_text
         self.end_link = end_link or leaf_link(robot)
         self.base_link = base_link
         self.held_joints = dict(held_joints or {})
@@ -125,9 +126,9 @@ class ArmRobot:
     def _self_pairs(self, robot) -> np.ndarray:
         """(P, 2) indices of the shape pairs the self-collision check measures: on links not
         disabled, and not rigid with each other (their distance never changes)."""
-        disabled = set(self.disabled_pairs if self.disabled_pairs is not None else [])
-        if self.disabled_pairs is None:
-            disabled = set(adjacent_pairs(robot))
+        disabled = set(
+            adjacent_pairs(robot) if self.disabled_pairs is None else self.disabled_pairs
+        )
         frames = list(self.frames(torch.zeros(1, self.state_dim)))
         body = np.cumsum(
             [self.chain.find_frame(f).joint.joint_type != "fixed" for f in frames]

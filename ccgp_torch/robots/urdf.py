@@ -40,11 +40,15 @@ def _robot_file(name: str | Path, field: str, suffix: str) -> str:
     )
 
 
+def strip_declaration(text: str) -> str:
+    """A URDF text without its XML declaration: lxml refuses a str that declares its encoding
+    (`<?xml ... encoding="utf-8"?>`, the first line of most vendor URDFs)."""
+    return XML_DECLARATION.sub("", text, count=1)
+
+
 def read_urdf(urdf: str | Path) -> str:
-    """The text of a URDF (a path or a shipped name). The XML declaration is dropped: lxml
-    refuses a str that declares its encoding (`<?xml ... encoding="utf-8"?>`, the first line
-    of most vendor URDFs)."""
-    return XML_DECLARATION.sub("", _robot_file(urdf, "robot.urdf", ".urdf"), count=1)
+    """The text of a URDF (a path or a shipped name), without its XML declaration."""
+    return strip_declaration(_robot_file(urdf, "robot.urdf", ".urdf"))
 
 
 @contextmanager
@@ -66,7 +70,7 @@ def parse_urdf(text: str):
     from pytorch_kinematics.urdf_parser_py.urdf import URDF
 
     with quiet_parser() as skipped:
-        robot = URDF.from_xml_string(XML_DECLARATION.sub("", text, count=1))
+        robot = URDF.from_xml_string(strip_declaration(text))
     if skipped:
         log.debug("the URDF parser skipped %d tags and attributes: %s", len(skipped), skipped)
     return robot

@@ -164,15 +164,6 @@ class Scene:
         """
         return self.signed_distance(centers) - radii[..., None]
 
-    def sphere_mask(self) -> np.ndarray:
-        """(O,) which obstacles, in the order of `lower_bounds`, are spheres."""
-        kinds = [
-            np.zeros(len(self.box_centers), bool),
-            np.ones(len(self.sphere_centers), bool),
-            np.zeros(len(self.cylinder_centers), bool),
-        ]
-        return np.concatenate(kinds)
-
     def collision_objects(self) -> list[fcl.CollisionObject]:
         """One python-fcl object per obstacle, in the order of `lower_bounds`."""
         objects = [
