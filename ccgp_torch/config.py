@@ -513,6 +513,14 @@ class PlannerSettings(Frozen):
         "predictive", description="V[d]: latent + noise (the paper's GPy code) or latent only."
     )
     device: Literal["auto", "cpu", "cuda"] = Field("cpu", description="Where prediction runs.")
+    inducing: int | None = Field(
+        None,
+        ge=1,
+        description="Plan with an SGPR frozen from the exact checkpoint on this many of its "
+        "training inputs (greedy pivoted Cholesky), O(m^2) a prediction instead of O(n^2); "
+        "refused when it loses more than 0.05 nats of held-out NLL a pair. null = the "
+        "checkpoint's model.",
+    )
     threads: int | None = Field(
         1,
         ge=1,

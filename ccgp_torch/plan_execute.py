@@ -11,11 +11,13 @@ execution_seed(seed). Files, pictures and recordings are the callers' (stages, s
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+import torch
 
 from ccgp_torch.config import PlanConfig, ValidatorConfig
 from ccgp_torch.devices import resolve_device
@@ -39,6 +41,7 @@ from ccgp_torch.validators import (
 )
 from ccgp_torch.worlds import Scene, World, world_mismatch
 
+SPARSE_NLL_TOLERANCE = 0.05  # nats a held-out pair a sparse planning model may lose
 REPORT_SPACING = 0.005  # metres (an arm: rad) between points where the path's g is reported
 VALIDATORS = {"dense": DenseValidator, "shgo": ShgoValidator, "certified": CertifiedValidator}
 
@@ -69,7 +72,8 @@ def load_predictor(
             f"{checkpoint}/meta.json: trained for another problem: {'; '.join(problems)}. "
             "Train a model for this robot and world (or plan with the config it was trained for)"
         )
-    return frozen_predictor(checkpoint, model, meta, world, robot, config.variance == "predictive")
+    predictive = config.variance == "predictive"
+    return frozen_predictor(checkpoint, model, meta, world, robot, predictive, config.inducing)
 
 
 def frozen_predictor(
@@ -79,15 +83,47 @@ def frozen_predictor(
     world: World | Scene,
     robot: Robot,
     include_noise: bool = True,
+    inducing: int | None = None,
 ) -> GPPredictor:
     """A loaded checkpoint's model frozen with all its meta.json names: the feature map, the
-    geometric prior mean (from this world and robot), the conformal calibration pairs."""
+    geometric prior mean (from this world and robot), the conformal calibration pairs; with
+    `inducing`, as a sparse model of the exact one (kinds.freeze), refused when it loses more
+    than SPARSE_NLL_TOLERANCE nats a pair of held-out NLL against it.
+
+    Raises:
+        ConfigError: a sparse model that loses too much.
+    """
     geometric = GeometricMean(robot, world) if meta.prior_mean == "geometric" else None
-    predictor = freeze(model, include_noise, meta.features(), geometric)
-    if meta.calibration == "conformal":
-        x, d = read_calibration(checkpoint)
-        predictor.calibrate(x.to(predictor.alpha), d.to(predictor.alpha))
+    predictor = freeze(model, include_noise, meta.features(), geometric, inducing)
+    if meta.calibration != "conformal":
+        if inducing is not None:
+            raise ConfigError(
+                "field 'inducing': a sparse planning model is checked on the checkpoint's "
+                "held-out pairs, which only a conformal checkpoint keeps (train with "
+                "calibration: conformal)",
+                "inducing",
+            )
+        return predictor
+    x, d = read_calibration(checkpoint)  # the held-out pairs
+    x, d = x.to(predictor.alpha), d.to(predictor.alpha)
+    if inducing is not None:
+        exact = freeze(model, include_noise, meta.features(), geometric)
+        loss = heldout_nll(predictor, x, d) - heldout_nll(exact, x, d)
+        if loss > SPARSE_NLL_TOLERANCE:
+            raise ConfigError(
+                f"field 'inducing': {inducing} inducing points lose {loss:.3f} nats a pair of "
+                f"held-out NLL against the exact GP (at most {SPARSE_NLL_TOLERANCE}); raise "
+                "inducing, or plan with the exact model (inducing: null)",
+                "inducing",
+            )
+    predictor.calibrate(x, d)
     return predictor
+
+
+def heldout_nll(predictor: GPPredictor, x: torch.Tensor, d: torch.Tensor) -> float:
+    """The mean Gaussian negative log likelihood of distances d (n,) at states x (n, D)."""
+    mean, var = predictor.predict(x)
+    return float((0.5 * torch.log(2 * math.pi * var) + (d - mean).square() / (2 * var)).mean())
 
 
 def build_validator(

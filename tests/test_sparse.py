@@ -197,3 +197,55 @@ def test_cli_trains_plans_and_describes_a_sparse_model(model, tiny_run, tmp_path
     )
     assert proc.returncode == 0, proc.stderr
     assert "certified validator" in proc.stdout
+
+
+def test_a_sparse_planning_model_frozen_from_the_exact_checkpoint(tiny_run, tiny_configs):
+    """`inducing: m` plans with an SGPR of the exact GP's data and hyperparameters on m
+    pivoted-Cholesky pivots: with every input it is the exact GP; with too few it is refused."""
+    from ccgp_torch.config import PlanConfig, load_config
+    from ccgp_torch.plan_execute import load_predictor
+    from ccgp_torch.robots import make_robot
+    from ccgp_torch.worlds import load_world
+
+    config = load_config(PlanConfig, tiny_configs["plan"])
+    world, robot, checkpoint = (
+        load_world(config.world),
+        make_robot(config.robot),
+        tiny_run["dirs"]["model"],
+    )
+
+    def predictor(inducing):
+        return load_predictor(
+            checkpoint, config.model_copy(update={"inducing": inducing}), world, robot
+        )
+
+    exact = predictor(None)
+    n = len(exact.train_scaled)
+    x = _points(200)
+    mean, var = exact.predict(x)
+    every = predictor(n)
+    assert every.kind == "sgpr"
+    np.testing.assert_allclose(every.predict(x)[0], mean, atol=1e-6)
+    np.testing.assert_allclose(every.predict(x)[1], var, rtol=1e-5)
+    half = predictor(n // 2)
+    assert len(torch.unique(half.train_scaled, dim=0)) == n // 2  # distinct pivots
+    assert half.calibration_scores is not None  # calibrated on the held-out pairs, as exact
+
+
+def test_a_sparse_planning_model_that_loses_too_much_is_refused(data, tmp_path):
+    """A constant-mean GP of the tiny world's distances (structure a few points cannot hold):
+    two inducing points lose far more than the tolerance; 150 keep within it."""
+    from ccgp_torch.gp import fit_exact_gp
+    from ccgp_torch.plan_execute import SPARSE_NLL_TOLERANCE, frozen_predictor, heldout_nll
+
+    x, d = data
+    model, _ = fit_exact_gp(x[:450], d[:450], iterations=40, learning_rate=0.1, progress=False)
+    save_checkpoint(tmp_path, model, calibration=(x[450:], d[450:]), robot="linear")
+    loaded, meta = load_checkpoint(tmp_path)
+    world = World.from_config(WorldConfig.model_validate(TINY_WORLD))
+    with pytest.raises(ConfigError, match=r"field 'inducing': 2 inducing points lose"):
+        frozen_predictor(tmp_path, loaded, meta, world, linear_robot(), inducing=2)
+    kept = frozen_predictor(tmp_path, loaded, meta, world, linear_robot(), inducing=150)
+    exact = frozen_predictor(tmp_path, loaded, meta, world, linear_robot())
+    loss = heldout_nll(kept, x[450:], d[450:]) - heldout_nll(exact, x[450:], d[450:])
+    assert loss <= SPARSE_NLL_TOLERANCE

@@ -14,6 +14,7 @@ from typing import Any, ClassVar
 
 import torch
 
+from ccgp_torch.errors import ConfigError
 from ccgp_torch.gp.features import FeatureMap, feature_map
 from ccgp_torch.gp.fit import fit_exact_gp, fit_sgpr, fit_svgp
 from ccgp_torch.gp.geometric import GeometricMean
@@ -191,6 +192,7 @@ def freeze(
     include_noise: bool = True,
     features: str | FeatureMap = "identity",
     geometric: GeometricMean | None = None,
+    inducing: int | None = None,
 ) -> GPPredictor:
     """The frozen predictor of a fitted model (trained on `features`' features of the states).
 
@@ -198,8 +200,30 @@ def freeze(
         include_noise: whether its variance is predictive (latent + noise) or latent only.
         features: the feature map's name, or the map (an arm's fk map needs its kinematics).
         geometric: the geometric prior mean of a model fitted to d - d_geom (else None).
+        inducing: freeze an exact GP as an SGPR on this many of its training inputs, for
+            planning: the same hyperparameters and data, the inducing points picked by the
+            greedy pivoted Cholesky of the training kernel matrix (each pivot the input the
+            chosen ones explain least; Harbrecht et al., linear_operator's pivoted_cholesky).
+            A prediction then costs O(m^2) instead of O(n^2); plan_execute checks the loss.
+
+    Raises:
+        ConfigError: `inducing` for a model that is not an exact GP.
     """
-    predictor = kind_of(model).freeze(model, include_noise)
+    if inducing is None:
+        predictor = kind_of(model).freeze(model, include_noise)
+    elif kind_of(model).name != "exact":
+        raise ConfigError(
+            f"field 'inducing': a sparse planning model is frozen from an exact GP; this "
+            f"checkpoint's is {kind_of(model).name} (plan with inducing: null)"
+        )
+    else:
+        from linear_operator.functions import pivoted_cholesky
+
+        x, y = model.train_inputs[0].detach(), model.train_targets.detach()
+        with torch.no_grad():
+            _, pivots = pivoted_cholesky(model.covar_module(x), rank=inducing, return_pivots=True)
+        hyper = _posterior_hyperparameters(model)
+        predictor = GPPredictor.sgpr(x, y, x[pivots[:inducing]], *hyper, include_noise)
     predictor.feature_map = features if isinstance(features, FeatureMap) else feature_map(features)
     predictor.geometric = geometric
     return predictor
