@@ -79,6 +79,15 @@ def test_signed_distance_batches_any_leading_shape():
     )
 
 
+def test_numpy_points_get_the_same_signed_distance():
+    p = torch.rand(3, 50, 2, dtype=torch.float64, generator=torch.Generator().manual_seed(1)) * 10
+    np.testing.assert_allclose(
+        WORLD.signed_distance(p.numpy()), WORLD.signed_distance(p), atol=1e-12
+    )
+    empty = World.from_config(WorldConfig.model_validate({"bounds": [[0, 1], [0, 1]]}))
+    assert np.isinf(empty.signed_distance(np.zeros((4, 2)))).all()
+
+
 def test_random_world_is_reproducible_and_in_range():
     cfg = {"bounds": [[0, 10], [0, 10]], "random": {"boxes": 5, "circles": 6, "seed": 4}}
     a = World.from_config(WorldConfig.model_validate(cfg))

@@ -34,6 +34,8 @@ class GeometricMean:
     def __call__(self, x: Any) -> Any:
         if isinstance(x, torch.Tensor):  # arms' fcl distances are computed on the CPU
             return self.robot.clearance(self.world, x.cpu()).to(x)
+        if isinstance(self.world, World):  # a planar disc: the world's numpy closed forms
+            return self.robot.clearance(self.world, np.asarray(x))
         return self.robot.clearance(self.world, torch.as_tensor(x)).numpy()
 
     def rate(self, step: np.ndarray) -> np.ndarray:

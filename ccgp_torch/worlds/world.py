@@ -127,15 +127,33 @@ class World:
         minimum over obstacles is exact outside all of them and a lower bound on the depth inside.
 
         Args:
-            points: (..., 2) robot centres, metres.
+            points: (..., 2) robot centres, metres: a torch tensor, or a numpy array (then
+                computed in numpy, without torch's per-call overhead on the planner's small
+                batches, unless the world has mesh bodies).
         Returns:
             (...,) signed distance, metres; +inf when the world has no obstacles.
         """
+        if isinstance(points, np.ndarray):
+            if self.num_bodies:
+                return self.signed_distance(torch.as_tensor(points)).numpy()
+            return self._signed_distance_numpy(points)
         d = torch.full(points.shape[:-1], float("inf"), dtype=points.dtype, device=points.device)
         meshes = polygon_sdf(points, *self._mesh_args(points)) if self.num_bodies else None
         for per_obstacle in (self._box_sdf(points), self._circle_sdf(points), meshes):
             if per_obstacle is not None and per_obstacle.shape[-1]:
                 d = torch.minimum(d, per_obstacle.min(-1).values)
+        return d - self.robot_radius
+
+    def _signed_distance_numpy(self, p: np.ndarray) -> np.ndarray:
+        """`signed_distance` of boxes and circles, in numpy (the same closed forms)."""
+        d = np.full(p.shape[:-1], np.inf)
+        if len(self.box_centers):
+            q = np.abs(p[..., None, :] - self.box_centers) - self.box_half_sizes  # (..., B, 2)
+            box = np.linalg.norm(np.maximum(q, 0), axis=-1) + np.minimum(q.max(-1), 0)
+            d = np.minimum(d, box.min(-1))
+        if len(self.circle_centers):
+            gap = np.linalg.norm(p[..., None, :] - self.circle_centers, axis=-1)
+            d = np.minimum(d, (gap - self.circle_radii).min(-1))
         return d - self.robot_radius
 
     def segment_distance(self, start: torch.Tensor, end: torch.Tensor) -> torch.Tensor:
