@@ -8,8 +8,9 @@ redrawn until both satisfy the constraint. One exact GP per world on `--rows` pa
 steps). SHGO (the paper's call, 30-100 ms an edge) plans the first `--shgo-pairs` pairs. Every
 (world, validator) runs in a fresh process with the same OMPL seed, so validators that agree
 grow the same trees. Prints planning time, edges checked, planning time per edge ("edge ms", as
-the paper's Table I counts it) and the solved rate beside
-the paper's Table I.
+the paper's Table I counts it) and the solved rate beside the paper's Table I. A validator
+"certified@M" plans with an SGPR frozen from the world's exact GP on M pivoted-Cholesky
+inducing points (`inducing: M` in a plan config).
 """
 
 from __future__ import annotations
@@ -66,8 +67,9 @@ def plan_task(
     from ccgp_torch.planning import plan_path
 
     model, _ = load_checkpoint(checkpoint)
-    predictor = freeze(model)
-    config = TypeAdapter(ValidatorConfig).validate_python({"kind": validator})
+    kind, _, inducing = validator.partition("@")  # "certified@256": the sparse planning model
+    predictor = freeze(model, inducing=int(inducing) if inducing else None)
+    config = TypeAdapter(ValidatorConfig).validate_python({"kind": kind})
     out = []
     for start, goal in pairs:
         v = build_validator(config, predictor, DELTA, world, make_robot(LinearRobotConfig()))
