@@ -2,7 +2,7 @@
 
 `plan_to_risk` turns the path's collision budget `risk` (Δ) into a per-state δ by iterative
 risk allocation (Ono & Williams): plan at δ, bound the path's risk B with the model
-(risk.path_risk_bound, Boole over the tracker's steps), rescale δ by Δ / B and replan (over
+(plan_execute.plan_bound, Boole over the tracker's steps), rescale δ by Δ / B and replan (over
 the budget, the δ rescaled is the one the path uses: its worst waypoint's probability), until
 tightness·Δ <= B <= Δ or `risk_rounds` are spent; it returns the shortest path whose bound is
 within the budget (a bound far below Δ would mean a needlessly long path). A round that finds
@@ -27,11 +27,11 @@ from ccgp_torch.config import PlanConfig
 from ccgp_torch.errors import NoSolutionError, PlanningError, VerificationError
 from ccgp_torch.execution import execute_path
 from ccgp_torch.gp import GPPredictor
-from ccgp_torch.plan_execute import PlanOutcome, finish, plan_once
+from ccgp_torch.plan_execute import PlanOutcome, finish, plan_bound, plan_once
 from ccgp_torch.planning import PlanResult
-from ccgp_torch.risk import PathRiskBound, clopper_pearson_upper, path_risk_bound
+from ccgp_torch.risk import PathRiskBound, clopper_pearson_upper
 from ccgp_torch.robots import Robot
-from ccgp_torch.seeds import bound_seed, verification_seed
+from ccgp_torch.seeds import verification_seed
 from ccgp_torch.validators import Validator
 from ccgp_torch.worlds import Scene, World
 
@@ -183,14 +183,7 @@ def _allocate(
             delta = _between(2 * delta, low, high)
             continue
         last = (result, validator, delta)
-        path_bound = path_risk_bound(
-            predictor,
-            robot,
-            result.states,
-            config.waypoint_spacing,
-            bound_seed(config.seed),
-            step_model=config.risk_model,
-        )
+        path_bound = plan_bound(config, predictor, robot, result.states)
         bound = path_bound.bound
         rounds.append(AllocationRound(delta, True, result.length, bound, result.planning_time_s))
         if bound <= target and (best is None or result.length < best.result.length):

@@ -361,14 +361,22 @@ def finish(
         reference = robot.reference_path(result.states, REPORT_SPACING)
     reference_g = reporter.g(reference) if len(reference) else np.zeros(0)
     if bound is None and len(result.states):
-        bound = path_risk_bound(
-            predictor,
-            robot,
-            result.states,
-            config.waypoint_spacing,
-            bound_seed(config.seed),
-            step_model=config.risk_model,
-        )
+        bound = plan_bound(config, predictor, robot, result.states)
     return PlanOutcome(
         config, result, validator, trials, reference, reference_g, reporter, bound, **budget
+    )
+
+
+def plan_bound(
+    config: PlanConfig, predictor: GPPredictor, robot: Robot, states: np.ndarray
+) -> PathRiskBound:
+    """The model's risk bound of a planned path (risk.path_risk_bound) with the plan's
+    tracker spacing, seed and per-step probabilities (`risk_model`)."""
+    return path_risk_bound(
+        predictor,
+        robot,
+        states,
+        config.waypoint_spacing,
+        bound_seed(config.seed),
+        step_model=config.risk_model,
     )

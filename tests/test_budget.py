@@ -41,7 +41,7 @@ class FakeProblem:
         )
         return result, None
 
-    def path_risk_bound(self, predictor, robot, states, spacing, seed, step_model):
+    def plan_bound(self, config, predictor, robot, states):
         delta = float(states[0, 0])
         return SimpleNamespace(bound=self.bound(delta), p=np.array([0.8 * delta]))
 
@@ -53,7 +53,7 @@ class FakeProblem:
 @pytest.fixture
 def problem(monkeypatch):
     def install(p: FakeProblem) -> FakeProblem:
-        for name in ("plan_once", "path_risk_bound", "execute_path"):
+        for name in ("plan_once", "plan_bound", "execute_path"):
             monkeypatch.setattr(budget, name, getattr(p, name))
         monkeypatch.setattr(budget, "finish", lambda config, *a, **kw: (config, a[3], kw))
         return p
