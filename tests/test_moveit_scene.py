@@ -163,6 +163,8 @@ def test_a_moveit_scene_composes_object_and_primitive_poses(tmp_path):
         (lambda s: s["world"]["collision_objects"][0]["primitives"][0].update(dimensions=[1]),
          "collision_objects[0].primitives[0].dimensions"),
         (lambda s: s.pop("world"), "world.collision_objects"),
+        (lambda s: s["world"]["collision_objects"][0]["pose"]["position"].pop("y"),
+         "collision_objects[0].pose.position"),
     ],
 )  # fmt: skip
 def test_a_bad_moveit_scene_names_the_file_and_field(tmp_path, change, words):

@@ -21,9 +21,12 @@ def _vector(value, names: str, where: str) -> list[float]:
     """A ROS vector written as a list or as a mapping ({x: .., y: .., ...})."""
     if isinstance(value, dict):
         value = [value.get(n) for n in names]
-    if not isinstance(value, list | tuple) or len(value) != len(names):
-        raise ValueError(f"{where}: expected {len(names)} numbers ({', '.join(names)})")
-    return [float(v) for v in value]
+    try:
+        if len(value) == len(names):
+            return [float(v) for v in value]
+    except (TypeError, ValueError):
+        pass
+    raise ValueError(f"{where}: expected {len(names)} numbers ({', '.join(names)})")
 
 
 def _pose(value, where: str) -> tuple[np.ndarray, Rotation]:
@@ -51,9 +54,9 @@ def moveit_scene_config(path: Path) -> SceneConfig:
     for i, obj in enumerate(objects):
         where = f"world.collision_objects[{i}]"
         try:
-            name = obj.get("id", "") if isinstance(obj, dict) else ""
             if not isinstance(obj, dict):
                 raise ValueError(f"{where}: expected a mapping")
+            name = obj.get("id", "")
             if obj.get("meshes") or obj.get("planes"):
                 raise ValueError(f"{where} ({name!r}): meshes and planes are not supported")
             primitives, poses = obj.get("primitives") or [], obj.get("primitive_poses") or []
