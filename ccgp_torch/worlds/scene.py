@@ -141,7 +141,7 @@ class Scene:
         spheres, cylinders; negative inside), computed in each obstacle's own frame."""
         p = points[..., None, :]
         box_local = np.einsum("...bj,bjk->...bk", p - self.box_centers, self.box_rotations)
-        box = _box_sdf(np.abs(box_local) - self.box_sizes / 2)
+        box = box_sdf(np.abs(box_local) - self.box_sizes / 2)
         sphere = np.linalg.norm(p - self.sphere_centers, axis=-1) - self.sphere_radii
         local = np.einsum("...cj,cjk->...ck", p - self.cylinder_centers, self.cylinder_rotations)
         excess = np.stack(
@@ -151,7 +151,7 @@ class Scene:
             ],
             -1,
         )
-        return np.concatenate([box, sphere, _box_sdf(excess)], -1)
+        return np.concatenate([box, sphere, box_sdf(excess)], -1)
 
     def lower_bounds(self, centers: np.ndarray, radii: np.ndarray) -> np.ndarray:
         """(..., 3) centres and (...) radii of balls -> (..., O) a lower bound of the signed
@@ -210,8 +210,9 @@ class Scene:
         return out
 
 
-def _box_sdf(excess: np.ndarray) -> np.ndarray:
-    """The signed distance from per-axis excesses over a box's half extents (..., k)."""
+def box_sdf(excess: np.ndarray) -> np.ndarray:
+    """The signed distance from per-axis excesses over a box's half extents (..., k): 2D
+    boxes (World), 3D boxes and the (radial, axial) excess of a cylinder (Scene)."""
     return np.linalg.norm(np.maximum(excess, 0), axis=-1) + np.minimum(excess.max(-1), 0)
 
 

@@ -28,7 +28,7 @@ from ccgp_torch.config import (
 from ccgp_torch.files import display_path
 from ccgp_torch.worlds.mesh import cross_section, ring_edges
 from ccgp_torch.worlds.polygons import polygon_sdf, polygon_segment_distance
-from ccgp_torch.worlds.scene import Scene
+from ccgp_torch.worlds.scene import Scene, box_sdf
 
 
 @dataclass(frozen=True)
@@ -149,8 +149,7 @@ class World:
         d = np.full(p.shape[:-1], np.inf)
         if len(self.box_centers):
             q = np.abs(p[..., None, :] - self.box_centers) - self.box_half_sizes  # (..., B, 2)
-            box = np.linalg.norm(np.maximum(q, 0), axis=-1) + np.minimum(q.max(-1), 0)
-            d = np.minimum(d, box.min(-1))
+            d = np.minimum(d, box_sdf(q).min(-1))
         if len(self.circle_centers):
             gap = np.linalg.norm(p[..., None, :] - self.circle_centers, axis=-1)
             d = np.minimum(d, (gap - self.circle_radii).min(-1))
