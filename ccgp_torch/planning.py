@@ -21,7 +21,7 @@ from ompl import util as ou
 from ccgp_torch.errors import PlanningError
 from ccgp_torch.parallel import intra_op_threads
 from ccgp_torch.polylines import path_length
-from ccgp_torch.robots.dubins_path import DubinsSegments
+from ccgp_torch.robots.dubins_path import ompl_curve
 from ccgp_torch.seeds import ompl_seed
 from ccgp_torch.validators import Validator
 
@@ -107,20 +107,7 @@ class CCGPMotionValidator(ob.MotionValidator):
         self.calls += 1
         if not self.io.dubins:
             return self.validator.check_edge(self.io.get(s1), self.io.get(s2))
-        scratch = self.space.allocState()
-
-        def ompl_curve(t: np.ndarray) -> np.ndarray:
-            out = np.empty((len(t), 3))
-            for i, ti in enumerate(t):
-                self.space.interpolate(s1, s2, float(ti), scratch)
-                out[i] = self.io.get(scratch)
-            return out
-
-        length = self.space.distance(s1, s2)
-        # The closed-form curve, batched, where it is OMPL's (always but for ties of words).
-        segments = DubinsSegments.shortest(self.io.get(s1), self.io.get(s2), self.io.turning_radius)
-        matches = segments.matches(length, ompl_curve(np.array([0.5]))[0])
-        curve = segments.poses if matches else ompl_curve
+        curve, length = ompl_curve(self.space, s1, s2, self.io.turning_radius)
         # OMPL checks the bounds at states only; a Dubins curve can leave them in between.
         xy = curve(np.linspace(0.0, 1.0, max(2, math.ceil(length / BOUNDS_SPACING) + 1)))[:, :2]
         if np.any(xy < self.bounds[:, 0]) or np.any(xy > self.bounds[:, 1]):

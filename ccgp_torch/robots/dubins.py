@@ -24,7 +24,7 @@ import scipy.linalg
 import torch
 
 from ccgp_torch.config import DubinsRobotConfig
-from ccgp_torch.robots.dubins_path import DubinsSegments
+from ccgp_torch.robots.dubins_path import ompl_curve
 from ccgp_torch.robots.linear import Rollout, RolloutRecorder
 from ccgp_torch.robots.planar import PlanarRobot
 from ccgp_torch.worlds import World
@@ -256,22 +256,13 @@ def dubins_curve(start: np.ndarray, goal: np.ndarray, turning_radius: float, spa
     from ompl import base as ob
 
     space = ob.DubinsStateSpace(turning_radius)
-    a, b, c = space.allocState(), space.allocState(), space.allocState()
+    a, b = space.allocState(), space.allocState()
     for state, pose in ((a, start), (b, goal)):
         state.setX(float(pose[0]))
         state.setY(float(pose[1]))
         state.setYaw(float(pose[2]))
-    length = space.distance(a, b)
-    count = max(2, math.ceil(length / spacing) + 1)
-    space.interpolate(a, b, 0.5, c)
-    segments = DubinsSegments.shortest(start, goal, turning_radius)
-    if segments.matches(length, np.array([c.getX(), c.getY(), c.getYaw()])):
-        return segments.poses(np.linspace(0.0, 1.0, count))  # OMPL's curve, in closed form
-    out = np.empty((count, 3))
-    for i, t in enumerate(np.linspace(0.0, 1.0, count)):
-        space.interpolate(a, b, float(t), c)
-        out[i] = c.getX(), c.getY(), c.getYaw()
-    return out
+    curve, length = ompl_curve(space, a, b, turning_radius)
+    return curve(np.linspace(0.0, 1.0, max(2, math.ceil(length / spacing) + 1)))
 
 
 def dubins_reference(states: np.ndarray, turning_radius: float, spacing: float) -> np.ndarray:

@@ -12,6 +12,7 @@ fall back to OMPL where it does not match (ties between words of equal length).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -125,3 +126,25 @@ class DubinsSegments:
             and np.hypot(*(middle[:2] - ompl_middle[:2])) <= tol * max(1.0, ompl_length)
             and turn <= tol
         )
+
+
+def ompl_curve(space, a, b, radius: float) -> tuple[Callable[[np.ndarray], np.ndarray], float]:
+    """The curve t -> (n, 3) poses of OMPL's DubinsStateSpace `space` from state a to state b,
+    and its length: closed form where it is OMPL's curve (always but for ties between words),
+    else one OMPL interpolate call per pose."""
+    scratch = space.allocState()
+
+    def interpolated(t: np.ndarray) -> np.ndarray:
+        out = np.empty((len(t), 3))
+        for i, ti in enumerate(t):
+            space.interpolate(a, b, float(ti), scratch)
+            out[i] = scratch.getX(), scratch.getY(), scratch.getYaw()
+        return out
+
+    def pose(state) -> np.ndarray:
+        return np.array([state.getX(), state.getY(), state.getYaw()])
+
+    length = space.distance(a, b)
+    segments = DubinsSegments.shortest(pose(a), pose(b), radius)
+    matches = segments.matches(length, interpolated(np.array([0.5]))[0])
+    return (segments.poses if matches else interpolated), length
