@@ -3,12 +3,15 @@ geometric prior mean, Gaussian against split-conformal quantiles, on every shipp
 
     python benchmarks/model_quality.py [--worlds demo doorway ...] [--out model_quality.json]
 
-Per world: the shipped collect and train configs (2000 pairs; the arms' as shipped) collect a
-dataset with seed 0 and a fresh test collection with seed 1 (the same rollouts' distribution,
-other paths); `run_train` fits each prior mean with `calibration: conformal` (its 20 % held-out
-split calibrates). Reported on the test collection: NLL and RMSE of d, and for each delta the
-fraction of test pairs with d < E[d] - q sqrt(V[d]) (the event the chance constraint bounds),
-with the Gaussian q = sqrt(2) erfinv(1 - 2 delta) and with the conformal q(delta).
+Per world: the shipped collect and train configs collect a dataset with seed 0 and a fresh
+test collection of 20,000 pairs with seed 1 (the same rollouts' distribution, other paths);
+`run_train` fits each prior mean with `calibration: conformal`. A config without `train_rows`
+(the paper's: 2000 pairs, 80 % fit) gets 8000 more pairs and train_rows = 80 % of its samples,
+so every GP fits what it fits as shipped and 8000+ held-out pairs calibrate. Reported on the
+test collection: NLL and RMSE of d, and for each delta the fraction of test pairs with
+d < E[d] - q sqrt(V[d]) (the event the chance constraint bounds), with the Gaussian
+q = sqrt(2) erfinv(1 - 2 delta), the conformal q(delta) of all held-out pairs, and that of the
+first 20 % of the fit's size (the split the configs held out before train_rows: ~40 rollouts).
 """
 
 from __future__ import annotations
@@ -20,13 +23,14 @@ import tempfile
 import time
 from pathlib import Path
 
-import torch
 from common import markdown_table
 
 from ccgp_torch.chance import threshold
 from ccgp_torch.config import CollectConfig, TrainConfig, load_config
 from ccgp_torch.data import read_dataset
 from ccgp_torch.gp import load_checkpoint
+from ccgp_torch.gp.checkpoint import read_calibration
+from ccgp_torch.gp.predictor import gaussian_nll
 from ccgp_torch.plan_execute import frozen_predictor
 from ccgp_torch.robots import make_robot
 from ccgp_torch.stages import load_world_for, run_collect, run_train
@@ -45,53 +49,71 @@ WORLDS = {
 }
 MEANS = ("constant", "geometric")
 DELTAS = (0.01, 0.05, 0.1)
+CALIBRATION_PAIRS = 8000
+TEST_PAIRS = 20_000
 
 
-def scores(predictor, x: torch.Tensor, d: torch.Tensor) -> dict[str, float]:
-    mean, var = predictor.predict(x)
-    err, std = mean - d, var.sqrt()
-    row = {
-        "nll": float((0.5 * (err.square() / var + torch.log(2 * math.pi * var))).mean()),
-        "rmse": float(err.square().mean().sqrt()),
+def coverage(predictor, mean, std, d, name: str = "conformal") -> dict[str, float]:
+    """The fraction of test pairs below E[d] - q sqrt(V) with the predictor's conformal q."""
+    return {
+        f"{name} {delta:g}": float(
+            (d < mean - math.sqrt(2) * predictor.threshold(delta) * std).double().mean()
+        )
+        for delta in DELTAS
     }
-    for delta in DELTAS:
-        gauss = math.sqrt(2) * threshold(delta)
-        conformal = math.sqrt(2) * predictor.threshold(delta)
-        row[f"gauss {delta:g}"] = float((d < mean - gauss * std).double().mean())
-        row[f"conformal {delta:g}"] = float((d < mean - conformal * std).double().mean())
-    return row
 
 
 def evaluate_world(name: str, root: Path, extra: list[str]) -> list[dict]:
     collect_name, train_name, world = WORLDS[name]
     world_set = [f"world=../worlds/{world}.yaml"] if world else []
     collect_path = CONFIGS / "collect" / f"{collect_name}.yaml"
+    train_path = CONFIGS / "train" / f"{train_name}.yaml"
     collect = load_config(CollectConfig, collect_path, world_set + extra)
-    test = load_config(CollectConfig, collect_path, [*world_set, *extra, "seed=1"])
+    fit_rows = load_config(TrainConfig, train_path, world_set).train_rows
+    sizes = []
+    if fit_rows is None:  # as shipped, plus pairs to calibrate with
+        fit_rows = round(0.8 * collect.samples)
+        sizes = [f"samples={collect.samples + CALIBRATION_PAIRS}"]
+        collect = load_config(CollectConfig, collect_path, world_set + extra + sizes)
+    test = load_config(
+        CollectConfig, collect_path, [*world_set, *extra, "seed=1", f"samples={TEST_PAIRS}"]
+    )
     run_collect(collect, root / "data")
     run_collect(test, root / "test")
     data = read_dataset(root / "test")
+    x, d = data.inputs.double(), data.distances.double()
+    small = round(fit_rows / 4)  # 20 % of the pairs collected before train_rows
     rows = []
     for mean in MEANS:
         overrides = [*world_set, f"prior_mean={mean}", "calibration=conformal"]
-        train = load_config(TrainConfig, CONFIGS / "train" / f"{train_name}.yaml", overrides)
+        overrides.append(f"train_rows={fit_rows}")
+        train = load_config(TrainConfig, train_path, overrides)
         t0 = time.perf_counter()
         run_train(train, root / "data", root / mean)
         fit_s = time.perf_counter() - t0
         model, meta = load_checkpoint(root / mean)
         world_obj = load_world_for(collect.robot.kind, collect.world)
         predictor = frozen_predictor(root / mean, model, meta, world_obj, make_robot(collect.robot))
+        predicted, var = predictor.predict(x)
+        std = var.sqrt()
+        row = {
+            "world": name,
+            "prior mean": mean,
+            "fit pairs": meta.num_train,
+            "calibration pairs": len(predictor.calibration_scores),
+            "nll": gaussian_nll(predicted, var, d),
+            "rmse": float((predicted - d).square().mean().sqrt()),
+        }
+        for delta in DELTAS:
+            gauss = math.sqrt(2) * threshold(delta)
+            row[f"gauss {delta:g}"] = float((d < predicted - gauss * std).double().mean())
+        row |= coverage(predictor, predicted, std, d)
+        held = read_calibration(root / mean)  # the first held-out rollouts: the old split
+        predictor.calibrate(held.inputs[:small].double(), held.targets[:small].double())
+        row |= coverage(predictor, predicted, std, d, f"split {small}")
         hp = meta.hyperparameters
-        rows.append(
-            {
-                "world": name,
-                "prior mean": mean,
-                **scores(predictor, data.inputs.double(), data.distances.double()),
-                "lengthscale": min(hp.lengthscale),
-                "noise": hp.noise,
-                "train s": fit_s,
-            }
-        )
+        row |= {"lengthscale": min(hp.lengthscale), "noise": hp.noise, "train s": fit_s}
+        rows.append(row)
         print(markdown_table(rows[-1:], list(rows[-1])), flush=True)
     return rows
 
@@ -106,8 +128,8 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         for i, name in enumerate(args.worlds):
             rows += evaluate_world(name, Path(tmp) / str(i), args.set)
-    columns = ["world", "prior mean", "nll", "rmse"]
-    columns += [f"{k} {d:g}" for d in DELTAS for k in ("gauss", "conformal")]
+    columns = ["world", "prior mean", "fit pairs", "calibration pairs", "nll", "rmse"]
+    columns += [k for k in rows[0] if k.split()[-1] in {f"{d:g}" for d in DELTAS}]
     columns += ["lengthscale", "noise"]
     print("\nTest NLL / RMSE (m) and the fraction of test pairs below E[d] - q sqrt(V):\n")
     print(markdown_table(rows, columns))

@@ -393,7 +393,7 @@ class TrainConfig(StageConfig):
         "conformal",
         description="Quantiles of the chance constraint: Gaussian (erfinv), or split-conformal "
         "from the held-out pairs (a finite-sample guarantee P(d < E[d] - q sigma) <= delta on "
-        "data like the collection's; needs holdout_fraction > 0 and delta >= 1 / (held + 1)).",
+        "data like the collection's; needs held-out pairs and delta >= 1 / (held + 1)).",
     )
     inducing_points: int = Field(
         100, gt=0, description="SGPR/SVGP: inducing points (learned; start at training states)."
@@ -407,7 +407,19 @@ class TrainConfig(StageConfig):
     learning_rate: float = Field(0.05, gt=0, description="Adam learning rate (L-BFGS step).")
     batch_size: int = Field(1024, gt=0, description="SVGP: pairs per minibatch.")
     holdout_fraction: float = Field(
-        0.2, ge=0, lt=1, description="Fraction of pairs held out for RMSE/NLL."
+        0.2,
+        ge=0,
+        lt=1,
+        description="Fraction of pairs held out (whole rollouts) for RMSE/NLL and calibration.",
+    )
+    train_rows: int | None = Field(
+        None,
+        gt=1,
+        description="At most this many pairs (whole rollouts) fit the GP; the others are held "
+        "out too. Collect more pairs than the GP should fit and the rest calibrate the conformal "
+        "quantiles: a fit costs O(n^3) in its pairs, calibration O(n) (about 8000 held-out "
+        "pairs put the coverage within a point of nominal; docs/results.md 9.2). null: "
+        "1 - holdout_fraction of the pairs.",
     )
     device: Literal["auto", "cpu", "cuda"] = Field("auto", description="Where the GP runs.")
     dtype: Literal["float64", "float32"] = Field("float64", description="GP numerics dtype.")
@@ -416,8 +428,10 @@ class TrainConfig(StageConfig):
     def _optimizer_fits_model(self) -> TrainConfig:
         if self.model == "svgp" and self.optimizer == "lbfgs":
             raise ValueError("optimizer 'lbfgs' needs a full-batch objective; use adam for svgp")
-        if self.calibration == "conformal" and self.holdout_fraction == 0:
-            raise ValueError("calibration 'conformal' needs held-out pairs: holdout_fraction > 0")
+        if self.calibration == "conformal" and self.holdout_fraction == 0 and not self.train_rows:
+            raise ValueError(
+                "calibration 'conformal' needs held-out pairs: holdout_fraction > 0 or train_rows"
+            )
         return self
 
 

@@ -62,15 +62,17 @@ class Dataset:
         return h.hexdigest()
 
 
-def holdout_split(data: Dataset, fraction: float, seed: int) -> tuple[torch.Tensor, int]:
+def holdout_split(
+    data: Dataset, fraction: float, seed: int, max_train: int | None = None
+) -> tuple[torch.Tensor, int]:
     """A permutation of the rows with the held-out ones first, and how many they are: whole
-    rollouts in a random order until they make `fraction` of the rows (random rows for an
-    older dataset without rollout ids). A held-out row whose neighbours on the same rollout
-    were trained on looks easier than new data (conformal quantiles calibrated on such rows
-    under-cover a fresh collection)."""
+    rollouts in a random order until they make `fraction` of the rows and leave at most
+    `max_train` to train on (random rows for an older dataset without rollout ids). A held-out
+    row whose neighbours on the same rollout were trained on looks easier than new data
+    (conformal quantiles calibrated on such rows under-cover a fresh collection)."""
     n = len(data)
     generator = torch.Generator().manual_seed(seed)
-    target = round(fraction * n)
+    target = max(round(fraction * n), 0 if max_train is None else n - max_train)
     if data.rollouts is None:
         return torch.randperm(n, generator=generator), target
     _, group = torch.unique(data.rollouts, return_inverse=True)

@@ -11,7 +11,6 @@ execution_seed(seed). Files, pictures and recordings are the callers' (stages, s
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -26,6 +25,7 @@ from ccgp_torch.execution import TrialResults, execute_path
 from ccgp_torch.gp import CheckpointMeta, GPModel, GPPredictor, freeze, load_checkpoint
 from ccgp_torch.gp.checkpoint import read_calibration
 from ccgp_torch.gp.geometric import GeometricMean
+from ccgp_torch.gp.predictor import gaussian_nll
 from ccgp_torch.lqg_mp import plan_lqg_mp
 from ccgp_torch.planning import PlanResult, plan_path
 from ccgp_torch.polylines import path_length
@@ -104,26 +104,34 @@ def frozen_predictor(
                 "inducing",
             )
         return predictor
-    x, d = read_calibration(checkpoint)  # the held-out pairs
-    x, d = x.to(predictor.alpha), d.to(predictor.alpha)
-    if inducing is not None:
-        exact = freeze(model, include_noise, meta.features(), geometric)
-        loss = heldout_nll(predictor, x, d) - heldout_nll(exact, x, d)
-        if loss > SPARSE_NLL_TOLERANCE:
-            raise ConfigError(
-                f"field 'inducing': {inducing} inducing points lose {loss:.3f} nats a pair of "
-                f"held-out NLL against the exact GP (at most {SPARSE_NLL_TOLERANCE}); raise "
-                "inducing, or plan with the exact model (inducing: null)",
-                "inducing",
-            )
+    calibration = read_calibration(checkpoint)  # the held-out pairs
+    x, d = calibration.inputs.to(predictor.alpha), calibration.targets.to(predictor.alpha)
+    cached = None
+    if calibration.mean is not None:
+        cached = (calibration.mean.to(x), calibration.latent_variance.to(x))
+    if inducing is None:
+        predictor.calibrate(x, d, cached)
+        return predictor
+    exact = freeze(model, include_noise, meta.features(), geometric)
+    if cached is None:
+        exact_nll = heldout_nll(exact, x, d)
+    else:
+        exact_nll = gaussian_nll(cached[0], cached[1] + exact.noise * include_noise, d)
+    loss = heldout_nll(predictor, x, d) - exact_nll
+    if loss > SPARSE_NLL_TOLERANCE:
+        raise ConfigError(
+            f"field 'inducing': {inducing} inducing points lose {loss:.3f} nats a pair of "
+            f"held-out NLL against the exact GP (at most {SPARSE_NLL_TOLERANCE}); raise "
+            "inducing, or plan with the exact model (inducing: null)",
+            "inducing",
+        )
     predictor.calibrate(x, d)
     return predictor
 
 
 def heldout_nll(predictor: GPPredictor, x: torch.Tensor, d: torch.Tensor) -> float:
     """The mean Gaussian negative log likelihood of distances d (n,) at states x (n, D)."""
-    mean, var = predictor.predict(x)
-    return float((0.5 * torch.log(2 * math.pi * var) + (d - mean).square() / (2 * var)).mean())
+    return gaussian_nll(*predictor.predict(x), d)
 
 
 def build_validator(

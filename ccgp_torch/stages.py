@@ -7,7 +7,6 @@ below them take plain arguments.
 
 from __future__ import annotations
 
-import math
 import time
 from pathlib import Path
 from typing import Any
@@ -21,8 +20,10 @@ from ccgp_torch.devices import resolve_device
 from ccgp_torch.errors import ConfigError, DataError, NoSolutionError
 from ccgp_torch.files import atomic_write_json, atomic_write_text, display_path
 from ccgp_torch.gp import KINDS, FitOptions, freeze, save_checkpoint
+from ccgp_torch.gp.checkpoint import Calibration
 from ccgp_torch.gp.features import feature_map, resolve_feature_map
 from ccgp_torch.gp.geometric import GeometricMean, geometry_of
+from ccgp_torch.gp.predictor import gaussian_nll
 from ccgp_torch.parallel import Backend, intra_op_threads
 from ccgp_torch.robots import make_robot
 from ccgp_torch.worlds import Scene, World, load_world, world_mismatch
@@ -120,7 +121,7 @@ def run_train(config: TrainConfig, data_dir: Path, out: Path) -> dict[str, Any]:
             "every stage, or recollect / retrain"
         )
     n = len(data)
-    perm, held = holdout_split(data, config.holdout_fraction, config.seed)
+    perm, held = holdout_split(data, config.holdout_fraction, config.seed, config.train_rows)
     if n - held < 2:
         raise DataError(f"{data_dir}: {n} rows leave fewer than 2 to train on; collect more")
     device = resolve_device(config.device)
@@ -156,18 +157,24 @@ def run_train(config: TrainConfig, data_dir: Path, out: Path) -> dict[str, Any]:
         "fit_time_s": fit_time,
         "device": str(device),
     }
+    calibration = None
     if held:
-        mean, var = freeze(model, features=features, geometric=geometric).predict(x[:held])
-        err = mean - y[:held]
-        metrics["holdout_rmse"] = float(err.square().mean().sqrt())
-        metrics["holdout_nll"] = float(
-            (0.5 * (err.square() / var + torch.log(2 * math.pi * var))).mean()
+        frozen = freeze(model, include_noise=False, features=features, geometric=geometric)
+        mean, latent = frozen.predict(x[:held])
+        metrics["holdout_rmse"] = float((mean - y[:held]).square().mean().sqrt())
+        metrics["holdout_nll"] = gaussian_nll(mean, latent + frozen.noise, y[:held])
+        if config.calibration == "conformal":
+            calibration = Calibration(x[:held], y[:held], mean, latent)
+    elif config.calibration == "conformal":
+        raise DataError(
+            f"{data_dir}: {n} rows leave none held out to calibrate with; collect more than "
+            "train_rows, or raise holdout_fraction"
         )
     save_checkpoint(
         out,
         model,
         num_train=n - held,
-        calibration=(x[:held], y[:held]) if config.calibration == "conformal" else None,
+        calibration=calibration,
         robot=robot,
         kernel=config.kernel,
         **features.meta(),

@@ -16,7 +16,8 @@ from ccgp_torch.config import CollectConfig, PlanConfig, TrainConfig, WorldConfi
 from ccgp_torch.data import Dataset, holdout_split
 from ccgp_torch.errors import ConfigError
 from ccgp_torch.gp import fit_exact_gp, freeze, load_checkpoint
-from ccgp_torch.plan_execute import load_predictor
+from ccgp_torch.gp.checkpoint import read_calibration
+from ccgp_torch.plan_execute import frozen_predictor, load_predictor
 from ccgp_torch.robots import make_robot
 from ccgp_torch.stages import run_collect, run_plan, run_train
 from ccgp_torch.worlds import World
@@ -94,3 +95,29 @@ def test_the_holdout_split_keeps_rollouts_whole():
     assert not inside & outside  # no rollout on both sides
     assert 0.2 * len(rollouts) <= held < 0.2 * len(rollouts) + 50
     assert holdout_split(data, 0.0, seed=4)[1] == 0
+    perm, held = holdout_split(data, 0.2, seed=4, max_train=300)  # at most 300 rows fit
+    assert len(rollouts) - 300 <= held < len(rollouts) - 300 + 50
+    assert not set(rollouts[perm[:held]].tolist()) & set(rollouts[perm[held:]].tolist())
+
+
+def test_train_rows_caps_the_fit_and_the_rest_calibrate_from_a_cached_prediction(
+    tmp_path, tiny_configs
+):
+    """train_rows: the GP fits at most that many pairs, every other pair calibrates; the
+    checkpoint's cached prediction gives the scores a fresh prediction gives, in both variance
+    settings, so a plan does not predict them again."""
+    run_collect(load_config(CollectConfig, tiny_configs["collect"], []), tmp_path / "data")
+    train = load_config(TrainConfig, tiny_configs["train"], ["train_rows=150"])
+    summary = run_train(train, tmp_path / "data", tmp_path / "model")
+    model, meta = load_checkpoint(tmp_path / "model")
+    assert meta.num_train <= 150 and meta.num_train + summary["holdout_rows"] == 400
+    calibration = read_calibration(tmp_path / "model")
+    world = World.from_config(WorldConfig.model_validate(TINY_WORLD))
+    for include_noise in (True, False):
+        predictor = frozen_predictor(
+            tmp_path / "model", model, meta, world, linear_robot(), include_noise
+        )
+        cached = predictor.calibration_scores
+        predictor.calibrate(calibration.inputs, calibration.targets)  # predicted again
+        assert len(cached) == summary["holdout_rows"]
+        np.testing.assert_allclose(cached, predictor.calibration_scores, rtol=1e-9, atol=1e-9)

@@ -21,6 +21,7 @@ from ccgp_torch.gp import (
     load_checkpoint,
     save_checkpoint,
 )
+from ccgp_torch.gp.checkpoint import Calibration
 from ccgp_torch.gp.predictor import rbf_kernel
 from ccgp_torch.validators import CertifiedValidator
 from ccgp_torch.worlds import World
@@ -240,7 +241,8 @@ def test_a_sparse_planning_model_that_loses_too_much_is_refused(data, tmp_path):
 
     x, d = data
     model, _ = fit_exact_gp(x[:450], d[:450], iterations=40, learning_rate=0.1, progress=False)
-    save_checkpoint(tmp_path, model, calibration=(x[450:], d[450:]), robot="linear")
+    # An older file: the pairs without the cached prediction (the exact NLL is computed).
+    save_checkpoint(tmp_path, model, calibration=Calibration(x[450:], d[450:]), robot="linear")
     loaded, meta = load_checkpoint(tmp_path)
     world = World.from_config(WorldConfig.model_validate(TINY_WORLD))
     with pytest.raises(ConfigError, match=r"field 'inducing': 2 inducing points lose"):

@@ -8,11 +8,15 @@ DIR/weights.safetensors   the model's state_dict + (kinds that keep their data) 
                           its data would predict differently (GPyTorch issues #677, #1787).
                           An SVGP needs only its inducing points and q(u). A conformal model
                           adds its held-out calibration pairs ("calibration_inputs", states,
-                          and "calibration_targets", distances; see GPPredictor.calibrate).
+                          and "calibration_targets", distances; see GPPredictor.calibrate) and
+                          the model's prediction there ("calibration_mean",
+                          "calibration_latent_variance"), so that a plan need not predict
+                          thousands of pairs again.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
 
@@ -37,6 +41,22 @@ CHECKPOINT_FORMAT = "ccgp_checkpoint"
 CHECKPOINT_VERSION = 1
 META, WEIGHTS = "meta.json", "weights.safetensors"
 CALIBRATION = ("calibration_inputs", "calibration_targets")
+PREDICTION = ("calibration_mean", "calibration_latent_variance")
+
+
+@dataclass(frozen=True)
+class Calibration:
+    """A conformal model's held-out pairs, and its prediction there (None in older files).
+
+    Attributes:
+        inputs (n, D) states; targets (n,) distances; mean (n,) E[d], latent_variance (n,)
+        V[d] without the noise, of the saved model (geometric mean included, if any).
+    """
+
+    inputs: torch.Tensor
+    targets: torch.Tensor
+    mean: torch.Tensor | None = None
+    latent_variance: torch.Tensor | None = None
 
 
 class _Schema(BaseModel):
@@ -131,14 +151,14 @@ def save_checkpoint(
     directory: Path | str,
     model: GPModel,
     num_train: int | None = None,
-    calibration: tuple[torch.Tensor, torch.Tensor] | None = None,
+    calibration: Calibration | None = None,
     **fields: Any,
 ) -> CheckpointMeta:
     """Write a fitted GP and its metadata (weights first, then meta.json, both atomic).
 
     Args:
         num_train: the training set size of a kind that does not keep its data (an SVGP).
-        calibration: held-out (states (n, D), distances (n,)) of a conformal model.
+        calibration: the held-out pairs (and prediction) of a conformal model.
         fields: CheckpointMeta fields the model does not know (robot, kernel, feature_map,
             kinematics, state_dim, world_hash, data_hash, metrics, train_config).
     Raises:
@@ -152,7 +172,10 @@ def save_checkpoint(
         tensors["train_targets"] = model.train_targets.detach().contiguous()
         num_train = len(tensors["train_targets"])
     if calibration is not None:
-        tensors["calibration_inputs"], tensors["calibration_targets"] = calibration
+        values = (calibration.inputs, calibration.targets)
+        values += (calibration.mean, calibration.latent_variance)
+        named = zip(CALIBRATION + PREDICTION, values, strict=True)
+        tensors.update({k: v for k, v in named if v is not None})
     tensors = {k: v.detach().cpu().contiguous() for k, v in tensors.items()}
     states = tensors["train_inputs"] if kind.keeps_data else tensors[kind.inducing_key]
     inducing = tensors[kind.inducing_key] if kind.inducing_key else None
@@ -230,6 +253,8 @@ def load_checkpoint(
     path = directory / WEIGHTS
     tensors = read_safetensors(path, CheckpointError, "the checkpoint is incomplete; retrain")
     calibration = [tensors.pop(k, None) for k in CALIBRATION]
+    for key in PREDICTION:
+        tensors.pop(key, None)
     if meta.calibration == "conformal" and any(t is None for t in calibration):
         raise CheckpointError(f"{path}: the calibration pairs of a conformal model are missing")
     train_x = train_y = inducing = None
@@ -266,11 +291,14 @@ def load_checkpoint(
     return model, meta
 
 
-def read_calibration(directory: Path | str) -> tuple[torch.Tensor, torch.Tensor]:
-    """The held-out (states, distances) a conformal checkpoint calibrates with."""
+def read_calibration(directory: Path | str) -> Calibration:
+    """The held-out pairs a conformal checkpoint calibrates with, and its prediction there."""
     path = Path(directory) / WEIGHTS
     tensors = read_safetensors(path, CheckpointError, "the checkpoint is incomplete; retrain")
-    x, d = (tensors.get(k) for k in CALIBRATION)
+    x, d, mean, var = (tensors.get(k) for k in CALIBRATION + PREDICTION)
     if x is None or d is None or x.ndim != 2 or d.shape != x.shape[:1]:
         raise CheckpointError(f"{path}: calibration pairs missing or of mismatched shapes")
-    return x, d
+    prediction = [t for t in (mean, var) if t is not None]
+    if len(prediction) == 1 or any(t.shape != d.shape for t in prediction):
+        raise CheckpointError(f"{path}: the calibration prediction has mismatched shapes")
+    return Calibration(x, d, mean, var)

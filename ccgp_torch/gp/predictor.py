@@ -114,6 +114,11 @@ def _inverse_factor(matrix: torch.Tensor, scale: float) -> tuple[torch.Tensor, t
     return chol, torch.linalg.solve_triangular(chol, eye, upper=False).T
 
 
+def gaussian_nll(mean: torch.Tensor, var: torch.Tensor, d: torch.Tensor) -> float:
+    """The mean negative log likelihood of distances d under N(mean, var), elementwise."""
+    return float((0.5 * torch.log(2 * math.pi * var) + (d - mean).square() / (2 * var)).mean())
+
+
 def calibrated_probability(scores: np.ndarray, t: np.ndarray) -> np.ndarray:
     """P(s < t) from sorted calibration `scores` of standardised residuals: the fraction of
     scores below t, and below the smallest score s_(1) the Gaussian tail scaled to 1/n there
@@ -315,11 +320,22 @@ class GPPredictor(nn.Module):
             kind="svgp",
         )
 
-    def calibrate(self, x: torch.Tensor, d: torch.Tensor) -> None:
+    def calibrate(
+        self,
+        x: torch.Tensor,
+        d: torch.Tensor,
+        prediction: tuple[torch.Tensor, torch.Tensor] | None = None,
+    ) -> None:
         """Split-conformal calibration on held-out pairs (x (n, D) states, d (n,) distances):
         keep the sorted standardised residuals s_i = (d_i - E[d(x_i)]) / sqrt(V[d(x_i)]),
-        with this predictor's variance setting, for `threshold`."""
-        mean, var = self.predict(x)
+        with this predictor's variance setting, for `threshold`. `prediction`: this model's
+        (mean, latent variance) at x, as the checkpoint caches them (an exact GP's prediction
+        of thousands of pairs costs a second); else predicted here."""
+        if prediction is None:
+            mean, var = self.predict(x)
+        else:
+            mean, var = prediction
+            var = (var + self.noise if self.include_noise else var).clamp_min(VARIANCE_FLOOR)
         scores = ((d - mean) / var.sqrt()).cpu().numpy()
         self.calibration_scores = np.sort(scores)
 

@@ -9,7 +9,7 @@ robot:
   observation_noise: 0.0001
   control_limit: 0.1        # rad per step
   goal_tolerance: 0.05
-samples: 3000
+samples: 10400            # 2400 fit the GP (train_rows), 8000 calibrate its quantiles
 label_state: true         # the paper's setting: estimate, state
 label: swept              # a 0.1 rad step sweeps the links several cm: label the sweep
 waypoint_spacing: 0.1       # rad

@@ -1,4 +1,4 @@
-# Collection for the paper's 2D linear robot (KF + LQR), 2000 pairs.
+# Collection for the paper's 2D linear robot (KF + LQR): 1600 pairs for the GP, 8000 to calibrate.
 format_version: 1
 seed: 0
 world: ../worlds/demo.yaml
@@ -11,7 +11,7 @@ robot:
   control_limit: 0.75
   goal_tolerance: 0.5
   max_steps: 1500
-samples: 2000
+samples: 9600             # 1600 fit the GP (train_rows), 8000 calibrate its quantiles
 label_state: true          # the paper labels at the estimate: --set label_state=estimate
 label: state               # the distance where the step ends (or swept: docs/results.md, 9)
 line_margin: 2.0

@@ -8,3 +8,4 @@ optimizer: lbfgs
 iterations: 100
 learning_rate: 0.1
 holdout_fraction: 0.2
+train_rows: 1600          # at most 1600 pairs fit the GP; the others calibrate (conformal)

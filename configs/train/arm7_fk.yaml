@@ -8,3 +8,4 @@ optimizer: lbfgs
 iterations: 100
 learning_rate: 0.1
 holdout_fraction: 0.2
+train_rows: 2400          # at most 2400 pairs fit the GP; the others calibrate (conformal)
