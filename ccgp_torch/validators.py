@@ -49,6 +49,7 @@ class ValidatorStats:
     valid_edges: int = 0
     evaluations: int = 0
     undecided: int = 0  # edges rejected because a cap on evaluations was reached
+    exact_variances: int = 0  # certified points the variance bound left to the exact variance
     edge_time_s: float = 0.0  # wall time spent deciding edges and curves
 
     def as_dict(self) -> dict[str, float]:
@@ -296,6 +297,15 @@ class CertifiedValidator(EdgeValidator):
     tangent of a concave function lies above it): each iterate is a sound radius, a few
     iterations are close to the best one.
 
+    Variance bound. Every radius above needs only a lower bound h_i <= h(t_i) at its point (the
+    Lipschitz bound is of the true h), and a rejection needs h(t_i) < 0. So for an exact GP with
+    many training pairs (GPPredictor.predict_bounded_numpy; c > 0) h_i is first computed with an
+    upper bound of V (the posterior given a subset of the pairs: O(|S|^2) a point instead of
+    O(n^2)). Where that gives h_i < 0, a lower bound of V (the noise, for the predictive
+    variance) shows h < 0 when E[d] is small, and only the points in between get the exact
+    variance, which then rejects the edge or replaces h_i. The decisions are as sound as with
+    the exact variance everywhere; stats.exact_variances counts the points that needed it.
+
     Search. Evaluate h at both ends; then, in rounds, fill every uncovered gap with evenly
     spaced points, as many as would cover it if h there were no lower than at the gap's ends
     (so a gap is usually closed in one round; each round is one batched GP call, whose cost at
@@ -321,11 +331,31 @@ class CertifiedValidator(EdgeValidator):
         self.lipschitz = cert.mean_rkhs_norm + math.sqrt(2.0) * abs(self.c) * cert.std_lipschitz
         self.tol = tol
         self.max_evaluations = max_evaluations
+        self.bounded = self.device.type == "cpu" and predictor.has_variance_bound and self.c > 0
 
     def h(self, x: np.ndarray) -> np.ndarray:
-        """(m, D) -> (m,) h = E[d] - sqrt(2) c sqrt(V[d])."""
-        mean, var = self._predict(x)
-        return mean - math.sqrt(2.0) * self.c * np.sqrt(var)
+        """(m, D) -> (m,) h = E[d] - sqrt(2) c sqrt(V[d]); with the variance bound (class
+        docstring) a lower bound of it where that is >= 0, and an upper bound where that is
+        < 0: the sign is always h's own."""
+        scale = math.sqrt(2.0) * self.c
+        if not self.bounded:
+            mean, var = self._predict(x)
+            return mean - scale * np.sqrt(var)
+        self.stats.evaluations += len(x)
+        mean, var, exact_variance = self.predictor.predict_bounded_numpy(x)
+        h = mean - scale * np.sqrt(var)
+        low = h < 0
+        if low.any():  # V >= the noise (predictive) or 0 (latent): h at that V bounds h above
+            floor = self.predictor.noise if self.predictor.include_noise else 0.0
+            h[low] = mean[low] - scale * math.sqrt(floor)
+            unsure = low & (h >= 0)
+            if unsure.any():
+                self.stats.exact_variances += int(unsure.sum())
+                h[unsure] = mean[unsure] - scale * np.sqrt(exact_variance(unsure))
+        return h
+
+    def _state_ok(self, x: np.ndarray) -> bool:
+        return bool(self.h(x[None])[0] >= 0)  # g >= c, through the variance bound
 
     def _decide(
         self, interpolate: Interpolation, length: float, turn_rate: float | None = None

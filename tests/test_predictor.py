@@ -47,6 +47,27 @@ def test_numpy_path_equals_torch_path(model):
     torch.testing.assert_close(torch.as_tensor(var_np), var, rtol=0, atol=1e-12)
 
 
+@pytest.mark.parametrize("include_noise", [True, False])
+def test_the_variance_bound_bounds_the_exact_variance(model, include_noise, monkeypatch):
+    """The subset-of-data variance is >= the exact one everywhere (in the data, between, far
+    from it) and equals it when the subset is every pair; the mean is the exact mean."""
+    import ccgp_torch.gp.predictor as predictor_module
+
+    x = np.random.default_rng(3).uniform(-2, 8, (400, 2))
+    for rank, equal in ((30, False), (300, True)):
+        monkeypatch.setattr(predictor_module, "VARIANCE_BOUND_RANK", rank)
+        predictor = freeze(model, include_noise)
+        mean, var = predictor.predict_numpy(x)
+        bound_mean, bound, exact = predictor.predict_bounded_numpy(x)
+        np.testing.assert_allclose(bound_mean, mean, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(exact(np.arange(len(x))), var, rtol=0, atol=1e-12)
+        assert np.all(bound >= var - 1e-12)
+        if equal:
+            np.testing.assert_allclose(bound, var, rtol=0, atol=1e-9)
+        else:
+            assert np.median(bound - var) > 1e-4  # a bound, not the variance itself
+
+
 def test_checkpoint_round_trip_predicts_identically(model, tmp_path):
     save_checkpoint(tmp_path / "ckpt", model, robot="linear", world_hash="w")
     loaded, meta = load_checkpoint(tmp_path / "ckpt")

@@ -95,6 +95,29 @@ def test_certified_never_accepts_an_edge_that_brute_force_rejects(models):
         assert_certified_sound(CertifiedValidator(predictor, delta=0.05), a, b, count=1001)
 
 
+def test_certified_through_the_variance_bound_is_sound_and_decides_alike(models, monkeypatch):
+    """With a 40-pair subset as the exact GPs' variance bound (predict_bounded_numpy), the
+    certified validator stays sound against brute force, accepts every clearly valid edge, and
+    decides as the exact-variance walk does wherever that one is not near c; the exact variance
+    is needed at some points only."""
+    import ccgp_torch.gp.predictor as predictor_module
+
+    monkeypatch.setattr(predictor_module, "VARIANCE_BOUND_RANK", 40)
+    for i, predictor in enumerate(models):
+        predictor._subset = None
+        a, b = random_edges(150, seed=i)
+        bounded = CertifiedValidator(predictor, delta=0.05)
+        assert bounded.bounded
+        verdict = assert_certified_sound(bounded, a, b, count=1001)
+        exact = CertifiedValidator(predictor, delta=0.05)
+        exact.bounded = False
+        truth = brute_min_g(predictor, a, b, count=1001)
+        far = np.abs(truth - bounded.c) > 1e-3
+        np.testing.assert_array_equal(verdict[far], exact.check_edges(a, b)[far])
+        assert 0 < bounded.stats.exact_variances < bounded.stats.evaluations
+        predictor._subset = None
+
+
 def narrow_dip_predictor() -> GPPredictor:
     """A GP that is safe everywhere except a dip 0.05 m wide around (3.01, 3.0)."""
     grid = torch.stack(torch.meshgrid(*[torch.arange(0, 6.01, 0.5)] * 2, indexing="ij"), -1)

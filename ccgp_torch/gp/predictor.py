@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -32,6 +33,10 @@ from ccgp_torch.gp.geometric import GeometricMean
 from ccgp_torch.gp.linalg import stable_cholesky
 
 VARIANCE_FLOOR = 1e-12
+# The exact GP's variance bound (predict_bounded_numpy): subsets of this many training pairs,
+# about as many anchors.
+VARIANCE_BOUND_RANK = 256
+VARIANCE_BOUND_ANCHORS = 32
 
 
 @dataclass(frozen=True)
@@ -194,6 +199,7 @@ class GPPredictor(nn.Module):
         self.calibration_scores: np.ndarray | None = None  # sorted; see calibrate
         self.negative_variances = 0  # count of clamped variances, reported by the stages
         self._numpy: tuple[np.ndarray | None, ...] | None = None
+        self._subset: tuple[np.ndarray, ...] | None = None  # see predict_bounded_numpy
 
     @staticmethod
     def _rkhs_norm(alpha: torch.Tensor, kernel: torch.Tensor) -> float:
@@ -404,13 +410,8 @@ class GPPredictor(nn.Module):
         sq = xs.square().sum(-1, keepdim=True) + self.train_sq - 2.0 * xs @ self.train_scaled.T
         return self.outputscale * torch.exp(-0.5 * sq.clamp_min(0.0))
 
-    def predict_numpy(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """`predict` for a small (m, D) float64 numpy batch on the CPU.
-
-        The same formulas in numpy: an OMPL callback evaluates a handful of points, where
-        torch's per-op dispatch (~5 us an op) costs more than the arithmetic and numpy's (~1 us)
-        does not. tests/test_predictor.py checks it equals `predict`.
-        """
+    def _numpy_state(self) -> tuple[np.ndarray | None, ...]:
+        """The buffers as numpy arrays (cached: the checkpoint makes them constant)."""
         if self._numpy is None:
             self._numpy = tuple(
                 None if t is None else t.detach().cpu().numpy()
@@ -423,7 +424,11 @@ class GPPredictor(nn.Module):
                     self.var_extra,
                 )
             )
-        inv_ls, train, train_sq, alpha, chol_inv_t, extra = self._numpy
+        return self._numpy
+
+    def _numpy_mean_and_kernel(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(m, D) states -> E[d] (m,) and k(x, C) (m, n), in numpy."""
+        inv_ls, train, train_sq, alpha, _, _ = self._numpy_state()
         x = np.asarray(x, dtype=np.float64)
         if x.ndim != 2 or not np.isfinite(x).all():
             raise ValueError(f"GPPredictor: 'x' must be a finite (m, D) array, got shape {x.shape}")
@@ -433,7 +438,13 @@ class GPPredictor(nn.Module):
         mean = self.mean + k @ alpha
         if self.geometric is not None:
             mean = mean + self.geometric(x)
-        v = k @ chol_inv_t
+        return mean, k
+
+    def _numpy_variance(
+        self, k: np.ndarray, factor: np.ndarray, extra: np.ndarray | None = None
+    ) -> np.ndarray:
+        """V = s^2 - ||k F||^2 (+ ||k G||^2) (+ noise), clamped at VARIANCE_FLOOR."""
+        v = k @ factor
         var = self.outputscale - np.einsum("mn,mn->m", v, v)
         if extra is not None:
             w = k @ extra
@@ -442,9 +453,88 @@ class GPPredictor(nn.Module):
             var = var + self.noise
         if var.min() < VARIANCE_FLOOR:
             self.negative_variances += int((var < VARIANCE_FLOOR).sum())
-            warnings.warn("GP variance below 1e-12 clamped (round-off)", stacklevel=2)
+            warnings.warn("GP variance below 1e-12 clamped (round-off)", stacklevel=3)
             var = np.maximum(var, VARIANCE_FLOOR)
-        return mean, var
+        return var
+
+    def predict_numpy(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """`predict` for a small (m, D) float64 numpy batch on the CPU.
+
+        The same formulas in numpy: an OMPL callback evaluates a handful of points, where
+        torch's per-op dispatch (~5 us an op) costs more than the arithmetic and numpy's (~1 us)
+        does not. tests/test_predictor.py checks it equals `predict`.
+        """
+        mean, k = self._numpy_mean_and_kernel(x)
+        *_, chol_inv_t, extra = self._numpy_state()
+        return mean, self._numpy_variance(k, chol_inv_t, extra)
+
+    @property
+    def has_variance_bound(self) -> bool:
+        """Whether `predict_bounded_numpy` is cheaper than `predict_numpy`: an exact GP with
+        many more training points than its variance bound's subset."""
+        return self.kind == "exact" and len(self.alpha) > 2 * VARIANCE_BOUND_RANK
+
+    def predict_bounded_numpy(
+        self, x: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, Callable[[np.ndarray], np.ndarray]]:
+        """The exact mean, an upper bound of the variance, and a function that gives the exact
+        variance at chosen rows, for a (m, D) numpy batch of an exact GP (has_variance_bound).
+
+        The bound is the posterior variance given only a subset S of the training pairs, with
+        the same kernel and noise: for jointly Gaussian values, conditioning on more
+        observations never raises a posterior variance, so V[d(x) | y_S] >= V[d(x) | y] for any
+        S. Each point takes the subset of its nearest anchor (VARIANCE_BOUND_ANCHORS pivots of
+        the kernel matrix's greedy pivoted Cholesky, spread over the data): the
+        VARIANCE_BOUND_RANK training pairs nearest that anchor, which carry most of what the
+        data says near the point. It costs O(|S|^2) a point against the exact O(n^2); the mean
+        stays exact (O(n) a point). Hand-written because no library offers this bound;
+        tests/test_predictor.py checks it against the exact variance and the certified
+        validator's soundness tests run through it.
+
+        Returns:
+            mean (m,), var_upper (m,) >= the exact variance (up to round-off), and
+            exact(rows) -> the exact variance at x[rows] (rows a bool mask or indices).
+        """
+        mean, k = self._numpy_mean_and_kernel(x)
+        anchors, subsets, factors = self._variance_subsets()
+        xs = self.feature_map(np.asarray(x, dtype=np.float64)) * self._numpy_state()[0]
+        nearest = np.argmin(
+            np.einsum("ad,ad->a", anchors, anchors) - 2.0 * (xs @ anchors.T), axis=1
+        )
+        var = np.empty(len(xs))
+        for anchor in np.unique(nearest):
+            rows = nearest == anchor
+            var[rows] = self._numpy_variance(k[rows][:, subsets[anchor]], factors[anchor])
+        chol_inv_t = self._numpy_state()[4]
+        return mean, var, lambda rows: self._numpy_variance(k[rows], chol_inv_t)
+
+    def _variance_subsets(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The variance bound's anchors (A, D) (scaled features), each anchor's subset S_a
+        (A, r) of training-pair indices and F_a = chol(k(S_a, S_a) + noise I)^-T (A, r, r)."""
+        if self._subset is None:
+            from linear_operator.functions import pivoted_cholesky
+
+            with torch.no_grad():
+                xs = self.train_scaled
+                kernel = self.outputscale * torch.exp(-0.5 * torch.cdist(xs, xs).square())
+                count = min(VARIANCE_BOUND_ANCHORS, len(xs))
+                _, pivots = pivoted_cholesky(kernel, rank=count, return_pivots=True)
+                anchors = pivots[:count]
+                rank = min(VARIANCE_BOUND_RANK, len(xs))
+                subsets = torch.topk(kernel[anchors], rank, dim=1).indices  # nearest pairs
+                eye = torch.eye(rank, dtype=xs.dtype, device=xs.device)
+                factors = torch.stack(
+                    [
+                        _inverse_factor(kernel[s][:, s] + self.noise * eye, self.outputscale)[1]
+                        for s in subsets
+                    ]
+                )
+            self._subset = (
+                xs[anchors].cpu().numpy(),
+                subsets.cpu().numpy(),
+                factors.cpu().numpy(),
+            )
+        return self._subset
 
     @torch.no_grad()
     def predict(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
