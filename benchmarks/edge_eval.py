@@ -5,7 +5,11 @@
 Models: exact GPs with n = 100, 500 and 2000 pairs collected in the demo world. Edges: a valid
 start and a random end up to 2.83 m away (OMPL's default RRT range in a 10 x 10 world), the
 same edges for every validator. Each edge is timed alone through `check_edge`, as OMPL calls
-it. "shgo (paper's call)" is the paper's edge check as its code calls it (rrt_motion_val.py:
+it. "certified" bounds an exact GP's variance through subsets of its pairs and computes the
+exact variance only where the bounds do not decide (n > 512); "exact variance everywhere" is
+the same walk without the bound. The sparse planning model (`inducing: 256` in a plan config)
+is a different model, frozen from the same exact GP; its speed-up is against the exact model's
+paper call. "shgo (paper's call)" is the paper's edge check as its code calls it (rrt_motion_val.py:
 shgo(G, bounds=[(0, 1)], iters=10), SciPy's default simplicial sampling); "shgo n=10 Sobol"
 is a heavier search of the same minimum, timed on the first `--heavy-edges` edges.
 `--paper-stack` adds the paper's stack: GPy's GPRegression.predict inside that same shgo call,
@@ -28,6 +32,7 @@ from ccgp_torch.gp import freeze
 from ccgp_torch.validators import CertifiedValidator, DenseValidator, ShgoValidator
 
 DELTA = 0.05
+SPARSE = 256
 PAPER = "shgo (paper's call)"
 
 
@@ -81,12 +86,18 @@ def main() -> None:
         model, _ = train_model(world, n, seed=1)
         predictor = freeze(model)
         a, b = random_edges(world, predictor, args.edges, c, 2.83, seed=2)
+        exact_variance = CertifiedValidator(predictor, DELTA)
+        exact_variance.bounded = False
         validators = {
             "certified": CertifiedValidator(predictor, DELTA),
+            "certified, exact variance everywhere": exact_variance,
             "dense (2 cm)": DenseValidator(predictor, DELTA, spacing=0.02),
             PAPER: ShgoValidator(predictor, DELTA),
             "shgo n=10 Sobol": ShgoValidator(predictor, DELTA, n=10, sampling_method="sobol"),
         }
+        if n > SPARSE:  # the sparse planning model of `inducing: 256` (another model)
+            sparse = CertifiedValidator(freeze(model, inducing=SPARSE), DELTA)
+            validators[f"certified, sparse planning model (M = {SPARSE})"] = sparse
         results = {}
         for name, v in validators.items():
             k = args.heavy_edges if name == "shgo n=10 Sobol" else args.edges
