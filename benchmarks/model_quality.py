@@ -53,14 +53,19 @@ CALIBRATION_PAIRS = 8000
 TEST_PAIRS = 20_000
 
 
-def coverage(predictor, mean, std, d, name: str = "conformal") -> dict[str, float]:
-    """The fraction of test pairs below E[d] - q sqrt(V) with the predictor's conformal q."""
-    return {
-        f"{name} {delta:g}": float(
-            (d < mean - math.sqrt(2) * predictor.threshold(delta) * std).double().mean()
-        )
-        for delta in DELTAS
-    }
+def coverage(predictor, mean, std, d, rollouts, name: str = "conformal") -> dict[str, float]:
+    """The fraction of test pairs below E[d] - q sqrt(V) with the predictor's conformal q, and
+    its standard error over the test's rollouts (pairs of one rollout are not independent)."""
+    row = {}
+    _, group = torch.unique(rollouts, return_inverse=True)
+    for delta in DELTAS:
+        below = (d < mean - math.sqrt(2) * predictor.threshold(delta) * std).double()
+        p = float(below.mean())
+        per_rollout = torch.zeros(int(group.max()) + 1, dtype=torch.float64)
+        per_rollout.index_add_(0, group, below - p)
+        row[f"{name} {delta:g}"] = p
+        row[f"{name} se {delta:g}"] = float(per_rollout.square().sum().sqrt()) / len(d)
+    return row
 
 
 def evaluate_world(name: str, root: Path, extra: list[str]) -> list[dict]:
@@ -107,10 +112,10 @@ def evaluate_world(name: str, root: Path, extra: list[str]) -> list[dict]:
         for delta in DELTAS:
             gauss = math.sqrt(2) * threshold(delta)
             row[f"gauss {delta:g}"] = float((d < predicted - gauss * std).double().mean())
-        row |= coverage(predictor, predicted, std, d)
+        row |= coverage(predictor, predicted, std, d, data.rollouts)
         held = read_calibration(root / mean)  # the first held-out rollouts: the old split
         predictor.calibrate(held.inputs[:small].double(), held.targets[:small].double())
-        row |= coverage(predictor, predicted, std, d, f"split {small}")
+        row |= coverage(predictor, predicted, std, d, data.rollouts, f"split {small}")
         hp = meta.hyperparameters
         row |= {"lengthscale": min(hp.lengthscale), "noise": hp.noise, "train s": fit_s}
         rows.append(row)

@@ -252,6 +252,10 @@ class ArmRobot:
         low, high = self.chain.get_joint_limits()
         return np.column_stack([low, high]).astype(np.float64)
 
+    def off_map(self, world: Scene, states: torch.Tensor) -> torch.Tensor:
+        """(..., J) -> (...) False: joint-space tracking keeps an arm near its path."""
+        return torch.zeros(states.shape[:-1], dtype=torch.bool)
+
     def clearance(self, world: Scene, states: torch.Tensor) -> torch.Tensor:
         """(..., J) configurations -> (...) signed distance between the arm's collision geometry
         and the nearest obstacle, and (with self_collision) between its own links

@@ -23,6 +23,13 @@ class PlanarRobot:
         """(2, 2) the world's bounds: the states are positions."""
         return world.bounds
 
+    def off_map(self, world: World, states: torch.Tensor) -> torch.Tensor:
+        """(..., D) states -> (...) bool: the position is outside the world's bounds (a car
+        that lost its path drives off; collection ends such a rollout there)."""
+        bounds = torch.as_tensor(world.bounds, dtype=states.dtype)
+        xy = states[..., :2]
+        return ((xy < bounds[:, 0]) | (xy > bounds[:, 1])).any(-1)
+
     def clearance(self, world: World, states: torch.Tensor) -> torch.Tensor:
         """(..., D) states -> (...) signed distance of the robot disc at their positions."""
         return world.signed_distance(states[..., :2])
