@@ -23,6 +23,7 @@ import tempfile
 import time
 from pathlib import Path
 
+import torch
 from common import markdown_table
 
 from ccgp_torch.chance import threshold

@@ -64,3 +64,26 @@ def test_rollouts_are_reproducible_from_the_generator():
     a = robot.track(waypoints, lengths, torch.Generator().manual_seed(7))
     b = robot.track(waypoints, lengths, torch.Generator().manual_seed(7))
     assert torch.equal(a.true_states, b.true_states)
+
+
+def test_collection_ends_a_rollout_where_the_robot_leaves_the_map(monkeypatch):
+    """With motion noise the controller cannot hold, robots leave the 6 x 6 map: every pair
+    collected is labelled at a state on the map (its distance at most the map's largest
+    clearance, from a dense grid), while the same collection without the rule labels pairs
+    metres off it."""
+    from ccgp_torch.collect import collect_rollouts
+    from ccgp_torch.config import WorldConfig
+    from ccgp_torch.worlds import World
+    from tests.helpers import TINY_WORLD
+
+    world = World.from_config(WorldConfig.model_validate(TINY_WORLD))
+    grid = torch.stack(torch.meshgrid(*[torch.linspace(0, 6, 601)] * 2, indexing="ij"), -1)
+    most = float(world.signed_distance(grid.reshape(-1, 2).double()).max())
+    robot = linear_robot(motion_noise=4.0)
+    _, d, _ = collect_rollouts(robot, world, 300, 0, "true", 1.0, 0.5, 40)
+    assert float(d.max()) <= most + 1e-9
+    monkeypatch.setattr(
+        type(robot), "off_map", lambda self, w, s: torch.zeros(s.shape[:-1], dtype=torch.bool)
+    )
+    _, d, _ = collect_rollouts(robot, world, 300, 0, "true", 1.0, 0.5, 40)
+    assert float(d.max()) > most + 1.0
