@@ -61,9 +61,10 @@ def collect_rollouts(
         rollout = robot.track(*paths, generator)
         states = rollout.estimates if label_state == "estimate" else rollout.true_states
         mask = rollout.active & (torch.arange(len(rollout.active)) % stride == 0)[:, None]
-        # A robot that leaves the map ends its rollout there: later pairs would label their
+        # A robot that has lost its path ends its rollout there: later pairs would label their
         # waypoint with the distance of a state metres away from it.
-        mask &= torch.cumsum(robot.off_map(world, rollout.true_states).int(), 0) == 0
+        lost = robot.off_map(world, rollout.true_states, line_margin)
+        mask &= torch.cumsum(lost.int(), 0) == 0
         if label == "swept":  # each robot starts at its path's first waypoint
             previous = torch.cat([paths[0][None, :, 0], states[:-1]])
             # Only steps that start free: an execution's first collision happens in a step

@@ -68,22 +68,24 @@ def test_rollouts_are_reproducible_from_the_generator():
 
 def test_collection_ends_a_rollout_where_the_robot_leaves_the_map(monkeypatch):
     """With motion noise the controller cannot hold, robots leave the 6 x 6 map: every pair
-    collected is labelled at a state on the map (its distance at most the map's largest
-    clearance, from a dense grid), while the same collection without the rule labels pairs
-    metres off it."""
+    collected is labelled at a state within the bounds grown by the paths' margin and the
+    robot's stray distance (its distance at most that region's largest clearance, from a dense
+    grid), while the same collection without the rule labels pairs metres beyond."""
     from ccgp_torch.collect import collect_rollouts
     from ccgp_torch.config import WorldConfig
     from ccgp_torch.worlds import World
     from tests.helpers import TINY_WORLD
 
     world = World.from_config(WorldConfig.model_validate(TINY_WORLD))
-    grid = torch.stack(torch.meshgrid(*[torch.linspace(0, 6, 601)] * 2, indexing="ij"), -1)
+    reach = 1.0 + linear_robot().stray  # the margin collected with below, and the stray
+    side = torch.linspace(-reach, 6 + reach, 801)
+    grid = torch.stack(torch.meshgrid(side, side, indexing="ij"), -1)
     most = float(world.signed_distance(grid.reshape(-1, 2).double()).max())
     robot = linear_robot(motion_noise=4.0)
     _, d, _ = collect_rollouts(robot, world, 300, 0, "true", 1.0, 0.5, 40)
     assert float(d.max()) <= most + 1e-9
     monkeypatch.setattr(
-        type(robot), "off_map", lambda self, w, s: torch.zeros(s.shape[:-1], dtype=torch.bool)
+        type(robot), "off_map", lambda self, w, s, m: torch.zeros(s.shape[:-1], dtype=torch.bool)
     )
     _, d, _ = collect_rollouts(robot, world, 300, 0, "true", 1.0, 0.5, 40)
     assert float(d.max()) > most + 1.0

@@ -2,7 +2,7 @@
 
 Every robot answers the same questions, so that collection, planning and execution never ask
 which robot it is: `state_dim`, `turning_radius` (None: straight edges in R^n),
-`state_bounds(world)`, `off_map(world, states)`, `clearance(world, states)`,
+`state_bounds(world)`, `off_map(world, states, margin)`, `clearance(world, states)`,
 `swept_clearance(world, a, b)`,
 `reference_path(states, spacing)`, `training_paths(...)`, `track(...)` and `kinematics`.
 """

@@ -252,7 +252,7 @@ class ArmRobot:
         low, high = self.chain.get_joint_limits()
         return np.column_stack([low, high]).astype(np.float64)
 
-    def off_map(self, world: Scene, states: torch.Tensor) -> torch.Tensor:
+    def off_map(self, world: Scene, states: torch.Tensor, margin: float) -> torch.Tensor:
         """(..., J) -> (...) False: joint-space tracking keeps an arm near its path."""
         return torch.zeros(states.shape[:-1], dtype=torch.bool)
 

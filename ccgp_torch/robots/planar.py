@@ -23,12 +23,18 @@ class PlanarRobot:
         """(2, 2) the world's bounds: the states are positions."""
         return world.bounds
 
-    def off_map(self, world: World, states: torch.Tensor) -> torch.Tensor:
-        """(..., D) states -> (...) bool: the position is outside the world's bounds (a car
-        that lost its path drives off; collection ends such a rollout there)."""
+    # How far past the region its collection paths cover a robot may stray before it counts as
+    # having lost its path (a tracked robot stays within centimetres to a few decimetres).
+    stray = 1.0
+
+    def off_map(self, world: World, states: torch.Tensor, margin: float) -> torch.Tensor:
+        """(..., D) states -> (...) bool: the position is more than `stray` outside the world's
+        bounds grown by `margin` (the collection paths' reach), where a robot has lost its path
+        (a Dubins car that missed a waypoint drove 11 m away); collection ends its rollout."""
         bounds = torch.as_tensor(world.bounds, dtype=states.dtype)
+        reach = margin + self.stray
         xy = states[..., :2]
-        return ((xy < bounds[:, 0]) | (xy > bounds[:, 1])).any(-1)
+        return ((xy < bounds[:, 0] - reach) | (xy > bounds[:, 1] + reach)).any(-1)
 
     def clearance(self, world: World, states: torch.Tensor) -> torch.Tensor:
         """(..., D) states -> (...) signed distance of the robot disc at their positions."""
