@@ -112,11 +112,10 @@ def frozen_predictor(
     if inducing is None:
         predictor.calibrate(x, d, cached)
         return predictor
-    exact = freeze(model, include_noise, meta.features(), geometric)
     if cached is None:
-        exact_nll = heldout_nll(exact, x, d)
-    else:
-        exact_nll = gaussian_nll(cached[0], cached[1] + exact.noise * include_noise, d)
+        exact_nll = heldout_nll(freeze(model, include_noise, meta.features(), geometric), x, d)
+    else:  # the same hyperparameters, so the same noise
+        exact_nll = gaussian_nll(cached[0], cached[1] + predictor.noise * include_noise, d)
     loss = heldout_nll(predictor, x, d) - exact_nll
     if loss > SPARSE_NLL_TOLERANCE:
         raise ConfigError(
