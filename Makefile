@@ -16,7 +16,7 @@ $(VENV)/.installed: pyproject.toml
 	touch $@
 
 demo: $(VENV)/.installed
-	$(VENV)/bin/ccgp collect configs/collect/linear.yaml --set label=swept --out runs/demo/data
+	$(VENV)/bin/ccgp collect configs/collect/linear.yaml --set label=swept --set samples=2000 --out runs/demo/data
 	$(PY) -m train configs/train/exact_rbf.yaml --data runs/demo/data --out runs/demo/model
 	$(PY) -m plan configs/plan/ccgp_rrt.yaml --checkpoint runs/demo/model --out runs/demo/plan
 	$(PY) -m plan configs/plan/ccgp_risk.yaml --checkpoint runs/demo/model --out runs/demo/plan_risk
