@@ -124,6 +124,11 @@ def run_train(config: TrainConfig, data_dir: Path, out: Path) -> dict[str, Any]:
     perm, held = holdout_split(data, config.holdout_fraction, config.seed, config.train_rows)
     if n - held < 2:
         raise DataError(f"{data_dir}: {n} rows leave fewer than 2 to train on; collect more")
+    if held == 0 and config.calibration == "conformal":
+        raise DataError(
+            f"{data_dir}: {n} rows leave none held out to calibrate with; collect more than "
+            "train_rows, or raise holdout_fraction"
+        )
     device = resolve_device(config.device)
     dtype = getattr(torch, config.dtype)
     x = data.inputs[perm].to(device=device, dtype=dtype)
@@ -165,11 +170,6 @@ def run_train(config: TrainConfig, data_dir: Path, out: Path) -> dict[str, Any]:
         metrics["holdout_nll"] = gaussian_nll(mean, latent + frozen.noise, y[:held])
         if config.calibration == "conformal":
             calibration = Calibration(x[:held], y[:held], mean, latent)
-    elif config.calibration == "conformal":
-        raise DataError(
-            f"{data_dir}: {n} rows leave none held out to calibrate with; collect more than "
-            "train_rows, or raise holdout_fraction"
-        )
     save_checkpoint(
         out,
         model,
