@@ -121,3 +121,15 @@ def test_train_rows_caps_the_fit_and_the_rest_calibrate_from_a_cached_prediction
         predictor.calibrate(calibration.inputs, calibration.targets)  # predicted again
         assert len(cached) == summary["holdout_rows"]
         np.testing.assert_allclose(cached, predictor.calibration_scores, rtol=1e-9, atol=1e-9)
+
+
+def test_a_conformal_model_with_nothing_held_out_is_refused_before_the_fit(tmp_path, tiny_configs):
+    from ccgp_torch.errors import DataError
+
+    run_collect(load_config(CollectConfig, tiny_configs["collect"], []), tmp_path / "data")
+    train = load_config(
+        TrainConfig, tiny_configs["train"], ["train_rows=100000", "holdout_fraction=0"]
+    )
+    with pytest.raises(DataError, match="none held out to calibrate with"):
+        run_train(train, tmp_path / "data", tmp_path / "model")
+    assert not (tmp_path / "model").exists()
