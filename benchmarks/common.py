@@ -109,10 +109,11 @@ def brute_min_g(
     t = torch.linspace(0, 1, count, dtype=torch.float64)
     mins = torch.full((len(a),), np.inf, dtype=torch.float64)
     steps = torch.zeros(len(a), dtype=torch.float64)
-    per_chunk = max(1, 2_000_000 // count)
+    points = min(2_000_000, 50_000_000 // len(predictor.alpha))  # k(x, C) under ~400 MB
+    per_chunk = max(1, points // count)
     for i in range(0, len(a), per_chunk):
         ai, bi = a[i : i + per_chunk], b[i : i + per_chunk]
-        for tc in t.split(max(2, 2_000_000 // len(ai))):
+        for tc in t.split(max(2, points // len(ai))):
             g = g_value(*predictor.predict(ai + tc[:, None, None] * (bi - ai)))  # (T, E)
             mins[i : i + per_chunk] = torch.minimum(mins[i : i + per_chunk], g.min(0).values)
             step = g.diff(dim=0).abs().max(0).values

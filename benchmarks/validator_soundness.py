@@ -1,14 +1,17 @@
 """Soundness of each validator against a brute-force minimum of g on every edge.
 
     python benchmarks/validator_soundness.py [--edges 1000] [--points 100001] [--worlds 3]
+        [--rows 200] [--no-shgo]
 
-Models: exact GPs on 200 pairs from three random worlds (5 boxes + 5 circles each), with the
+Models: exact GPs on `--rows` pairs from three random worlds (5 boxes + 5 circles each), with the
 constant prior mean, and with the geometric prior mean and split-conformal quantiles (swept
 labels; its edges include `--edges // 4` that graze box corners, where d_geom has a kink);
 and a synthetic GP with one narrow dip (0.05 m lengthscale) whose edges pass close to the dip,
 where sampling methods miss it. Truth: min of g on `--points` evenly spaced points per edge.
 A false accept is an edge a validator accepts whose brute-force minimum is below c (the
-model's c: the conformal quantile for the conformal models).
+model's c: the conformal quantile for the conformal models). With `--rows` above 512 the
+certified validator goes through the exact GP's variance bound, and a row "certified, exact
+variance everywhere" runs the same walk without it.
 
 The brute force runs in two passes to fit the machine: every edge on `--points // 10` points,
 then on all `--points` every edge whose first-pass minimum is less than ten times the largest
@@ -65,17 +68,18 @@ def main() -> None:
     parser.add_argument("--dip-edges", type=int, default=200)
     parser.add_argument("--worlds", type=int, default=3, help="random worlds (0: the dip only)")
     parser.add_argument("--no-shgo", action="store_true", help="skip the two SHGO validators")
+    parser.add_argument("--rows", type=int, default=200, help="training pairs of each model")
     args = parser.parse_args()
     torch.manual_seed(0)
     cases = []
     for seed in range(args.worlds):
         world = random_world(5, 5, seed)
-        model, _ = train_model(world, 200, seed=seed)
+        model, _ = train_model(world, args.rows, seed=seed)
         predictor = freeze(model)
         c = predictor.threshold(DELTA)
         a, b = random_edges(world, predictor, args.edges, c, 2.83, seed=seed)
         cases.append((f"random world {seed}", predictor, a.numpy(), b.numpy()))
-        predictor = train_geometric_model(world, 200, seed=seed)
+        predictor = train_geometric_model(world, args.rows, seed=seed)
         c = predictor.threshold(DELTA)
         a, b = random_edges(world, predictor, args.edges - args.edges // 4, c, 2.83, seed=seed)
         a2, b2 = corner_edges(world, args.edges // 4, seed=seed)
@@ -103,6 +107,10 @@ def main() -> None:
             "dense (2 cm)": DenseValidator(predictor, DELTA, spacing=0.02),
             "dense (10 cm)": DenseValidator(predictor, DELTA, spacing=0.10),
         }
+        if predictor.has_variance_bound:
+            exact_variance = CertifiedValidator(predictor, DELTA)
+            exact_variance.bounded = False
+            validators["certified, exact variance everywhere"] = exact_variance
         if not args.no_shgo:  # one g-evaluation per SHGO call: minutes per model
             validators["shgo (paper's call)"] = ShgoValidator(predictor, DELTA)
             validators["shgo n=10 Sobol"] = ShgoValidator(
