@@ -114,8 +114,8 @@ def frozen_predictor(
         return predictor
     if cached is None:
         exact_nll = heldout_nll(freeze(model, include_noise, meta.features(), geometric), x, d)
-    else:  # the same hyperparameters, so the same noise
-        exact_nll = gaussian_nll(cached[0], cached[1] + predictor.noise * include_noise, d)
+    else:  # the same hyperparameters and variance setting, so the same noise
+        exact_nll = gaussian_nll(cached[0], predictor.variance_from_latent(cached[1]), d)
     loss = heldout_nll(predictor, x, d) - exact_nll
     if loss > SPARSE_NLL_TOLERANCE:
         raise ConfigError(

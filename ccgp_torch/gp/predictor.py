@@ -340,10 +340,14 @@ class GPPredictor(nn.Module):
         if prediction is None:
             mean, var = self.predict(x)
         else:
-            mean, var = prediction
-            var = (var + self.noise if self.include_noise else var).clamp_min(VARIANCE_FLOOR)
+            mean, var = prediction[0], self.variance_from_latent(prediction[1])
         scores = ((d - mean) / var.sqrt()).cpu().numpy()
         self.calibration_scores = np.sort(scores)
+
+    def variance_from_latent(self, latent: torch.Tensor) -> torch.Tensor:
+        """This predictor's variance setting applied to latent variances: + noise when
+        include_noise, clamped at VARIANCE_FLOOR (as `predict` does)."""
+        return (latent + self.noise if self.include_noise else latent).clamp_min(VARIANCE_FLOOR)
 
     @property
     def min_delta(self) -> float:
@@ -426,8 +430,8 @@ class GPPredictor(nn.Module):
             )
         return self._numpy
 
-    def _numpy_mean_and_kernel(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(m, D) states -> E[d] (m,) and k(x, C) (m, n), in numpy."""
+    def _numpy_mean_and_kernel(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(m, D) states -> E[d] (m,), k(x, C) (m, n) and the scaled features (m, F), in numpy."""
         inv_ls, train, train_sq, alpha, _, _ = self._numpy_state()
         x = np.asarray(x, dtype=np.float64)
         if x.ndim != 2 or not np.isfinite(x).all():
@@ -438,7 +442,7 @@ class GPPredictor(nn.Module):
         mean = self.mean + k @ alpha
         if self.geometric is not None:
             mean = mean + self.geometric(x)
-        return mean, k
+        return mean, k, xs
 
     def _numpy_variance(
         self, k: np.ndarray, factor: np.ndarray, extra: np.ndarray | None = None
@@ -464,7 +468,7 @@ class GPPredictor(nn.Module):
         torch's per-op dispatch (~5 us an op) costs more than the arithmetic and numpy's (~1 us)
         does not. tests/test_predictor.py checks it equals `predict`.
         """
-        mean, k = self._numpy_mean_and_kernel(x)
+        mean, k, _ = self._numpy_mean_and_kernel(x)
         *_, chol_inv_t, extra = self._numpy_state()
         return mean, self._numpy_variance(k, chol_inv_t, extra)
 
@@ -495,12 +499,9 @@ class GPPredictor(nn.Module):
             mean (m,), var_upper (m,) >= the exact variance (up to round-off), and
             exact(rows) -> the exact variance at x[rows] (rows a bool mask or indices).
         """
-        mean, k = self._numpy_mean_and_kernel(x)
-        anchors, subsets, factors = self._variance_subsets()
-        xs = self.feature_map(np.asarray(x, dtype=np.float64)) * self._numpy_state()[0]
-        nearest = np.argmin(
-            np.einsum("ad,ad->a", anchors, anchors) - 2.0 * (xs @ anchors.T), axis=1
-        )
+        mean, k, xs = self._numpy_mean_and_kernel(x)
+        anchors, anchors_sq, subsets, factors = self._variance_subsets()
+        nearest = np.argmin(anchors_sq - 2.0 * (xs @ anchors.T), axis=1)
         var = np.empty(len(xs))
         for anchor in np.unique(nearest):
             rows = nearest == anchor
@@ -508,9 +509,10 @@ class GPPredictor(nn.Module):
         chol_inv_t = self._numpy_state()[4]
         return mean, var, lambda rows: self._numpy_variance(k[rows], chol_inv_t)
 
-    def _variance_subsets(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The variance bound's anchors (A, D) (scaled features), each anchor's subset S_a
-        (A, r) of training-pair indices and F_a = chol(k(S_a, S_a) + noise I)^-T (A, r, r)."""
+    def _variance_subsets(self) -> tuple[np.ndarray, ...]:
+        """The variance bound's anchors (A, F) (scaled features) and their squared norms (A,),
+        each anchor's subset S_a (A, r) of training-pair indices and
+        F_a = chol(k(S_a, S_a) + noise I)^-T (A, r, r)."""
         if self._subset is None:
             from linear_operator.functions import pivoted_cholesky
 
@@ -531,6 +533,7 @@ class GPPredictor(nn.Module):
                 )
             self._subset = (
                 xs[anchors].cpu().numpy(),
+                self.train_sq[anchors].cpu().numpy(),
                 subsets.cpu().numpy(),
                 factors.cpu().numpy(),
             )
