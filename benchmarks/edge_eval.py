@@ -5,15 +5,16 @@
 Models: exact GPs with n = 100, 500 and 2000 pairs collected in the demo world. Edges: a valid
 start and a random end up to 2.83 m away (OMPL's default RRT range in a 10 x 10 world), the
 same edges for every validator. Each edge is timed alone through `check_edge`, as OMPL calls
-it. "certified" bounds an exact GP's variance through subsets of its pairs and computes the
-exact variance only where the bounds do not decide (n > 512); "exact variance everywhere" is
-the same walk without the bound. The sparse planning model (`inducing: 256` in a plan config)
-is a different model, frozen from the same exact GP; its speed-up is against the exact model's
-paper call. "shgo (paper's call)" is the paper's edge check as its code calls it (rrt_motion_val.py:
-shgo(G, bounds=[(0, 1)], iters=10), SciPy's default simplicial sampling); "shgo n=10 Sobol"
-is a heavier search of the same minimum, timed on the first `--heavy-edges` edges.
-`--paper-stack` adds the paper's stack: GPy's GPRegression.predict inside that same shgo call,
-with the same hyperparameters and data (needs `pip install -e .[paper]`).
+it. "certified" is the compiled walk (compiled_walk.py), "numpy walk" its numpy reference; both
+bound the variance (subsets of the pairs for n > 512, the factor's first directions for
+n > 128) and compute the exact variance only where the bounds do not decide; "exact variance
+everywhere" is the numpy walk without the bound. The sparse planning model (`inducing: 256`
+in a plan config) is a different model, frozen from the same exact GP; its speed-up is against
+the exact model's paper call. "shgo (paper's call)" is the paper's edge check as its code calls
+it (rrt_motion_val.py: shgo(G, bounds=[(0, 1)], iters=10), SciPy's default simplicial
+sampling); "shgo n=10 Sobol" is a heavier search of the same minimum, timed on the first
+`--heavy-edges` edges. `--paper-stack` adds the paper's stack: GPy's GPRegression.predict
+inside that same shgo call, with the same hyperparameters and data (`pip install -e .[paper]`).
 """
 
 from __future__ import annotations
@@ -86,18 +87,21 @@ def main() -> None:
         model, _ = train_model(world, n, seed=1)
         predictor = freeze(model)
         a, b = random_edges(world, predictor, args.edges, c, 2.83, seed=2)
-        exact_variance = CertifiedValidator(predictor, DELTA)
+        exact_variance = CertifiedValidator(predictor, DELTA, compiled=False)
         exact_variance.bounded = False
         validators = {
             "certified": CertifiedValidator(predictor, DELTA),
-            "certified, exact variance everywhere": exact_variance,
+            "certified, numpy walk": CertifiedValidator(predictor, DELTA, compiled=False),
+            "certified, numpy walk, exact variance everywhere": exact_variance,
             "dense (2 cm)": DenseValidator(predictor, DELTA, spacing=0.02),
             PAPER: ShgoValidator(predictor, DELTA),
             "shgo n=10 Sobol": ShgoValidator(predictor, DELTA, n=10, sampling_method="sobol"),
         }
         if n > SPARSE:  # the sparse planning model of `inducing: 256` (another model)
-            sparse = CertifiedValidator(freeze(model, inducing=SPARSE), DELTA)
-            validators[f"certified, sparse planning model (M = {SPARSE})"] = sparse
+            sparse = freeze(model, inducing=SPARSE)
+            name = f"certified, sparse planning model (M = {SPARSE})"
+            validators[name] = CertifiedValidator(sparse, DELTA)
+            validators[name + ", numpy walk"] = CertifiedValidator(sparse, DELTA, compiled=False)
         results = {}
         for name, v in validators.items():
             k = args.heavy_edges if name == "shgo n=10 Sobol" else args.edges

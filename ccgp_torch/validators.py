@@ -29,7 +29,10 @@ import numpy as np
 import torch
 from scipy.optimize import shgo
 
+from ccgp_torch import compiled_walk
+from ccgp_torch.compiled_walk import CompiledWalk
 from ccgp_torch.gp.predictor import GPPredictor
+from ccgp_torch.robots.dubins_path import DubinsSegments
 from ccgp_torch.worlds import Scene, World
 
 if TYPE_CHECKING:
@@ -298,10 +301,11 @@ class CertifiedValidator(EdgeValidator):
     iterations are close to the best one.
 
     Variance bound. Every radius above needs only a lower bound h_i <= h(t_i) at its point (the
-    Lipschitz bound is of the true h), and a rejection needs h(t_i) < 0. So for an exact GP with
-    many training pairs (GPPredictor.predict_bounded_numpy; c > 0) h_i is first computed with an
-    upper bound of V (the posterior given a subset of the pairs: O(|S|^2) a point instead of
-    O(n^2)). Where that gives h_i < 0, a lower bound of V (the noise, for the predictive
+    Lipschitz bound is of the true h), and a rejection needs h(t_i) < 0. So for a model with a
+    variance bound (GPPredictor.predict_bounded_numpy; c > 0) h_i is first computed with an
+    upper bound of V (an exact GP's posterior given a subset of its pairs, O(|S|^2) a point
+    instead of O(n^2); or the first directions of the variance's factor, O(r m) instead of
+    O(m^2)). Where that gives h_i < 0, a lower bound of V (the noise, for the predictive
     variance) shows h < 0 when E[d] is small, and only the points in between get the exact
     variance, which then rejects the edge or replaces h_i. The decisions are as sound as with
     the exact variance everywhere; stats.exact_variances counts the points that needed it.
@@ -312,7 +316,9 @@ class CertifiedValidator(EdgeValidator):
     large n is reading the n x n factor once). Points go only where the bound cannot yet decide,
     as in Piyavskii-Shubert. An edge is rejected as soon as a point with h < 0 (g < c) is found,
     accepted when the certified intervals cover [0, 1], and rejected as undecided (counted in
-    stats.undecided, never accepted) when it would exceed max_evaluations.
+    stats.undecided, never accepted) when it would exceed max_evaluations. Straight edges walk
+    compiled (compiled_walk.py: the same points and decisions, ~10x less time) where it covers
+    the model; `compiled=False` keeps the numpy walk, the reference it is tested against.
     """
 
     # Cap on the points put into one gap per round; a deeper dip takes another round.
@@ -324,6 +330,7 @@ class CertifiedValidator(EdgeValidator):
         delta: float,
         tol: float = 1e-6,
         max_evaluations: int = 10_000,
+        compiled: bool = True,
     ) -> None:
         super().__init__(predictor, delta)
         self.certificate = predictor.certificate()
@@ -332,6 +339,9 @@ class CertifiedValidator(EdgeValidator):
         self.tol = tol
         self.max_evaluations = max_evaluations
         self.bounded = self.device.type == "cpu" and predictor.has_variance_bound and self.c > 0
+        self.walk: CompiledWalk | None = None  # straight edges compiled, where it covers the model
+        if compiled and (self.use_numpy or self.bounded) and compiled_walk.supports(predictor):
+            self.walk = CompiledWalk(self)
 
     def h(self, x: np.ndarray) -> np.ndarray:
         """(m, D) -> (m,) h = E[d] - sqrt(2) c sqrt(V[d]); with the variance bound (class
@@ -365,13 +375,17 @@ class CertifiedValidator(EdgeValidator):
             speed = float(scales.max())
         else:  # r^2 <= (s_xy |d xy|)^2 + (s_theta |d theta|)^2 per unit of arc length
             speed = math.hypot(float(scales[:2].max()), float(scales[2]) * turn_rate)
+        if self.walk is not None and isinstance(interpolate, DubinsSegments):
+            return self.walk.curve(interpolate, length * speed)
         rho = np.array([length * speed])
         geometric = self.certificate.geometric
         gamma = np.array([length * geometric.lipschitz if geometric else 0.0])
         return bool(self._decide_batch(lambda ids, t: interpolate(t), rho, gamma)[0])
 
     def _decide_edges(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        """All straight edges refined together."""
+        """All straight edges refined together (compiled where self.walk covers the model)."""
+        if self.walk is not None:
+            return self.walk.edges(a, b)
         step = b - a
         rho = np.linalg.norm(step * self.certificate.inv_lengthscale, axis=-1)  # exact, ARD
         geometric = self.certificate.geometric

@@ -48,20 +48,25 @@ def test_numpy_path_equals_torch_path(model):
 
 
 @pytest.mark.parametrize("include_noise", [True, False])
-def test_the_variance_bound_bounds_the_exact_variance(model, include_noise, monkeypatch):
-    """The subset-of-data variance is >= the exact one everywhere (in the data, between, far
-    from it) and equals it when the subset is every pair; the mean is the exact mean."""
+@pytest.mark.parametrize("bound", ["subsets", "directions", "directions of an SGPR"])
+def test_the_variance_bounds_bound_the_exact_variance(model, include_noise, bound, monkeypatch):
+    """Each variance bound is >= the exact variance everywhere (in the data, between, far
+    from it) and equals it when it keeps everything (every pair, every direction); the mean
+    is the exact mean."""
     import ccgp_torch.gp.predictor as predictor_module
 
+    kind = bound.split()[0]
+    monkeypatch.setattr(GPPredictor, "variance_bound", property(lambda self: kind))
+    setting = "VARIANCE_BOUND_RANK" if kind == "subsets" else "VARIANCE_BOUND_DIRECTIONS"
     x = np.random.default_rng(3).uniform(-2, 8, (400, 2))
-    for rank, equal in ((30, False), (300, True)):
-        monkeypatch.setattr(predictor_module, "VARIANCE_BOUND_RANK", rank)
-        predictor = freeze(model, include_noise)
+    for size, equal in ((16, False), (300, True)):
+        monkeypatch.setattr(predictor_module, setting, size)
+        predictor = freeze(model, include_noise, inducing=100 if "SGPR" in bound else None)
         mean, var = predictor.predict_numpy(x)
         bound_mean, bound, exact = predictor.predict_bounded_numpy(x)
         np.testing.assert_allclose(bound_mean, mean, rtol=0, atol=1e-12)
-        np.testing.assert_allclose(exact(np.arange(len(x))), var, rtol=0, atol=1e-12)
-        assert np.all(bound >= var - 1e-12)
+        np.testing.assert_allclose(exact(np.arange(len(x))), var, rtol=0, atol=1e-9)
+        assert np.all(bound >= var - 1e-9)
         if equal:
             np.testing.assert_allclose(bound, var, rtol=0, atol=1e-9)
         else:

@@ -9,8 +9,8 @@ For the exact GP with K = k(X, X) + sigma^2 I = L L^T and alpha = K^-1 (y - c):
     E[d(x)]        = c + k(x, X) alpha              (+ d_geom(x) with a geometric prior mean)
     V_latent[d(x)] = s^2 - ||L^-1 k(X, x)||^2
     V_pred[d(x)]   = V_latent + sigma^2          (the paper's GPy code used this one)
-Sparse models have the same form over m inducing points, plus one more m x m term (O(m^2)
-per state); see GPPredictor.
+Sparse models have the same form over m inducing points (SGPR with another factor F; an SVGP
+adds one more m x m term), O(m^2) per state; see GPPredictor.
 """
 
 from __future__ import annotations
@@ -33,10 +33,11 @@ from ccgp_torch.gp.geometric import GeometricMean
 from ccgp_torch.gp.linalg import stable_cholesky
 
 VARIANCE_FLOOR = 1e-12
-# The exact GP's variance bound (predict_bounded_numpy): subsets of this many training pairs,
-# about as many anchors.
+# The variance bounds (predict_bounded_numpy). Exact GPs with many pairs: subsets of this many
+# training pairs, about as many anchors. Sparse and small exact models: this many directions.
 VARIANCE_BOUND_RANK = 256
 VARIANCE_BOUND_ANCHORS = 32
+VARIANCE_BOUND_DIRECTIONS = 64
 
 
 @dataclass(frozen=True)
@@ -139,7 +140,7 @@ class GPPredictor(nn.Module):
     Every model here has a posterior of one form, over centres C (training states for the
     exact GP, inducing points for SGPR and SVGP):
         E[d(x)]        = c + k(x, C) alpha
-        V_latent[d(x)] = s^2 - ||k(x, C) F||^2 + ||k(x, C) G||^2     (G absent for exact)
+        V_latent[d(x)] = s^2 - ||k(x, C) F||^2 + ||k(x, C) G||^2     (G only for SVGP)
     Build one with `exact`, `sgpr` or `svgp`, or from a fitted model with gp.kinds.freeze.
 
     Args:
@@ -200,6 +201,7 @@ class GPPredictor(nn.Module):
         self.negative_variances = 0  # count of clamped variances, reported by the stages
         self._numpy: tuple[np.ndarray | None, ...] | None = None
         self._subset: tuple[np.ndarray, ...] | None = None  # see predict_bounded_numpy
+        self._directions: np.ndarray | None = None  # see variance_factor
 
     @staticmethod
     def _rkhs_norm(alpha: torch.Tensor, kernel: torch.Tensor) -> float:
@@ -252,8 +254,12 @@ class GPPredictor(nn.Module):
     ) -> GPPredictor:
         """Titsias' variational posterior q(f) (the DTC predictive), with Z the inducing points:
             A = K_ZZ + K_ZX K_XZ / sigma^2,  alpha = A^-1 K_ZX (y - c) / sigma^2,
-            V = s^2 - k_xZ K_ZZ^-1 k_Zx + k_xZ A^-1 k_Zx,
-        so F = chol(K_ZZ)^-T and G = chol(A)^-T. With Z = X it is the exact GP.
+            V = s^2 - k_xZ (K_ZZ^-1 - A^-1) k_Zx.
+        With K_ZZ = L L^T and the whitened data term P = L^-1 K_ZX K_XZ L^-T / sigma^2 = U diag(l)
+        U^T, K_ZZ^-1 - A^-1 = L^-T U diag(l / (1 + l)) U^T L^-1, so V = s^2 - ||k_xZ F||^2 with
+        F = L^-T U diag(sqrt(l / (1 + l))): one factor, as for the exact GP, and no difference
+        of two large terms (||k_xZ F||^2 <= ||L^-1 k_Zx||^2 <= s^2). With Z = X it is the
+        exact GP.
         """
         n, dim = check_tensor("train_x", train_x, (None, None)).shape
         check_tensor("train_y", train_y, (n,), train_x)
@@ -261,16 +267,19 @@ class GPPredictor(nn.Module):
         inv_ls = 1.0 / lengthscale.to(train_x).reshape(-1)
         k_zz = rbf_kernel(inducing, inducing, inv_ls, outputscale)
         k_zx = rbf_kernel(inducing, train_x, inv_ls, outputscale)
-        chol_z, f = _inverse_factor(k_zz, outputscale)
-        # A from the factored K_ZZ (jitter included, if any), so that 0 <= M = K_ZZ^-1 - A^-1.
-        chol_a, g = _inverse_factor(chol_z @ chol_z.T + k_zx @ k_zx.T / noise, outputscale)
-        alpha = torch.cholesky_solve((k_zx @ (train_y - mean))[:, None], chol_a)[:, 0] / noise
+        _, chol_inv_t = _inverse_factor(k_zz, outputscale)
+        whitened = chol_inv_t.T @ k_zx  # L^-1 K_ZX
+        eigval, eigvec = torch.linalg.eigh(whitened @ whitened.T / noise)
+        eigval = eigval.clamp_min(0.0)  # P >= 0; below 0 is round-off
+        factor = chol_inv_t @ eigvec * torch.sqrt(eigval / (1.0 + eigval))
+        projected = eigvec.T @ (whitened @ (train_y - mean)) / (1.0 + eigval)
+        alpha = chol_inv_t @ (eigvec @ projected) / noise  # A^-1 K_ZX (y - c) / sigma^2
         norm = cls._rkhs_norm(alpha, k_zz)
         return cls(
             inducing,
             alpha,
-            f,
-            g,
+            factor,
+            None,
             lengthscale,
             outputscale,
             noise,
@@ -473,33 +482,58 @@ class GPPredictor(nn.Module):
         return mean, self._numpy_variance(k, chol_inv_t, extra)
 
     @property
+    def variance_bound(self) -> str | None:
+        """Which upper bound of the variance `predict_bounded_numpy` computes, where it is
+        cheaper than the exact variance: "subsets" for an exact GP with many more training
+        pairs than a subset, "directions" for an SGPR or a smaller exact GP with many more
+        centres than directions, else None (an SVGP's posterior can exceed the prior)."""
+        n = len(self.alpha)
+        if self.kind == "exact" and n > 2 * VARIANCE_BOUND_RANK:
+            return "subsets"
+        if self.kind in ("exact", "sgpr") and n > 2 * VARIANCE_BOUND_DIRECTIONS:
+            return "directions"
+        return None
+
+    @property
     def has_variance_bound(self) -> bool:
-        """Whether `predict_bounded_numpy` is cheaper than `predict_numpy`: an exact GP with
-        many more training points than its variance bound's subset."""
-        return self.kind == "exact" and len(self.alpha) > 2 * VARIANCE_BOUND_RANK
+        return self.variance_bound is not None
 
     def predict_bounded_numpy(
         self, x: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, Callable[[np.ndarray], np.ndarray]]:
         """The exact mean, an upper bound of the variance, and a function that gives the exact
-        variance at chosen rows, for a (m, D) numpy batch of an exact GP (has_variance_bound).
+        variance at chosen rows, for a (m, D) numpy batch (a model with a `variance_bound`).
 
-        The bound is the posterior variance given only a subset S of the training pairs, with
+        "subsets": the posterior variance given only a subset S of the training pairs, with
         the same kernel and noise: for jointly Gaussian values, conditioning on more
         observations never raises a posterior variance, so V[d(x) | y_S] >= V[d(x) | y] for any
         S. Each point takes the subset of its nearest anchor (VARIANCE_BOUND_ANCHORS pivots of
         the kernel matrix's greedy pivoted Cholesky, spread over the data): the
         VARIANCE_BOUND_RANK training pairs nearest that anchor, which carry most of what the
-        data says near the point. It costs O(|S|^2) a point against the exact O(n^2); the mean
-        stays exact (O(n) a point). Hand-written because no library offers this bound;
-        tests/test_predictor.py checks it against the exact variance and the certified
-        validator's soundness tests run through it.
+        data says near the point. It costs O(|S|^2) a point against the exact O(n^2).
+
+        "directions": V_lat = s^2 - ||k(x, C) W||^2 for a factor W of the PSD matrix that the
+        variance subtracts (exact GP: K^-1; SGPR: K_ZZ^-1 - A^-1), so keeping only some of
+        W's columns subtracts less: an upper bound for any choice of columns, and W's columns
+        can be rotated freely. They are rotated to the principal directions of k(C, C) W, so
+        the first VARIANCE_BOUND_DIRECTIONS carry most of ||k W||^2 near the data: O(r m) a
+        point against O(m^2).
+
+        The mean stays exact (O(n) a point). Hand-written because no library offers these
+        bounds; tests/test_predictor.py checks them against the exact variance and the
+        certified validator's soundness tests run through them.
 
         Returns:
             mean (m,), var_upper (m,) >= the exact variance (up to round-off), and
             exact(rows) -> the exact variance at x[rows] (rows a bool mask or indices).
         """
         mean, k, xs = self._numpy_mean_and_kernel(x)
+        if self.variance_bound == "directions":
+            factor = self.variance_factor()
+            var = self._numpy_variance(k, factor[:, :VARIANCE_BOUND_DIRECTIONS])
+            return mean, var, lambda rows: self._numpy_variance(k[rows], factor)
+        if self.variance_bound != "subsets":
+            raise ValueError(f"GPPredictor: a {self.kind} model of {len(self.alpha)} has no bound")
         anchors, anchors_sq, subsets, factors = self._variance_subsets()
         nearest = np.argmin(anchors_sq - 2.0 * (xs @ anchors.T), axis=1)
         var = np.empty(len(xs))
@@ -508,6 +542,21 @@ class GPPredictor(nn.Module):
             var[rows] = self._numpy_variance(k[rows][:, subsets[anchor]], factors[anchor])
         chol_inv_t = self._numpy_state()[4]
         return mean, var, lambda rows: self._numpy_variance(k[rows], chol_inv_t)
+
+    def variance_factor(self) -> np.ndarray | None:
+        """W (m, m) with V_lat = s^2 - ||k(x, C) W||^2: the factor F rotated so that its
+        columns are ordered by how much of ||k W||^2 they carry at the centres
+        (predict_bounded_numpy, "directions"), for an exact GP without the subsets bound or an
+        SGPR; None for other models."""
+        if self.kind not in ("exact", "sgpr") or self.variance_bound == "subsets":
+            return None
+        if self._directions is None:
+            _, centres, centres_sq, _, factor, _ = self._numpy_state()
+            sq = centres_sq[:, None] + centres_sq - 2.0 * (centres @ centres.T)
+            kernel = self.outputscale * np.exp(-0.5 * np.maximum(sq, 0.0))
+            _, _, rotation_t = np.linalg.svd(kernel @ factor, full_matrices=False)
+            self._directions = np.ascontiguousarray(factor @ rotation_t.T)
+        return self._directions
 
     def _variance_subsets(self) -> tuple[np.ndarray, ...]:
         """The variance bound's anchors (A, F) (scaled features) and their squared norms (A,),

@@ -1,4 +1,4 @@
-"""Shortest Dubins paths in closed form, so that a curve's poses come batched in numpy.
+"""Shortest Dubins paths in closed form, so that a curve's poses come batched and compiled.
 
 OMPL's DubinsStateSpace plans and interpolates the curves, but its Python bindings expose a
 path's length only (not its word and segment lengths), and interpolating one pose per call
@@ -15,6 +15,7 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 EPS = 1e-6
@@ -99,23 +100,11 @@ class DubinsSegments:
     def poses(self, t: np.ndarray) -> np.ndarray:
         """(n,) fractions of the length -> (n, 3) poses (x, y, theta in [-pi, pi)), as OMPL's
         interpolate gives them."""
-        s = np.clip(np.asarray(t, float), 0.0, 1.0) * self.length
-        x = np.full_like(s, self.start[0])
-        y = np.full_like(s, self.start[1])
-        theta = np.full_like(s, self.start[2])
-        r = self.radius
-        for turn, length in zip(self.turns, self.lengths, strict=True):
-            v = np.clip(s, 0.0, length)
-            s = s - v
-            if turn == STRAIGHT:
-                x, y = x + v * np.cos(theta), y + v * np.sin(theta)
-            else:  # an arc of radius r about the centre on the turn's side
-                turned = theta + turn * v / r
-                x = x + turn * r * (np.sin(turned) - np.sin(theta))
-                y = y - turn * r * (np.cos(turned) - np.cos(theta))
-                theta = turned
-        theta = np.mod(theta + np.pi, 2 * np.pi) - np.pi
-        return np.stack([x, y, theta], -1)
+        turns = np.asarray(self.turns, dtype=np.float64)
+        t = np.ascontiguousarray(t, dtype=np.float64)
+        return dubins_poses(self.start, self.radius, turns, self.lengths, t)
+
+    __call__ = poses  # a curve t -> poses, as validators take it
 
     def matches(self, ompl_length: float, ompl_middle: np.ndarray, tol: float = 1e-7) -> bool:
         """Whether this is OMPL's curve: the same length and the same pose half-way."""
@@ -126,6 +115,31 @@ class DubinsSegments:
             and np.hypot(*(middle[:2] - ompl_middle[:2])) <= tol * max(1.0, ompl_length)
             and turn <= tol
         )
+
+
+@numba.njit(cache=True)
+def dubins_poses(start, radius, turns, lengths, t):
+    """(n,) fractions t of the path start -> (segments turns (3,), lengths (3,)) -> (n, 3)
+    poses. Compiled: the certified validator's compiled walk calls it (compiled_walk.py)."""
+    total = lengths[0] + lengths[1] + lengths[2]
+    out = np.empty((len(t), 3))
+    for i in range(len(t)):
+        s = min(max(t[i], 0.0), 1.0) * total
+        x, y, theta = start[0], start[1], start[2]
+        for segment in range(3):
+            turn, length = turns[segment], lengths[segment]
+            v = min(max(s, 0.0), length)
+            s -= v
+            if turn == STRAIGHT:
+                x, y = x + v * math.cos(theta), y + v * math.sin(theta)
+            else:  # an arc of radius r about the centre on the turn's side
+                turned = theta + turn * v / radius
+                x += turn * radius * (math.sin(turned) - math.sin(theta))
+                y -= turn * radius * (math.cos(turned) - math.cos(theta))
+                theta = turned
+        out[i, 0], out[i, 1] = x, y
+        out[i, 2] = np.mod(theta + np.pi, 2 * np.pi) - np.pi
+    return out
 
 
 def ompl_curve(space, a, b, radius: float) -> tuple[Callable[[np.ndarray], np.ndarray], float]:
@@ -147,4 +161,4 @@ def ompl_curve(space, a, b, radius: float) -> tuple[Callable[[np.ndarray], np.nd
     length = space.distance(a, b)
     segments = DubinsSegments.shortest(pose(a), pose(b), radius)
     matches = segments.matches(length, interpolated(np.array([0.5]))[0])
-    return (segments.poses if matches else interpolated), length
+    return (segments if matches else interpolated), length
