@@ -4,9 +4,10 @@
     ccgp train configs/train/dubins.yaml --data runs/dubins/data --out runs/dubins/model
     python benchmarks/dubins_curve.py [--model runs/dubins/model] [--edges 1500]
 
-Plans configs/plan/dubins_rrt.yaml (RRT, certified validator, delta 5 %) twice with the same
-seed and an edge budget: with the curve's poses in closed form (robots/dubins_path.py, as
-shipped) and with one OMPL interpolate call per pose (as before). Both check the same curves,
+Plans configs/plan/dubins_rrt.yaml (RRT, certified validator, delta 5 %) three times with the
+same seed and an edge budget: with one OMPL interpolate call per pose (the numpy walk), with
+the curve's poses in closed form (robots/dubins_path.py) and the numpy walk, and with the
+closed form and the compiled walk (compiled_walk.py, as shipped). All check the same curves,
 so the trees are the same; the per-call time of checkMotion (the curve check and the bounds
 check of its poses) is recorded for every edge. Prints median and p95 ms per edge.
 """
@@ -20,7 +21,7 @@ from pathlib import Path
 import numpy as np
 from common import markdown_table
 
-from ccgp_torch import planning
+from ccgp_torch import compiled_walk, planning
 from ccgp_torch.config import PlanConfig, load_config
 from ccgp_torch.parallel import intra_op_threads
 from ccgp_torch.plan_execute import load_predictor, plan_once
@@ -31,11 +32,14 @@ from ccgp_torch.worlds import load_world
 REPO = Path(__file__).resolve().parents[1]
 
 
-def run(config: PlanConfig, model: Path, closed_form: bool) -> dict:
+MODES = ("OMPL interpolate, numpy walk", "closed form, numpy walk", "closed form, compiled walk")
+
+
+def run(config: PlanConfig, model: Path, mode: str) -> dict:
     world, robot = load_world(config.world), make_robot(config.robot)
     times: list[float] = []
     check = planning.CCGPMotionValidator.checkMotion
-    matches = DubinsSegments.matches
+    matches, supports = DubinsSegments.matches, compiled_walk.supports
 
     def timed(self, s1, s2):
         t0 = time.perf_counter()
@@ -44,21 +48,24 @@ def run(config: PlanConfig, model: Path, closed_form: bool) -> dict:
         return valid
 
     planning.CCGPMotionValidator.checkMotion = timed
-    if not closed_form:
+    if mode.startswith("OMPL"):
         DubinsSegments.matches = lambda *args, **kwargs: False  # OMPL's interpolate per pose
+    if mode.endswith("numpy walk"):
+        compiled_walk.supports = lambda predictor: False
     try:
         with intra_op_threads(config.threads):
             predictor = load_predictor(model, config, world, robot)
             result, validator = plan_once(config, predictor, world, robot)
     finally:
         planning.CCGPMotionValidator.checkMotion = check
-        DubinsSegments.matches = matches
+        DubinsSegments.matches, compiled_walk.supports = matches, supports
     ms = 1e3 * np.array(times)
     return {
-        "curve poses": "closed form" if closed_form else "OMPL interpolate",
+        "curve poses, walk": mode,
         "edges": len(ms),
         "median ms": float(np.median(ms)),
         "p95 ms": float(np.percentile(ms, 95)),
+        "g-evals / edge": validator.stats.evaluations / max(validator.stats.edges, 1),
         "valid": validator.stats.valid_edges,
         "tree vertices": len(result.tree_vertices),
         "solved": result.solved,
@@ -75,9 +82,8 @@ def main() -> None:
         REPO / "configs" / "plan" / "dubins_rrt.yaml",
         [f"edges={args.edges}", "time=120", "trials=0"],
     )
-    rows = [run(config, args.model, closed) for closed in (False, True)]
+    rows = [run(config, args.model, mode) for mode in MODES]
     print(markdown_table(rows, list(rows[0])))
-    print(f"speed-up of the median: {rows[0]['median ms'] / rows[1]['median ms']:.1f}x")
 
 
 if __name__ == "__main__":

@@ -5,16 +5,17 @@
 Models: exact GPs with n = 100, 500 and 2000 pairs collected in the demo world. Edges: a valid
 start and a random end up to 2.83 m away (OMPL's default RRT range in a 10 x 10 world), the
 same edges for every validator. Each edge is timed alone through `check_edge`, as OMPL calls
-it. "certified" is the compiled walk (compiled_walk.py), "numpy walk" its numpy reference; both
-bound the variance (subsets of the pairs for n > 512, the factor's first directions for
-n > 128) and compute the exact variance only where the bounds do not decide; "exact variance
-everywhere" is the numpy walk without the bound. The sparse planning model (`inducing: 256`
-in a plan config) is a different model, frozen from the same exact GP; its speed-up is against
-the exact model's paper call. "shgo (paper's call)" is the paper's edge check as its code calls
-it (rrt_motion_val.py: shgo(G, bounds=[(0, 1)], iters=10), SciPy's default simplicial
-sampling); "shgo n=10 Sobol" is a heavier search of the same minimum, timed on the first
-`--heavy-edges` edges. `--paper-stack` adds the paper's stack: GPy's GPRegression.predict
-inside that same shgo call, with the same hyperparameters and data (`pip install -e .[paper]`).
+it, with one thread as the planner runs. "certified" is the compiled walk (compiled_walk.py),
+"numpy walk" its numpy reference; both bound the variance (subsets of the pairs for n > 512,
+the factor's first directions for n > 128) and compute the exact variance only where the bounds
+do not decide; "exact variance everywhere" is the numpy walk without the bound. The sparse
+planning model (`inducing: 256` in a plan config) is a different model, frozen from the same
+exact GP; its speed-up is against the exact model's paper call. "shgo (paper's call)" is the
+paper's edge check as its code calls it (rrt_motion_val.py: shgo(G, bounds=[(0, 1)], iters=10),
+SciPy's default simplicial sampling); "shgo n=10 Sobol" is a heavier search of the same
+minimum, timed on the first `--heavy-edges` edges. `--paper-stack` adds the paper's stack:
+GPy's GPRegression.predict inside that same shgo call, with the same hyperparameters and data
+(`pip install -e .[paper]`).
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ from scipy.optimize import shgo
 
 from ccgp_torch.chance import threshold
 from ccgp_torch.gp import freeze
+from ccgp_torch.parallel import intra_op_threads
 from ccgp_torch.validators import CertifiedValidator, DenseValidator, ShgoValidator
 
 DELTA = 0.05
@@ -38,11 +40,14 @@ PAPER = "shgo (paper's call)"
 
 
 def time_edges(check, a: torch.Tensor, b: torch.Tensor) -> np.ndarray:
+    """Seconds of each check, with one torch and BLAS thread, as the planner runs them
+    (PlanConfig.threads)."""
     times = []
-    for ai, bi in zip(a, b, strict=True):
-        t0 = time.perf_counter()
-        check(ai, bi)
-        times.append(time.perf_counter() - t0)
+    with intra_op_threads(1):
+        for ai, bi in zip(a, b, strict=True):
+            t0 = time.perf_counter()
+            check(ai, bi)
+            times.append(time.perf_counter() - t0)
     return np.array(times)
 
 

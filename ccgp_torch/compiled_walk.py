@@ -6,10 +6,11 @@ brute force). The reference spends most of its time in numpy's per-call overhead
 takes two or three rounds of some 40 small array operations, about 1 us apiece, around a GP
 prediction of a handful of points. Compiled, an edge costs what its arithmetic costs.
 
-It covers the models the CPU predicts in numpy with a constant prior mean and the identity or
-SE(2) feature map: exact GPs (through the subsets variance bound above 512 pairs) and SGPR,
-whose variance has one factor, V_lat = s^2 - ||k(x, C) W||^2 (GPPredictor.variance_factor).
-Other models (an SVGP, a geometric prior mean, the arms' FK features) walk in numpy.
+It covers the models the CPU predicts in numpy with the identity or SE(2) feature map and a
+constant prior mean or the planar disc's geometric one in a world of boxes and circles: exact
+GPs (through the subsets variance bound above 512 pairs) and SGPR, whose variance has one
+factor, V_lat = s^2 - ||k(x, C) W||^2 (GPPredictor.variance_factor). Other models (an SVGP,
+the arms, meshes) walk in numpy.
 """
 
 from __future__ import annotations
@@ -25,11 +26,14 @@ from ccgp_torch.gp import predictor as gp_predictor
 from ccgp_torch.gp.features import FeatureMap, SE2Features
 from ccgp_torch.gp.predictor import VARIANCE_FLOOR, GPPredictor
 from ccgp_torch.robots.dubins_path import DubinsSegments, dubins_poses
+from ccgp_torch.robots.planar import PlanarRobot
+from ccgp_torch.worlds.world import World, disc_distance
 
 if TYPE_CHECKING:
     from ccgp_torch.validators import CertifiedValidator
 
 SHRINK = 1.0 - 1e-9  # radii are shrunk against round-off, as in CertifiedValidator._reach
+NEWTON_STEPS = 4  # as CertifiedValidator.newton_steps
 NO_BOUND, DIRECTIONS, SUBSETS = 0, 1, 2
 STRAIGHT_EDGE, DUBINS_CURVE = 0, 1
 FEATURES = {FeatureMap: 0, SE2Features: 1}  # identity, (x, y, cos theta, sin theta)
@@ -37,8 +41,10 @@ FEATURES = {FeatureMap: 0, SE2Features: 1}  # identity, (x, y, cos theta, sin th
 
 def supports(predictor: GPPredictor) -> bool:
     """Whether the compiled walk covers this model (module docstring)."""
+    geometric = predictor.geometric
+    planar_disc = geometric is not None and isinstance(geometric.robot, PlanarRobot)
     return (
-        predictor.geometric is None
+        (geometric is None or planar_disc and _disc_world(geometric.world))
         and type(predictor.feature_map) in FEATURES
         and (predictor.variance_bound == "subsets" or predictor.variance_factor() is not None)
     )
@@ -63,6 +69,8 @@ class CompiledWalk:
             width = gp_predictor.VARIANCE_BOUND_DIRECTIONS if validator.bounded else len(factor.T)
             bound = DIRECTIONS if validator.bounded else NO_BOUND
             head, tail = factor[:, :width], factor[:, width:]
+        geometric = predictor.geometric
+        self.disc = geometric.world.disc_geometry() if geometric else _NO_WORLD
         arrays = (inv_ls, centres.T, centres_sq, alpha, head, tail, anchors, anchors_sq)
         self.model = tuple(np.ascontiguousarray(x, dtype=np.float64) for x in arrays) + (
             np.ascontiguousarray(subsets, dtype=np.int64),
@@ -83,6 +91,7 @@ class CompiledWalk:
             [
                 bound,
                 FEATURES[type(predictor.feature_map)],
+                geometric is not None,
                 validator.max_fill,
                 validator.max_evaluations,
             ],
@@ -93,21 +102,27 @@ class CompiledWalk:
     def edges(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """(E, D), (E, D) -> (E,) whether each straight edge is valid."""
         params = np.ascontiguousarray(np.concatenate([a, b - a], axis=1), dtype=np.float64)
-        rho = np.linalg.norm((b - a) * self.validator.certificate.inv_lengthscale, axis=-1)
-        return self._walk(STRAIGHT_EDGE, params, rho)
+        certificate = self.validator.certificate
+        rho = np.linalg.norm((b - a) * certificate.inv_lengthscale, axis=-1)
+        gamma = certificate.geometric.rate(b - a) if certificate.geometric else np.zeros(len(a))
+        return self._walk(STRAIGHT_EDGE, params, rho, gamma)
 
-    def curve(self, segments: DubinsSegments, rho: float) -> bool:
-        """Whether the Dubins curve is valid; rho its scaled length (CertifiedValidator)."""
+    def curve(self, segments: DubinsSegments, rho: float, gamma: float) -> bool:
+        """Whether the Dubins curve is valid; rho its scaled length, gamma the geometric
+        mean's Lipschitz bound along it (CertifiedValidator)."""
         params = np.concatenate(
             [segments.start, [segments.radius], segments.turns, segments.lengths]
         )
-        return bool(self._walk(DUBINS_CURVE, params[None].astype(np.float64), np.array([rho]))[0])
+        walk = self._walk(DUBINS_CURVE, params[None].astype(np.float64), [rho], [gamma])
+        return bool(walk[0])
 
-    def _walk(self, curve: int, params: np.ndarray, rho: np.ndarray) -> np.ndarray:
+    def _walk(self, curve: int, params: np.ndarray, rho, gamma) -> np.ndarray:
         v = self.validator
         valid = np.empty(len(params), dtype=np.bool_)
         counts = np.zeros(4, dtype=np.int64)
-        _walk(curve, params, rho, *self.model, self.scalars, self.options, valid, counts)
+        rho, gamma = np.asarray(rho, dtype=np.float64), np.asarray(gamma, dtype=np.float64)
+        _walk(curve, params, rho, gamma, *self.model, *self.disc, self.scalars, self.options,
+              valid, counts)  # fmt: skip
         v.stats.evaluations += int(counts[0])
         v.stats.exact_variances += int(counts[1])
         v.stats.undecided += int(counts[2])
@@ -115,6 +130,14 @@ class CompiledWalk:
             v.predictor.negative_variances += int(counts[3])
             warnings.warn("GP variance below 1e-12 clamped (round-off)", stacklevel=4)
         return valid
+
+
+_NO_WORLD = (np.zeros((0, 2)), np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0), 0.0)
+
+
+def _disc_world(world) -> bool:
+    """Whether `disc_distance` is the world's signed distance (boxes and circles only)."""
+    return isinstance(world, World) and not world.num_bodies
 
 
 @numba.njit(cache=True)
@@ -158,6 +181,7 @@ def _sum_squares(v):
 @numba.njit(cache=True, error_model="numpy")
 def _h(
     xs,
+    prior,
     centres_t,
     centres_sq,
     alpha,
@@ -171,8 +195,8 @@ def _h(
     bound,
     counts,
 ):
-    """(m, F) scaled features -> (m,) h, as CertifiedValidator.h computes it: with a variance
-    bound, a lower bound of h where it is >= 0 and h's sign where it is < 0."""
+    """(m, F) scaled features, (m,) prior means -> (m,) h, as CertifiedValidator.h computes
+    it: with a variance bound, a lower bound of h where it is >= 0 and h's sign where < 0."""
     mean0, s2, noise, scale = scalars[0], scalars[1], scalars[2], scalars[3]
     cross = np.dot(xs, centres_t)
     m, n = cross.shape
@@ -181,7 +205,7 @@ def _h(
         norm = _sum_squares(xs[i])
         for j in range(n):
             k[i, j] = s2 * math.exp(-0.5 * max(norm + centres_sq[j] - 2.0 * cross[i, j], 0.0))
-    mean = mean0 + np.dot(k, alpha)
+    mean = mean0 + prior + np.dot(k, alpha)
     h = np.empty(m)
     counts[0] += m
     if bound == SUBSETS:
@@ -201,11 +225,18 @@ def _h(
             counts[3] += 1
             var = VARIANCE_FLOOR
         h[i] = mean[i] - scale * math.sqrt(var)
-        # V >= the noise: where even that leaves h >= 0 the sign needs the exact variance.
-        if bound != NO_BOUND and h[i] < 0 and mean[i] - scale * math.sqrt(noise) >= 0:
-            counts[1] += 1
-            var = s2 + noise - _sum_squares(np.dot(k[i], tail))  # subsets: the full factor
-            if bound == DIRECTIONS:  # tail: the directions the bound left out
+    # V >= the noise: where even that leaves h >= 0 the sign needs the exact variance, computed
+    # for all such points at once (one pass over the factor, which is n x n for an exact GP).
+    if bound == NO_BOUND:
+        return h
+    unsure = np.nonzero((h < 0) & (mean - scale * math.sqrt(noise) >= 0))[0]
+    if len(unsure):
+        counts[1] += len(unsure)
+        rest = np.dot(k[unsure], tail)  # subsets: the full factor; else the left-out directions
+        for j in range(len(unsure)):
+            i = unsure[j]
+            var = s2 + noise - _sum_squares(rest[j])
+            if bound == DIRECTIONS:
                 var -= _sum_squares(v[i])
             if var < VARIANCE_FLOOR:
                 counts[3] += 1
@@ -215,15 +246,27 @@ def _h(
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _reach(h, rho, s2, lipschitz, tol):
-    """Half-width in t certified by each point (CertifiedValidator._reach, no geometric mean):
-    the largest scaled r with s sqrt(2 (1 - exp(-r^2 / 2))) <= (h + tol) / L, over rho."""
+def _reach(h, rho, gamma, s2, lipschitz, tol):
+    """Half-width in t certified by each point (CertifiedValidator._reach): the largest tau
+    with L d_k(rho tau) + gamma tau <= h + tol, d_k(r) = s sqrt(2 (1 - exp(-r^2 / 2))); in
+    closed form without a geometric mean (gamma = 0), else Newton's method from below."""
     out = np.empty(len(h))
+    s = math.sqrt(s2)
     for i in range(len(h)):
         budget = h[i] + tol
         u = (budget / lipschitz) ** 2 / (2.0 * s2)
         if budget <= 0:
             out[i] = 0.0
+            continue
+        if gamma > 0:
+            tau = 0.0
+            for _ in range(NEWTON_STEPS):
+                r = rho * tau
+                k = s * math.sqrt(2.0 * -math.expm1(-0.5 * r * r))
+                slope = s2 * r * math.exp(-0.5 * r * r) / k if k > 0 else s
+                excess = lipschitz * k + gamma * tau - budget
+                tau -= excess / (lipschitz * slope * rho + gamma)
+            out[i] = SHRINK * tau
         elif u >= 1.0:
             out[i] = np.inf
         else:
@@ -236,6 +279,7 @@ def _walk(
     curve,
     params,
     rho,
+    gamma,
     inv_ls,
     centres_t,
     centres_sq,
@@ -246,24 +290,31 @@ def _walk(
     anchors_sq,
     subsets,
     factors,
+    box_centers,
+    box_half_sizes,
+    circle_centers,
+    circle_radii,
+    robot_radius,
     scalars,
     options,
     valid,
     counts,
 ):
-    """Decide curve e (params[e], scaled length rho[e]) into valid[e]; counts += (evaluations,
-    exact variances, undecided curves, clamped variances)."""
+    """Decide curve e (params[e], scaled length rho[e], geometric rate gamma[e]) into
+    valid[e]; counts += (evaluations, exact variances, undecided curves, clamped variances)."""
     s2, lipschitz, tol = scalars[1], scalars[4], scalars[5]
-    bound, feature_map, max_fill, max_evaluations = options[0], options[1], options[2], options[3]
+    bound, feature_map, geometric = options[0], options[1], options[2]
+    max_fill, max_evaluations = options[3], options[4]
     model = (centres_t, centres_sq, alpha, head, tail, anchors_t, anchors_sq, subsets, factors)
+    world = (box_centers, box_half_sizes, circle_centers, circle_radii, robot_radius)
     for e in range(len(params)):
         t = np.array([0.0, 1.0])
-        xs = _scaled_features(_states(curve, params[e], t), feature_map, inv_ls)
-        h = _h(xs, *model, scalars, bound, counts)
+        h = _h_along(curve, params[e], t, inv_ls, feature_map, geometric, world, model, scalars,
+                     bound, counts)  # fmt: skip
         ok = h.min() >= 0
         spent = 2
         while ok:
-            reach = _reach(h, rho[e], s2, lipschitz, tol)
+            reach = _reach(h, rho[e], gamma[e], s2, lipschitz, tol)
             left, right = t[:-1] + reach[:-1], t[1:] - reach[1:]
             gaps = np.zeros(len(t) - 1, dtype=np.int64)
             for i in range(len(gaps)):
@@ -290,9 +341,8 @@ def _walk(
                         merged_t[at] = left[i] + (j + 0.5) * (right[i] - left[i]) / gaps[i]
                         is_new[at] = True
                         at += 1
-            new_t = merged_t[is_new]
-            xs = _scaled_features(_states(curve, params[e], new_t), feature_map, inv_ls)
-            new_h = _h(xs, *model, scalars, bound, counts)
+            new_h = _h_along(curve, params[e], merged_t[is_new], inv_ls, feature_map, geometric,
+                             world, model, scalars, bound, counts)  # fmt: skip
             if new_h.min() < 0:
                 ok = False
                 break
@@ -301,3 +351,12 @@ def _walk(
             merged_h[is_new] = new_h
             t, h = merged_t, merged_h
         valid[e] = ok
+
+
+@numba.njit(cache=True)
+def _h_along(curve, params, t, inv_ls, features, geometric, world, model, scalars, bound, counts):
+    """h at fractions t of one curve: its states, their features, the geometric prior mean."""
+    states = _states(curve, params, t)
+    prior = disc_distance(states[:, :2], *world) if geometric else np.zeros(len(t))
+    xs = _scaled_features(states, features, inv_ls)
+    return _h(xs, prior, *model, scalars, bound, counts)

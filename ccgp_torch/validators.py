@@ -375,11 +375,11 @@ class CertifiedValidator(EdgeValidator):
             speed = float(scales.max())
         else:  # r^2 <= (s_xy |d xy|)^2 + (s_theta |d theta|)^2 per unit of arc length
             speed = math.hypot(float(scales[:2].max()), float(scales[2]) * turn_rate)
-        if self.walk is not None and isinstance(interpolate, DubinsSegments):
-            return self.walk.curve(interpolate, length * speed)
-        rho = np.array([length * speed])
         geometric = self.certificate.geometric
-        gamma = np.array([length * geometric.lipschitz if geometric else 0.0])
+        gamma = length * geometric.lipschitz if geometric else 0.0
+        if self.walk is not None and isinstance(interpolate, DubinsSegments):
+            return self.walk.curve(interpolate, length * speed, gamma)
+        rho, gamma = np.array([length * speed]), np.array([gamma])
         return bool(self._decide_batch(lambda ids, t: interpolate(t), rho, gamma)[0])
 
     def _decide_edges(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:

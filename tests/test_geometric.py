@@ -93,7 +93,11 @@ def test_certified_with_a_geometric_mean_never_accepts_a_bad_edge(fitted, world,
     a, b = np.concatenate([a1, a2]), np.concatenate([b1, b2])
     for delta in (0.01, 0.2):
         validator = CertifiedValidator(predictor, delta=delta)
+        assert validator.walk is not None  # compiled, d_geom and the Newton radius included
         verdict = assert_certified_sound(validator, a, b, count=2001)
+        reference = CertifiedValidator(predictor, delta=delta, compiled=False)
+        np.testing.assert_array_equal(reference.check_edges(a, b), verdict)
+        assert reference.stats.evaluations == validator.stats.evaluations
         # The same edges as curves (the looser Lipschitz bound) agree.
         curves = [
             validator.check_curve(lambda t, p=p, q=q: p + t[:, None] * (q - p), np.hypot(*(q - p)))

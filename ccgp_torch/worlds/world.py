@@ -10,9 +10,11 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numba
 import numpy as np
 import torch
 
@@ -28,7 +30,7 @@ from ccgp_torch.config import (
 from ccgp_torch.files import display_path
 from ccgp_torch.worlds.mesh import cross_section, ring_edges
 from ccgp_torch.worlds.polygons import polygon_sdf, polygon_segment_distance
-from ccgp_torch.worlds.scene import Scene, box_sdf
+from ccgp_torch.worlds.scene import Scene
 
 
 @dataclass(frozen=True)
@@ -145,15 +147,16 @@ class World:
         return d - self.robot_radius
 
     def _signed_distance_numpy(self, p: np.ndarray) -> np.ndarray:
-        """`signed_distance` of boxes and circles, in numpy (the same closed forms)."""
-        d = np.full(p.shape[:-1], np.inf)
-        if len(self.box_centers):
-            q = np.abs(p[..., None, :] - self.box_centers) - self.box_half_sizes  # (..., B, 2)
-            d = np.minimum(d, box_sdf(q).min(-1))
-        if len(self.circle_centers):
-            gap = np.linalg.norm(p[..., None, :] - self.circle_centers, axis=-1)
-            d = np.minimum(d, (gap - self.circle_radii).min(-1))
-        return d - self.robot_radius
+        """`signed_distance` of boxes and circles, compiled (the same closed forms)."""
+        flat = np.ascontiguousarray(p, dtype=np.float64).reshape(-1, 2)
+        return disc_distance(flat, *self.disc_geometry()).reshape(p.shape[:-1])
+
+    def disc_geometry(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float]:
+        """What `disc_distance` reads: box centres and half sizes, circle centres and radii,
+        the robot's radius (float64, contiguous)."""
+        arrays = (self.box_centers, self.box_half_sizes, self.circle_centers, self.circle_radii)
+        as64 = tuple(np.ascontiguousarray(a, dtype=np.float64) for a in arrays)
+        return (*as64, float(self.robot_radius))
 
     def segment_distance(self, start: torch.Tensor, end: torch.Tensor) -> torch.Tensor:
         """The minimum of `signed_distance` over each straight segment (the swept robot disc).
@@ -225,6 +228,26 @@ class World:
             p = p.unsqueeze(-2)
         centers = torch.as_tensor(self.circle_centers, **kw)
         return (p - centers).norm(dim=-1) - torch.as_tensor(self.circle_radii, **kw)
+
+
+@numba.njit(cache=True)
+def disc_distance(points, box_centers, box_half_sizes, circle_centers, circle_radii, radius):
+    """(m, 2) disc centres -> (m,) World.signed_distance of boxes and circles. Compiled: the
+    certified validator's compiled walk calls it for the geometric prior mean."""
+    out = np.empty(len(points))
+    for i in range(len(points)):
+        d = np.inf
+        for j in range(len(box_centers)):
+            qx = abs(points[i, 0] - box_centers[j, 0]) - box_half_sizes[j, 0]
+            qy = abs(points[i, 1] - box_centers[j, 1]) - box_half_sizes[j, 1]
+            d = min(d, math.hypot(max(qx, 0.0), max(qy, 0.0)) + min(max(qx, qy), 0.0))
+        for j in range(len(circle_centers)):
+            gap = math.hypot(
+                points[i, 0] - circle_centers[j, 0], points[i, 1] - circle_centers[j, 1]
+            )
+            d = min(d, gap - circle_radii[j])
+        out[i] = d - radius
+    return out
 
 
 def load_world(path: Path | str) -> World | Scene:
