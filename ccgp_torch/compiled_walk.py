@@ -209,22 +209,17 @@ def _h(
     h = np.empty(m)
     counts[0] += m
     if bound == SUBSETS:
-        nearest = np.argmin(anchors_sq - 2.0 * np.dot(xs, anchors_t), axis=1)
+        var = _subsets_variance(xs, k, anchors_t, anchors_sq, subsets, factors, s2 + noise)
     else:
         v = np.dot(k, head)
+        var = np.empty(m)
+        for i in range(m):
+            var[i] = s2 + noise - _sum_squares(v[i])
     for i in range(m):
-        if bound == SUBSETS:  # the posterior given the nearest anchor's subset of pairs
-            subset = subsets[nearest[i]]
-            ks = np.empty(len(subset))
-            for j in range(len(subset)):
-                ks[j] = k[i, subset[j]]
-            var = s2 + noise - _sum_squares(np.dot(ks, factors[nearest[i]]))
-        else:
-            var = s2 + noise - _sum_squares(v[i])
-        if var < VARIANCE_FLOOR:
+        if var[i] < VARIANCE_FLOOR:
             counts[3] += 1
-            var = VARIANCE_FLOOR
-        h[i] = mean[i] - scale * math.sqrt(var)
+            var[i] = VARIANCE_FLOOR
+        h[i] = mean[i] - scale * math.sqrt(var[i])
     # V >= the noise: where even that leaves h >= 0 the sign needs the exact variance, computed
     # for all such points at once (one pass over the factor, which is n x n for an exact GP).
     if bound == NO_BOUND:
@@ -235,14 +230,38 @@ def _h(
         rest = np.dot(k[unsure], tail)  # subsets: the full factor; else the left-out directions
         for j in range(len(unsure)):
             i = unsure[j]
-            var = s2 + noise - _sum_squares(rest[j])
+            exact = s2 + noise - _sum_squares(rest[j])
             if bound == DIRECTIONS:
-                var -= _sum_squares(v[i])
-            if var < VARIANCE_FLOOR:
+                exact -= _sum_squares(v[i])
+            if exact < VARIANCE_FLOOR:
                 counts[3] += 1
-                var = VARIANCE_FLOOR
-            h[i] = mean[i] - scale * math.sqrt(var)
+                exact = VARIANCE_FLOOR
+            h[i] = mean[i] - scale * math.sqrt(exact)
     return h
+
+
+@numba.njit(cache=True)
+def _subsets_variance(xs, k, anchors_t, anchors_sq, subsets, factors, prior):
+    """The variance given only the subset of pairs of each point's nearest anchor
+    (GPPredictor.predict_bounded_numpy): one product per anchor for its points."""
+    nearest = np.argmin(anchors_sq - 2.0 * np.dot(xs, anchors_t), axis=1)
+    order = np.argsort(nearest)
+    var = np.empty(len(xs))
+    start = 0
+    while start < len(order):
+        anchor, stop = nearest[order[start]], start
+        while stop < len(order) and nearest[order[stop]] == anchor:
+            stop += 1
+        rows, subset = order[start:stop], subsets[anchor]
+        ks = np.empty((len(rows), len(subset)))
+        for r in range(len(rows)):
+            for c in range(len(subset)):
+                ks[r, c] = k[rows[r], subset[c]]
+        v = np.dot(ks, factors[anchor])
+        for r in range(len(rows)):
+            var[rows[r]] = prior - _sum_squares(v[r])
+        start = stop
+    return var
 
 
 @numba.njit(cache=True, error_model="numpy")
