@@ -92,8 +92,7 @@ def main() -> None:
         model, _ = train_model(world, n, seed=1)
         predictor = freeze(model)
         a, b = random_edges(world, predictor, args.edges, c, 2.83, seed=2)
-        exact_variance = CertifiedValidator(predictor, DELTA, compiled=False)
-        exact_variance.bounded = False
+        exact_variance = CertifiedValidator(predictor, DELTA, compiled=False, variance_bound=False)
         validators = {
             "certified": CertifiedValidator(predictor, DELTA),
             "certified, numpy walk": CertifiedValidator(predictor, DELTA, compiled=False),

@@ -9,9 +9,9 @@ labels; its edges include `--edges // 4` that graze box corners, where d_geom ha
 and a synthetic GP with one narrow dip (0.05 m lengthscale) whose edges pass close to the dip,
 where sampling methods miss it. Truth: min of g on `--points` evenly spaced points per edge.
 A false accept is an edge a validator accepts whose brute-force minimum is below c (the
-model's c: the conformal quantile for the conformal models). With `--rows` above 512 the
-certified validator goes through the exact GP's variance bound, and a row "certified, exact
-variance everywhere" runs the same walk without it.
+model's c: the conformal quantile for the conformal models). "certified" is the compiled walk,
+"certified, numpy walk" its numpy reference. Models with a variance bound (more than 128 pairs)
+go through it, and a row "certified, exact variance everywhere" runs the walk without it.
 
 The brute force runs in two passes to fit the machine: every edge on `--points // 10` points,
 then on all `--points` every edge whose first-pass minimum is less than ten times the largest
@@ -104,13 +104,14 @@ def main() -> None:
         )
         validators = {
             "certified": CertifiedValidator(predictor, DELTA),
+            "certified, numpy walk": CertifiedValidator(predictor, DELTA, compiled=False),
             "dense (2 cm)": DenseValidator(predictor, DELTA, spacing=0.02),
             "dense (10 cm)": DenseValidator(predictor, DELTA, spacing=0.10),
         }
         if predictor.has_variance_bound:
-            exact_variance = CertifiedValidator(predictor, DELTA)
-            exact_variance.bounded = False
-            validators["certified, exact variance everywhere"] = exact_variance
+            validators["certified, exact variance everywhere"] = CertifiedValidator(
+                predictor, DELTA, variance_bound=False
+            )
         if not args.no_shgo:  # one g-evaluation per SHGO call: minutes per model
             validators["shgo (paper's call)"] = ShgoValidator(predictor, DELTA)
             validators["shgo n=10 Sobol"] = ShgoValidator(

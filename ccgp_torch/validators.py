@@ -318,7 +318,8 @@ class CertifiedValidator(EdgeValidator):
     accepted when the certified intervals cover [0, 1], and rejected as undecided (counted in
     stats.undecided, never accepted) when it would exceed max_evaluations. Straight edges walk
     compiled (compiled_walk.py: the same points and decisions, ~10x less time) where it covers
-    the model; `compiled=False` keeps the numpy walk, the reference it is tested against.
+    the model; `compiled=False` keeps the numpy walk, the reference it is tested against, and
+    `variance_bound=False` computes the exact variance everywhere.
     """
 
     # Cap on the points put into one gap per round; a deeper dip takes another round.
@@ -331,6 +332,7 @@ class CertifiedValidator(EdgeValidator):
         tol: float = 1e-6,
         max_evaluations: int = 10_000,
         compiled: bool = True,
+        variance_bound: bool = True,
     ) -> None:
         super().__init__(predictor, delta)
         self.certificate = predictor.certificate()
@@ -338,7 +340,9 @@ class CertifiedValidator(EdgeValidator):
         self.lipschitz = cert.mean_rkhs_norm + math.sqrt(2.0) * abs(self.c) * cert.std_lipschitz
         self.tol = tol
         self.max_evaluations = max_evaluations
-        self.bounded = self.device.type == "cpu" and predictor.has_variance_bound and self.c > 0
+        self.bounded = (
+            variance_bound and self.device.type == "cpu" and predictor.has_variance_bound
+        ) and self.c > 0
         self.walk: CompiledWalk | None = None  # straight edges compiled, where it covers the model
         if compiled and (self.use_numpy or self.bounded) and compiled_walk.supports(predictor):
             self.walk = CompiledWalk(self)

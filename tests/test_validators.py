@@ -109,8 +109,7 @@ def test_certified_through_the_variance_bound_is_sound_and_decides_alike(models,
         bounded = CertifiedValidator(predictor, delta=0.05)
         assert bounded.bounded
         verdict = assert_certified_sound(bounded, a, b, count=1001)
-        exact = CertifiedValidator(predictor, delta=0.05)
-        exact.bounded = False
+        exact = CertifiedValidator(predictor, delta=0.05, variance_bound=False)
         truth = brute_min_g(predictor, a, b, count=1001)
         far = np.abs(truth - bounded.c) > 1e-3
         np.testing.assert_array_equal(verdict[far], exact.check_edges(a, b)[far])
