@@ -46,7 +46,7 @@ def supports(predictor: GPPredictor) -> bool:
     return (
         (geometric is None or planar_disc and _disc_world(geometric.world))
         and type(predictor.feature_map) in FEATURES
-        and (predictor.variance_bound == "subsets" or predictor.variance_factor() is not None)
+        and predictor.kind in ("exact", "sgpr")  # one variance factor (an SVGP's has two)
     )
 
 
@@ -64,11 +64,11 @@ class CompiledWalk:
             bound, head, tail = SUBSETS, empty, chol_inv_t
             anchors, anchors_sq, subsets, factors = predictor._variance_subsets()
             anchors = anchors.T
-        else:
-            factor = predictor.variance_factor()
-            width = gp_predictor.VARIANCE_BOUND_DIRECTIONS if validator.bounded else len(factor.T)
-            bound = DIRECTIONS if validator.bounded else NO_BOUND
-            head, tail = factor[:, :width], factor[:, width:]
+        elif validator.bounded:  # the factor's first directions (predict_bounded_numpy)
+            factor, width = predictor.variance_factor(), gp_predictor.VARIANCE_BOUND_DIRECTIONS
+            bound, head, tail = DIRECTIONS, factor[:, :width], factor[:, width:]
+        else:  # V_lat = s^2 - ||k F||^2, exact GP and SGPR alike
+            bound, head, tail = NO_BOUND, chol_inv_t, empty
         geometric = predictor.geometric
         self.disc = geometric.world.disc_geometry() if geometric else _NO_WORLD
         arrays = (inv_ls, centres.T, centres_sq, alpha, head, tail, anchors, anchors_sq)
