@@ -37,6 +37,7 @@ NEWTON_STEPS = 4  # as CertifiedValidator.newton_steps
 NO_BOUND, DIRECTIONS, SUBSETS = 0, 1, 2
 STRAIGHT_EDGE, DUBINS_CURVE = 0, 1
 FEATURES = {FeatureMap: 0, SE2Features: 1}  # identity, (x, y, cos theta, sin theta)
+_NO_WORLD = (np.zeros((0, 2)), np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0), 0.0)
 
 
 def supports(predictor: GPPredictor) -> bool:
@@ -48,6 +49,11 @@ def supports(predictor: GPPredictor) -> bool:
         and type(predictor.feature_map) in FEATURES
         and predictor.kind in ("exact", "sgpr")  # one variance factor (an SVGP's has two)
     )
+
+
+def _disc_world(world) -> bool:
+    """Whether `disc_distance` is the world's signed distance (boxes and circles only)."""
+    return isinstance(world, World) and not world.num_bodies
 
 
 class CompiledWalk:
@@ -121,7 +127,7 @@ class CompiledWalk:
         valid = np.empty(len(params), dtype=np.bool_)
         counts = np.zeros(4, dtype=np.int64)
         rho, gamma = np.asarray(rho, dtype=np.float64), np.asarray(gamma, dtype=np.float64)
-        _walk(curve, params, rho, gamma, *self.model, *self.disc, self.scalars, self.options,
+        _walk(curve, params, rho, gamma, self.model, self.disc, self.scalars, self.options,
               valid, counts)  # fmt: skip
         v.stats.evaluations += int(counts[0])
         v.stats.exact_variances += int(counts[1])
@@ -130,14 +136,6 @@ class CompiledWalk:
             v.predictor.negative_variances += int(counts[3])
             warnings.warn("GP variance below 1e-12 clamped (round-off)", stacklevel=4)
         return valid
-
-
-_NO_WORLD = (np.zeros((0, 2)), np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0), 0.0)
-
-
-def _disc_world(world) -> bool:
-    """Whether `disc_distance` is the world's signed distance (boxes and circles only)."""
-    return isinstance(world, World) and not world.num_bodies
 
 
 @numba.njit(cache=True)
@@ -179,24 +177,11 @@ def _sum_squares(v):
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _h(
-    xs,
-    prior,
-    centres_t,
-    centres_sq,
-    alpha,
-    head,
-    tail,
-    anchors_t,
-    anchors_sq,
-    subsets,
-    factors,
-    scalars,
-    bound,
-    counts,
-):
+def _h(xs, prior, model, scalars, bound, counts):
     """(m, F) scaled features, (m,) prior means -> (m,) h, as CertifiedValidator.h computes
-    it: with a variance bound, a lower bound of h where it is >= 0 and h's sign where < 0."""
+    it: with a variance bound, a lower bound of h where it is >= 0 and h's sign where < 0.
+    `model`: CompiledWalk.model without the lengthscales."""
+    centres_t, centres_sq, alpha, head, tail, anchors_t, anchors_sq, subsets, factors = model
     mean0, s2, noise, scale = scalars[0], scalars[1], scalars[2], scalars[3]
     cross = np.dot(xs, centres_t)
     m, n = cross.shape
@@ -294,42 +279,17 @@ def _reach(h, rho, gamma, s2, lipschitz, tol):
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _walk(
-    curve,
-    params,
-    rho,
-    gamma,
-    inv_ls,
-    centres_t,
-    centres_sq,
-    alpha,
-    head,
-    tail,
-    anchors_t,
-    anchors_sq,
-    subsets,
-    factors,
-    box_centers,
-    box_half_sizes,
-    circle_centers,
-    circle_radii,
-    robot_radius,
-    scalars,
-    options,
-    valid,
-    counts,
-):
+def _walk(curve, params, rho, gamma, model, world, scalars, options, valid, counts):
     """Decide curve e (params[e], scaled length rho[e], geometric rate gamma[e]) into
-    valid[e]; counts += (evaluations, exact variances, undecided curves, clamped variances)."""
+    valid[e]; counts += (evaluations, exact variances, undecided curves, clamped variances).
+    `model`, `world`, `scalars`, `options`: CompiledWalk's."""
     s2, lipschitz, tol = scalars[1], scalars[4], scalars[5]
     bound, feature_map, geometric = options[0], options[1], options[2]
     max_fill, max_evaluations = options[3], options[4]
-    model = (centres_t, centres_sq, alpha, head, tail, anchors_t, anchors_sq, subsets, factors)
-    world = (box_centers, box_half_sizes, circle_centers, circle_radii, robot_radius)
     for e in range(len(params)):
         t = np.array([0.0, 1.0])
-        h = _h_along(curve, params[e], t, inv_ls, feature_map, geometric, world, model, scalars,
-                     bound, counts)  # fmt: skip
+        h = _h_along(curve, params[e], t, feature_map, geometric, world, model, scalars, bound,
+                     counts)  # fmt: skip
         ok = h.min() >= 0
         spent = 2
         while ok:
@@ -360,8 +320,8 @@ def _walk(
                         merged_t[at] = left[i] + (j + 0.5) * (right[i] - left[i]) / gaps[i]
                         is_new[at] = True
                         at += 1
-            new_h = _h_along(curve, params[e], merged_t[is_new], inv_ls, feature_map, geometric,
-                             world, model, scalars, bound, counts)  # fmt: skip
+            new_h = _h_along(curve, params[e], merged_t[is_new], feature_map, geometric, world,
+                             model, scalars, bound, counts)  # fmt: skip
             if new_h.min() < 0:
                 ok = False
                 break
@@ -373,9 +333,9 @@ def _walk(
 
 
 @numba.njit(cache=True)
-def _h_along(curve, params, t, inv_ls, features, geometric, world, model, scalars, bound, counts):
+def _h_along(curve, params, t, features, geometric, world, model, scalars, bound, counts):
     """h at fractions t of one curve: its states, their features, the geometric prior mean."""
     states = _states(curve, params, t)
     prior = disc_distance(states[:, :2], *world) if geometric else np.zeros(len(t))
-    xs = _scaled_features(states, features, inv_ls)
-    return _h(xs, prior, *model, scalars, bound, counts)
+    xs = _scaled_features(states, features, model[0])
+    return _h(xs, prior, model[1:], scalars, bound, counts)

@@ -30,7 +30,6 @@ import torch
 from scipy.optimize import shgo
 
 from ccgp_torch import compiled_walk
-from ccgp_torch.compiled_walk import CompiledWalk
 from ccgp_torch.gp.predictor import GPPredictor
 from ccgp_torch.robots.dubins_path import DubinsSegments
 from ccgp_torch.worlds import Scene, World
@@ -316,10 +315,10 @@ class CertifiedValidator(EdgeValidator):
     large n is reading the n x n factor once). Points go only where the bound cannot yet decide,
     as in Piyavskii-Shubert. An edge is rejected as soon as a point with h < 0 (g < c) is found,
     accepted when the certified intervals cover [0, 1], and rejected as undecided (counted in
-    stats.undecided, never accepted) when it would exceed max_evaluations. Straight edges walk
-    compiled (compiled_walk.py: the same points and decisions, ~10x less time) where it covers
-    the model; `compiled=False` keeps the numpy walk, the reference it is tested against, and
-    `variance_bound=False` computes the exact variance everywhere.
+    stats.undecided, never accepted) when it would exceed max_evaluations. Straight edges and
+    Dubins curves walk compiled (compiled_walk.py: the same points and decisions, 2-7x less
+    time) where it covers the model; `compiled=False` keeps the numpy walk, the reference it is
+    tested against, and `variance_bound=False` computes the exact variance everywhere.
     """
 
     # Cap on the points put into one gap per round; a deeper dip takes another round.
@@ -340,12 +339,11 @@ class CertifiedValidator(EdgeValidator):
         self.lipschitz = cert.mean_rkhs_norm + math.sqrt(2.0) * abs(self.c) * cert.std_lipschitz
         self.tol = tol
         self.max_evaluations = max_evaluations
-        self.bounded = (
-            variance_bound and self.device.type == "cpu" and predictor.has_variance_bound
-        ) and self.c > 0
-        self.walk: CompiledWalk | None = None  # straight edges compiled, where it covers the model
+        cpu = self.device.type == "cpu"
+        self.bounded = variance_bound and cpu and predictor.has_variance_bound and self.c > 0
+        self.walk: compiled_walk.CompiledWalk | None = None  # where it covers the model
         if compiled and (self.use_numpy or self.bounded) and compiled_walk.supports(predictor):
-            self.walk = CompiledWalk(self)
+            self.walk = compiled_walk.CompiledWalk(self)
 
     def h(self, x: np.ndarray) -> np.ndarray:
         """(m, D) -> (m,) h = E[d] - sqrt(2) c sqrt(V[d]); with the variance bound (class

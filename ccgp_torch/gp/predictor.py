@@ -496,6 +496,7 @@ class GPPredictor(nn.Module):
 
     @property
     def has_variance_bound(self) -> bool:
+        """Whether `predict_bounded_numpy` applies (see `variance_bound`)."""
         return self.variance_bound is not None
 
     def predict_bounded_numpy(
@@ -533,7 +534,7 @@ class GPPredictor(nn.Module):
             var = self._numpy_variance(k, factor[:, :VARIANCE_BOUND_DIRECTIONS])
             return mean, var, lambda rows: self._numpy_variance(k[rows], factor)
         if self.variance_bound != "subsets":
-            raise ValueError(f"GPPredictor: a {self.kind} model of {len(self.alpha)} has no bound")
+            raise ValueError(f"GPPredictor: this {self.kind} model has no variance bound")
         anchors, anchors_sq, subsets, factors = self._variance_subsets()
         nearest = np.argmin(anchors_sq - 2.0 * (xs @ anchors.T), axis=1)
         var = np.empty(len(xs))
