@@ -104,6 +104,9 @@ class CompiledWalk:
             dtype=np.int64,
         )
         self.validator = validator
+        # Compile now (or load numba's cache: ~0.2 s), not inside a planner's time budget: the
+        # first compilation after an install takes seconds.
+        self._walk(STRAIGHT_EDGE, np.zeros((0, 2)), [], [])
 
     def edges(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """(E, D), (E, D) -> (E,) whether each straight edge is valid."""
