@@ -32,8 +32,6 @@ from ccgp_torch.worlds.world import World, disc_distance
 if TYPE_CHECKING:
     from ccgp_torch.validators import CertifiedValidator
 
-SHRINK = 1.0 - 1e-9  # radii are shrunk against round-off, as in CertifiedValidator._reach
-NEWTON_STEPS = 4  # as CertifiedValidator.newton_steps
 NO_BOUND, DIRECTIONS, SUBSETS = 0, 1, 2
 STRAIGHT_EDGE, DUBINS_CURVE = 0, 1
 FEATURES = {FeatureMap: 0, SE2Features: 1}  # identity, (x, y, cos theta, sin theta)
@@ -57,7 +55,7 @@ def _disc_world(world) -> bool:
 
 
 class CompiledWalk:
-    """The walk for one CertifiedValidator: `edges(a, b)` for straight edges, `curve` for a
+    """The walk for one CertifiedValidator: `edges` for straight edges, `curve` for a
     Dubins curve; both count into the validator's stats."""
 
     def __init__(self, validator: CertifiedValidator) -> None:
@@ -91,6 +89,7 @@ class CompiledWalk:
                 math.sqrt(2.0) * validator.c,
                 validator.lipschitz,
                 validator.tol,
+                validator.shrink,
             ]
         )
         self.options = np.array(
@@ -100,6 +99,7 @@ class CompiledWalk:
                 geometric is not None,
                 validator.max_fill,
                 validator.max_evaluations,
+                validator.newton_steps,
             ],
             dtype=np.int64,
         )
@@ -108,12 +108,12 @@ class CompiledWalk:
         # first compilation after an install takes seconds.
         self._walk(STRAIGHT_EDGE, np.zeros((0, 2)), [], [])
 
-    def edges(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        """(E, D), (E, D) -> (E,) whether each straight edge is valid."""
-        params = np.ascontiguousarray(np.concatenate([a, b - a], axis=1), dtype=np.float64)
-        certificate = self.validator.certificate
-        rho = np.linalg.norm((b - a) * certificate.inv_lengthscale, axis=-1)
-        gamma = certificate.geometric.rate(b - a) if certificate.geometric else np.zeros(len(a))
+    def edges(
+        self, a: np.ndarray, step: np.ndarray, rho: np.ndarray, gamma: np.ndarray
+    ) -> np.ndarray:
+        """(E,) whether each straight edge a + t step (both (E, D)) is valid; rho and gamma
+        (E,) its scaled length and geometric rate (CertifiedValidator._decide_edges)."""
+        params = np.ascontiguousarray(np.concatenate([a, step], axis=1), dtype=np.float64)
         return self._walk(STRAIGHT_EDGE, params, rho, gamma)
 
     def curve(self, segments: DubinsSegments, rho: float, gamma: float) -> bool:
@@ -253,10 +253,11 @@ def _subsets_variance(xs, k, anchors_t, anchors_sq, subsets, factors, prior):
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _reach(h, rho, gamma, s2, lipschitz, tol):
+def _reach(h, rho, gamma, scalars, newton_steps):
     """Half-width in t certified by each point (CertifiedValidator._reach): the largest tau
     with L d_k(rho tau) + gamma tau <= h + tol, d_k(r) = s sqrt(2 (1 - exp(-r^2 / 2))); in
     closed form without a geometric mean (gamma = 0), else Newton's method from below."""
+    s2, lipschitz, tol, shrink = scalars[1], scalars[4], scalars[5], scalars[6]
     out = np.empty(len(h))
     s = math.sqrt(s2)
     for i in range(len(h)):
@@ -267,17 +268,17 @@ def _reach(h, rho, gamma, s2, lipschitz, tol):
             continue
         if gamma > 0:
             tau = 0.0
-            for _ in range(NEWTON_STEPS):
+            for _ in range(newton_steps):
                 r = rho * tau
                 k = s * math.sqrt(2.0 * -math.expm1(-0.5 * r * r))
                 slope = s2 * r * math.exp(-0.5 * r * r) / k if k > 0 else s
                 excess = lipschitz * k + gamma * tau - budget
                 tau -= excess / (lipschitz * slope * rho + gamma)
-            out[i] = SHRINK * tau
+            out[i] = shrink * tau
         elif u >= 1.0:
             out[i] = np.inf
         else:
-            out[i] = SHRINK * math.sqrt(-2.0 * math.log1p(-u)) / rho
+            out[i] = shrink * math.sqrt(-2.0 * math.log1p(-u)) / rho
     return out
 
 
@@ -286,9 +287,8 @@ def _walk(curve, params, rho, gamma, model, world, scalars, options, valid, coun
     """Decide curve e (params[e], scaled length rho[e], geometric rate gamma[e]) into
     valid[e]; counts += (evaluations, exact variances, undecided curves, clamped variances).
     `model`, `world`, `scalars`, `options`: CompiledWalk's."""
-    s2, lipschitz, tol = scalars[1], scalars[4], scalars[5]
     bound, feature_map, geometric = options[0], options[1], options[2]
-    max_fill, max_evaluations = options[3], options[4]
+    max_fill, max_evaluations, newton_steps = options[3], options[4], options[5]
     for e in range(len(params)):
         t = np.array([0.0, 1.0])
         h = _h_along(curve, params[e], t, feature_map, geometric, world, model, scalars, bound,
@@ -296,7 +296,7 @@ def _walk(curve, params, rho, gamma, model, world, scalars, options, valid, coun
         ok = h.min() >= 0
         spent = 2
         while ok:
-            reach = _reach(h, rho[e], gamma[e], s2, lipschitz, tol)
+            reach = _reach(h, rho[e], gamma[e], scalars, newton_steps)
             left, right = t[:-1] + reach[:-1], t[1:] - reach[1:]
             gaps = np.zeros(len(t) - 1, dtype=np.int64)
             for i in range(len(gaps)):

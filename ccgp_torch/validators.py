@@ -386,15 +386,16 @@ class CertifiedValidator(EdgeValidator):
 
     def _decide_edges(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """All straight edges refined together (compiled where self.walk covers the model)."""
-        if self.walk is not None:
-            return self.walk.edges(a, b)
         step = b - a
         rho = np.linalg.norm(step * self.certificate.inv_lengthscale, axis=-1)  # exact, ARD
         geometric = self.certificate.geometric
         gamma = geometric.rate(step) if geometric else np.zeros(len(step))
+        if self.walk is not None:
+            return self.walk.edges(a, step, rho, gamma)
         return self._decide_batch(lambda ids, t: a[ids] + t[:, None] * step[ids], rho, gamma)
 
     newton_steps = 4  # on the geometric mean's radius equation (each iterate is sound)
+    shrink = 1.0 - 1e-9  # every radius is shrunk by this against round-off
 
     def _reach(self, h: np.ndarray, rho: np.ndarray, gamma: np.ndarray) -> np.ndarray:
         """Half-width in t of the interval each point certifies (shrunk against round-off):
@@ -406,7 +407,7 @@ class CertifiedValidator(EdgeValidator):
         if newton.any():
             tau[newton] = self._newton_reach(budget[newton], rho[newton], gamma[newton])
         tau[budget <= 0] = 0.0
-        return (1.0 - 1e-9) * tau
+        return self.shrink * tau
 
     def _newton_reach(self, budget: np.ndarray, rho: np.ndarray, gamma: np.ndarray) -> np.ndarray:
         """The largest tau with L d_k(rho tau) + gamma tau <= budget, from below (gamma > 0)."""
