@@ -186,13 +186,15 @@ def _h(xs, prior, model, scalars, bound, counts):
     `model`: CompiledWalk.model without the lengthscales."""
     centres_t, centres_sq, alpha, head, tail, anchors_t, anchors_sq, subsets, factors = model
     mean0, s2, noise, scale = scalars[0], scalars[1], scalars[2], scalars[3]
-    cross = np.dot(xs, centres_t)
-    m, n = cross.shape
-    k = np.empty((m, n))
+    m, n = len(xs), len(centres_sq)
+    k = np.zeros((m, n))
+    bits = np.empty(n, dtype=np.int64)
     for i in range(m):
-        norm = _sum_squares(xs[i])
-        for j in range(n):
-            k[i, j] = s2 * math.exp(-0.5 * max(norm + centres_sq[j] - 2.0 * cross[i, j], 0.0))
+        row = k[i]
+        for f in range(xs.shape[1]):
+            for j in range(n):
+                row[j] += (xs[i, f] - centres_t[f, j]) ** 2
+        _scaled_exp(row, -0.5, s2, bits)
     mean = mean0 + prior + np.dot(k, alpha)
     h = np.empty(m)
     counts[0] += m
@@ -226,6 +228,33 @@ def _h(xs, prior, model, scalars, bound, counts):
                 exact = VARIANCE_FLOOR
             h[i] = mean[i] - scale * math.sqrt(exact)
     return h
+
+
+# exp(x) = 2^k exp(r), x = k ln 2 + r with |r| <= ln(2) / 2: Taylor's series to degree 13
+# (remainder below 5e-18) and 2^k from its bits. Written out because numba calls libm's
+# scalar exp per element (PyPI's llvmlite has no vector math library), which made the
+# kernel row the walk's largest cost; this form vectorises and is within 1 ulp of np.exp
+# (tests/test_compiled_walk.py).
+_LOG2E, _LN2_HI, _LN2_LO = 1.4426950408889634, 6.93147180369123816490e-01, 1.9082149292705877e-10
+_TAYLOR = tuple(1.0 / math.factorial(i) for i in range(14))
+
+
+@numba.njit(cache=True, fastmath={"contract"})
+def _scaled_exp(x, a, b, bits):
+    """x <- b exp(a x) in place where a x <= 0 (below -708 it gives b exp(-708)); `bits`:
+    (len(x),) int64 scratch."""
+    for j in range(len(x)):
+        xj = max(a * x[j], -708.0)
+        k = math.floor(xj * _LOG2E + 0.5)
+        r = (xj - k * _LN2_HI) - k * _LN2_LO
+        p = _TAYLOR[13]
+        for c in range(12, -1, -1):
+            p = p * r + _TAYLOR[c]
+        x[j] = p
+        bits[j] = (np.int64(k) + 1023) << 52
+    scale = bits.view(np.float64)
+    for j in range(len(x)):
+        x[j] *= b * scale[j]
 
 
 @numba.njit(cache=True)

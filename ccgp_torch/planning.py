@@ -21,7 +21,7 @@ from ompl import util as ou
 from ccgp_torch.errors import PlanningError
 from ccgp_torch.parallel import intra_op_threads
 from ccgp_torch.polylines import path_length
-from ccgp_torch.robots.dubins_path import ompl_curve
+from ccgp_torch.robots.dubins_path import DubinsSegments, ompl_curve
 from ccgp_torch.seeds import ompl_seed
 from ccgp_torch.validators import Validator
 
@@ -109,9 +109,14 @@ class CCGPMotionValidator(ob.MotionValidator):
             return self.validator.check_edge(self.io.get(s1), self.io.get(s2))
         curve, length = ompl_curve(self.space, s1, s2, self.io.turning_radius)
         # OMPL checks the bounds at states only; a Dubins curve can leave them in between.
-        xy = curve(np.linspace(0.0, 1.0, max(2, math.ceil(length / BOUNDS_SPACING) + 1)))[:, :2]
-        if np.any(xy < self.bounds[:, 0]) or np.any(xy > self.bounds[:, 1]):
-            return False
+        count = max(2, math.ceil(length / BOUNDS_SPACING) + 1)
+        if isinstance(curve, DubinsSegments):
+            if not curve.within(self.bounds, count):
+                return False
+        else:
+            xy = curve(np.linspace(0.0, 1.0, count))[:, :2]
+            if np.any(xy < self.bounds[:, 0]) or np.any(xy > self.bounds[:, 1]):
+                return False
         return self.validator.check_curve(curve, length, turn_rate=1.0 / self.io.turning_radius)
 
 

@@ -96,6 +96,7 @@ def test_compiled_walk_through_the_subsets_bound(models, monkeypatch):
     import ccgp_torch.gp.predictor as predictor_module
 
     monkeypatch.setattr(predictor_module, "VARIANCE_BOUND_RANK", 40)
+    monkeypatch.setattr(predictor_module, "VARIANCE_BOUND_SUBSETS_ABOVE", 80)
     predictor = models["exact 400"]
     predictor._subset = None
     try:
@@ -143,3 +144,16 @@ def test_compiled_dubins_curves_decide_as_the_numpy_walk_and_are_sound():
         verdicts.append(verdict)
     assert 10 < sum(verdicts) < 70
     assert compiled.stats.evaluations == reference.stats.evaluations
+
+
+def test_the_compiled_exponential_is_within_an_ulp_of_numpy():
+    """The kernel row's exponential (_scaled_exp, written out to vectorise) against np.exp,
+    across the range a kernel row spans and its ends."""
+    from ccgp_torch.compiled_walk import _scaled_exp
+
+    rng = np.random.default_rng(0)
+    x = np.concatenate([rng.uniform(0, 1500, 100_000), rng.uniform(0, 2, 100_000), [0, 1416]])
+    out = x.copy()
+    _scaled_exp(out, -0.5, 0.7, np.empty(len(x), dtype=np.int64))
+    truth = 0.7 * np.exp(np.maximum(-0.5 * x, -708.0))
+    assert np.max(np.abs(out - truth) / truth) <= 2.5 * np.finfo(float).eps

@@ -103,6 +103,7 @@ def test_certified_through_the_variance_bound_is_sound_and_decides_alike(models,
     import ccgp_torch.gp.predictor as predictor_module
 
     monkeypatch.setattr(predictor_module, "VARIANCE_BOUND_RANK", 40)
+    monkeypatch.setattr(predictor_module, "VARIANCE_BOUND_SUBSETS_ABOVE", 80)
     for i, predictor in enumerate(models):
         predictor._subset = None
         a, b = random_edges(150, seed=i)

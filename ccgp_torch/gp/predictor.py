@@ -33,10 +33,14 @@ from ccgp_torch.gp.geometric import GeometricMean
 from ccgp_torch.gp.linalg import stable_cholesky
 
 VARIANCE_FLOOR = 1e-12
-# The variance bounds (predict_bounded_numpy). Exact GPs with many pairs: subsets of this many
-# training pairs, about as many anchors. Sparse and small exact models: this many directions.
-VARIANCE_BOUND_RANK = 256
-VARIANCE_BOUND_ANCHORS = 32
+# The variance bounds (predict_bounded_numpy). Exact GPs of more pairs than SUBSETS_ABOVE:
+# subsets of RANK training pairs about each of ANCHORS anchors (chosen by measurement with
+# benchmarks/edge_eval.py and dubins_curve.py: 128 x 64 took 0.5-0.6x the time of 256 x 32 at
+# the median; twice the anchors keep the smaller subsets about as tight). Sparse and smaller
+# exact models: this many directions.
+VARIANCE_BOUND_SUBSETS_ABOVE = 512
+VARIANCE_BOUND_RANK = 128
+VARIANCE_BOUND_ANCHORS = 64
 VARIANCE_BOUND_DIRECTIONS = 64
 
 
@@ -488,7 +492,7 @@ class GPPredictor(nn.Module):
         pairs than a subset, "directions" for an SGPR or a smaller exact GP with many more
         centres than directions, else None (an SVGP's posterior can exceed the prior)."""
         n = len(self.alpha)
-        if self.kind == "exact" and n > 2 * VARIANCE_BOUND_RANK:
+        if self.kind == "exact" and n > VARIANCE_BOUND_SUBSETS_ABOVE:
             return "subsets"
         if self.kind in ("exact", "sgpr") and n > 2 * VARIANCE_BOUND_DIRECTIONS:
             return "directions"

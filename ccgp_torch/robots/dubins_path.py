@@ -30,44 +30,58 @@ WORDS = {
 }
 
 
-def _mod2pi(x: float) -> float:
+# The six words in OMPL's order (ties go to the first, as there).
+WORDS = (
+    (LEFT, STRAIGHT, LEFT),  # LSL
+    (RIGHT, STRAIGHT, RIGHT),  # RSR
+    (RIGHT, STRAIGHT, LEFT),  # RSL
+    (LEFT, STRAIGHT, RIGHT),  # LSR
+    (RIGHT, LEFT, RIGHT),  # RLR
+    (LEFT, RIGHT, LEFT),  # LRL
+)
+
+
+@numba.njit(cache=True)
+def _mod2pi(x):
     return x - 2 * math.pi * math.floor(x / (2 * math.pi))
 
 
-def _words(d: float, alpha: float, beta: float) -> dict[str, tuple[float, float, float]]:
-    """The feasible words' normalised segment lengths (t, p, q) (OMPL's dubinsLSL, ...)."""
+@numba.njit(cache=True)
+def _words(d, alpha, beta):
+    """(6, 3) each word's normalised segment lengths (t, p, q), NaN where it is infeasible
+    (OMPL's dubinsLSL, ...). Compiled: the Dubins motion validator calls it per curve."""
     ca, sa, cb, sb = math.cos(alpha), math.sin(alpha), math.cos(beta), math.sin(beta)
-    out = {}
+    out = np.full((6, 3), np.nan)
     tmp = 2 + d * d - 2 * (ca * cb + sa * sb - d * (sa - sb))
     if tmp >= -EPS:
         theta = math.atan2(cb - ca, d + sa - sb)
-        out["LSL"] = (_mod2pi(theta - alpha), math.sqrt(max(tmp, 0)), _mod2pi(beta - theta))
+        out[0] = _mod2pi(theta - alpha), math.sqrt(max(tmp, 0)), _mod2pi(beta - theta)
     tmp = 2 + d * d - 2 * (ca * cb + sa * sb - d * (sb - sa))
     if tmp >= -EPS:
         theta = math.atan2(ca - cb, d - sa + sb)
-        out["RSR"] = (_mod2pi(alpha - theta), math.sqrt(max(tmp, 0)), _mod2pi(theta - beta))
+        out[1] = _mod2pi(alpha - theta), math.sqrt(max(tmp, 0)), _mod2pi(theta - beta)
     tmp = d * d - 2 + 2 * (ca * cb + sa * sb - d * (sa + sb))
     if tmp >= -EPS:
         p = math.sqrt(max(tmp, 0))
         theta = math.atan2(ca + cb, d - sa - sb) - math.atan2(2, p)
-        out["RSL"] = (_mod2pi(alpha - theta), p, _mod2pi(beta - theta))
+        out[2] = _mod2pi(alpha - theta), p, _mod2pi(beta - theta)
     tmp = -2 + d * d + 2 * (ca * cb + sa * sb + d * (sa + sb))
     if tmp >= -EPS:
         p = math.sqrt(max(tmp, 0))
         theta = math.atan2(-ca - cb, d + sa + sb) - math.atan2(-2, p)
-        out["LSR"] = (_mod2pi(theta - alpha), p, _mod2pi(theta - beta))
+        out[3] = _mod2pi(theta - alpha), p, _mod2pi(theta - beta)
     tmp = 0.125 * (6 - d * d + 2 * (ca * cb + sa * sb + d * (sa - sb)))
     if abs(tmp) < 1:
         p = 2 * math.pi - math.acos(tmp)
         theta = math.atan2(ca - cb, d - sa + sb)
         t = _mod2pi(alpha - theta + 0.5 * p)
-        out["RLR"] = (t, p, _mod2pi(alpha - beta - t + p))
+        out[4] = t, p, _mod2pi(alpha - beta - t + p)
     tmp = 0.125 * (6 - d * d + 2 * (ca * cb + sa * sb - d * (sa - sb)))
     if abs(tmp) < 1:
         p = 2 * math.pi - math.acos(tmp)
         theta = math.atan2(-ca + cb, d + sa - sb)
         t = _mod2pi(-alpha + theta + 0.5 * p)
-        out["LRL"] = (t, p, _mod2pi(beta - alpha - t + p))
+        out[5] = t, p, _mod2pi(beta - alpha - t + p)
     return out
 
 
@@ -83,15 +97,9 @@ class DubinsSegments:
 
     @classmethod
     def shortest(cls, start: np.ndarray, goal: np.ndarray, radius: float) -> DubinsSegments:
-        dx, dy = goal[0] - start[0], goal[1] - start[1]
-        d = math.hypot(dx, dy) / radius
-        th = math.atan2(dy, dx)
-        alpha, beta = _mod2pi(start[2] - th), _mod2pi(goal[2] - th)
-        if d < EPS and abs(alpha - beta) < EPS:
-            word, lengths = "LSL", (0.0, d, 0.0)
-        else:
-            word, lengths = min(_words(d, alpha, beta).items(), key=lambda w: sum(w[1]))
-        return cls(np.asarray(start, float), radius, WORDS[word], np.asarray(lengths) * radius)
+        start = np.asarray(start, dtype=np.float64)
+        word, lengths = _shortest(start, np.asarray(goal, dtype=np.float64), radius)
+        return cls(start, radius, WORDS[word], lengths)
 
     @property
     def length(self) -> float:
@@ -106,15 +114,40 @@ class DubinsSegments:
 
     __call__ = poses  # a curve t -> poses, as validators take it
 
+    def within(self, bounds: np.ndarray, count: int) -> bool:
+        """Whether `count` poses evenly spaced along the path have (x, y) inside `bounds`
+        (at least (2, 2): rows x and y, columns low and high)."""
+        turns = np.asarray(self.turns, dtype=np.float64)
+        return dubins_within(self.start, self.radius, turns, self.lengths, count, bounds)
+
     def matches(self, ompl_length: float, ompl_middle: np.ndarray, tol: float = 1e-7) -> bool:
         """Whether this is OMPL's curve: the same length and the same pose half-way."""
         middle = self.poses(np.array([0.5]))[0]
-        turn = abs((middle[2] - ompl_middle[2] + np.pi) % (2 * np.pi) - np.pi)
+        turn = abs((middle[2] - ompl_middle[2] + math.pi) % (2 * math.pi) - math.pi)
+        scale = tol * max(1.0, ompl_length)
         return (
-            abs(self.length - ompl_length) <= tol * max(1.0, ompl_length)
-            and np.hypot(*(middle[:2] - ompl_middle[:2])) <= tol * max(1.0, ompl_length)
+            abs(self.length - ompl_length) <= scale
+            and math.hypot(middle[0] - ompl_middle[0], middle[1] - ompl_middle[1]) <= scale
             and turn <= tol
         )
+
+
+@numba.njit(cache=True)
+def _shortest(start, goal, radius):
+    """The shortest word's index in WORDS and its (3,) segment lengths (m)."""
+    dx, dy = goal[0] - start[0], goal[1] - start[1]
+    d = math.hypot(dx, dy) / radius
+    th = math.atan2(dy, dx)
+    alpha, beta = _mod2pi(start[2] - th), _mod2pi(goal[2] - th)
+    if d < EPS and abs(alpha - beta) < EPS:
+        return 0, np.array([0.0, d * radius, 0.0])
+    words = _words(d, alpha, beta)
+    word, best = 0, np.inf
+    for w in range(6):
+        total = words[w, 0] + words[w, 1] + words[w, 2]
+        if total < best:  # NaN (infeasible) never is
+            word, best = w, total
+    return word, words[word] * radius
 
 
 @numba.njit(cache=True)
@@ -140,6 +173,17 @@ def dubins_poses(start, radius, turns, lengths, t):
         out[i, 0], out[i, 1] = x, y
         out[i, 2] = np.mod(theta + np.pi, 2 * np.pi) - np.pi
     return out
+
+
+@numba.njit(cache=True)
+def dubins_within(start, radius, turns, lengths, count, bounds):
+    """DubinsSegments.within, compiled (the Dubins motion validator calls it per curve)."""
+    xy = dubins_poses(start, radius, turns, lengths, np.linspace(0.0, 1.0, count))[:, :2]
+    for i in range(count):
+        for j in range(2):
+            if not bounds[j, 0] <= xy[i, j] <= bounds[j, 1]:
+                return False
+    return True
 
 
 def ompl_curve(space, a, b, radius: float) -> tuple[Callable[[np.ndarray], np.ndarray], float]:
