@@ -2,14 +2,15 @@
 
     ccgp collect configs/collect/dubins.yaml --out runs/dubins/data
     ccgp train configs/train/dubins.yaml --data runs/dubins/data --out runs/dubins/model
-    python benchmarks/dubins_curve.py [--model runs/dubins/model] [--edges 1500]
+    python benchmarks/dubins_curve.py [--model runs/dubins/model] [--edges 1500] [--repeats 5]
 
 Plans configs/plan/dubins_rrt.yaml (RRT, certified validator, delta 5 %) three times with the
 same seed and an edge budget: with one OMPL interpolate call per pose (the numpy walk), with
 the curve's poses in closed form (robots/dubins_path.py) and the numpy walk, and with the
 closed form and the compiled walk (compiled_walk.py, as shipped). All check the same curves,
 so the trees are the same; the per-call time of checkMotion (the curve check and the bounds
-check of its poses) is recorded for every edge. Prints median and p95 ms per edge.
+check of its poses) is recorded for every edge. Prints median and p95 ms per edge over
+`--repeats` plans per mode.
 """
 
 from __future__ import annotations
@@ -65,6 +66,7 @@ def run(config: PlanConfig, model: Path, mode: str) -> dict:
         "edges": len(ms),
         "median ms": float(np.median(ms)),
         "p95 ms": float(np.percentile(ms, 95)),
+        "times": ms,
         "g-evals / edge": validator.stats.evaluations / max(validator.stats.edges, 1),
         "valid": validator.stats.valid_edges,
         "tree vertices": len(result.tree_vertices),
@@ -76,13 +78,21 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--model", type=Path, default=REPO / "runs" / "dubins" / "model")
     parser.add_argument("--edges", type=int, default=1500)
+    parser.add_argument("--repeats", type=int, default=5, help="plans per mode, interleaved")
     args = parser.parse_args()
     config = load_config(
         PlanConfig,
         REPO / "configs" / "plan" / "dubins_rrt.yaml",
         [f"edges={args.edges}", "time=120", "trials=0"],
     )
-    rows = [run(config, args.model, mode) for mode in MODES]
+    # Interleaved repeats, pooled per mode: this machine's speed drifts by up to 1.5x over
+    # seconds, so one pass per mode would compare different phases.
+    runs = [[run(config, args.model, mode) for mode in MODES] for _ in range(args.repeats)]
+    rows = []
+    for i in range(len(MODES)):
+        times = np.concatenate([rep[i].pop("times") for rep in runs])
+        row = runs[0][i] | {"median ms": float(np.median(times))}
+        rows.append(row | {"p95 ms": float(np.percentile(times, 95))})
     print(markdown_table(rows, list(rows[0])))
 
 
