@@ -38,7 +38,8 @@ def main() -> None:
     parser.add_argument("--arm-pairs", type=int, default=20_000)
     args = parser.parse_args()
     world, robot = load_world(WORLD), make_robot(LinearRobotConfig())
-    opts = {"label_state": "estimate", "line_margin": 2.0, "waypoint_spacing": 0.5}
+    opts = {"label_state": "estimate", "label": "state", "line_margin": 2.0}
+    opts["waypoint_spacing"] = 0.5
     rows = []
     for batch in args.batches:
         t0 = time.perf_counter()

@@ -1,13 +1,15 @@
 """How good is the model of d on data it has not seen: the paper's constant mean against the
 geometric prior mean, Gaussian against split-conformal quantiles, on every shipped world.
 
-    python benchmarks/model_quality.py [--worlds demo doorway ...] [--out model_quality.json]
+    python benchmarks/model_quality.py [--worlds demo doorway ...] [--set seed=2] [--test-seed 1]
+                                       [--out model_quality.json]
 
 Per world: the shipped collect and train configs collect a dataset with seed 0 and a fresh
-test collection of 20,000 pairs with seed 1 (the same rollouts' distribution, other paths);
-`run_train` fits each prior mean with `calibration: conformal`. A config without `train_rows`
-(the paper's: 2000 pairs, 80 % fit) gets 8000 more pairs and train_rows = 80 % of its samples,
-so every GP fits what it fits as shipped and 8000+ held-out pairs calibrate. Reported on the
+test collection of 20,000 pairs with seed 1 (`--test-seed`; the same rollouts' distribution,
+other paths); `run_train` fits each prior mean with `calibration: conformal`. A config
+without `train_rows` (the paper's: 2000 pairs, 80 % fit) gets 8000 more pairs and train_rows =
+80 % of its samples, so every GP fits what it fits as shipped and 8000+ held-out pairs
+calibrate. Reported on the
 test collection: NLL and RMSE of d, and for each delta the fraction of test pairs with
 d < E[d] - q sqrt(V[d]) (the event the chance constraint bounds), with the Gaussian
 q = sqrt(2) erfinv(1 - 2 delta), the conformal q(delta) of all held-out pairs, and that of the
@@ -69,7 +71,7 @@ def coverage(predictor, mean, std, d, rollouts, name: str = "conformal") -> dict
     return row
 
 
-def evaluate_world(name: str, root: Path, extra: list[str]) -> list[dict]:
+def evaluate_world(name: str, root: Path, extra: list[str], test_seed: int = 1) -> list[dict]:
     collect_name, train_name, world = WORLDS[name]
     world_set = [f"world=../worlds/{world}.yaml"] if world else []
     collect_path = CONFIGS / "collect" / f"{collect_name}.yaml"
@@ -82,7 +84,9 @@ def evaluate_world(name: str, root: Path, extra: list[str]) -> list[dict]:
         sizes = [f"samples={collect.samples + CALIBRATION_PAIRS}"]
         collect = load_config(CollectConfig, collect_path, world_set + extra + sizes)
     test = load_config(
-        CollectConfig, collect_path, [*world_set, *extra, "seed=1", f"samples={TEST_PAIRS}"]
+        CollectConfig,
+        collect_path,
+        [*world_set, *extra, f"seed={test_seed}", f"samples={TEST_PAIRS}"],
     )
     run_collect(collect, root / "data")
     run_collect(test, root / "test")
@@ -128,12 +132,13 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--worlds", nargs="+", default=list(WORLDS), choices=list(WORLDS))
     parser.add_argument("--set", nargs="*", default=[], help="collect overrides, e.g. label=swept")
+    parser.add_argument("--test-seed", type=int, default=1, help="the test collection's seed")
     parser.add_argument("--out", type=Path, default=None)
     args = parser.parse_args()
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         for i, name in enumerate(args.worlds):
-            rows += evaluate_world(name, Path(tmp) / str(i), args.set)
+            rows += evaluate_world(name, Path(tmp) / str(i), args.set, args.test_seed)
     columns = ["world", "prior mean", "fit pairs", "calibration pairs", "nll", "rmse"]
     columns += [k for k in rows[0] if k.split()[-1] in {f"{d:g}" for d in DELTAS}]
     columns += ["lengthscale", "noise"]

@@ -5,8 +5,11 @@ The paper's data: lines with endpoints uniform over the world bounds grown by `l
 ignoring collisions. Each step gives one pair: the waypoint the robot was sent to, and the
 signed distance at where it ended up (its estimate or its true state, `label_state`), or, with
 `label: swept`, the minimum distance over the segment it moved along during the step (the
-event an execution counts as a collision), for the steps that start free. Shards
-are independent seeded tasks, written atomically; a rerun keeps the shards already on disk.
+event an execution counts as a collision), for the steps that start free. `record_swept` keeps
+that swept minimum beside a state label too (NaN for a step that starts in collision), so that
+a model fitted to the state label can calibrate its quantiles to the step's event
+(`calibration_label: swept` in train). Shards are independent seeded tasks, written
+atomically; a rerun keeps the shards already on disk.
 """
 
 from __future__ import annotations
@@ -26,7 +29,7 @@ from ccgp_torch.worlds import Scene, World
 
 
 def collect_pairs(*args, **kwargs) -> tuple[torch.Tensor, torch.Tensor]:
-    """`collect_rollouts` (the same arguments) without the rollout ids."""
+    """`collect_rollouts` (the same arguments): the inputs and distances only."""
     return collect_rollouts(*args, **kwargs)[:2]
 
 
@@ -40,7 +43,8 @@ def collect_rollouts(
     waypoint_spacing: float,
     robots_per_batch: int,
     label: str = "state",
-) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    record_swept: bool = False,
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor | None]:
     """Roll out batches of robots along the robot's `training_paths` until `rows` pairs are
     collected: the linear robot and the arm along random straight lines (waypoints
     `waypoint_spacing` apart, a pair per step), the Dubins car along Dubins curves between random
@@ -50,10 +54,11 @@ def collect_rollouts(
         inputs (rows, D) target waypoints (D = 3 for the car: x, y, theta; the joint angles for
         an arm), distances (rows,) the robot's signed distance at the label state, or
         (label "swept") its minimum over the step from the previous label state, rollouts
-        (rows,) the index of the rollout each pair is from.
+        (rows,) the index of the rollout each pair is from, and with `record_swept` that
+        minimum for every pair (NaN where the step starts in collision), else None.
     """
     generator = torch.Generator().manual_seed(seed)
-    inputs, distances, rollouts, total = [], [], [], 0
+    inputs, distances, rollouts, swept, total = [], [], [], [], 0
     while total < rows:
         *paths, stride = robot.training_paths(
             world, robots_per_batch, line_margin, waypoint_spacing, generator
@@ -65,30 +70,35 @@ def collect_rollouts(
         # waypoint with the distance of a state metres away from it.
         lost = robot.off_map(world, rollout.true_states, line_margin)
         mask &= torch.cumsum(lost.int(), 0) == 0
-        if label == "swept":  # each robot starts at its path's first waypoint
+        if label == "swept" or record_swept:  # each robot starts at its path's first waypoint
             previous = torch.cat([paths[0][None, :, 0], states[:-1]])
             # Only steps that start free: an execution's first collision happens in a step
             # that starts free, so P(path collides) <= sum of P(step collides | it starts
             # free); a step out of an obstacle (collection ignores collisions) is no such step.
             free = torch.zeros_like(mask)
             free[mask] = robot.clearance(world, previous[mask]) >= 0
-            mask = mask & free
-            distances.append(robot.swept_clearance(world, previous[mask], states[mask]))
-        else:
-            distances.append(robot.clearance(world, states[mask]))
+            if label == "swept":
+                mask = mask & free
+            step = torch.full(mask.shape, torch.nan, dtype=torch.float64)
+            step[mask & free] = robot.swept_clearance(
+                world, previous[mask & free], states[mask & free]
+            ).to(torch.float64)
+            swept.append(step[mask])
+        distances.append(swept[-1] if label == "swept" else robot.clearance(world, states[mask]))
         inputs.append(rollout.targets[mask])
         robots = torch.arange(mask.shape[1]) + len(rollouts) * robots_per_batch
         rollouts.append(robots.expand_as(mask)[mask])
         total += int(mask.sum())
-    return torch.cat(inputs)[:rows], torch.cat(distances)[:rows], torch.cat(rollouts)[:rows]
+    steps = torch.cat(swept)[:rows] if record_swept else None
+    return torch.cat(inputs)[:rows], torch.cat(distances)[:rows], torch.cat(rollouts)[:rows], steps
 
 
 def _collect_shard(
     path: Path, fingerprint: str, rows: int, seed: int, robot: Robot, world: World | Scene, opts
 ) -> int:
     if not shard_is_complete(path, fingerprint, rows):
-        x, d, ids = collect_rollouts(robot, world, rows, seed, **opts)
-        write_shard(path, x, d, fingerprint, ids)
+        x, d, ids, swept = collect_rollouts(robot, world, rows, seed, **opts)
+        write_shard(path, x, d, fingerprint, ids, swept)
     return rows
 
 
@@ -101,6 +111,7 @@ def collect_dataset(
     seed: int,
     label_state: str,
     label: str,
+    record_swept: bool = False,
     line_margin: float,
     waypoint_spacing: float,
     robots_per_batch: int,
@@ -124,6 +135,7 @@ def collect_dataset(
     opts = {
         "label_state": label_state,
         "label": label,
+        "record_swept": record_swept,
         "line_margin": line_margin,
         "waypoint_spacing": waypoint_spacing,
         "robots_per_batch": robots_per_batch,

@@ -352,6 +352,11 @@ class CollectConfig(StageConfig):
         "but they depend on the direction the robot came from, which the GP's state input "
         "averages over, and close a 2 m doorway (docs/results.md, section 9).",
     )
+    record_swept: bool = Field(
+        False,
+        description="Also record each step's swept minimum beside a state label (NaN for a "
+        "step that starts in collision), for train's `calibration_label: swept`.",
+    )
     line_margin: float = Field(
         2.0, ge=0, description="Random lines' endpoints are uniform over the bounds grown by this."
     )
@@ -395,6 +400,13 @@ class TrainConfig(StageConfig):
         "from the held-out pairs (a finite-sample guarantee P(d < E[d] - q sigma) <= delta on "
         "data like the collection's; needs held-out pairs and delta >= 1 / (held + 1)).",
     )
+    calibration_label: Literal["label", "swept"] = Field(
+        "label",
+        description="What the conformal scores compare E[d] with at the held-out pairs: the "
+        "label the GP fits, or the step's swept minimum (a dataset collected with "
+        "`record_swept`; steps that start in collision are left out), so that a model of the "
+        "state's distance bounds the step's event.",
+    )
     inducing_points: int = Field(
         100, gt=0, description="SGPR/SVGP: inducing points (learned; start at training states)."
     )
@@ -432,6 +444,8 @@ class TrainConfig(StageConfig):
             raise ValueError(
                 "calibration 'conformal' needs held-out pairs: holdout_fraction > 0 or train_rows"
             )
+        if self.calibration_label == "swept" and self.calibration != "conformal":
+            raise ValueError("calibration_label 'swept' calibrates conformal quantiles only")
         return self
 
 

@@ -3,7 +3,9 @@
     DIR/meta.json                 format, version, robot, world hash, config, shard list
     DIR/shard-00000.safetensors   "inputs" (N, D) float64, "distances" (N,) float64,
                                   "rollouts" (N,) int64: which rollout of the shard each pair
-                                  is from (older shards lack it)
+                                  is from (older shards lack it), and with collect's
+                                  `record_swept` "swept" (N,) float64: the step's swept
+                                  minimum (NaN where the step starts in collision)
 
 Shards are written atomically and carry their own metadata (index, collection fingerprint),
 so an interrupted collection keeps finished shards and resumes. Reading validates everything
@@ -45,12 +47,15 @@ class Dataset:
         rollouts: (N,) int64 the rollout each pair comes from, unique over the dataset (None
             for older datasets): consecutive pairs of a rollout are alike, so a held-out split
             that should look like new data holds out whole rollouts.
+        swept: (N,) float64 each step's swept minimum, NaN where the step starts in
+            collision (collect's `record_swept`; else None).
     """
 
     inputs: torch.Tensor
     distances: torch.Tensor
     meta: dict[str, Any] = field(default_factory=dict)
     rollouts: torch.Tensor | None = None
+    swept: torch.Tensor | None = None
 
     def __len__(self) -> int:
         return len(self.distances)
@@ -96,6 +101,7 @@ def write_shard(
     distances: torch.Tensor,
     fingerprint: str,
     rollouts: torch.Tensor | None = None,
+    swept: torch.Tensor | None = None,
 ) -> None:
     """Write one shard atomically; `fingerprint` identifies the collection that made it."""
     tensors = {
@@ -104,6 +110,8 @@ def write_shard(
     }
     if rollouts is not None:
         tensors["rollouts"] = rollouts.to(torch.int64).contiguous()
+    if swept is not None:
+        tensors["swept"] = swept.to(torch.float64).contiguous()
     atomic_write_bytes(path, save(tensors, metadata={"fingerprint": fingerprint}))
 
 
@@ -138,33 +146,38 @@ def _read_manifest(directory: Path) -> dict[str, Any]:
     return meta
 
 
-def _read_shard(path: Path, rows: Any) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor | None]:
+def _read_shard(path: Path, rows: Any) -> tuple[torch.Tensor | None, ...]:
+    """A shard's inputs, distances, rollouts and swept minima (the last two may be None)."""
     tensors = read_safetensors(path, DataError, "a shard listed in meta.json; rerun collect")
     x, y, r = tensors.get("inputs"), tensors.get("distances"), tensors.get("rollouts")
+    swept = tensors.get("swept")
     if x is None or y is None or x.ndim != 2 or y.ndim != 1 or len(x) != len(y):
         raise DataError(f"{path}: expected 'inputs' (N, D) and 'distances' (N,) tensors")
     if r is not None and r.shape != y.shape:
         raise DataError(f"{path}: 'rollouts' must have one entry per row")
+    if swept is not None and (swept.shape != y.shape or torch.isinf(swept).any()):
+        raise DataError(f"{path}: 'swept' must have one finite or NaN entry per row")
     if len(y) != rows:
         raise DataError(f"{path}: holds {len(y)} rows but meta.json says {rows}")
     if not (torch.isfinite(x).all() and torch.isfinite(y).all()):
         raise DataError(f"{path}: contains NaN or inf values; recollect this dataset")
-    return x.to(torch.float64), y.to(torch.float64), r
+    return x.to(torch.float64), y.to(torch.float64), r, swept
 
 
 def read_dataset(directory: Path | str) -> Dataset:
     """Read and validate a dataset directory written by `ccgp collect`."""
     directory = Path(directory)
     meta = _read_manifest(directory)
-    xs, ys, rs = [], [], []
+    xs, ys, rs, ss = [], [], [], []
     for i, entry in enumerate(meta["shards"]):
         if not isinstance(entry, dict) or "file" not in entry or "rows" not in entry:
             raise DataError(f"{directory / MANIFEST}: field 'shards.{i}' needs 'file' and 'rows'")
         name = Path(str(entry["file"])).name  # never follow paths out of the dataset directory
-        x, y, r = _read_shard(directory / name, entry["rows"])
+        x, y, r, swept = _read_shard(directory / name, entry["rows"])
         xs.append(x)
         ys.append(y)
         rs.append(r)
+        ss.append(swept)
     if not ys or sum(len(y) for y in ys) == 0:
         raise DataError(f"{directory}: the dataset has no rows")
     if len({x.shape[1] for x in xs}) != 1:
@@ -173,4 +186,5 @@ def read_dataset(directory: Path | str) -> Dataset:
     if all(r is not None for r in rs):  # shard i's rollout j -> one id over the dataset
         offsets = torch.cumsum(torch.tensor([0] + [int(r.max()) + 1 for r in rs[:-1]]), 0)
         rollouts = torch.cat([r + o for r, o in zip(rs, offsets, strict=True)])
-    return Dataset(torch.cat(xs), torch.cat(ys), meta, rollouts)
+    swept = torch.cat(ss).to(torch.float64) if all(s is not None for s in ss) else None
+    return Dataset(torch.cat(xs), torch.cat(ys), meta, rollouts, swept)

@@ -15,7 +15,7 @@ import torch
 
 from ccgp_torch.collect import collect_dataset
 from ccgp_torch.config import CollectConfig, PlanConfig, TrainConfig, dump_config
-from ccgp_torch.data import holdout_split, read_dataset
+from ccgp_torch.data import Dataset, holdout_split, read_dataset
 from ccgp_torch.devices import resolve_device
 from ccgp_torch.errors import ConfigError, DataError, NoSolutionError
 from ccgp_torch.files import atomic_write_json, atomic_write_text, display_path
@@ -52,6 +52,8 @@ def run_collect(
     local pool (config.workers processes) or on Ray."""
     world = load_world_for(config.robot.kind, config.world)
     robot = make_robot(config.robot)
+    # record_swept only where set: earlier datasets keep their fingerprints.
+    unset = set() if config.record_swept else {"record_swept"}
     meta = {
         "robot": config.robot.kind,
         "state_dim": robot.state_dim,
@@ -61,7 +63,7 @@ def run_collect(
         "label_state": config.label_state,
         "label": config.label,
         "seed": config.seed,
-        "config": config.model_dump(mode="json", exclude={"world", "workers"}),
+        "config": config.model_dump(mode="json", exclude={"world", "workers"} | unset),
     }
     t0 = time.perf_counter()
     rows = collect_dataset(
@@ -72,6 +74,7 @@ def run_collect(
         seed=config.seed,
         label_state=config.label_state,
         label=config.label,
+        record_swept=config.record_swept,
         line_margin=config.line_margin,
         waypoint_spacing=config.waypoint_spacing,
         robots_per_batch=config.robots_per_batch,
@@ -106,6 +109,19 @@ def fit_options(config: TrainConfig) -> FitOptions:
         batch_size=config.batch_size,
         seed=config.seed,
     )
+
+
+def swept_labels(data: Dataset, data_dir: Path) -> torch.Tensor:
+    """(N,) each pair's swept minimum: its label in a swept-labelled dataset, else the column
+    `record_swept` collects (NaN where the step starts in collision)."""
+    if data.meta.get("label") == "swept":
+        return data.distances
+    if data.swept is None:
+        raise DataError(
+            f"{data_dir}: field 'calibration_label' swept needs the steps' swept minima; "
+            "collect with `record_swept: true` (or `label: swept`)"
+        )
+    return data.swept
 
 
 def run_train(config: TrainConfig, data_dir: Path, out: Path) -> dict[str, Any]:
@@ -169,7 +185,11 @@ def run_train(config: TrainConfig, data_dir: Path, out: Path) -> dict[str, Any]:
         metrics["holdout_rmse"] = float((mean - y[:held]).square().mean().sqrt())
         metrics["holdout_nll"] = gaussian_nll(mean, latent + frozen.noise, y[:held])
         if config.calibration == "conformal":
-            calibration = Calibration(x[:held], y[:held], mean, latent)
+            scores_of = y[:held]
+            if config.calibration_label == "swept":
+                scores_of = swept_labels(data, data_dir)[perm][:held].to(y)
+            keep = ~torch.isnan(scores_of)  # steps that start in collision (swept)
+            calibration = Calibration(x[:held][keep], scores_of[keep], mean[keep], latent[keep])
     save_checkpoint(
         out,
         model,

@@ -133,3 +133,63 @@ def test_a_conformal_model_with_nothing_held_out_is_refused_before_the_fit(tmp_p
     with pytest.raises(DataError, match="none held out to calibrate with"):
         run_train(train, tmp_path / "data", tmp_path / "model")
     assert not (tmp_path / "model").exists()
+
+
+def test_record_swept_keeps_the_state_labels_and_adds_the_swept_label():
+    """record_swept leaves the state-labelled pairs as they were and adds each step's swept
+    minimum: <= the state's distance, NaN exactly where the step starts in collision, and on
+    the free steps the labels a swept collection of the same rollouts gives."""
+    from ccgp_torch.collect import collect_rollouts
+
+    world = World.from_config(WorldConfig.model_validate(TINY_WORLD))
+    robot = linear_robot()
+    args = (robot, world, 1500, 0, "true", 1.0, 0.5, 40)
+    x, d, _, swept = collect_rollouts(*args, record_swept=True)
+    plain_x, plain_d, _, none = collect_rollouts(*args)
+    swept_x, swept_d, _, _ = collect_rollouts(*args, label="swept")
+    assert none is None and torch.equal(x, plain_x) and torch.equal(d, plain_d)
+    free = ~torch.isnan(swept)
+    assert int((~free).sum()) > 0 and bool((swept[free] <= d[free] + 1e-12).all())
+    n = min(int(free.sum()), len(swept_x))
+    assert torch.equal(x[free][:n], swept_x[:n])
+    torch.testing.assert_close(swept[free][:n], swept_d[:n], rtol=0, atol=1e-12)
+
+
+def test_swept_calibration_scores_the_swept_label_of_the_held_out_pairs(tmp_path, tiny_configs):
+    """calibration_label swept: the GP fits the state labels, the conformal scores compare its
+    prediction with the held-out steps' swept minima (the free steps), so its quantiles are
+    at least those of the state labels; a dataset without the column is refused by name."""
+    from ccgp_torch.data import read_dataset
+    from ccgp_torch.errors import DataError
+
+    collect = load_config(CollectConfig, tiny_configs["collect"], ["record_swept=true"])
+    run_collect(collect, tmp_path / "data")
+    data = read_dataset(tmp_path / "data")
+    assert data.swept is not None
+    world = World.from_config(WorldConfig.model_validate(TINY_WORLD))
+    predictors = {}
+    for label in ("label", "swept"):
+        train = load_config(
+            TrainConfig,
+            tiny_configs["train"],
+            ["calibration=conformal", f"calibration_label={label}"],
+        )
+        run_train(train, tmp_path / "data", tmp_path / label)
+        model, meta = load_checkpoint(tmp_path / label)
+        predictors[label] = frozen_predictor(tmp_path / label, model, meta, world, linear_robot())
+    state, swept = predictors["label"], predictors["swept"]
+    torch.testing.assert_close(state.alpha, swept.alpha)  # the same GP
+    calibration = read_calibration(tmp_path / "swept")
+    mean, var = swept.predict(calibration.inputs)
+    expected = np.sort(((calibration.targets - mean) / var.sqrt()).numpy())
+    np.testing.assert_allclose(np.sort(swept.calibration_scores), expected, atol=1e-9)
+    assert len(swept.calibration_scores) <= len(state.calibration_scores)  # free steps only
+    for delta in (0.05, 0.2):
+        assert swept.threshold(delta) >= state.threshold(delta)
+    run_collect(load_config(CollectConfig, tiny_configs["collect"], []), tmp_path / "plain")
+    with pytest.raises(DataError, match="calibration_label"):
+        run_train(train, tmp_path / "plain", tmp_path / "refused")
+    with pytest.raises(ConfigError, match="calibration_label"):
+        load_config(
+            TrainConfig, tiny_configs["train"], ["calibration_label=swept", "calibration=none"]
+        )

@@ -82,10 +82,10 @@ def test_collection_ends_a_rollout_where_the_robot_leaves_the_map(monkeypatch):
     grid = torch.stack(torch.meshgrid(side, side, indexing="ij"), -1)
     most = float(world.signed_distance(grid.reshape(-1, 2).double()).max())
     robot = linear_robot(motion_noise=4.0)
-    _, d, _ = collect_rollouts(robot, world, 300, 0, "true", 1.0, 0.5, 40)
+    _, d, _, _ = collect_rollouts(robot, world, 300, 0, "true", 1.0, 0.5, 40)
     assert float(d.max()) <= most + 1e-9
     monkeypatch.setattr(
         type(robot), "off_map", lambda self, w, s, m: torch.zeros(s.shape[:-1], dtype=torch.bool)
     )
-    _, d, _ = collect_rollouts(robot, world, 300, 0, "true", 1.0, 0.5, 40)
+    _, d, _, _ = collect_rollouts(robot, world, 300, 0, "true", 1.0, 0.5, 40)
     assert float(d.max()) > most + 1.0
