@@ -3,6 +3,7 @@
     ccgp mbm fetch                       # once: the problems and the Panda into the cache
     python benchmarks/mbm.py [--families table_pick box bookshelf_small] [--problems 20]
                              [--samples 1500] [--delta 0.05] [--time 30] [--trials 100]
+                             [--planner RRT] [--motion-noise 0.001] [--observation-noise 1e-4]
                              [--out runs/mbm]
 
 Per problem (its MoveIt scene and request): collect `--samples` (state, swept distance) pairs
@@ -54,7 +55,9 @@ def solve(problem, args, out: Path) -> list[dict[str, Any]]:
     atomic_write_text(world, f"format_version: 1\nkind: moveit\nscene: {problem.scene}\n")
     common = {"world": world, "seed": problem.index}
     collect = load_config(CollectConfig, CONFIGS / "collect" / "panda.yaml")
-    collect = collect.model_copy(update={**common, "samples": args.samples})
+    noise = {k: v for k, v in vars(args).items() if k.endswith("_noise") and v is not None}
+    robot = collect.robot.model_copy(update=noise)
+    collect = collect.model_copy(update={**common, "samples": args.samples, "robot": robot})
     began = time.perf_counter()
     stages.run_collect(collect, out / "data")
     train = load_config(TrainConfig, CONFIGS / "train" / "panda_fk.yaml")
@@ -66,9 +69,9 @@ def solve(problem, args, out: Path) -> list[dict[str, Any]]:
     rows = []
     plan = load_config(PlanConfig, CONFIGS / "plan" / "panda.yaml")
     settings = {**common, "start": tuple(start), "goal": tuple(goal), "delta": args.delta}
-    settings |= {"time": args.time, "trials": args.trials}
+    settings |= {"time": args.time, "trials": args.trials, "robot": robot}
     for name, planner, validator in (
-        ("CCGP-MP", "RRT", plan.validator),
+        ("CCGP-MP", args.planner, plan.validator),
         ("RRTConnect", "RRTConnect", GeometricValidatorConfig()),
     ):
         config = plan.model_copy(update={**settings, "planner": planner, "validator": validator})
@@ -134,6 +137,9 @@ def main() -> None:
     parser.add_argument("--trials", type=int, default=100)
     parser.add_argument("--out", type=Path, default=REPO / "runs" / "mbm")
     parser.add_argument("--cache", type=Path, default=None)
+    parser.add_argument("--planner", default="RRT", help="CCGP-MP's planner (the paper: RRT)")
+    parser.add_argument("--motion-noise", type=float, help="rad^2 a step (default: arm7's)")
+    parser.add_argument("--observation-noise", type=float, help="rad^2 (default: arm7's)")
     args = parser.parse_args()
     cache = args.cache or cache_dir()
     rows, began = [], time.perf_counter()

@@ -20,16 +20,6 @@ import numpy as np
 
 EPS = 1e-6
 LEFT, STRAIGHT, RIGHT = 1, 0, -1
-WORDS = {
-    "LSL": (LEFT, STRAIGHT, LEFT),
-    "RSR": (RIGHT, STRAIGHT, RIGHT),
-    "RSL": (RIGHT, STRAIGHT, LEFT),
-    "LSR": (LEFT, STRAIGHT, RIGHT),
-    "RLR": (RIGHT, LEFT, RIGHT),
-    "LRL": (LEFT, RIGHT, LEFT),
-}
-
-
 # The six words in OMPL's order (ties go to the first, as there).
 WORDS = (
     (LEFT, STRAIGHT, LEFT),  # LSL
