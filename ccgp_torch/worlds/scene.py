@@ -9,9 +9,12 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import fcl
+import numba
 import numpy as np
 from scipy.spatial.transform import Rotation
 
@@ -54,6 +57,8 @@ class Scene:
         if len(self.box_rotations) != len(self.box_centers):  # axis-aligned boxes
             identity = np.broadcast_to(np.eye(3), (len(self.box_centers), 3, 3)).copy()
             object.__setattr__(self, "box_rotations", identity)
+        # Compile (or load numba's cache) now, not inside a planner's time budget.
+        scene_distances(np.zeros((0, 3)), *self._arrays)
 
     @classmethod
     def from_config(cls, config: SceneConfig) -> Scene:
@@ -139,19 +144,25 @@ class Scene:
     def signed_distance(self, points: np.ndarray) -> np.ndarray:
         """(..., 3) points -> (..., O) the exact signed distance to each obstacle (boxes,
         spheres, cylinders; negative inside), computed in each obstacle's own frame."""
-        p = points[..., None, :]
-        box_local = np.einsum("...bj,bjk->...bk", p - self.box_centers, self.box_rotations)
-        box = box_sdf(np.abs(box_local) - self.box_sizes / 2)
-        sphere = np.linalg.norm(p - self.sphere_centers, axis=-1) - self.sphere_radii
-        local = np.einsum("...cj,cjk->...ck", p - self.cylinder_centers, self.cylinder_rotations)
-        excess = np.stack(
-            [
-                np.linalg.norm(local[..., :2], axis=-1) - self.cylinder_radii,
-                np.abs(local[..., 2]) - self.cylinder_lengths / 2,
-            ],
-            -1,
+        points = np.asarray(points, dtype=np.float64)
+        flat = np.ascontiguousarray(points.reshape(-1, 3))
+        return scene_distances(flat, *self._arrays).reshape(*points.shape[:-1], -1)
+
+    @cached_property
+    def _arrays(self) -> tuple[np.ndarray, ...]:
+        """What `scene_distances` reads (float64, contiguous)."""
+        arrays = (
+            self.box_centers,
+            self.box_sizes / 2,
+            self.box_rotations,
+            self.sphere_centers,
+            self.sphere_radii,
+            self.cylinder_centers,
+            self.cylinder_radii,
+            self.cylinder_lengths / 2,
+            self.cylinder_rotations,
         )
-        return np.concatenate([box, sphere, box_sdf(excess)], -1)
+        return tuple(np.ascontiguousarray(a, dtype=np.float64) for a in arrays)
 
     def lower_bounds(self, centers: np.ndarray, radii: np.ndarray) -> np.ndarray:
         """(..., 3) centres and (...) radii of balls -> (..., O) a lower bound of the signed
@@ -210,10 +221,54 @@ class Scene:
         return out
 
 
-def box_sdf(excess: np.ndarray) -> np.ndarray:
-    """The signed distance from per-axis excesses over a box's half extents (..., k): 2D
-    boxes (World), 3D boxes and the (radial, axial) excess of a cylinder (Scene)."""
-    return np.linalg.norm(np.maximum(excess, 0), axis=-1) + np.minimum(excess.max(-1), 0)
+@numba.njit(cache=True)
+def scene_distances(
+    points, box_centers, box_half, box_rotations, sphere_centers, sphere_radii,
+    cylinder_centers, cylinder_radii, cylinder_half_lengths, cylinder_rotations,
+):  # fmt: skip
+    """(P, 3) points -> (P, O) Scene.signed_distance: per obstacle, the point in the
+    obstacle's frame (rotation: frame -> world) and the box's (or the cylinder's radial and
+    axial) signed distance from its excess over the half extents. Compiled: the arms'
+    geometric mean and clearance evaluate it for every collision sphere of every state, where
+    numpy's per-call overhead on (P, O, 3) arrays dominated."""
+    nb, ns, nc = len(box_centers), len(sphere_centers), len(cylinder_centers)
+    out = np.empty((len(points), nb + ns + nc))
+    local = np.empty(3)
+    for i in range(len(points)):
+        for j in range(nb):
+            _to_frame(points[i], box_centers[j], box_rotations[j], local)
+            out[i, j] = _excess_distance(
+                np.abs(local[0]) - box_half[j, 0],
+                np.abs(local[1]) - box_half[j, 1],
+                np.abs(local[2]) - box_half[j, 2],
+            )
+        for j in range(ns):
+            gap = points[i] - sphere_centers[j]
+            out[i, nb + j] = math.sqrt(gap[0] ** 2 + gap[1] ** 2 + gap[2] ** 2) - sphere_radii[j]
+        for j in range(nc):
+            _to_frame(points[i], cylinder_centers[j], cylinder_rotations[j], local)
+            radial = math.hypot(local[0], local[1]) - cylinder_radii[j]
+            axial = abs(local[2]) - cylinder_half_lengths[j]
+            out[i, nb + ns + j] = _excess_distance(radial, axial, -np.inf)
+    return out
+
+
+@numba.njit(cache=True)
+def _to_frame(point, center, rotation, out):
+    """out <- R^T (point - center): a world point in the frame whose axes are R's columns."""
+    for k in range(3):
+        out[k] = (
+            (point[0] - center[0]) * rotation[0, k]
+            + (point[1] - center[1]) * rotation[1, k]
+            + (point[2] - center[2]) * rotation[2, k]
+        )
+
+
+@numba.njit(cache=True)
+def _excess_distance(qx, qy, qz):
+    """A box's signed distance from the point's excesses over its half extents."""
+    outside = math.sqrt(max(qx, 0.0) ** 2 + max(qy, 0.0) ** 2 + max(qz, 0.0) ** 2)
+    return outside + min(max(qx, qy, qz), 0.0)
 
 
 def _matrices(quaternions: list) -> np.ndarray:
