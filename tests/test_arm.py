@@ -152,6 +152,25 @@ def test_pruned_search_equals_all_pairs():
     assert spheres_checked > 0
 
 
+def test_frames_reuse_the_last_fk_only_for_the_same_chain_and_states():
+    """ArmRobot.frames keeps its last result: a second arm of the same URDF asking for the
+    same states gets it, other states and another chain get their own FK."""
+    robot, twin, other = make_robot(SEVEN), make_robot(SEVEN), make_robot(PLANAR)
+    q1, q2 = random_configs(robot, 5, 0), random_configs(robot, 5, 1)
+
+    def fresh(arm, q):
+        fk = arm.chain.forward_kinematics(q.to(torch.float64), end_only=False)
+        return {name: t.get_matrix() for name, t in fk.items()}
+
+    first = robot.frames(q1)
+    assert twin.frames(q1.clone()) is first
+    for arm, q in ((robot, q2), (twin, q1), (other, random_configs(other, 5, 2))):
+        got, want = arm.frames(q), fresh(arm, q)
+        assert got.keys() == want.keys()
+        for name in want:
+            torch.testing.assert_close(got[name], want[name], rtol=0, atol=0)
+
+
 def test_arm_tracks_a_joint_space_path():
     """With almost no noise the tracker follows the joint-space line and stops at its goal."""
     robot = make_robot(

@@ -12,6 +12,7 @@ its GJK is accurate to about 1e-4 m on cylinders, far below the data's noise).
 
 from __future__ import annotations
 
+import hashlib
 from functools import cached_property
 from typing import Any
 
@@ -204,9 +205,32 @@ class ArmRobot:
         return {"urdf": self.urdf_text, "end_link": self.end_link, **self._geometry()}
 
     def frames(self, q: torch.Tensor) -> dict[str, torch.Tensor]:
-        """(N, J) -> link name -> (N, 4, 4) world transforms (float64)."""
-        fk = self.chain.forward_kinematics(q.to(torch.float64), end_only=False)
-        return {name: t.get_matrix() for name, t in fk.items()}
+        """(N, J) -> link name -> (N, 4, 4) world transforms (float64; not to be modified).
+
+        The last result is kept for the same chain and the same q: the FK features and the
+        geometric mean (two ArmRobots of one URDF) ask for the same states one after the other,
+        and pytorch_kinematics' FK is most of an arm's GP prediction (about 0.3 ms a batch)."""
+        q = q.to(torch.float64)
+        key = (self._chain_key, tuple(q.shape), q.detach().cpu().numpy().tobytes())
+        if ArmRobot._last_frames[0] == key:
+            return ArmRobot._last_frames[1]
+        fk = self.chain.forward_kinematics(q, end_only=False)
+        frames = {name: t.get_matrix() for name, t in fk.items()}
+        ArmRobot._last_frames = (key, frames)
+        return frames
+
+    _last_frames: tuple[Any, dict[str, torch.Tensor] | None] = (None, None)
+
+    @cached_property
+    def _chain_key(self) -> tuple:
+        """What fixes the chain's FK: the URDF, its end and base links and the held joints."""
+        held = tuple(sorted(self.held_joints.items()))
+        return (
+            hashlib.sha256(self.urdf_text.encode()).hexdigest(),
+            self.end_link,
+            self.base_link,
+            held,
+        )
 
     def joint_positions(self, states: np.ndarray) -> np.ndarray:
         """(..., J) -> (..., F, 3) every link frame's origin (base to tip), for pictures."""
@@ -256,6 +280,16 @@ class ArmRobot:
         """(..., J) -> (...) False: joint-space tracking keeps an arm near its path."""
         return torch.zeros(states.shape[:-1], dtype=torch.bool)
 
+    @cached_property
+    def _shape_layout(self) -> tuple[list[str], np.ndarray, np.ndarray, np.ndarray]:
+        """For `clearance`: the links that carry shapes, each shape's carrier among them (S,),
+        its (4, 4) pose in that link (S, 4, 4) and whether it is a sphere (S,)."""
+        carriers = list(dict.fromkeys(link for link, _, _ in self.shapes))
+        carrier = np.array([carriers.index(link) for link, _, _ in self.shapes], dtype=int)
+        locals_ = np.array([local for _, _, local in self.shapes]).reshape(-1, 4, 4)
+        spheres = np.array([isinstance(shape, fcl.Sphere) for _, shape, _ in self.shapes])
+        return carriers, carrier, locals_, spheres
+
     def clearance(self, world: Scene, states: torch.Tensor) -> torch.Tensor:
         """(..., J) configurations -> (...) signed distance between the arm's collision geometry
         and the nearest obstacle, and (with self_collision) between its own links
@@ -273,22 +307,23 @@ class ArmRobot:
         if not self.shapes or len(q) == 0 or world.num_obstacles + len(self.self_pairs) == 0:
             return torch.full(shape, torch.inf, dtype=torch.float64)
         frames = self.frames(q)
-        poses = np.stack(
-            [frames[link].numpy() @ local for link, _, local in self.shapes], 1
-        )  # (N, S, 4, 4)
+        carriers, carrier, locals_, spheres = self._shape_layout
+        frames = np.stack([frames[link].numpy() for link in carriers], 1)  # (N, L, 4, 4)
+        poses = frames[:, carrier] @ locals_  # (N, S, 4, 4)
         centers = poses[..., :3, 3]
         bound = world.lower_bounds(centers, self.shape_radii)  # (N, S, O)
         a, b = self.self_pairs.T
         apart = np.linalg.norm(centers[:, a] - centers[:, b], axis=-1)
         own = apart - self.shape_radii[a] - self.shape_radii[b]  # (N, P)
         flat = np.concatenate([bound.reshape(len(q), -1), own], 1)
-        spheres = np.array([isinstance(shape, fcl.Sphere) for _, shape, _ in self.shapes])
         exact = np.r_[np.repeat(spheres, world.num_obstacles), spheres[a] & spheres[b]]
+        out = np.where(exact, flat, np.inf).min(1)  # the exact pairs at once (all: spheres)
+        inexact = np.flatnonzero(~exact)
+        if not len(inexact):
+            return torch.as_tensor(out).reshape(shape)
         obstacles = world.collision_objects()
         links = [fcl.CollisionObject(s) for _, s, _ in self.shapes]
         request = distance_request()
-        out = np.where(exact, flat, np.inf).min(1)  # the exact pairs at once (all: spheres)
-        inexact = np.flatnonzero(~exact)
         order = inexact[np.argsort(flat[:, inexact], axis=1)]
         num_pairs = len(self.shapes) * world.num_obstacles
         for n in range(len(q)):
