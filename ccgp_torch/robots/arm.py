@@ -204,6 +204,8 @@ class ArmRobot:
         fk kernel and the geometric mean can rebuild them (ArmRobot.from_kinematics)."""
         return {"urdf": self.urdf_text, "end_link": self.end_link, **self._geometry()}
 
+    _last_frames: tuple[Any, dict[str, torch.Tensor] | None] = (None, None)  # frames' memo
+
     def frames(self, q: torch.Tensor) -> dict[str, torch.Tensor]:
         """(N, J) -> link name -> (N, 4, 4) world transforms (float64; not to be modified).
 
@@ -218,8 +220,6 @@ class ArmRobot:
         frames = {name: t.get_matrix() for name, t in fk.items()}
         ArmRobot._last_frames = (key, frames)
         return frames
-
-    _last_frames: tuple[Any, dict[str, torch.Tensor] | None] = (None, None)
 
     @cached_property
     def _chain_key(self) -> tuple:
