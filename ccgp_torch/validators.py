@@ -374,7 +374,7 @@ class CertifiedValidator(EdgeValidator):
     ) -> bool:
         scales = self.certificate.inv_lengthscale
         if turn_rate is None:
-            speed = float(scales.max())
+            speed = self.certificate.speed
         else:  # r^2 <= (s_xy |d xy|)^2 + (s_theta |d theta|)^2 per unit of arc length
             speed = math.hypot(float(scales[:2].max()), float(scales[2]) * turn_rate)
         geometric = self.certificate.geometric
@@ -387,7 +387,7 @@ class CertifiedValidator(EdgeValidator):
     def _decide_edges(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """All straight edges refined together (compiled where self.walk covers the model)."""
         step = b - a
-        rho = np.linalg.norm(step * self.certificate.inv_lengthscale, axis=-1)  # exact, ARD
+        rho = self.certificate.scaled_length(step)  # exact, ARD
         geometric = self.certificate.geometric
         gamma = geometric.rate(step) if geometric else np.zeros(len(step))
         if self.walk is not None:

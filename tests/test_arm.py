@@ -230,17 +230,20 @@ def test_fk_features_equal_gpytorch_fk_kernel():
 
 @pytest.mark.parametrize("urdf,end", [("planar_arm_3.urdf", "tip"), ("arm_7dof.urdf", "flange")])
 def test_fk_certificate_bounds_the_feature_distance(urdf, end):
-    """||P(q) - P(q')|| / l <= ||(q - q') * state_scales|| (brute force over random pairs, small
-    and large steps)."""
+    """||P(q) - P(q')|| / l <= ||(q - q') * state_scales||_1 (brute force over random pairs, small
+    and large steps), and the bound is not loose by more than the joints' count."""
     features = ForwardKinematicsFeatures({"urdf": read_urdf(urdf), "end_link": end})
     rng = torch.Generator().manual_seed(6)
     dim = features.arm.state_dim
     a = (torch.rand(4000, dim, generator=rng, dtype=torch.float64) * 2 - 1) * math.pi
     for step in (1e-3, 0.1, 2.0):
         b = a + (torch.rand(a.shape, generator=rng, dtype=a.dtype) - 0.5) * step
+        assert features.state_norm == 1
         scales = torch.as_tensor(features.state_scales(np.array([1 / 0.4])))
         lhs = (features(b) - features(a)).norm(dim=-1) / 0.4
-        assert torch.all(lhs <= ((b - a) * scales).norm(dim=-1) + 1e-9)
+        bound = ((b - a) * scales).norm(p=1, dim=-1)
+        assert torch.all(lhs <= bound + 1e-9)
+        assert torch.median(lhs / bound) > 1 / dim
 
 
 @pytest.mark.parametrize("config", [PLANAR, SEVEN], ids=["planar", "7dof"])

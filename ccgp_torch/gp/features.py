@@ -5,15 +5,17 @@
     fk:       q -> the stacked world positions of an arm's link frames (the forward-kinematics
               kernel of Das & Yip is an RBF on these; gp/fk_kernel.py is the same as a kernel)
 
-The certified validator needs, for each map, per-state-coordinate scales s with
-||(f(x) - f(x')) / l|| <= ||(x - x') * s|| along straight motions (`state_scales`):
-    identity: s = 1 / l.
+The certified validator needs, for each map, per-state-coordinate scales s and a norm p with
+||(f(x) - f(x')) / l|| <= ||(x - x') * s||_p along straight motions (`state_scales`,
+`state_norm`):
+    identity: s = 1 / l, p = 2.
     se2:      |d cos|^2 + |d sin|^2 = (2 sin(d theta / 2))^2 <= d theta^2, so s_theta is the
-              larger of the two angle features' 1 / l.
+              larger of the two angle features' 1 / l; p = 2.
     fk:       rotating joint j by dq_j moves a frame origin p by at most R_jp |dq_j|, R_jp the
               summed link offsets from joint j to p (independent of the configuration); by
-              Minkowski and Cauchy-Schwarz ||dP|| <= sum_j R_j |dq_j| <= sqrt(J) ||dq * R||
-              with R_j = sqrt(sum_p R_jp^2), so s = sqrt(J) R / l (revolute joints only).
+              Minkowski ||dP|| <= sum_j R_j |dq_j| with R_j = sqrt(sum_p R_jp^2), so
+              s = R / max(l) and p = 1 (revolute joints only). The 2-norm would need
+              Cauchy-Schwarz's sqrt(J) on top, up to 2.6x longer edges for 7 joints.
 """
 
 from __future__ import annotations
@@ -35,6 +37,8 @@ class FeatureMap:
 
     def __call__(self, x: Any) -> Any:
         return x
+
+    state_norm = 2  # the p of the module docstring
 
     def state_scales(self, inv_lengthscale: np.ndarray) -> np.ndarray:
         """(F,) or (1,) feature 1 / l -> (D,) scales s (see the module docstring)."""
@@ -80,9 +84,10 @@ class ForwardKinematicsFeatures(FeatureMap):
         reach = np.clip(along[None, :] - along[moved][:, None], 0.0, None)  # (J, F)
         return np.sqrt(np.square(reach).sum(1))
 
+    state_norm = 1
+
     def state_scales(self, inv_lengthscale: np.ndarray) -> np.ndarray:
-        reach = self.reach()
-        return np.sqrt(len(reach)) * reach * float(np.max(inv_lengthscale))
+        return self.reach() * float(np.max(inv_lengthscale))
 
     def meta(self) -> dict[str, Any]:
         return {

@@ -61,12 +61,13 @@ class LipschitzCertificate:
     Attributes:
         mean_rkhs_norm: ||mu - m||_H = sqrt(alpha^T K alpha) (K without the noise term).
         outputscale: s^2 = k(x, x).
-        inv_lengthscale: (D,) per state coordinate, so that r <= ||dx * inv_lengthscale|| (1 / l
+        inv_lengthscale: (D,) per state coordinate, so that r <= ||dx * inv_lengthscale||_p (1 / l
             for the identity feature map; see gp/features.py).
         std_lipschitz: L_V with |sqrt V(x) - sqrt V(x')| <= L_V d_k(x, x') (1 unless an SVGP's
             variational covariance exceeds the prior somewhere).
         geometric: the geometric prior mean d_geom, whose own variation along a motion adds
             to the bound (its `rate` and `lipschitz`), or None (a constant prior mean).
+        state_norm: the p of that norm (the feature map's: 1 for the fk map, else 2).
     """
 
     mean_rkhs_norm: float
@@ -74,6 +75,19 @@ class LipschitzCertificate:
     inv_lengthscale: np.ndarray
     std_lipschitz: float = 1.0
     geometric: GeometricMean | None = None
+    state_norm: int = 2
+
+    def scaled_length(self, step: np.ndarray) -> np.ndarray:
+        """(E, D) straight motions -> (E,) their bound of r: ||step * inv_lengthscale||_p."""
+        return np.linalg.norm(step * self.inv_lengthscale, ord=self.state_norm, axis=-1)
+
+    @property
+    def speed(self) -> float:
+        """The bound of r per unit of a curve's arc length in state space: the largest
+        ||v * inv_lengthscale||_p over unit vectors v (its largest entry for p = 2, its
+        2-norm for p = 1, by Cauchy-Schwarz)."""
+        s = np.abs(self.inv_lengthscale)
+        return float(s.max() if self.state_norm == 2 else np.linalg.norm(s))
 
     def kernel_distance(self, r: np.ndarray) -> np.ndarray:
         """d_k as a function of the scaled distance r (elementwise)."""
@@ -413,7 +427,12 @@ class GPPredictor(nn.Module):
         """The constants the certified validator needs (fixed by the checkpoint)."""
         inv_ls = self.feature_map.state_scales(self.inv_lengthscale.detach().cpu().numpy())
         return LipschitzCertificate(
-            self.mean_rkhs_norm, self.outputscale, inv_ls, self.std_lipschitz, self.geometric
+            self.mean_rkhs_norm,
+            self.outputscale,
+            inv_ls,
+            self.std_lipschitz,
+            self.geometric,
+            self.feature_map.state_norm,
         )
 
     def cross_kernel(self, x: torch.Tensor) -> torch.Tensor:
