@@ -3,7 +3,8 @@
     ccgp mbm fetch                       # once: the problems and the Panda into the cache
     python benchmarks/mbm.py [--families table_pick box bookshelf_small] [--problems 20]
                              [--samples 1500] [--delta 0.05] [--time 30] [--trials 100]
-                             [--planner RRT] [--motion-noise 0.001] [--observation-noise 1e-4]
+                             [--planner RRT] [--risk 0.05] [--motion-noise 0.001]
+                             [--observation-noise 1e-4]
                              [--out runs/mbm]
 
 Per problem (its MoveIt scene and request): collect `--samples` (state, swept distance) pairs
@@ -70,11 +71,12 @@ def solve(problem, args, out: Path) -> list[dict[str, Any]]:
     plan = load_config(PlanConfig, CONFIGS / "plan" / "panda.yaml")
     settings = {**common, "start": tuple(start), "goal": tuple(goal), "delta": args.delta}
     settings |= {"time": args.time, "trials": args.trials, "robot": robot}
-    for name, planner, validator in (
-        ("CCGP-MP", args.planner, plan.validator),
-        ("RRTConnect", "RRTConnect", GeometricValidatorConfig()),
+    for name, planner, validator, risk in (
+        ("CCGP-MP", args.planner, plan.validator, args.risk),
+        ("RRTConnect", "RRTConnect", GeometricValidatorConfig(), None),
     ):
-        config = plan.model_copy(update={**settings, "planner": planner, "validator": validator})
+        update = {"planner": planner, "validator": validator, "risk": risk}
+        config = plan.model_copy(update=settings | update)
         row = {"family": problem.family, "problem": problem.index, "planner": name}
         try:
             with intra_op_threads(config.threads):
@@ -138,6 +140,7 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=REPO / "runs" / "mbm")
     parser.add_argument("--cache", type=Path, default=None)
     parser.add_argument("--planner", default="RRT", help="CCGP-MP's planner (the paper: RRT)")
+    parser.add_argument("--risk", type=float, help="CCGP-MP's path budget (default: per state)")
     parser.add_argument("--motion-noise", type=float, help="rad^2 a step (default: arm7's)")
     parser.add_argument("--observation-noise", type=float, help="rad^2 (default: arm7's)")
     args = parser.parse_args()
