@@ -56,8 +56,8 @@ def solve(problem, args, out: Path) -> list[dict[str, Any]]:
     atomic_write_text(world, f"format_version: 1\nkind: moveit\nscene: {problem.scene}\n")
     common = {"world": world, "seed": problem.index}
     collect = load_config(CollectConfig, CONFIGS / "collect" / "panda.yaml")
-    noise = {k: v for k, v in vars(args).items() if k.endswith("_noise") and v is not None}
-    robot = collect.robot.model_copy(update=noise)
+    noise = {"motion_noise": args.motion_noise, "observation_noise": args.observation_noise}
+    robot = collect.robot.model_copy(update={k: v for k, v in noise.items() if v is not None})
     collect = collect.model_copy(update={**common, "samples": args.samples, "robot": robot})
     began = time.perf_counter()
     stages.run_collect(collect, out / "data")

@@ -79,10 +79,9 @@ def collect_rollouts(
             free[mask] = robot.clearance(world, previous[mask]) >= 0
             if label == "swept":
                 mask = mask & free
+            measured = mask & free
             step = torch.full(mask.shape, torch.nan, dtype=torch.float64)
-            step[mask & free] = robot.swept_clearance(
-                world, previous[mask & free], states[mask & free]
-            ).to(torch.float64)
+            step[measured] = robot.swept_clearance(world, previous[measured], states[measured])
             swept.append(step[mask])
         distances.append(swept[-1] if label == "swept" else robot.clearance(world, states[mask]))
         inputs.append(rollout.targets[mask])

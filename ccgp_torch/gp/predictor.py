@@ -86,7 +86,7 @@ class LipschitzCertificate:
         """The bound of r per unit of a curve's arc length in state space: the largest
         ||v * inv_lengthscale||_p over unit vectors v (its largest entry for p = 2, its
         2-norm for p = 1, by Cauchy-Schwarz)."""
-        s = np.abs(self.inv_lengthscale)
+        s = self.inv_lengthscale
         return float(s.max() if self.state_norm == 2 else np.linalg.norm(s))
 
     def kernel_distance(self, r: np.ndarray) -> np.ndarray:
