@@ -5,7 +5,9 @@ The paper's data: lines with endpoints uniform over the world bounds grown by `l
 ignoring collisions. Each step gives one pair: the waypoint the robot was sent to, and the
 signed distance at where it ended up (its estimate or its true state, `label_state`), or, with
 `label: swept`, the minimum distance over the segment it moved along during the step (the
-event an execution counts as a collision), for the steps that start free. `record_swept` keeps
+event an execution counts as a collision), for the steps that start free; `label: swept_noise`
+takes from that minimum the map's part, the nominal step's own (from the previous target to
+the waypoint), and adds the waypoint's clearance back. `record_swept` keeps
 that swept minimum beside a state label too (NaN for a step that starts in collision), so that
 a model fitted to the state label can calibrate its quantiles to the step's event
 (`calibration_label: swept` in train). Shards are independent seeded tasks, written
@@ -53,7 +55,8 @@ def collect_rollouts(
     Returns:
         inputs (rows, D) target waypoints (D = 3 for the car: x, y, theta; the joint angles for
         an arm), distances (rows,) the robot's signed distance at the label state, or
-        (label "swept") its minimum over the step from the previous label state, rollouts
+        (label "swept") its minimum over the step from the previous label state (swept_noise:
+        that minimum less the nominal step's, plus the waypoint's clearance), rollouts
         (rows,) the index of the rollout each pair is from, and with `record_swept` that
         minimum for every pair (NaN where the step starts in collision), else None.
     """
@@ -70,21 +73,30 @@ def collect_rollouts(
         # waypoint with the distance of a state metres away from it.
         lost = robot.off_map(world, rollout.true_states, line_margin)
         mask &= torch.cumsum(lost.int(), 0) == 0
-        if label == "swept" or record_swept:  # each robot starts at its path's first waypoint
-            previous = torch.cat([paths[0][None, :, 0], states[:-1]])
+        start = paths[0][None, :, 0]  # each robot starts at its path's first waypoint
+        if label != "state" or record_swept:
+            previous = torch.cat([start, states[:-1]])
             # Only steps that start free: an execution's first collision happens in a step
             # that starts free, so P(path collides) <= sum of P(step collides | it starts
             # free); a step out of an obstacle (collection ignores collisions) is no such step.
             free = torch.zeros_like(mask)
             free[mask] = robot.clearance(world, previous[mask]) >= 0
-            if label == "swept":
+            if label != "state":
                 mask = mask & free
             measured = mask & free
             step = torch.full(mask.shape, torch.nan, dtype=torch.float64)
             step[measured] = robot.swept_clearance(world, previous[measured], states[measured])
             swept.append(step[mask])
-        distances.append(swept[-1] if label == "swept" else robot.clearance(world, states[mask]))
-        inputs.append(rollout.targets[mask])
+        aims = rollout.targets[mask]
+        if label == "state":
+            distances.append(robot.clearance(world, states[mask]))
+        elif label == "swept":
+            distances.append(swept[-1])
+        else:  # swept_noise: what the noise sweeps beyond the nominal step, at the waypoint
+            aimed_from = torch.cat([start, rollout.targets[:-1]])[mask]
+            nominal = robot.swept_clearance(world, aimed_from, aims)
+            distances.append(robot.clearance(world, aims) + swept[-1] - nominal)
+        inputs.append(aims)
         robots = torch.arange(mask.shape[1]) + len(rollouts) * robots_per_batch
         rollouts.append(robots.expand_as(mask)[mask])
         total += int(mask.sum())

@@ -343,14 +343,17 @@ class CollectConfig(StageConfig):
         description="Whose position labels the distance: the estimator's (the paper) or the true "
         "(the one an execution collides with).",
     )
-    label: Literal["state", "swept"] = Field(
+    label: Literal["state", "swept", "swept_noise"] = Field(
         "state",
         description="What labels a step: the signed distance at the state it ends in (the "
         "paper's), or the minimum over the segment it moved along, for steps that start free "
         "(swept: the event an execution counts as a collision). Swept labels calibrate the "
         "per-step collision frequency better and suit arms, whose steps sweep their links far; "
         "but they depend on the direction the robot came from, which the GP's state input "
-        "averages over, and close a 2 m doorway (docs/results.md, section 9).",
+        "averages over, and close a 2 m doorway (docs/results.md, section 9). swept_noise: "
+        "the waypoint's map clearance plus what the noisy step sweeps beyond its nominal step "
+        "(d_geom(w) + swept minimum - the minimum of d_geom from the previous target to w), "
+        "which takes the direction's geometry out of the label and leaves the noise's part.",
     )
     record_swept: bool = Field(
         False,

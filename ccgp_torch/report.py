@@ -122,15 +122,16 @@ def _table(summary: list[dict[str, Any]]) -> str:
 
 
 # --------------------------------------------------------------------------- calibration
-def reliability(rows: list[dict[str, Any]]) -> dict[str, Any]:
+def reliability(rows: list[dict[str, Any]], key: str = "predicted") -> dict[str, Any]:
     """Predicted P(d < 0) against the observed collision frequency, pooled over waypoints.
 
     Every step of every execution is one Bernoulli observation at the waypoint it tracked; the
-    GP predicts its probability for that waypoint. Bins of predicted probability hold the
-    visit-weighted mean prediction and the observed frequency; ECE is their visit-weighted
-    mean absolute difference.
+    GP predicts its probability for that waypoint (`key` "predicted"), or the largest along
+    the step's nominal segment ("predicted_step": what the validator certifies for the step).
+    Bins of predicted probability hold the visit-weighted mean prediction and the observed
+    frequency; ECE is their visit-weighted mean absolute difference.
     """
-    p = np.concatenate([r["calibration"]["predicted"] for r in rows])
+    p = np.concatenate([r["calibration"][key] for r in rows])
     visits = np.concatenate([r["calibration"]["visits"] for r in rows]).astype(float)
     hits = np.concatenate([r["calibration"]["hits"] for r in rows]).astype(float)
     which = np.clip(np.digitize(p, CALIBRATION_BINS[1:-1]), 0, len(CALIBRATION_BINS) - 2)
@@ -150,6 +151,12 @@ def reliability(rows: list[dict[str, Any]]) -> dict[str, Any]:
     total = sum(b["visits"] for b in bins)
     ece = sum(b["visits"] / total * abs(b["predicted"] - b["observed"]) for b in bins)
     return {"bins": bins, "ece": float(ece), "visits": int(total)}
+
+
+def _prediction_key(rows: list[dict[str, Any]]) -> str:
+    """The step's prediction where every row has it (results from before it: the waypoint's)."""
+    steps = all("predicted_step" in r["calibration"] for r in rows)
+    return "predicted_step" if steps else "predicted"
 
 
 def state_vs_path(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
@@ -179,7 +186,8 @@ def state_vs_path(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
                 "median_worst_predicted": _median(worst_pred),
                 "median_worst_observed": _median(worst_obs),
                 "mean_path_failure": float(np.mean([1 - r["success_rate"] for r in cal])),
-                "ece": reliability(cal)["ece"],
+                "ece": reliability(cal, _prediction_key(cal))["ece"],
+                "ece_waypoint": reliability(cal)["ece"],
             }
         )
     return sorted(out, key=_sort_key)
@@ -188,14 +196,15 @@ def state_vs_path(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
 def _calibration_table(lines: list[dict[str, Any]]) -> str:
     out = [
         "| setup | planner | δ | paths | worst state: predicted P(d<0) | worst state: observed "
-        "| path failure (1 − success) | ECE |",
-        "|---|---|---|---|---|---|---|---|",
+        "| path failure (1 − success) | ECE | ECE (waypoint) |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for r in lines:
         out.append(
             f"| {r['setup']} | {r['planner']} | {_level_text(r)} | {r['paths']} | "
             f"{100 * r['median_worst_predicted']:.2f} % | {100 * r['median_worst_observed']:.2f} % "
-            f"| {100 * r['mean_path_failure']:.1f} % | {100 * r['ece']:.2f} % |"
+            f"| {100 * r['mean_path_failure']:.1f} % | {100 * r['ece']:.2f} % | "
+            f"{100 * r['ece_waypoint']:.2f} % |"
         )
     return "\n".join(out)
 
@@ -454,10 +463,10 @@ def write_report(directory: Path, title: str = "Experiment") -> Path:
         text += ["![minimum distances](min_distance.png)", ""]
     calibrated = [r for r in rows if "calibration" in r]
     if calibrated:
-        per_setup = {
-            setup: reliability([r for r in calibrated if r.get("setup", "main") == setup])
-            for setup in dict.fromkeys(r.get("setup", "main") for r in calibrated)
-        }
+        per_setup = {}
+        for setup in dict.fromkeys(r.get("setup", "main") for r in calibrated):
+            group = [r for r in calibrated if r.get("setup", "main") == setup]
+            per_setup[setup] = reliability(group, _prediction_key(group))
         summary["reliability"] = per_setup
         summary["state_vs_path"] = state_vs_path(calibrated)
         atomic_write_bytes(directory / "reliability.png", reliability_figure(per_setup))
@@ -466,10 +475,12 @@ def write_report(directory: Path, title: str = "Experiment") -> Path:
             "",
             "Every step of every execution is one observation at the waypoint it tracked: did "
             "the robot collide anywhere on the segment it moved along during the step (the "
-            "event an execution counts)? The GP predicts P(d < 0) for the waypoint (of its "
-            "label's event: the step's end state, or, with `label: swept`, the step's "
-            "segment). The diagram pools all solved paths of a setup; ECE is the "
-            "visit-weighted mean gap between predicted and observed per bin.",
+            "event an execution counts)? The model's prediction for the step is its largest "
+            "P(d < 0) along the step's nominal segment, from the previous waypoint to this one "
+            "(what the validator certifies there); ECE (waypoint) takes P(d < 0) at the "
+            "waypoint alone, which misses what the nominal step passes on its way. The "
+            "diagram pools all solved paths of a setup; ECE is the visit-weighted mean gap "
+            "between predicted and observed per bin.",
             "",
             "![reliability diagram](reliability.png)",
             "",

@@ -155,6 +155,42 @@ def test_record_swept_keeps_the_state_labels_and_adds_the_swept_label():
     torch.testing.assert_close(swept[free][:n], swept_d[:n], rtol=0, atol=1e-12)
 
 
+def _brute_segment_minimum(world: World, a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    """(N, 2) twice -> (N,) the disc's smallest signed distance over 2001 points of each segment."""
+    t = torch.linspace(0.0, 1.0, 2001, dtype=torch.float64)[:, None, None]
+    return world.signed_distance(a + t * (b - a)).amin(0)
+
+
+def test_swept_noise_labels_the_waypoint_with_what_the_noise_sweeps_beyond_the_nominal_step():
+    """label swept_noise: the pairs of label swept (the steps that start free), each labelled
+    d_geom(w) + (swept minimum - the nominal step's minimum), where the nominal step runs from
+    the previous target to w; rebuilt here from the same rollouts with a brute-force segment
+    minimum. It is never below the swept label (the nominal step's minimum is <= d_geom(w))."""
+    from ccgp_torch.collect import collect_rollouts
+
+    world = World.from_config(WorldConfig.model_validate(TINY_WORLD))
+    robot = linear_robot()
+    generator = torch.Generator().manual_seed(0)
+    paths, lengths, _ = robot.training_paths(world, 40, 1.0, 0.5, generator)
+    rollout = robot.track(paths, lengths, generator)
+    true, aims = rollout.true_states, rollout.targets
+    previous = torch.cat([paths[None, :, 0], true[:-1]])
+    mask = rollout.active & (torch.cumsum(robot.off_map(world, true, 1.0).int(), 0) == 0)
+    mask[mask.clone()] = robot.clearance(world, previous[mask]) >= 0
+    aimed_from = torch.cat([paths[None, :, 0], aims[:-1]])
+    nominal = _brute_segment_minimum(world, aimed_from[mask], aims[mask])
+    swept = _brute_segment_minimum(world, previous[mask], true[mask])
+    expected = robot.clearance(world, aims[mask]) + swept - nominal
+
+    args = (robot, world, int(mask.sum()), 0, "true", 1.0, 0.5, 40)
+    x, labels, _, _ = collect_rollouts(*args, label="swept_noise")
+    swept_x, swept_labels, _, _ = collect_rollouts(*args, label="swept")
+    assert torch.equal(x, aims[mask]) and torch.equal(x, swept_x)
+    torch.testing.assert_close(labels, expected, rtol=0, atol=1e-4)
+    assert bool((labels >= swept_labels - 1e-12).all())
+    assert bool(((labels - swept_labels).abs() > 1e-3).any())
+
+
 def test_swept_calibration_scores_the_swept_label_of_the_held_out_pairs(tmp_path, tiny_configs):
     """calibration_label swept: the GP fits the state labels, the conformal scores compare its
     prediction with the held-out steps' swept minima (the free steps), so its quantiles are

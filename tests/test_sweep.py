@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import shutil
 
+import numpy as np
 import pytest
 import yaml
 
@@ -175,8 +176,10 @@ def test_calibration_records_match_the_trials(experiment):
         assert all(0 <= h <= v for h, v in zip(c["hits"], c["visits"], strict=True))
         # Every step of every trial tracks exactly one waypoint.
         assert sum(c["visits"]) >= r["trials"] * r["median_steps"] / 2
-        if r["delta"] is not None:  # accepted by the chance constraint at every waypoint
-            assert max(c["predicted"]) <= r["delta"] + 1e-9
+        step = np.asarray(c["predicted_step"])  # the largest along the step's segment
+        assert len(step) == len(c["predicted"]) and (step >= np.asarray(c["predicted"])).all()
+        if r["delta"] is not None:  # accepted by the chance constraint along every edge
+            assert step.max() <= r["delta"] + 1e-9
     report = (out / "a" / "report.md").read_text()
     assert "## Calibration" in report and (out / "a" / "reliability.png").is_file()
 

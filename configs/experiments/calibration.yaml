@@ -1,8 +1,9 @@
-# Calibration: predicted P(d < 0) at the waypoints of planned paths against the frequency of
-# steps that collide in executions (anywhere on the segment the robot moved along: the event
-# an execution counts). The paper's model (constant mean, distances labelled at the estimate)
-# against the geometric prior mean with three labels: the distance at the estimate, at the
-# true state, and the minimum over the step's swept segment (label: swept). RRT's paths (no
+# Calibration: the predicted P(d < 0) of each step of planned paths (the largest along its
+# nominal segment) against the frequency of steps that collide in executions (anywhere on the
+# segment the robot moved along: the event an execution counts). The paper's model (constant
+# mean, distances labelled at the estimate) against the geometric prior mean with four labels:
+# the distance at the estimate, at the true state, the minimum over the step's swept segment
+# (label: swept), and that minimum less the nominal step's (label: swept_noise). RRT's paths (no
 # chance constraint) reach higher predicted probabilities than CCGP-MP's, so the diagram spans
 # more of [0, 1].
 format_version: 1
@@ -20,6 +21,9 @@ setups:
     train_set: [prior_mean=geometric]
   - name: geometric-swept
     collect_set: [label_state=true, label=swept]
+    train_set: [prior_mean=geometric]
+  - name: geometric-swept-noise
+    collect_set: [label_state=true, label=swept_noise]
     train_set: [prior_mean=geometric]
 planners:
   - {name: CCGP-MP, planner: RRT, validator: {kind: certified}, time: 5.0}

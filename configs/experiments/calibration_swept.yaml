@@ -18,6 +18,9 @@ setups:
   - name: swept
     collect_set: [label_state=true, label=swept, samples=9600]
     train_set: [prior_mean=geometric, calibration=conformal, train_rows=1600]
+  - name: swept-noise
+    collect_set: [label_state=true, label=swept_noise, samples=9600]
+    train_set: [prior_mean=geometric, calibration=conformal, train_rows=1600]
 planners:
   - {name: CCGP-MP, planner: RRT, validator: {kind: certified}, time: 5.0}
   - {name: RRT, planner: RRT, validator: {kind: geometric}, time: 5.0}

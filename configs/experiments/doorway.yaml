@@ -1,7 +1,8 @@
 # The doorway world: can CCGP-MP (RRT, delta = 1 %) pass a 2 m door with 2000 pairs and an
 # exact GP? The paper's constant-mean GP (labels at the estimate) against the geometric prior
 # mean (the GP models what the noise adds to the known map), then with labels at the true state
-# and conformal quantiles (the shipped defaults), and with swept labels. Start in the lower
+# and conformal quantiles (the shipped defaults), with swept labels, and with swept labels less
+# the nominal step's own sweep (swept_noise). Start in the lower
 # half, goal in the upper half.
 format_version: 1
 seed: 0
@@ -20,6 +21,9 @@ setups:
     train_set: [prior_mean=geometric, calibration=conformal]
   - name: geometric-swept-conformal
     collect_set: [label_state=true, label=swept]
+    train_set: [prior_mean=geometric, calibration=conformal]
+  - name: geometric-swept-noise-conformal
+    collect_set: [label_state=true, label=swept_noise]
     train_set: [prior_mean=geometric, calibration=conformal]
 planners:
   - {name: CCGP-MP, planner: RRT, validator: {kind: certified}, time: 20.0}
