@@ -95,6 +95,7 @@ def frozen_predictor(
     """
     geometric = GeometricMean(robot, world) if meta.prior_mean == "geometric" else None
     predictor = freeze(model, include_noise, meta.features(), geometric, inducing)
+    predictor.label = meta.label
     if meta.calibration != "conformal":
         if inducing is not None:
             raise ConfigError(

@@ -159,6 +159,21 @@ def _prediction_key(rows: list[dict[str, Any]]) -> str:
     return "predicted_step" if steps else "predicted"
 
 
+ECE_RESAMPLES = 200
+
+
+def _ece_interval(rows: list[dict[str, Any]]) -> list[float]:
+    """The ECE's 5-95 % interval over resamples of the paths (with replacement; fixed seed):
+    its sampling error, where a path's steps are not independent of each other."""
+    rng = np.random.default_rng(0)
+    key = _prediction_key(rows)
+    draws = [
+        reliability([rows[i] for i in rng.integers(0, len(rows), len(rows))], key)["ece"]
+        for _ in range(ECE_RESAMPLES)
+    ]
+    return [float(np.quantile(draws, 0.05)), float(np.quantile(draws, 0.95))]
+
+
 def state_vs_path(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     """Per (setup, planner, delta): the worst state's predicted and observed failure vs the path's.
 
@@ -187,6 +202,7 @@ def state_vs_path(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
                 "median_worst_observed": _median(worst_obs),
                 "mean_path_failure": float(np.mean([1 - r["success_rate"] for r in cal])),
                 "ece": reliability(cal, _prediction_key(cal))["ece"],
+                "ece_interval": _ece_interval(cal),
                 "ece_waypoint": reliability(cal)["ece"],
             }
         )
@@ -196,15 +212,16 @@ def state_vs_path(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
 def _calibration_table(lines: list[dict[str, Any]]) -> str:
     out = [
         "| setup | planner | δ | paths | worst state: predicted P(d<0) | worst state: observed "
-        "| path failure (1 − success) | ECE | ECE (waypoint) |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| path failure (1 − success) | ECE | ECE 90 % interval | ECE (waypoint) |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in lines:
+        low, high = r["ece_interval"]
         out.append(
             f"| {r['setup']} | {r['planner']} | {_level_text(r)} | {r['paths']} | "
             f"{100 * r['median_worst_predicted']:.2f} % | {100 * r['median_worst_observed']:.2f} % "
             f"| {100 * r['mean_path_failure']:.1f} % | {100 * r['ece']:.2f} % | "
-            f"{100 * r['ece_waypoint']:.2f} % |"
+            f"{100 * low:.2f}-{100 * high:.2f} % | {100 * r['ece_waypoint']:.2f} % |"
         )
     return "\n".join(out)
 
@@ -480,7 +497,8 @@ def write_report(directory: Path, title: str = "Experiment") -> Path:
             "(what the validator certifies there); ECE (waypoint) takes P(d < 0) at the "
             "waypoint alone, which misses what the nominal step passes on its way. The "
             "diagram pools all solved paths of a setup; ECE is the visit-weighted mean gap "
-            "between predicted and observed per bin.",
+            "between predicted and observed per bin, and its interval the 5-95 % range over "
+            "resamples of the paths.",
             "",
             "![reliability diagram](reliability.png)",
             "",

@@ -6,9 +6,11 @@ The bound (`path_risk_bound`) is Boole's inequality over the execution's steps:
     P(some step collides) <= sum_t P(step t collides) = sum_k E[n_k] p_k,
 
 where n_k counts the steps whose tracked target is waypoint k and p_k = P(d < 0 | target k) is
-the GP's (calibrated) probability at that waypoint. Assumptions, stated once:
+the GP's (calibrated) probability at that waypoint, or, for a model of `label: swept_noise`,
+its largest along the step's nominal segment (`step_probability`). Assumptions, stated once:
 - the per-step event is the one the labels measure: with `label: swept` it is the event an
-  execution counts (a collision anywhere on the step's segment); with `label: state` (d < 0 at
+  execution counts (a collision anywhere on the step's segment), and with `swept_noise` it is
+  that event once the nominal segment's geometry is added back; with `label: state` (d < 0 at
   the step's end) it is a subset of it, and the bound can be optimistic;
 - P(step t collides | target k) = p_k: the GP was trained on rollouts of the same tracker, whose
   steps towards a target are distributed as an execution's are;
@@ -30,6 +32,7 @@ from ccgp_torch.gp import GPPredictor
 from ccgp_torch.robots import Robot
 
 BOUND_ROLLOUTS = 256  # tracker rollouts behind E[n_k]; the bound's relative noise ~ 1/sqrt(256 K)
+STEP_POINTS = 9  # points of a tracker step's nominal segment that step_probability takes
 
 
 @dataclass(frozen=True)
@@ -49,6 +52,25 @@ class PathRiskBound:
     @property
     def bound(self) -> float:
         return float(min(1.0, self.visits @ self.p))
+
+
+def step_probability(
+    predictor: GPPredictor, waypoints: np.ndarray, calibrated: bool = True
+) -> np.ndarray:
+    """(K, D) reference waypoints -> (K,) the model's largest P(d < 0) on the nominal segment
+    of the step that tracks each one (from the previous waypoint to it; the first: itself).
+
+    A step's event is a collision anywhere on what it sweeps, and the validator certifies
+    the whole edge, so this is the model's prediction for the step. Headings' differences
+    wrap to (-pi, pi]."""
+    w = np.asarray(waypoints, dtype=np.float64)
+    delta = np.diff(w, axis=0, prepend=w[:1])
+    if predictor.feature_map.name == "se2":
+        delta[:, 2] = np.angle(np.exp(1j * delta[:, 2]))
+    t = np.linspace(-1.0, 0.0, STEP_POINTS)[:, None, None]
+    points = (w + t * delta).reshape(-1, w.shape[-1])
+    p = predictor.collision_probability(*predictor.predict_numpy(points), calibrated=calibrated)
+    return p.reshape(STEP_POINTS, len(w)).max(0)
 
 
 def expected_visits(robot: Robot, waypoints: np.ndarray, seed: int, rollouts: int) -> np.ndarray:
@@ -76,8 +98,11 @@ def path_risk_bound(
     gives p_k: "calibrated" (the conformal fraction, GPPredictor.collision_probability) or
     "gaussian" (the GP's own Phi(-E[d] / sqrt(V)))."""
     waypoints = robot.reference_path(np.asarray(states, dtype=np.float64), waypoint_spacing)
-    mean, var = predictor.predict_numpy(waypoints)
-    p = predictor.collision_probability(mean, var, calibrated=step_model == "calibrated")
+    calibrated = step_model == "calibrated"
+    if predictor.label == "swept_noise":  # its event needs the nominal step's geometry
+        p = step_probability(predictor, waypoints, calibrated)
+    else:
+        p = predictor.collision_probability(*predictor.predict_numpy(waypoints), calibrated)
     return PathRiskBound(waypoints, p, expected_visits(robot, waypoints, seed, rollouts))
 
 

@@ -202,6 +202,7 @@ def run_train(config: TrainConfig, data_dir: Path, out: Path) -> dict[str, Any]:
         world_hash=data.meta.get("world_hash"),
         world=display_path(config.world),
         data_hash=data.content_hash(),
+        label=data.meta.get("label"),
         metrics=metrics,
         train_config=config.model_dump(mode="json", exclude={"world"}),
     )

@@ -35,6 +35,7 @@ from ccgp_torch.files import atomic_write_json, atomic_write_text
 from ccgp_torch.gp import GPPredictor
 from ccgp_torch.gp.checkpoint import read_checkpoint_meta
 from ccgp_torch.parallel import Backend, map_tasks
+from ccgp_torch.risk import step_probability
 from ccgp_torch.robots import Robot, make_robot
 from ccgp_torch.seeds import task_seeds
 from ccgp_torch.worlds import Scene, World, load_world
@@ -168,25 +169,6 @@ def run_pair(task: PairTask) -> list[dict[str, Any]]:
             rows.append(row)
     atomic_write_json(task.out, {"fingerprint": task.fingerprint, "rows": rows})
     return rows
-
-
-STEP_POINTS = 9  # points of a tracker step's nominal segment the step's prediction takes
-
-
-def step_probability(predictor: GPPredictor, waypoints: np.ndarray) -> np.ndarray:
-    """(K, D) reference waypoints -> (K,) the model's largest P(d < 0) on the nominal segment
-    of the step that tracks each one (from the previous waypoint to it; the first: itself).
-
-    This is what the validator certifies for a step (g along the whole edge), and the step's
-    event is a collision anywhere on it. A headings' difference wraps to (-pi, pi]."""
-    w = np.asarray(waypoints, dtype=np.float64)
-    delta = np.diff(w, axis=0, prepend=w[:1])
-    if predictor.feature_map.name == "se2":
-        delta[:, 2] = np.angle(np.exp(1j * delta[:, 2]))
-    t = np.linspace(-1.0, 0.0, STEP_POINTS)[:, None, None]
-    points = (w + t * delta).reshape(-1, w.shape[-1])
-    p = predictor.collision_probability(*predictor.predict_numpy(points))
-    return p.reshape(STEP_POINTS, len(w)).max(0)
 
 
 def prepare_setups(config: ExperimentConfig, out: Path) -> list[tuple[str, Path, Path]]:

@@ -106,6 +106,30 @@ def test_the_bound_is_the_visit_weighted_sum_of_waypoint_probabilities(conformal
     np.testing.assert_array_equal(gaussian.visits, bound.visits)
 
 
+def test_a_swept_noise_model_bounds_each_step_along_its_nominal_segment(conformal):
+    """label swept_noise: p_k is the largest P(d < 0) on the segment from waypoint k - 1 to k
+    (brute force over its 9 points here), never below the waypoint's own."""
+    predictor, robot = conformal
+    states = np.array([[0.5, 0.5], [5.5, 0.5], [5.5, 5.5]])
+    at_waypoints = path_risk_bound(predictor, robot, states, 0.5, 0, 64)
+    predictor.label = "swept_noise"
+    try:
+        along = path_risk_bound(predictor, robot, states, 0.5, 0, 64)
+    finally:
+        predictor.label = None
+    w = at_waypoints.waypoints
+    previous = np.concatenate([w[:1], w[:-1]])
+    brute = [
+        predictor.collision_probability(
+            *predictor.predict_numpy(a + np.linspace(0, 1, 9)[:, None] * (b - a))
+        ).max()
+        for a, b in zip(previous, w, strict=True)
+    ]
+    np.testing.assert_allclose(along.p, brute, rtol=1e-12)
+    assert (along.p >= at_waypoints.p).all() and (along.p > 1.01 * at_waypoints.p).any()
+    np.testing.assert_array_equal(along.visits, at_waypoints.visits)
+
+
 def test_calibrated_probabilities_have_a_gaussian_tail_below_the_scores(conformal):
     predictor, _ = conformal
     scores = predictor.calibration_scores

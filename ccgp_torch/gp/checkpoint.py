@@ -111,6 +111,7 @@ class CheckpointMeta(_Schema):
     world_hash: str | None = None
     world: str | None = None  # the world file it was trained for (newer checkpoints)
     data_hash: str | None = None
+    label: Literal["state", "swept", "swept_noise"] | None = None  # the data's (newer files)
     metrics: dict[str, Any] = {}
     train_config: dict[str, Any] | None = None
 
@@ -160,7 +161,7 @@ def save_checkpoint(
         num_train: the training set size of a kind that does not keep its data (an SVGP).
         calibration: the held-out pairs (and prediction) of a conformal model.
         fields: CheckpointMeta fields the model does not know (robot, kernel, feature_map,
-            kinematics, state_dim, world_hash, data_hash, metrics, train_config).
+            kinematics, state_dim, world_hash, data_hash, label, metrics, train_config).
     Raises:
         CheckpointError: when `fields` do not fit the schema.
     """

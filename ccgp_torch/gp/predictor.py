@@ -216,6 +216,7 @@ class GPPredictor(nn.Module):
         self.feature_map = _as_feature_map(feature_map)
         self.geometric = geometric
         self.calibration_scores: np.ndarray | None = None  # sorted; see calibrate
+        self.label: str | None = None  # the event its data labels (collect's `label`)
         self.negative_variances = 0  # count of clamped variances, reported by the stages
         self._numpy: tuple[np.ndarray | None, ...] | None = None
         self._subset: tuple[np.ndarray, ...] | None = None  # see predict_bounded_numpy

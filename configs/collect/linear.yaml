@@ -13,7 +13,7 @@ robot:
   max_steps: 1500
 samples: 9600             # 1600 fit the GP (train_rows), 8000 calibrate its quantiles
 label_state: true          # the paper labels at the estimate: --set label_state=estimate
-label: state               # the distance where the step ends (or swept: docs/results.md, 9)
+label: swept_noise         # what the noise sweeps beyond the nominal step (docs/results.md, 9.3)
 line_margin: 2.0
 waypoint_spacing: 0.5
 robots_per_batch: 100
