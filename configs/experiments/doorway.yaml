@@ -16,13 +16,13 @@ setups:
   - name: mean-geometric
     collect_set: [label_state=estimate, label=state]
     train_set: [prior_mean=geometric, calibration=none]
-  - name: geometric-true-conformal    # the defaults of configs/collect/linear.yaml, exact_rbf.yaml
+  - name: geometric-true-conformal    # the defaults before docs/results.md 9.3's rerun
     collect_set: [label_state=true, label=state]
     train_set: [prior_mean=geometric, calibration=conformal]
   - name: geometric-swept-conformal
     collect_set: [label_state=true, label=swept]
     train_set: [prior_mean=geometric, calibration=conformal]
-  - name: geometric-swept-noise-conformal
+  - name: geometric-swept-noise-conformal    # the defaults of collect/linear.yaml, exact_rbf.yaml
     collect_set: [label_state=true, label=swept_noise]
     train_set: [prior_mean=geometric, calibration=conformal]
 planners:
