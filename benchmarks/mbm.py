@@ -4,7 +4,7 @@
     python benchmarks/mbm.py [--families table_pick box bookshelf_small] [--problems 20]
                              [--samples 1500] [--delta 0.05] [--time 30] [--trials 100]
                              [--planner RRT] [--risk 0.05] [--motion-noise 0.001]
-                             [--observation-noise 1e-4]
+                             [--observation-noise 1e-4] [--label swept_noise]
                              [--out runs/mbm]
 
 Per problem (its MoveIt scene and request): collect `--samples` (state, swept distance) pairs
@@ -58,7 +58,8 @@ def solve(problem, args, out: Path) -> list[dict[str, Any]]:
     collect = load_config(CollectConfig, CONFIGS / "collect" / "panda.yaml")
     noise = {"motion_noise": args.motion_noise, "observation_noise": args.observation_noise}
     robot = collect.robot.model_copy(update={k: v for k, v in noise.items() if v is not None})
-    collect = collect.model_copy(update={**common, "samples": args.samples, "robot": robot})
+    update = {**common, "samples": args.samples, "robot": robot}
+    collect = collect.model_copy(update=update | ({"label": args.label} if args.label else {}))
     began = time.perf_counter()
     stages.run_collect(collect, out / "data")
     train = load_config(TrainConfig, CONFIGS / "train" / "panda_fk.yaml")
@@ -143,6 +144,9 @@ def main() -> None:
     parser.add_argument("--risk", type=float, help="CCGP-MP's path budget (default: per state)")
     parser.add_argument("--motion-noise", type=float, help="rad^2 a step (default: arm7's)")
     parser.add_argument("--observation-noise", type=float, help="rad^2 (default: arm7's)")
+    parser.add_argument(
+        "--label", choices=["state", "swept", "swept_noise"], help="collect's (default: swept)"
+    )
     args = parser.parse_args()
     cache = args.cache or cache_dir()
     rows, began = [], time.perf_counter()

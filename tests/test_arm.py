@@ -339,7 +339,7 @@ def test_arm_pipeline_collect_train_plan(tmp_path):
     train = load_config(TrainConfig, configs / "train/arm3_fk.yaml", ["iterations=30"])
     summary = run_train(train, tmp_path / "data", tmp_path / "model")
     meta = json.loads((tmp_path / "model/meta.json").read_text())
-    assert meta["kernel"] == "fk" and meta["feature_map"] == "fk"
+    assert meta["kernel"] == "fk" and meta["feature_map"] == "fk" and meta["label"] == "swept"
     assert meta["kinematics"]["end_link"] == "tip" and summary["holdout_rmse"] < 0.2
     plan = load_config(PlanConfig, configs / "plan/arm3.yaml", ["trials=5", "time=30"])
     result = run_plan(plan, tmp_path / "model", tmp_path / "plan")

@@ -214,6 +214,7 @@ def test_swept_calibration_scores_the_swept_label_of_the_held_out_pairs(tmp_path
         model, meta = load_checkpoint(tmp_path / label)
         predictors[label] = frozen_predictor(tmp_path / label, model, meta, world, linear_robot())
     state, swept = predictors["label"], predictors["swept"]
+    assert state.label == swept.label == data.meta["label"] == "state"  # the data's, recorded
     torch.testing.assert_close(state.alpha, swept.alpha)  # the same GP
     calibration = read_calibration(tmp_path / "swept")
     mean, var = swept.predict(calibration.inputs)
