@@ -2,7 +2,7 @@
 geometric prior mean, Gaussian against split-conformal quantiles, on every shipped world.
 
     python benchmarks/model_quality.py [--worlds demo doorway ...] [--set seed=2] [--test-seed 1]
-                                       [--out model_quality.json]
+                                       [--calibration-pairs 8000] [--out model_quality.json]
 
 Per world: the shipped collect and train configs collect a dataset with seed 0 and a fresh
 test collection of 20,000 pairs with seed 1 (`--test-seed`; the same rollouts' distribution,
@@ -71,7 +71,13 @@ def coverage(predictor, mean, std, d, rollouts, name: str = "conformal") -> dict
     return row
 
 
-def evaluate_world(name: str, root: Path, extra: list[str], test_seed: int = 1) -> list[dict]:
+def evaluate_world(
+    name: str,
+    root: Path,
+    extra: list[str],
+    test_seed: int = 1,
+    calibration_pairs: int = CALIBRATION_PAIRS,
+) -> list[dict]:
     collect_name, train_name, world = WORLDS[name]
     world_set = [f"world=../worlds/{world}.yaml"] if world else []
     collect_path = CONFIGS / "collect" / f"{collect_name}.yaml"
@@ -81,7 +87,7 @@ def evaluate_world(name: str, root: Path, extra: list[str], test_seed: int = 1) 
     sizes = []
     if fit_rows is None:  # as shipped, plus pairs to calibrate with
         fit_rows = round(0.8 * collect.samples)
-        sizes = [f"samples={collect.samples + CALIBRATION_PAIRS}"]
+        sizes = [f"samples={collect.samples + calibration_pairs}"]
         collect = load_config(CollectConfig, collect_path, world_set + extra + sizes)
     test = load_config(
         CollectConfig,
@@ -133,12 +139,20 @@ def main() -> None:
     parser.add_argument("--worlds", nargs="+", default=list(WORLDS), choices=list(WORLDS))
     parser.add_argument("--set", nargs="*", default=[], help="collect overrides, e.g. label=swept")
     parser.add_argument("--test-seed", type=int, default=1, help="the test collection's seed")
+    parser.add_argument(
+        "--calibration-pairs",
+        type=int,
+        default=CALIBRATION_PAIRS,
+        help="pairs collected beyond a paper config's samples to calibrate with",
+    )
     parser.add_argument("--out", type=Path, default=None)
     args = parser.parse_args()
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         for i, name in enumerate(args.worlds):
-            rows += evaluate_world(name, Path(tmp) / str(i), args.set, args.test_seed)
+            rows += evaluate_world(
+                name, Path(tmp) / str(i), args.set, args.test_seed, args.calibration_pairs
+            )
     columns = ["world", "prior mean", "fit pairs", "calibration pairs", "nll", "rmse"]
     columns += [k for k in rows[0] if k.split()[-1] in {f"{d:g}" for d in DELTAS}]
     columns += ["lengthscale", "noise"]
