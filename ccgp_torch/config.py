@@ -347,13 +347,14 @@ class CollectConfig(StageConfig):
         "state",
         description="What labels a step: the signed distance at the state it ends in (the "
         "paper's), or the minimum over the segment it moved along, for steps that start free "
-        "(swept: the event an execution counts as a collision). Swept labels calibrate the "
-        "per-step collision frequency better and suit arms, whose steps sweep their links far; "
-        "but they depend on the direction the robot came from, which the GP's state input "
-        "averages over, and close a 2 m doorway (docs/results.md, section 9). swept_noise: "
-        "the waypoint's map clearance plus what the noisy step sweeps beyond its nominal step "
-        "(d_geom(w) + swept minimum - the minimum of d_geom from the previous target to w), "
-        "which takes the direction's geometry out of the label and leaves the noise's part.",
+        "(swept: the event an execution counts as a collision; the arms' configs use it, "
+        "whose steps sweep their links far). A swept label also holds the nominal motion's "
+        "geometry, which depends on the direction the robot came from (the GP's state input "
+        "averages over it) and which the validator checks along the edge again: for the planar "
+        "robots it over-predicts and closes a 2 m doorway. swept_noise (the linear robot's "
+        "config): the waypoint's map clearance plus what the noisy step sweeps beyond its "
+        "nominal step (d_geom(w) + swept minimum - the minimum of d_geom from the previous "
+        "target to w), the noise's part alone (docs/results.md, section 9.3).",
     )
     record_swept: bool = Field(
         False,
