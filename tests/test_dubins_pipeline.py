@@ -112,3 +112,26 @@ def test_certified_is_sound_on_dubins_curves(dubins_run, tiny_configs):
         accepted += verdict
         rejected += not verdict
     assert accepted > 5 and rejected > 5
+
+
+def test_a_steps_prediction_turns_the_short_way_through_pi(dubins_run, tiny_configs):
+    """risk.step_probability on SE(2): a step from heading 3.1 to -3.1 turns 0.083 rad through
+    pi, not 6.2 rad the other way (through heading 0, facing the box, where the model's
+    probability is higher); brute force over the short turn's 9 points."""
+    from ccgp_torch.risk import step_probability
+
+    out, _ = dubins_run
+    model, meta = load_checkpoint(out / "model")
+    world = load_world(tiny_configs["world"])
+    predictor = frozen_predictor(out / "model", model, meta, world, dubins_robot())
+    waypoints = np.array([[2.2, 3.0, 3.1], [2.2, 3.0, -3.1]])  # 0.2 m left of the box, turning
+    t = np.linspace(0.0, 1.0, 9)[:, None]
+    short = waypoints[0] + t * np.array([0.0, 0.0, 2 * np.pi - 6.2])
+    expected = predictor.collision_probability(*predictor.predict_numpy(short)).max()
+    the_long_way = waypoints[0] + t * (waypoints[1] - waypoints[0])
+    naive = predictor.collision_probability(*predictor.predict_numpy(the_long_way)).max()
+    p = step_probability(predictor, waypoints)
+    assert p[1] == pytest.approx(expected, rel=1e-12) and naive != pytest.approx(expected, rel=1e-3)
+    assert p[0] == pytest.approx(
+        predictor.collision_probability(*predictor.predict_numpy(waypoints[:1]))[0], rel=1e-12
+    )
