@@ -17,6 +17,9 @@ setups:
   - name: geometric-swept
     collect_set: [label=swept]
     train_set: [prior_mean=geometric, calibration=conformal]
+  - name: geometric-swept-noise
+    collect_set: [label=swept_noise]
+    train_set: [prior_mean=geometric, calibration=conformal]
 planners:
   - {name: CCGP-MP*, planner: RRTstar, validator: {kind: certified}, time: 30.0}
   - {name: RRT*, planner: RRTstar, validator: {kind: geometric}, time: 30.0}
