@@ -30,6 +30,7 @@ from scipy.stats import beta, binom
 
 from ccgp_torch.gp import GPPredictor
 from ccgp_torch.robots import Robot
+from ccgp_torch.robots.dubins import wrap_angle
 
 BOUND_ROLLOUTS = 256  # tracker rollouts behind E[n_k]; the bound's relative noise ~ 1/sqrt(256 K)
 STEP_POINTS = 9  # points of a tracker step's nominal segment that step_probability takes
@@ -62,11 +63,11 @@ def step_probability(
 
     A step's event is a collision anywhere on what it sweeps, and the validator certifies
     the whole edge, so this is the model's prediction for the step. Headings' differences
-    wrap to (-pi, pi]."""
+    wrap to [-pi, pi) (the shorter turn)."""
     w = np.asarray(waypoints, dtype=np.float64)
     delta = np.diff(w, axis=0, prepend=w[:1])
     if predictor.feature_map.name == "se2":
-        delta[:, 2] = np.angle(np.exp(1j * delta[:, 2]))
+        delta[:, 2] = wrap_angle(torch.as_tensor(delta[:, 2])).numpy()
     t = np.linspace(-1.0, 0.0, STEP_POINTS)[:, None, None]
     points = (w + t * delta).reshape(-1, w.shape[-1])
     p = predictor.collision_probability(*predictor.predict_numpy(points), calibrated=calibrated)
