@@ -49,22 +49,30 @@ REPO = Path(__file__).resolve().parents[1]
 CONFIGS = REPO / "configs"
 
 
-def solve(problem, args, out: Path) -> list[dict[str, Any]]:
-    """Collect, fit, plan both planners and execute one problem; its row per planner."""
+def fit_problem(problem, out: Path, samples: int, noise: dict, label: str | None = None):
+    """Collect and fit one problem's model into `out` (data, model, world.yaml); returns the
+    collect config, the noisy arm's robot config and the seconds it took."""
     out.mkdir(parents=True, exist_ok=True)
     world = out / "world.yaml"
     atomic_write_text(world, f"format_version: 1\nkind: moveit\nscene: {problem.scene}\n")
     common = {"world": world, "seed": problem.index}
     collect = load_config(CollectConfig, CONFIGS / "collect" / "panda.yaml")
-    noise = {"motion_noise": args.motion_noise, "observation_noise": args.observation_noise}
     robot = collect.robot.model_copy(update={k: v for k, v in noise.items() if v is not None})
-    update = {**common, "samples": args.samples, "robot": robot}
-    collect = collect.model_copy(update=update | ({"label": args.label} if args.label else {}))
+    update = {**common, "samples": samples, "robot": robot}
+    collect = collect.model_copy(update=update | ({"label": label} if label else {}))
     began = time.perf_counter()
     stages.run_collect(collect, out / "data")
     train = load_config(TrainConfig, CONFIGS / "train" / "panda_fk.yaml")
     stages.run_train(train.model_copy(update=common), out / "data", out / "model")
-    model_s = time.perf_counter() - began
+    return collect, robot, time.perf_counter() - began
+
+
+def solve(problem, args, out: Path) -> list[dict[str, Any]]:
+    """Collect, fit, plan both planners and execute one problem; its row per planner."""
+    noise = {"motion_noise": args.motion_noise, "observation_noise": args.observation_noise}
+    collect, robot, model_s = fit_problem(problem, out, args.samples, noise, args.label)
+    world = out / "world.yaml"
+    common = {"world": world, "seed": problem.index}
     arm = make_robot(collect.robot)
     start, goal = motion_plan_request(problem.request, arm.chain.get_joint_parameter_names())
     scene = load_world_for("arm", world)

@@ -25,6 +25,9 @@ from tests.helpers import REPO, rrd_entities
 
 PLANAR = ArmRobotConfig()
 SEVEN = ArmRobotConfig(urdf="arm_7dof.urdf")
+PANDA = ArmRobotConfig(
+    urdf="panda/panda_spherized.urdf", srdf="panda/panda.srdf", group="panda_arm"
+)
 
 
 def scene(boxes=(), spheres=()) -> Scene:
@@ -122,9 +125,11 @@ def test_box_distance_matches_brute_force():
     assert np.all(got[brute < -0.01] < 0)
 
 
-def test_pruned_search_equals_all_pairs():
-    """The pruned search returns the minimum over every (primitive, obstacle) pair."""
-    robot = make_robot(SEVEN)
+@pytest.mark.parametrize("config", [SEVEN, PANDA], ids=["seven", "panda"])
+def test_pruned_search_equals_all_pairs(config):
+    """The pruned search (and, for the Panda's spheres, the compiled pass) returns the minimum
+    over every (primitive, obstacle) pair."""
+    robot = make_robot(config)
     rng = np.random.default_rng(2)
     world = scene(
         boxes=[(c.tolist(), [0.3, 0.2, 0.4]) for c in rng.uniform(-0.8, 0.8, (4, 3))],
@@ -135,7 +140,7 @@ def test_pruned_search_equals_all_pairs():
     frames = robot.frames(q)
     request = distance_request()
     obstacles = world.collision_objects()
-    spheres_checked = 0
+    fcl_errors = []  # |fcl - closed form| of the sphere pairs
     for n in range(len(q)):
         want = np.inf
         for link, shape, local in robot.shapes:
@@ -145,30 +150,26 @@ def test_pruned_search_equals_all_pairs():
                 d = fcl.distance(link_obj, obstacle, request, fcl.DistanceResult())
                 if isinstance(shape, fcl.Sphere):  # the closed form, which fcl approximates
                     exact = world.signed_distance(pose[:3, 3])[o] - shape.radius
-                    assert d == pytest.approx(exact, abs=5e-4)  # GJK: ~1e-4 at 0.6 m
-                    d, spheres_checked = exact, spheres_checked + 1
+                    fcl_errors.append(abs(d - exact))
+                    d = exact
                 want = min(want, d)
         assert got[n] == pytest.approx(want, abs=1e-12)
-    assert spheres_checked > 0
+    # GJK is ~1e-4 off at 0.6 m; a few of the Panda's 38,000 pairs it misses by centimetres
+    # (e.g. two spheres 0.16 m apart: 0.20 m).
+    assert len(fcl_errors) and np.quantile(fcl_errors, 0.99) < 5e-4
 
 
-def test_frames_reuse_the_last_fk_only_for_the_same_chain_and_states():
-    """ArmRobot.frames keeps its last result: a second arm of the same URDF asking for the
-    same states gets it, other states and another chain get their own FK."""
-    robot, twin, other = make_robot(SEVEN), make_robot(SEVEN), make_robot(PLANAR)
-    q1, q2 = random_configs(robot, 5, 0), random_configs(robot, 5, 1)
-
-    def fresh(arm, q):
-        fk = arm.chain.forward_kinematics(q.to(torch.float64), end_only=False)
-        return {name: t.get_matrix() for name, t in fk.items()}
-
-    first = robot.frames(q1)
-    assert twin.frames(q1.clone()) is first
-    for arm, q in ((robot, q2), (twin, q1), (other, random_configs(other, 5, 2))):
-        got, want = arm.frames(q), fresh(arm, q)
-        assert got.keys() == want.keys()
-        for name in want:
-            torch.testing.assert_close(got[name], want[name], rtol=0, atol=0)
+@pytest.mark.parametrize("config", [PLANAR, SEVEN, PANDA], ids=["planar", "seven", "panda"])
+def test_compiled_fk_equals_pytorch_kinematics(config):
+    """ArmRobot.frames (the compiled chain of robots/fk.py) equals pytorch_kinematics' own FK
+    of the chain, frame by frame, over and beyond the joint limits."""
+    robot = make_robot(config)
+    q = 3 * random_configs(robot, 20, 0)
+    want = robot.chain.forward_kinematics(q, end_only=False)
+    got = robot.frames(q)
+    assert list(got) == list(want)
+    for name, transform in want.items():
+        torch.testing.assert_close(got[name], transform.get_matrix(), rtol=0, atol=1e-12)
 
 
 def test_arm_tracks_a_joint_space_path():

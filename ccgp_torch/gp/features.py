@@ -62,7 +62,7 @@ class SE2Features(FeatureMap):
 
 
 class ForwardKinematicsFeatures(FeatureMap):
-    """An arm's link-frame origins, base to tip, from its URDF (pytorch_kinematics, float64)."""
+    """An arm's link-frame origins, base to tip, from its URDF (its compiled FK, float64)."""
 
     name = "fk"
 
@@ -73,10 +73,10 @@ class ForwardKinematicsFeatures(FeatureMap):
 
     def __call__(self, x: Any) -> Any:
         if isinstance(x, torch.Tensor):  # the chain lives on the CPU; so does its FK
-            flat = x.reshape(-1, x.shape[-1]).cpu()
-            origins = torch.stack([m[:, :3, 3] for m in self.arm.frames(flat).values()], 1)
-            return origins.to(x).reshape(*x.shape[:-1], -1)
-        return self(torch.as_tensor(np.asarray(x, dtype=np.float64))).numpy()
+            return torch.from_numpy(self(x.detach().cpu().numpy())).to(x)
+        x = np.asarray(x, dtype=np.float64)
+        origins = self.arm.transforms(x.reshape(-1, x.shape[-1]))[:, :, :3, 3]  # (N, F, 3)
+        return origins.reshape(*x.shape[:-1], -1)
 
     def reach(self) -> np.ndarray:
         """(J,) R_j = sqrt(sum_p R_jp^2) of the module docstring."""

@@ -12,17 +12,19 @@ its GJK is accurate to about 1e-4 m on cylinders, far below the data's noise).
 
 from __future__ import annotations
 
-import hashlib
+import math
 from functools import cached_property
 from typing import Any
 
 import fcl
+import numba
 import numpy as np
 import torch
 
 from ccgp_torch.config import ArmRobotConfig
 from ccgp_torch.errors import ConfigError
 from ccgp_torch.polylines import densify, random_lines
+from ccgp_torch.robots.fk import CompiledChain
 from ccgp_torch.robots.linear import LinearRobot, Rollout
 from ccgp_torch.robots.urdf import (
     adjacent_pairs,
@@ -37,7 +39,7 @@ from ccgp_torch.robots.urdf import (
     srdf_disabled_pairs,
     strip_declaration,
 )
-from ccgp_torch.worlds.scene import Scene
+from ccgp_torch.worlds.scene import Scene, scene_distances
 
 
 def distance_request() -> fcl.DistanceRequest:
@@ -204,33 +206,19 @@ class ArmRobot:
         fk kernel and the geometric mean can rebuild them (ArmRobot.from_kinematics)."""
         return {"urdf": self.urdf_text, "end_link": self.end_link, **self._geometry()}
 
-    _last_frames: tuple[Any, dict[str, torch.Tensor] | None] = (None, None)  # frames' memo
+    @cached_property
+    def compiled_chain(self) -> CompiledChain:
+        """The chain's FK compiled for small CPU batches (robots/fk.py)."""
+        return CompiledChain(self.chain)
+
+    def transforms(self, q: np.ndarray) -> np.ndarray:
+        """(N, J) -> (N, F, 4, 4) world transforms of the chain's frames (`frames`' order)."""
+        return self.compiled_chain(q)
 
     def frames(self, q: torch.Tensor) -> dict[str, torch.Tensor]:
-        """(N, J) -> link name -> (N, 4, 4) world transforms (float64; not to be modified).
-
-        The last result is kept for the same chain and the same q: the FK features and the
-        geometric mean (two ArmRobots of one URDF) ask for the same states one after the other,
-        and pytorch_kinematics' FK is most of an arm's GP prediction (about 0.3 ms a batch)."""
-        q = q.to(torch.float64)
-        key = (self._chain_key, tuple(q.shape), q.detach().cpu().numpy().tobytes())
-        if ArmRobot._last_frames[0] == key:
-            return ArmRobot._last_frames[1]
-        fk = self.chain.forward_kinematics(q, end_only=False)
-        frames = {name: t.get_matrix() for name, t in fk.items()}
-        ArmRobot._last_frames = (key, frames)
-        return frames
-
-    @cached_property
-    def _chain_key(self) -> tuple:
-        """What fixes the chain's FK: the URDF, its end and base links and the held joints."""
-        held = tuple(sorted(self.held_joints.items()))
-        return (
-            hashlib.sha256(self.urdf_text.encode()).hexdigest(),
-            self.end_link,
-            self.base_link,
-            held,
-        )
+        """(N, J) -> link name -> (N, 4, 4) world transforms (float64, on the CPU), base to tip."""
+        matrices = torch.from_numpy(self.transforms(q.detach().cpu().numpy()))
+        return dict(zip(self.compiled_chain.names, matrices.unbind(1), strict=True))
 
     def joint_positions(self, states: np.ndarray) -> np.ndarray:
         """(..., J) -> (..., F, 3) every link frame's origin (base to tip), for pictures."""
@@ -281,14 +269,14 @@ class ArmRobot:
         return torch.zeros(states.shape[:-1], dtype=torch.bool)
 
     @cached_property
-    def _shape_layout(self) -> tuple[list[str], np.ndarray, np.ndarray, np.ndarray]:
-        """For `clearance`: the links that carry shapes, each shape's carrier among them (S,),
-        its (4, 4) pose in that link (S, 4, 4) and whether it is a sphere (S,)."""
-        carriers = list(dict.fromkeys(link for link, _, _ in self.shapes))
-        carrier = np.array([carriers.index(link) for link, _, _ in self.shapes], dtype=int)
+    def _shape_layout(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """For `clearance`: each shape's carrier link as a chain frame index (S,), its (4, 4)
+        pose in that link (S, 4, 4) and whether it is a sphere (S,)."""
+        names = self.compiled_chain.names
+        carrier = np.array([names.index(link) for link, _, _ in self.shapes], dtype=int)
         locals_ = np.array([local for _, _, local in self.shapes]).reshape(-1, 4, 4)
         spheres = np.array([isinstance(shape, fcl.Sphere) for _, shape, _ in self.shapes])
-        return carriers, carrier, locals_, spheres
+        return carrier, locals_, spheres
 
     def clearance(self, world: Scene, states: torch.Tensor) -> torch.Tensor:
         """(..., J) configurations -> (...) signed distance between the arm's collision geometry
@@ -306,10 +294,21 @@ class ArmRobot:
         q = states.reshape(-1, self.state_dim)
         if not self.shapes or len(q) == 0 or world.num_obstacles + len(self.self_pairs) == 0:
             return torch.full(shape, torch.inf, dtype=torch.float64)
-        frames = self.frames(q)
-        carriers, carrier, locals_, spheres = self._shape_layout
-        frames = np.stack([frames[link].numpy() for link in carriers], 1)  # (N, L, 4, 4)
-        poses = frames[:, carrier] @ locals_  # (N, S, 4, 4)
+        carrier, locals_, spheres = self._shape_layout
+        transforms = self.transforms(q.numpy())
+        if spheres.all():  # every pair's bound is its distance: one compiled pass
+            a, b = self.self_pairs.T
+            offsets = np.ascontiguousarray(locals_[:, :3, 3])
+            args = (
+                carrier,
+                offsets,
+                self.shape_radii,
+                np.ascontiguousarray(a),
+                np.ascontiguousarray(b),
+            )
+            out = _sphere_clearance(transforms, *args, *world.distance_arrays)
+            return torch.as_tensor(out).reshape(shape)
+        poses = transforms[:, carrier] @ locals_  # (N, S, 4, 4)
         centers = poses[..., :3, 3]
         bound = world.lower_bounds(centers, self.shape_radii)  # (N, S, O)
         a, b = self.self_pairs.T
@@ -395,3 +394,40 @@ class ArmRobot:
 
 def _rebuild(args: tuple, settings: dict) -> ArmRobot:
     return ArmRobot(*args, **settings)
+
+
+@numba.njit(cache=True)
+def _sphere_clearance(
+    transforms, carrier, offsets, radii, pair_a, pair_b, box_centers, box_half, box_rotations,
+    sphere_centers, sphere_radii, cylinder_centers, cylinder_radii, cylinder_half_lengths,
+    cylinder_rotations,
+):  # fmt: skip
+    """(N, F, 4, 4) frames -> (N,) `ArmRobot.clearance` of an arm made of spheres: the least
+    of each sphere's signed distance to each obstacle (its centre's minus its radius) and each
+    self pair's centre distance minus both radii. Compiled: numpy's per-call overhead on the
+    (N, S, O) arrays of a 2-20 configuration edge check was most of the check's time."""
+    n, count = transforms.shape[0], len(carrier)
+    out = np.empty(n)
+    centers = np.empty((count, 3))
+    for i in range(n):
+        for k in range(count):
+            t = transforms[i, carrier[k]]
+            for r in range(3):
+                centers[k, r] = (
+                    t[r, 0] * offsets[k, 0] + t[r, 1] * offsets[k, 1] + t[r, 2] * offsets[k, 2]
+                    + t[r, 3]
+                )  # fmt: skip
+        d = scene_distances(
+            centers, box_centers, box_half, box_rotations, sphere_centers, sphere_radii,
+            cylinder_centers, cylinder_radii, cylinder_half_lengths, cylinder_rotations,
+        )  # fmt: skip
+        best = np.inf
+        for k in range(count):
+            for o in range(d.shape[1]):
+                best = min(best, d[k, o] - radii[k])
+        for p in range(len(pair_a)):
+            gap = centers[pair_a[p]] - centers[pair_b[p]]
+            apart = math.sqrt(gap[0] ** 2 + gap[1] ** 2 + gap[2] ** 2)
+            best = min(best, apart - radii[pair_a[p]] - radii[pair_b[p]])
+        out[i] = best
+    return out

@@ -58,7 +58,7 @@ class Scene:
             identity = np.broadcast_to(np.eye(3), (len(self.box_centers), 3, 3)).copy()
             object.__setattr__(self, "box_rotations", identity)
         # Compile (or load numba's cache) now, not inside a planner's time budget.
-        scene_distances(np.zeros((0, 3)), *self._arrays)
+        scene_distances(np.zeros((0, 3)), *self.distance_arrays)
 
     @classmethod
     def from_config(cls, config: SceneConfig) -> Scene:
@@ -146,10 +146,10 @@ class Scene:
         spheres, cylinders; negative inside), computed in each obstacle's own frame."""
         points = np.asarray(points, dtype=np.float64)
         flat = np.ascontiguousarray(points.reshape(-1, 3))
-        return scene_distances(flat, *self._arrays).reshape(*points.shape[:-1], -1)
+        return scene_distances(flat, *self.distance_arrays).reshape(*points.shape[:-1], -1)
 
     @cached_property
-    def _arrays(self) -> tuple[np.ndarray, ...]:
+    def distance_arrays(self) -> tuple[np.ndarray, ...]:
         """What `scene_distances` reads (float64, contiguous)."""
         arrays = (
             self.box_centers,
