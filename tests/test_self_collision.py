@@ -10,7 +10,7 @@ import pytest
 import pytorch_kinematics as pk
 import torch
 
-from ccgp_torch.config import ArmRobotConfig
+from ccgp_torch.config import ArmRobotConfig, SceneConfig, validate_config
 from ccgp_torch.errors import ConfigError
 from ccgp_torch.robots import make_robot
 from ccgp_torch.robots.arm import ArmRobot, distance_request
@@ -123,6 +123,44 @@ def test_the_pandas_self_distance_is_fcls_over_the_srdf_pairs():
     got = arm.clearance(EMPTY, q).numpy()
     np.testing.assert_allclose(got, brute_self_distance(arm, q, disabled), atol=1e-5)
     assert (got < 0).any() and (got > 0).any()  # some configurations fold into themselves
+
+
+def test_the_pandas_pruned_clearance_is_the_least_of_all_its_terms():
+    """With obstacles and self pairs together, the pruned compiled pass returns exactly the
+    least sphere term (every sphere against every obstacle, every self pair), brute force."""
+    arm = panda()
+    rng = np.random.default_rng(3)
+    turns = rng.normal(size=(3, 4))
+    boxes = [
+        {"type": "box", "center": c.tolist(), "size": [0.3, 0.2, 0.4], "orientation": r.tolist()}
+        for c, r in zip(
+            rng.uniform([0.45, -0.6, 0.3], [0.8, 0.6, 0.9], (3, 3)),
+            turns / np.linalg.norm(turns, axis=1)[:, None],
+            strict=True,
+        )
+    ]
+    spheres = [{"type": "sphere", "center": [0.5, 0.0, 0.4], "radius": 0.1}]
+    config = validate_config(
+        SceneConfig, {"kind": "scene", "obstacles": boxes + spheres}, "t", None
+    )
+    world = Scene.from_config(config)
+    lo, hi = arm.state_bounds(world).T
+    q = torch.as_tensor(rng.uniform(lo, hi, (200, 7)))
+    frames = arm.frames(q)
+    centres = np.stack(
+        [(frames[link].numpy() @ local)[:, :3, 3] for link, _, local in arm.shapes], 1
+    )
+    terms = world.signed_distance(centres) - arm.shape_radii[:, None]  # (N, S, O)
+    a, b = arm.self_pairs.T
+    own = (
+        np.linalg.norm(centres[:, a] - centres[:, b], axis=-1)
+        - arm.shape_radii[a]
+        - arm.shape_radii[b]
+    )
+    want = np.minimum(terms.min((1, 2)), own.min(1))
+    got = arm.clearance(world, q).numpy()
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
+    assert (want < 0).any() and (want > 0).any()
 
 
 def test_self_collision_on_hand_built_poses_of_the_planar_arm():

@@ -39,7 +39,7 @@ from ccgp_torch.robots.urdf import (
     srdf_disabled_pairs,
     strip_declaration,
 )
-from ccgp_torch.worlds.scene import Scene, scene_distances
+from ccgp_torch.worlds.scene import Scene, obstacle_distance
 
 
 def distance_request() -> fcl.DistanceRequest:
@@ -278,6 +278,40 @@ class ArmRobot:
         spheres = np.array([isinstance(shape, fcl.Sphere) for _, shape, _ in self.shapes])
         return carrier, locals_, spheres
 
+    @cached_property
+    def _sphere_layout(self) -> tuple[np.ndarray, ...]:
+        """For `_sphere_clearance`, an arm of spheres grouped by the chain link that carries
+        them: each sphere's centre in its link (S, 3) and radius (S,); the spheres group by
+        group (S,) with group g's from members[start[g]] to members[start[g + 1]]; each
+        group's link (G,), bounding ball centre in that link (G, 3) and radius (G,); the self
+        pairs (P, 2) sorted by the group pair they join, with group pair k's (a, b) (K, 2)
+        from pair_start[k] to pair_start[k + 1]."""
+        carrier, locals_, _ = self._shape_layout
+        offsets = np.ascontiguousarray(locals_[:, :3, 3])
+        links, group = np.unique(carrier, return_inverse=True)
+        members = np.argsort(group, kind="stable")
+        start = np.searchsorted(group[members], np.arange(len(links) + 1))
+        centres = np.array([offsets[group == g].mean(0) for g in range(len(links))])
+        reach = np.linalg.norm(offsets - centres[group], axis=1) + self.shape_radii
+        radii = np.array([reach[group == g].max() for g in range(len(links))])
+        joined = np.sort(group[self.self_pairs], axis=1)  # (P, 2) group pairs
+        key = joined[:, 0] * len(links) + joined[:, 1]
+        order = np.argsort(key, kind="stable")
+        keys, pair_start = np.unique(key[order], return_index=True)
+        group_pairs = np.column_stack(np.divmod(keys, len(links))).reshape(-1, 2)
+        return (
+            offsets,
+            np.ascontiguousarray(self.shape_radii),
+            members,
+            start,
+            links,
+            np.ascontiguousarray(centres).reshape(-1, 3),
+            radii,
+            np.ascontiguousarray(self.self_pairs[order]),
+            np.ascontiguousarray(group_pairs.astype(np.int64)),
+            np.r_[pair_start, len(order)].astype(np.int64),
+        )
+
     def clearance(self, world: Scene, states: torch.Tensor) -> torch.Tensor:
         """(..., J) configurations -> (...) signed distance between the arm's collision geometry
         and the nearest obstacle, and (with self_collision) between its own links
@@ -297,16 +331,7 @@ class ArmRobot:
         carrier, locals_, spheres = self._shape_layout
         transforms = self.transforms(q.numpy())
         if spheres.all():  # every pair's bound is its distance: one compiled pass
-            a, b = self.self_pairs.T
-            offsets = np.ascontiguousarray(locals_[:, :3, 3])
-            args = (
-                carrier,
-                offsets,
-                self.shape_radii,
-                np.ascontiguousarray(a),
-                np.ascontiguousarray(b),
-            )
-            out = _sphere_clearance(transforms, *args, *world.distance_arrays)
+            out = _sphere_clearance(transforms, *self._sphere_layout, *world.distance_arrays)
             return torch.as_tensor(out).reshape(shape)
         poses = transforms[:, carrier] @ locals_  # (N, S, 4, 4)
         centers = poses[..., :3, 3]
@@ -398,36 +423,77 @@ def _rebuild(args: tuple, settings: dict) -> ArmRobot:
 
 @numba.njit(cache=True)
 def _sphere_clearance(
-    transforms, carrier, offsets, radii, pair_a, pair_b, box_centers, box_half, box_rotations,
-    sphere_centers, sphere_radii, cylinder_centers, cylinder_radii, cylinder_half_lengths,
-    cylinder_rotations,
+    transforms, offsets, radii, members, start, links, ball_offsets, ball_radii, pairs,
+    group_pairs, pair_start, box_centers, box_half, box_rotations, sphere_centers,
+    sphere_radii, cylinder_centers, cylinder_radii, cylinder_half_lengths, cylinder_rotations,
 ):  # fmt: skip
-    """(N, F, 4, 4) frames -> (N,) `ArmRobot.clearance` of an arm made of spheres: the least
-    of each sphere's signed distance to each obstacle (its centre's minus its radius) and each
-    self pair's centre distance minus both radii. Compiled: numpy's per-call overhead on the
-    (N, S, O) arrays of a 2-20 configuration edge check was most of the check's time."""
-    n, count = transforms.shape[0], len(carrier)
+    """(N, F, 4, 4) frames -> (N,) `ArmRobot.clearance` of an arm made of spheres
+    (ArmRobot._sphere_layout): the least of each sphere's signed distance to each obstacle
+    (its centre's minus its radius) and each self pair's centre distance minus both radii.
+
+    Exact, and pruned by each link's bounding ball: a (link, obstacle) or (link, link) bound
+    (the ball centre's distance minus the ball radii; the distance is 1-Lipschitz, and a
+    ball holds all its link's spheres) is at most every sphere term it covers, so the
+    bounds are visited in increasing order and the visit stops at the first one not below
+    the least term found. Compiled: per edge the planner asks for 2-100 configurations of 59
+    spheres, 690 self pairs and a few obstacles, where numpy's per-call overhead dominated."""
+    n, count = transforms.shape[0], len(offsets)
+    groups, obstacles = len(links), len(box_centers) + len(sphere_centers) + len(cylinder_centers)
     out = np.empty(n)
-    centers = np.empty((count, 3))
+    centres = np.empty((count, 3))
+    balls = np.empty((groups, 3))
+    bounds = np.empty(groups * obstacles + len(group_pairs))
+    local = np.empty(3)
     for i in range(n):
-        for k in range(count):
-            t = transforms[i, carrier[k]]
-            for r in range(3):
-                centers[k, r] = (
-                    t[r, 0] * offsets[k, 0] + t[r, 1] * offsets[k, 1] + t[r, 2] * offsets[k, 2]
-                    + t[r, 3]
+        for g in range(groups):
+            frame = transforms[i, links[g]]
+            _place(frame, ball_offsets[g], balls[g])
+            for m in range(start[g], start[g + 1]):
+                _place(frame, offsets[members[m]], centres[members[m]])
+            for o in range(obstacles):
+                d = obstacle_distance(
+                    balls[g], o, box_centers, box_half, box_rotations, sphere_centers,
+                    sphere_radii, cylinder_centers, cylinder_radii, cylinder_half_lengths,
+                    cylinder_rotations, local,
                 )  # fmt: skip
-        d = scene_distances(
-            centers, box_centers, box_half, box_rotations, sphere_centers, sphere_radii,
-            cylinder_centers, cylinder_radii, cylinder_half_lengths, cylinder_rotations,
-        )  # fmt: skip
+                bounds[g * obstacles + o] = d - ball_radii[g]
+        for p in range(len(group_pairs)):
+            a, b = group_pairs[p, 0], group_pairs[p, 1]
+            gap = _norm(balls[a], balls[b]) - ball_radii[a] - ball_radii[b]
+            bounds[groups * obstacles + p] = gap
         best = np.inf
-        for k in range(count):
-            for o in range(d.shape[1]):
-                best = min(best, d[k, o] - radii[k])
-        for p in range(len(pair_a)):
-            gap = centers[pair_a[p]] - centers[pair_b[p]]
-            apart = math.sqrt(gap[0] ** 2 + gap[1] ** 2 + gap[2] ** 2)
-            best = min(best, apart - radii[pair_a[p]] - radii[pair_b[p]])
+        for index in np.argsort(bounds):
+            if bounds[index] >= best:
+                break
+            if index < groups * obstacles:
+                g, o = index // obstacles, index % obstacles
+                for m in range(start[g], start[g + 1]):
+                    k = members[m]
+                    d = obstacle_distance(
+                        centres[k], o, box_centers, box_half, box_rotations, sphere_centers,
+                        sphere_radii, cylinder_centers, cylinder_radii, cylinder_half_lengths,
+                        cylinder_rotations, local,
+                    )  # fmt: skip
+                    best = min(best, d - radii[k])
+            else:
+                p = index - groups * obstacles
+                for q in range(pair_start[p], pair_start[p + 1]):
+                    a, b = pairs[q, 0], pairs[q, 1]
+                    best = min(best, _norm(centres[a], centres[b]) - radii[a] - radii[b])
         out[i] = best
     return out
+
+
+@numba.njit(cache=True)
+def _place(frame, offset, out):
+    """out <- the world position of a point at `offset` in a link with (4, 4) pose `frame`."""
+    for r in range(3):
+        out[r] = (
+            frame[r, 0] * offset[0] + frame[r, 1] * offset[1] + frame[r, 2] * offset[2]
+            + frame[r, 3]
+        )  # fmt: skip
+
+
+@numba.njit(cache=True)
+def _norm(a, b):
+    return math.sqrt((a[0] - b[0]) ** 2 + (a[1] - b[1]) ** 2 + (a[2] - b[2]) ** 2)

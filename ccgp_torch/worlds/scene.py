@@ -226,31 +226,47 @@ def scene_distances(
     points, box_centers, box_half, box_rotations, sphere_centers, sphere_radii,
     cylinder_centers, cylinder_radii, cylinder_half_lengths, cylinder_rotations,
 ):  # fmt: skip
-    """(P, 3) points -> (P, O) Scene.signed_distance: per obstacle, the point in the
-    obstacle's frame (rotation: frame -> world) and the box's (or the cylinder's radial and
-    axial) signed distance from its excess over the half extents. Compiled: the arms'
-    geometric mean and clearance evaluate it for every collision sphere of every state, where
-    numpy's per-call overhead on (P, O, 3) arrays dominated."""
-    nb, ns, nc = len(box_centers), len(sphere_centers), len(cylinder_centers)
-    out = np.empty((len(points), nb + ns + nc))
+    """(P, 3) points -> (P, O) Scene.signed_distance (`obstacle_distance` for each pair).
+    Compiled: the arms' geometric mean and clearance evaluate it for every collision sphere of
+    every state, where numpy's per-call overhead on (P, O, 3) arrays dominated."""
+    count = len(box_centers) + len(sphere_centers) + len(cylinder_centers)
+    out = np.empty((len(points), count))
     local = np.empty(3)
     for i in range(len(points)):
-        for j in range(nb):
-            _to_frame(points[i], box_centers[j], box_rotations[j], local)
-            out[i, j] = _excess_distance(
-                np.abs(local[0]) - box_half[j, 0],
-                np.abs(local[1]) - box_half[j, 1],
-                np.abs(local[2]) - box_half[j, 2],
-            )
-        for j in range(ns):
-            gap = points[i] - sphere_centers[j]
-            out[i, nb + j] = math.sqrt(gap[0] ** 2 + gap[1] ** 2 + gap[2] ** 2) - sphere_radii[j]
-        for j in range(nc):
-            _to_frame(points[i], cylinder_centers[j], cylinder_rotations[j], local)
-            radial = math.hypot(local[0], local[1]) - cylinder_radii[j]
-            axial = abs(local[2]) - cylinder_half_lengths[j]
-            out[i, nb + ns + j] = _excess_distance(radial, axial, -np.inf)
+        for j in range(count):
+            out[i, j] = obstacle_distance(
+                points[i], j, box_centers, box_half, box_rotations, sphere_centers,
+                sphere_radii, cylinder_centers, cylinder_radii, cylinder_half_lengths,
+                cylinder_rotations, local,
+            )  # fmt: skip
     return out
+
+
+@numba.njit(cache=True)
+def obstacle_distance(
+    point, j, box_centers, box_half, box_rotations, sphere_centers, sphere_radii,
+    cylinder_centers, cylinder_radii, cylinder_half_lengths, cylinder_rotations, local,
+):  # fmt: skip
+    """The signed distance from a point to obstacle j (boxes, then spheres, then cylinders):
+    the point in the obstacle's frame (rotation: frame -> world) and the box's (or the
+    cylinder's radial and axial) signed distance from its excess over the half extents.
+    `local` is a (3,) scratch array."""
+    nb, ns = len(box_centers), len(sphere_centers)
+    if j < nb:
+        _to_frame(point, box_centers[j], box_rotations[j], local)
+        return _excess_distance(
+            abs(local[0]) - box_half[j, 0],
+            abs(local[1]) - box_half[j, 1],
+            abs(local[2]) - box_half[j, 2],
+        )
+    if j < nb + ns:
+        gap = point - sphere_centers[j - nb]
+        return math.sqrt(gap[0] ** 2 + gap[1] ** 2 + gap[2] ** 2) - sphere_radii[j - nb]
+    c = j - nb - ns
+    _to_frame(point, cylinder_centers[c], cylinder_rotations[c], local)
+    radial = math.hypot(local[0], local[1]) - cylinder_radii[c]
+    axial = abs(local[2]) - cylinder_half_lengths[c]
+    return _excess_distance(radial, axial, -np.inf)
 
 
 @numba.njit(cache=True)
