@@ -170,6 +170,8 @@ def test_compiled_fk_equals_pytorch_kinematics(config):
     assert list(got) == list(want)
     for name, transform in want.items():
         torch.testing.assert_close(got[name], transform.get_matrix(), rtol=0, atol=1e-12)
+    features = ForwardKinematicsFeatures(robot.kinematics)  # an empty batch keeps its width
+    assert features(np.zeros((0, robot.state_dim))).shape == (0, 3 * len(want))
 
 
 def test_arm_tracks_a_joint_space_path():

@@ -76,7 +76,7 @@ class ForwardKinematicsFeatures(FeatureMap):
             return torch.from_numpy(self(x.detach().cpu().numpy())).to(x)
         x = np.asarray(x, dtype=np.float64)
         origins = self.arm.transforms(x.reshape(-1, x.shape[-1]))[:, :, :3, 3]  # (N, F, 3)
-        return origins.reshape(*x.shape[:-1], -1)
+        return origins.reshape(*x.shape[:-1], 3 * origins.shape[1])
 
     def reach(self) -> np.ndarray:
         """(J,) R_j = sqrt(sum_p R_jp^2) of the module docstring."""

@@ -281,8 +281,8 @@ class ArmRobot:
     @cached_property
     def _sphere_layout(self) -> tuple[np.ndarray, ...]:
         """For `_sphere_clearance`, an arm of spheres grouped by the chain link that carries
-        them: each sphere's centre in its link (S, 3) and radius (S,); the spheres group by
-        group (S,) with group g's from members[start[g]] to members[start[g + 1]]; each
+        them: each sphere's centre in its link (S, 3) and radius (S,); the sphere indices
+        ordered by group (S,), group g's from members[start[g]] to members[start[g + 1]]; each
         group's link (G,), bounding ball centre in that link (G, 3) and radius (G,); the self
         pairs (P, 2) sorted by the group pair they join, with group pair k's (a, b) (K, 2)
         from pair_start[k] to pair_start[k + 1]."""
@@ -322,7 +322,8 @@ class ArmRobot:
         the bound exceeds the best distance found: the result is the minimum over all pairs,
         exactly. A sphere's bound is its signed distance (the obstacles are convex, so a
         sphere's penetration depth is its radius minus its centre's signed distance too) and
-        is used as is: python-fcl's GJK answer is off by ~1e-6 and varies between calls.
+        is used as is: python-fcl's GJK answer is off by ~1e-6 and varies between calls. An
+        arm made of spheres (the MBM Panda) takes one compiled pass (`_sphere_clearance`).
         """
         shape = states.shape[:-1]
         q = states.reshape(-1, self.state_dim)
