@@ -51,43 +51,39 @@ class CompiledChain:
 
 @numba.njit(cache=True)
 def _forward_kinematics(q, joint, types, axes, offsets, parents, order):
-    """world[f] = world[parent f] @ offset[f] @ motion(q[joint f] about axis[f]) (Rodrigues'
-    rotation for revolute joints, a translation along the axis for prismatic ones)."""
+    """world[f] = world[parent f] @ offset[f] @ motion(q[joint f] about axis[f])."""
     n, frames = q.shape[0], len(joint)
     out = np.empty((n, frames, 4, 4))
-    motion = np.eye(4)
+    motion = np.empty((4, 4))
     local = np.empty((4, 4))
     for i in range(n):
         for f in order:
-            motion[:] = np.eye(4)
             value = q[i, joint[f]] if joint[f] >= 0 else 0.0
-            x, y, z = axes[f, 0], axes[f, 1], axes[f, 2]
-            if types[f] == REVOLUTE:
-                c, s = math.cos(value), math.sin(value)
-                t = 1.0 - c
-                motion[0, 0], motion[0, 1], motion[0, 2] = (
-                    t * x * x + c,
-                    t * x * y - s * z,
-                    t * x * z + s * y,
-                )
-                motion[1, 0], motion[1, 1], motion[1, 2] = (
-                    t * x * y + s * z,
-                    t * y * y + c,
-                    t * y * z - s * x,
-                )
-                motion[2, 0], motion[2, 1], motion[2, 2] = (
-                    t * x * z - s * y,
-                    t * y * z + s * x,
-                    t * z * z + c,
-                )
-            elif types[f] == PRISMATIC:
-                motion[0, 3], motion[1, 3], motion[2, 3] = x * value, y * value, z * value
+            _joint_motion(types[f], value, axes[f], motion)
             _multiply(offsets[f], motion, local)
             if parents[f] < 0:
                 out[i, f] = local
             else:
                 _multiply(out[i, parents[f]], local, out[i, f])
     return out
+
+
+@numba.njit(cache=True)
+def _joint_motion(kind, value, axis, out):
+    """out <- a joint's (4, 4) motion: Rodrigues' rotation by `value` about `axis` for a
+    revolute joint, a translation by `value` along it for a prismatic one, else the identity
+    (written in place: an allocation per frame was a fifth of the FK's time)."""
+    x, y, z = axis[0], axis[1], axis[2]
+    out[:] = 0.0
+    out[0, 0] = out[1, 1] = out[2, 2] = out[3, 3] = 1.0
+    if kind == REVOLUTE:
+        c, s = math.cos(value), math.sin(value)
+        t = 1.0 - c
+        out[0, 0], out[0, 1], out[0, 2] = t * x * x + c, t * x * y - s * z, t * x * z + s * y
+        out[1, 0], out[1, 1], out[1, 2] = t * x * y + s * z, t * y * y + c, t * y * z - s * x
+        out[2, 0], out[2, 1], out[2, 2] = t * x * z - s * y, t * y * z + s * x, t * z * z + c
+    elif kind == PRISMATIC:
+        out[0, 3], out[1, 3], out[2, 3] = x * value, y * value, z * value
 
 
 @numba.njit(cache=True)
