@@ -220,7 +220,8 @@ def plan_path(
             reason = f"{q.tolist()} lies outside {bounds_name} {bounds.tolist()}"
             raise PlanningError(f"field '{name}': {reason}", name, reason)
         if not validator.check_state(q):
-            reason = f"{q.tolist()} fails {validator.constraint}"
+            seen = validator.describe(q)
+            reason = f"{q.tolist()} fails {validator.constraint}" + (f": {seen}" if seen else "")
             raise PlanningError(f"field '{name}': {reason}", name, reason)
 
     threaded = planner in THREADED_TERMINATION

@@ -85,6 +85,10 @@ class Validator(ABC):
         self.stats.states += 1
         return self._state_ok(np.asarray(x, dtype=np.float64))
 
+    def describe(self, x: np.ndarray) -> str:
+        """What the check sees at the (D,) state x, for messages: '' when it has nothing."""
+        return ""
+
     def check_edge(self, a: np.ndarray, b: np.ndarray) -> bool:
         """Whether the whole straight edge from a (D,) to b (D,) is valid."""
         return bool(self.check_edges(np.asarray(a)[None], np.asarray(b)[None])[0])
@@ -161,6 +165,9 @@ class GeometricValidator(Validator):
     def _state_ok(self, x: np.ndarray) -> bool:
         return bool(self._distance(x[None])[0] >= 0)
 
+    def describe(self, x: np.ndarray) -> str:
+        return f"d = {self._distance(np.asarray(x, dtype=np.float64)[None])[0]:.3g}"
+
     def _decide(
         self, interpolate: Interpolation, length: float, turn_rate: float | None = None
     ) -> bool:
@@ -213,6 +220,13 @@ class EdgeValidator(Validator):
 
     def _state_ok(self, x: np.ndarray) -> bool:
         return bool(self.g(x[None])[0] >= self.c)
+
+    def describe(self, x: np.ndarray) -> str:
+        """E[d] and sqrt(V[d]) at x against what the constraint needs, E[d] >= q sqrt(V[d])
+        (q = sqrt(2) c: the Gaussian or the conformal quantile)."""
+        mean, var = self._predict(np.asarray(x, dtype=np.float64)[None])
+        sd, q = float(np.sqrt(var[0])), math.sqrt(2.0) * self.c
+        return f"E[d] = {mean[0]:.3g}, sd {sd:.3g}; it needs E[d] >= {q:.3g} sd = {q * sd:.3g}"
 
 
 class DenseValidator(EdgeValidator):

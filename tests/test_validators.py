@@ -8,7 +8,9 @@ import torch
 
 from ccgp_torch.collect import collect_pairs
 from ccgp_torch.config import WorldConfig
+from ccgp_torch.errors import PlanningError
 from ccgp_torch.gp import GPPredictor, fit_exact_gp, freeze
+from ccgp_torch.planning import plan_path
 from ccgp_torch.validators import (
     CertifiedValidator,
     DenseValidator,
@@ -203,3 +205,18 @@ def test_geometric_validator_matches_brute_force_collision():
     assert not np.any(curve & (brute < 0))
     assert validator.check_state(np.array([0.5, 0.5]))
     assert not validator.check_state(np.array([3.0, 3.0]))
+
+
+def test_a_refused_start_says_what_the_model_predicts_there(predictor):
+    validator = CertifiedValidator(predictor, delta=0.05)
+    start = np.array([3.0, 3.0])  # inside the box
+    with pytest.raises(PlanningError, match="field 'start'") as info:
+        plan_path(validator, np.array([[0.0, 6.0], [0.0, 6.0]]), start, np.array([5.5, 5.5]))
+    mean, var = predictor.predict_numpy(start[None])
+    q = np.sqrt(2.0) * validator.c
+    needs = f"E[d] = {mean[0]:.3g}, sd {np.sqrt(var[0]):.3g}; it needs E[d] >= {q:.3g} sd"
+    assert needs in str(info.value)
+    geometric = GeometricValidator(
+        World.from_config(WorldConfig.model_validate(TINY_WORLD)), linear_robot()
+    )
+    assert geometric.describe(start).startswith("d = -")
