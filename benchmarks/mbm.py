@@ -5,16 +5,18 @@
                              [--samples 1500] [--delta 0.05] [--time 30] [--trials 100]
                              [--planner RRT] [--risk 0.05] [--motion-noise 0.001]
                              [--observation-noise 1e-4] [--label swept_noise]
-                             [--out runs/mbm]
+                             [--focus 0.5] [--out runs/mbm]
 
 Per problem (its MoveIt scene and request): collect `--samples` (state, swept distance) pairs
 of the spherized Panda with self-collision (the SRDF's pairs) under the 7-DoF arm's joint
-noise (configs/collect/panda.yaml), fit the exact FK-kernel GP of configs/train/panda_fk.yaml
-(geometric mean, conformal quantiles), plan CCGP-MP (configs/plan/panda.yaml: RRT, certified
-validator, per-state delta) and the baseline RRTConnect with the plain collision check, and
-execute each path `--trials` times with the noisy arm and its tracker. Per family: solve
-rate, median planning time, median path length (rad) and median execution success of the
-solved paths. Problems already finished in `--out` are read back, not redone.
+noise (configs/collect/panda.yaml; with `--focus`, that share of its lines from or to the
+problem's start or goal, where executions begin and hover), fit the exact FK-kernel GP of
+configs/train/panda_fk.yaml (geometric mean, conformal quantiles), plan CCGP-MP
+(configs/plan/panda.yaml: RRT, certified validator, per-state delta) and the baseline
+RRTConnect with the plain collision check, and execute each path `--trials` times with the
+noisy arm and its tracker. Per family: solve rate, median planning time, median path length
+(rad) and median execution success of the solved paths. Problems already finished in `--out`
+are read back, not redone.
 """
 
 from __future__ import annotations
@@ -49,9 +51,18 @@ REPO = Path(__file__).resolve().parents[1]
 CONFIGS = REPO / "configs"
 
 
-def fit_problem(problem, out: Path, samples: int, noise: dict, label: str | None = None):
+def fit_problem(
+    problem,
+    out: Path,
+    samples: int,
+    noise: dict,
+    label: str | None = None,
+    focus_fraction: float = 0.0,
+):
     """Collect and fit one problem's model into `out` (data, model, world.yaml); returns the
-    collect config, the noisy arm's robot config and the seconds it took."""
+    collect config, the noisy arm's robot config and the seconds it took. With
+    `focus_fraction`, that share of the collection's lines starts or ends at the problem's
+    start or goal (collect's `focus`)."""
     out.mkdir(parents=True, exist_ok=True)
     world = out / "world.yaml"
     atomic_write_text(world, f"format_version: 1\nkind: moveit\nscene: {problem.scene}\n")
@@ -59,6 +70,12 @@ def fit_problem(problem, out: Path, samples: int, noise: dict, label: str | None
     collect = load_config(CollectConfig, CONFIGS / "collect" / "panda.yaml")
     robot = collect.robot.model_copy(update={k: v for k, v in noise.items() if v is not None})
     update = {**common, "samples": samples, "robot": robot}
+    if focus_fraction:
+        names = make_robot(robot).chain.get_joint_parameter_names()
+        focus = [list(q) for q in motion_plan_request(problem.request, names)]
+        # A batch's pairs are kept in time order up to `samples`: batches of ten whole lines
+        # (about 500 pairs) keep the lines' ends, where a line to the goal hovers.
+        update |= {"focus": focus, "focus_fraction": focus_fraction, "robots_per_batch": 10}
     collect = collect.model_copy(update=update | ({"label": label} if label else {}))
     began = time.perf_counter()
     stages.run_collect(collect, out / "data")
@@ -70,7 +87,7 @@ def fit_problem(problem, out: Path, samples: int, noise: dict, label: str | None
 def solve(problem, args, out: Path) -> list[dict[str, Any]]:
     """Collect, fit, plan both planners and execute one problem; its row per planner."""
     noise = {"motion_noise": args.motion_noise, "observation_noise": args.observation_noise}
-    collect, robot, model_s = fit_problem(problem, out, args.samples, noise, args.label)
+    collect, robot, model_s = fit_problem(problem, out, args.samples, noise, args.label, args.focus)
     world = out / "world.yaml"
     common = {"world": world, "seed": problem.index}
     arm = make_robot(collect.robot)
@@ -154,6 +171,12 @@ def main() -> None:
     parser.add_argument("--observation-noise", type=float, help="rad^2 (default: arm7's)")
     parser.add_argument(
         "--label", choices=["state", "swept", "swept_noise"], help="collect's (default: swept)"
+    )
+    parser.add_argument(
+        "--focus",
+        type=float,
+        default=0.0,
+        help="share of collection lines from or to the problem's start or goal (default 0)",
     )
     args = parser.parse_args()
     cache = args.cache or cache_dir()

@@ -46,11 +46,14 @@ def collect_rollouts(
     robots_per_batch: int,
     label: str = "state",
     record_swept: bool = False,
+    focus: torch.Tensor | None = None,
+    focus_fraction: float = 0.0,
 ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor | None]:
     """Roll out batches of robots along the robot's `training_paths` until `rows` pairs are
     collected: the linear robot and the arm along random straight lines (waypoints
     `waypoint_spacing` apart, a pair per step), the Dubins car along Dubins curves between random
-    poses (a pair every `waypoint_spacing` of travel).
+    poses (a pair every `waypoint_spacing` of travel); a share `focus_fraction` of the paths
+    starts or ends at one of the `focus` states (F, D) (polylines.anchor_ends).
 
     Returns:
         inputs (rows, D) target waypoints (D = 3 for the car: x, y, theta; the joint angles for
@@ -64,7 +67,7 @@ def collect_rollouts(
     inputs, distances, rollouts, swept, total = [], [], [], [], 0
     while total < rows:
         *paths, stride = robot.training_paths(
-            world, robots_per_batch, line_margin, waypoint_spacing, generator
+            world, robots_per_batch, line_margin, waypoint_spacing, generator, focus, focus_fraction
         )
         rollout = robot.track(*paths, generator)
         states = rollout.estimates if label_state == "estimate" else rollout.true_states
@@ -123,6 +126,8 @@ def collect_dataset(
     label_state: str,
     label: str,
     record_swept: bool = False,
+    focus: torch.Tensor | None = None,
+    focus_fraction: float = 0.0,
     line_margin: float,
     waypoint_spacing: float,
     robots_per_batch: int,
@@ -147,6 +152,8 @@ def collect_dataset(
         "label_state": label_state,
         "label": label,
         "record_swept": record_swept,
+        "focus": focus,
+        "focus_fraction": focus_fraction,
         "line_margin": line_margin,
         "waypoint_spacing": waypoint_spacing,
         "robots_per_batch": robots_per_batch,

@@ -361,6 +361,15 @@ class CollectConfig(StageConfig):
         description="Also record each step's swept minimum beside a state label (NaN for a "
         "step that starts in collision), for train's `calibration_label: swept`.",
     )
+    focus: list[list[float]] = Field(
+        [],
+        description="States a share of the collection's paths start or end at (a task's start "
+        "and goal, e.g. an MBM grasp): the noisy robot then spends steps where the task's "
+        "executions do, hovering at a goal. Empty: the paper's uniform random paths.",
+    )
+    focus_fraction: float = Field(
+        0.5, ge=0, le=1, description="The share of paths anchored at a `focus` state."
+    )
     line_margin: float = Field(
         2.0, ge=0, description="Random lines' endpoints are uniform over the bounds grown by this."
     )

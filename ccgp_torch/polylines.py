@@ -24,11 +24,37 @@ def densify(states: np.ndarray, spacing: float) -> np.ndarray:
     return np.concatenate(pieces)
 
 
+def anchor_ends(
+    ends: torch.Tensor, focus: torch.Tensor | None, fraction: float, generator: torch.Generator
+) -> torch.Tensor:
+    """Random paths' (count, 2, D) start and end states with, for each path with probability
+    `fraction`, one of them (start or end, at random) replaced by a state drawn uniformly from
+    `focus` (F, D): collection's `focus`. Without focus states the ends are returned as they
+    are and no random numbers are drawn (earlier datasets stay as they were)."""
+    if focus is None or len(focus) == 0 or fraction == 0:
+        return ends
+    count = len(ends)
+    u = torch.rand(count, 2, generator=generator, dtype=torch.float64)
+    pick = torch.randint(len(focus), (count,), generator=generator)
+    anchored = torch.nonzero(u[:, 0] < fraction)[:, 0]
+    which = (u[anchored, 1] < 0.5).long()  # 0: the path starts at the focus state, 1: ends
+    ends = ends.clone()
+    ends[anchored, which] = focus.to(ends)[pick[anchored]]
+    return ends
+
+
 def random_lines(
-    bounds: np.ndarray, count: int, margin: float, spacing: float, generator: torch.Generator
+    bounds: np.ndarray,
+    count: int,
+    margin: float,
+    spacing: float,
+    generator: torch.Generator,
+    focus: torch.Tensor | None = None,
+    focus_fraction: float = 0.0,
 ) -> tuple[torch.Tensor, torch.Tensor]:
     """Straight-line waypoint paths with endpoints uniform over the (D, 2) bounds grown by
-    `margin`, waypoints `spacing` apart.
+    `margin`, waypoints `spacing` apart; a share `focus_fraction` of them start or end at one
+    of the `focus` states (anchor_ends).
 
     Returns:
         waypoints (count, W, D) padded with each line's goal, and lengths (count,).
@@ -36,6 +62,7 @@ def random_lines(
     b = torch.as_tensor(bounds, dtype=torch.float64)
     lo, hi = b[:, 0] - margin, b[:, 1] + margin
     ends = lo + (hi - lo) * torch.rand(count, 2, len(b), generator=generator, dtype=torch.float64)
+    ends = anchor_ends(ends, focus, focus_fraction, generator)
     start, goal = ends[:, 0], ends[:, 1]
     lengths = ((goal - start).norm(dim=-1) / spacing).ceil().long().clamp_min(1) + 1
     width = int(lengths.max())

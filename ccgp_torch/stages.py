@@ -52,8 +52,16 @@ def run_collect(
     local pool (config.workers processes) or on Ray."""
     world = load_world_for(config.robot.kind, config.world)
     robot = make_robot(config.robot)
-    # record_swept only where set: earlier datasets keep their fingerprints.
+    # record_swept and focus only where set: earlier datasets keep their fingerprints.
     unset = set() if config.record_swept else {"record_swept"}
+    unset |= set() if config.focus else {"focus", "focus_fraction"}
+    if any(len(state) != robot.state_dim for state in config.focus):
+        raise ConfigError(
+            f"field 'focus': each state needs {robot.state_dim} values for this "
+            f"{config.robot.kind} robot",
+            "focus",
+        )
+    focus = torch.tensor(config.focus, dtype=torch.float64) if config.focus else None
     meta = {
         "robot": config.robot.kind,
         "state_dim": robot.state_dim,
@@ -75,6 +83,8 @@ def run_collect(
         label_state=config.label_state,
         label=config.label,
         record_swept=config.record_swept,
+        focus=focus,
+        focus_fraction=config.focus_fraction,
         line_margin=config.line_margin,
         waypoint_spacing=config.waypoint_spacing,
         robots_per_batch=config.robots_per_batch,

@@ -5,8 +5,13 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 import torch
 
+from ccgp_torch.config import CollectConfig, load_config
+from ccgp_torch.errors import ConfigError
+from ccgp_torch.polylines import random_lines
+from ccgp_torch.stages import run_collect
 from tests.helpers import linear_robot
 
 
@@ -89,3 +94,27 @@ def test_collection_ends_a_rollout_where_the_robot_leaves_the_map(monkeypatch):
     )
     _, d, _, _ = collect_rollouts(robot, world, 300, 0, "true", 1.0, 0.5, 40)
     assert float(d.max()) > most + 1.0
+
+
+def test_focused_collection_anchors_its_share_of_paths_and_leaves_the_rest_as_before():
+    bounds, focus = np.array([[0.0, 10.0], [0.0, 10.0]]), torch.tensor([[1.0, 2.0], [8.0, 7.0]])
+    plain = random_lines(bounds, 400, 1.0, 0.5, torch.Generator().manual_seed(5))
+    unset = random_lines(bounds, 400, 1.0, 0.5, torch.Generator().manual_seed(5), None, 0.5)
+    assert all(torch.equal(a, b) for a, b in zip(plain, unset, strict=True))
+    paths, lengths = random_lines(
+        bounds, 400, 1.0, 0.5, torch.Generator().manual_seed(5), focus, 0.3
+    )
+    start, end = paths[:, 0], paths[torch.arange(400), lengths - 1]
+    at = [(s[:, None] == focus).all(-1) for s in (start, end)]  # (400, 2) each: which focus state
+    anchored = at[0].any(-1) | at[1].any(-1)
+    # Binomial(400, 0.3): 120 +- 9.2; each end and each focus state about half of them.
+    assert 90 < int(anchored.sum()) < 150
+    for share in (at[0].any(-1), at[1].any(-1), at[0][:, 0] | at[1][:, 0]):
+        assert 0.3 < float(share.sum()) / float(anchored.sum()) < 0.7
+    assert not (at[0].any(-1) & at[1].any(-1)).any()  # one end only
+
+
+def test_focus_states_must_have_the_robots_dimension(tiny_configs, tmp_path):
+    config = load_config(CollectConfig, tiny_configs["collect"], ["focus=[[1.0, 2.0, 3.0]]"])
+    with pytest.raises(ConfigError, match="field 'focus': each state needs 2 values"):
+        run_collect(config, tmp_path / "data")

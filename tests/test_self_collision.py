@@ -89,8 +89,9 @@ def test_a_prismatic_finger_is_held_at_its_value(tmp_path):
 
 
 def brute_self_distance(arm: ArmRobot, q: torch.Tensor, disabled: set) -> np.ndarray:
-    """min over shape pairs of fcl distances; pairs on disabled links, or rigid with each
-    other (the same relative pose at two random configurations), are skipped."""
+    """min over shape pairs of fcl distances; pairs on disabled links, or whose distance
+    never changes (the same relative pose at two random configurations, or the same fcl
+    distance: spheres on the axes of the joints between them), are skipped."""
     lo, hi = arm.state_bounds(EMPTY).T
     probe = torch.as_tensor(np.random.default_rng(9).uniform(lo, hi, (2, arm.state_dim)))
     frames, probes = arm.frames(q), arm.frames(probe)
@@ -101,17 +102,25 @@ def brute_self_distance(arm: ArmRobot, q: torch.Tensor, disabled: set) -> np.nda
             if tuple(sorted((arm.shape_links[i], arm.shape_links[j]))) in disabled:
                 continue
             (a, _, pa), (b, _, pb) = arm.shapes[i], arm.shapes[j]
+
+            def distance(fa, fb, n, i=i, j=j, pa=pa, pb=pb) -> float:
+                for obj, frame, pose in ((objects[i], fa, pa), (objects[j], fb, pb)):
+                    world = frame[n].numpy() @ pose
+                    obj.setTransform(fcl.Transform(world[:3, :3], world[:3, 3]))
+                return fcl.distance(
+                    objects[i], objects[j], distance_request(), fcl.DistanceResult()
+                )
+
             rel = [
                 np.linalg.inv(probes[a][n].numpy() @ pa) @ probes[b][n].numpy() @ pb for n in (0, 1)
             ]
             if np.allclose(rel[0], rel[1]):
                 continue
+            # fcl's GJK distances vary by up to ~1e-6 between calls
+            if abs(distance(probes[a], probes[b], 0) - distance(probes[a], probes[b], 1)) < 1e-5:
+                continue
             for n in range(len(q)):
-                for obj, frame, pose in ((objects[i], frames[a], pa), (objects[j], frames[b], pb)):
-                    world = frame[n].numpy() @ pose
-                    obj.setTransform(fcl.Transform(world[:3, :3], world[:3, 3]))
-                d = fcl.distance(objects[i], objects[j], distance_request(), fcl.DistanceResult())
-                out[n] = min(out[n], d)
+                out[n] = min(out[n], distance(frames[a], frames[b], n))
     return out
 
 
@@ -216,3 +225,26 @@ def test_bad_robot_geometry_settings_are_config_errors(tmp_path):
     bad.write_text("<robot><group")
     with pytest.raises(ConfigError, match="robot.srdf"):
         make_robot(ArmRobotConfig(urdf=str(PANDA / "panda_spherized.urdf"), srdf=str(bad)))
+
+
+def test_the_pandas_sphere_pairs_at_a_fixed_distance_are_not_measured(monkeypatch):
+    """Every measured self pair's distance changes with the joints and every dropped one's
+    does not, over 200 configurations through pytorch_kinematics' FK (an independent FK)."""
+    arm = panda()
+    monkeypatch.setattr(ArmRobot, "_drop_fixed_sphere_pairs", lambda self, pairs: pairs)
+    candidates = panda().self_pairs
+    kept = {tuple(p) for p in arm.self_pairs.tolist()}
+    dropped = np.array([p for p in candidates.tolist() if tuple(p) not in kept])
+    assert len(dropped) == 2 and len(kept) == len(candidates) - 2  # links 5 and 7
+    lo, hi = arm.state_bounds(EMPTY).T
+    q = torch.as_tensor(np.random.default_rng(4).uniform(lo, hi, (200, 7)))
+    frames = arm.chain.forward_kinematics(q, end_only=False)
+    centres = np.stack(
+        [(frames[link].get_matrix().numpy() @ pose)[:, :3, 3] for link, _, pose in arm.shapes], 1
+    )
+
+    def spread(pairs: np.ndarray) -> np.ndarray:
+        gaps = np.linalg.norm(centres[:, pairs[:, 0]] - centres[:, pairs[:, 1]], axis=-1)
+        return np.ptp(gaps, axis=0)
+
+    assert spread(dropped).max() < 1e-9 and spread(arm.self_pairs).min() > 1e-6

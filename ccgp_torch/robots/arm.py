@@ -144,7 +144,30 @@ class ArmRobot:
             if rigid[self.shapes[i][0]] != rigid[self.shapes[j][0]]
             and tuple(sorted((self.shape_links[i], self.shape_links[j]))) not in disabled
         ]
-        return np.array(pairs, dtype=int).reshape(-1, 2)
+        return self._drop_fixed_sphere_pairs(np.array(pairs, dtype=int).reshape(-1, 2))
+
+    def _drop_fixed_sphere_pairs(self, pairs: np.ndarray, samples: int = 64) -> np.ndarray:
+        """`pairs` less the sphere pairs whose distance is the same at every configuration: two
+        spheres on different bodies whose centres lie on the axes of the joints between them
+        (the MBM Panda's link 5 and link 7 spheres, 1.5 cm apart whatever the joints). Such a
+        pair can never collide (or always does, which an SRDF disables), and kept, it would
+        cap the clearance at its distance for every configuration, hiding what the joints and
+        the noise change. Found on `samples` configurations uniform in the joint limits
+        (fixed seed): distances varying by less than 1e-9 m over all of them."""
+        carrier, locals_, sphere = self._shape_layout
+        both = sphere[pairs[:, 0]] & sphere[pairs[:, 1]]
+        if not both.any():
+            return pairs
+        low, high = (
+            np.clip(np.asarray(v, dtype=np.float64), -np.pi, np.pi)
+            for v in self.chain.get_joint_limits()
+        )
+        q = low + (high - low) * np.random.default_rng(0).random((samples, self.state_dim))
+        frames = self.transforms(q)[:, carrier]  # (N, S, 4, 4)
+        centres = np.einsum("nsij,sj->nsi", frames[..., :3, :], locals_[:, :, 3])
+        apart = np.linalg.norm(centres[:, pairs[:, 0]] - centres[:, pairs[:, 1]], axis=-1)
+        fixed = both & (np.ptp(apart, axis=0) < 1e-9)
+        return pairs[~fixed]
 
     @classmethod
     def from_config(cls, config: ArmRobotConfig) -> ArmRobot:
@@ -401,11 +424,21 @@ class ArmRobot:
         return densify(np.asarray(states, dtype=np.float64), spacing)
 
     def training_paths(
-        self, world: Scene, count: int, margin: float, spacing: float, generator: torch.Generator
+        self,
+        world: Scene,
+        count: int,
+        margin: float,
+        spacing: float,
+        generator: torch.Generator,
+        focus: torch.Tensor | None = None,
+        focus_fraction: float = 0.0,
     ) -> tuple[torch.Tensor, torch.Tensor, int]:
         """Collection paths: random straight joint-space lines within the joint limits
-        (`margin` is ignored: a joint cannot pass its limits), a pair every step."""
-        return (*random_lines(self.state_bounds(world), count, 0.0, spacing, generator), 1)
+        (`margin` is ignored: a joint cannot pass its limits; a share anchored at `focus`
+        states: polylines.anchor_ends), a pair every step."""
+        bounds = self.state_bounds(world)
+        lines = random_lines(bounds, count, 0.0, spacing, generator, focus, focus_fraction)
+        return (*lines, 1)
 
     def track(
         self,

@@ -24,6 +24,7 @@ import scipy.linalg
 import torch
 
 from ccgp_torch.config import DubinsRobotConfig
+from ccgp_torch.polylines import anchor_ends
 from ccgp_torch.robots.dubins_path import ompl_curve
 from ccgp_torch.robots.linear import Rollout, RolloutRecorder
 from ccgp_torch.robots.planar import PlanarRobot
@@ -79,10 +80,18 @@ class DubinsRobot(PlanarRobot):
         )
 
     def training_paths(
-        self, world: World, count: int, margin: float, spacing: float, generator: torch.Generator
+        self,
+        world: World,
+        count: int,
+        margin: float,
+        spacing: float,
+        generator: torch.Generator,
+        focus: torch.Tensor | None = None,
+        focus_fraction: float = 0.0,
     ) -> tuple[torch.Tensor, torch.Tensor, int]:
         """Collection paths: Dubins curves between random poses (positions uniform over the bounds
-        grown by `margin`, headings uniform), v dt apart, padded with each curve's end.
+        grown by `margin`, headings uniform; a share anchored at `focus` poses:
+        polylines.anchor_ends), v dt apart, padded with each curve's end.
 
         The car moves v dt (2.5 cm) a step, so the stride keeps one pair per `spacing` of path:
         a dataset then covers whole curves rather than their first metre.
@@ -91,6 +100,7 @@ class DubinsRobot(PlanarRobot):
         lo, hi = b[:, 0] - margin, b[:, 1] + margin
         u = torch.rand(count, 2, 3, generator=generator, dtype=torch.float64)
         ends = torch.cat([lo + (hi - lo) * u[..., :2], (2 * u[..., 2:] - 1) * math.pi], -1)
+        ends = anchor_ends(ends, focus, focus_fraction, generator)
         curves = [
             dubins_curve(e[0].numpy(), e[1].numpy(), self.turning_radius, self.step) for e in ends
         ]

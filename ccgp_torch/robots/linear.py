@@ -162,8 +162,18 @@ class LinearRobot(PlanarRobot):
         return densify(np.asarray(states, dtype=np.float64), spacing)
 
     def training_paths(
-        self, world: World, count: int, margin: float, spacing: float, generator: torch.Generator
+        self,
+        world: World,
+        count: int,
+        margin: float,
+        spacing: float,
+        generator: torch.Generator,
+        focus: torch.Tensor | None = None,
+        focus_fraction: float = 0.0,
     ) -> tuple[torch.Tensor, torch.Tensor, int]:
         """Collection paths: random straight lines over the bounds grown by `margin`, with
-        waypoints `spacing` apart; a pair is recorded every step (stride 1)."""
-        return (*random_lines(self.state_bounds(world), count, margin, spacing, generator), 1)
+        waypoints `spacing` apart (a share anchored at `focus` states: polylines.anchor_ends);
+        a pair is recorded every step (stride 1)."""
+        bounds = self.state_bounds(world)
+        lines = random_lines(bounds, count, margin, spacing, generator, focus, focus_fraction)
+        return (*lines, 1)
