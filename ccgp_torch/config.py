@@ -413,6 +413,14 @@ class TrainConfig(StageConfig):
         "from the held-out pairs (a finite-sample guarantee P(d < E[d] - q sigma) <= delta on "
         "data like the collection's; needs held-out pairs and delta >= 1 / (held + 1)).",
     )
+    calibration_bins: int = Field(
+        1,
+        ge=1,
+        description="Conformal quantiles in this many bins of the predicted E[d] (equal "
+        "numbers of held-out pairs; Mondrian conformal): the guarantee holds within each bin, "
+        "near contact as well as far from it, and the chance constraint takes the largest "
+        "bin's quantile (the path bound each state's own bin). 1: one quantile over all pairs.",
+    )
     calibration_label: Literal["label", "swept"] = Field(
         "label",
         description="What the conformal scores compare E[d] with at the held-out pairs: the "
@@ -457,6 +465,8 @@ class TrainConfig(StageConfig):
             raise ValueError(
                 "calibration 'conformal' needs held-out pairs: holdout_fraction > 0 or train_rows"
             )
+        if self.calibration_bins > 1 and self.calibration != "conformal":
+            raise ValueError("calibration_bins > 1 needs calibration 'conformal'")
         if self.calibration_label == "swept" and self.calibration != "conformal":
             raise ValueError("calibration_label 'swept' calibrates conformal quantiles only")
         return self

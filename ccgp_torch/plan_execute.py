@@ -111,7 +111,7 @@ def frozen_predictor(
     if calibration.mean is not None:
         cached = (calibration.mean.to(x), calibration.latent_variance.to(x))
     if inducing is None:
-        predictor.calibrate(x, d, cached)
+        predictor.calibrate(x, d, cached, meta.calibration_bins)
         return predictor
     if cached is None:
         exact_nll = heldout_nll(freeze(model, include_noise, meta.features(), geometric), x, d)
@@ -125,7 +125,7 @@ def frozen_predictor(
             "inducing, or plan with the exact model (inducing: null)",
             "inducing",
         )
-    predictor.calibrate(x, d)
+    predictor.calibrate(x, d, bins=meta.calibration_bins)
     return predictor
 
 

@@ -213,6 +213,7 @@ def run_train(config: TrainConfig, data_dir: Path, out: Path) -> dict[str, Any]:
         world=display_path(config.world),
         data_hash=data.content_hash(),
         label=data.meta.get("label"),
+        **({"calibration_bins": config.calibration_bins} if config.calibration_bins > 1 else {}),
         metrics=metrics,
         train_config=config.model_dump(mode="json", exclude={"world"}),
     )

@@ -230,3 +230,63 @@ def test_swept_calibration_scores_the_swept_label_of_the_held_out_pairs(tmp_path
         load_config(
             TrainConfig, tiny_configs["train"], ["calibration_label=swept", "calibration=none"]
         )
+
+
+def test_binned_quantiles_hold_in_each_bin_of_the_predicted_clearance(data):
+    predictor, (x, d), (test_x, test_d) = data
+    predictor.calibrate(x, d, bins=3)
+    mean, var = (t.numpy() for t in predictor.predict(x))
+    edges = np.quantile(mean, [1 / 3, 2 / 3])
+    np.testing.assert_allclose(predictor.calibration_edges, edges)
+    scores = (d.numpy() - mean) / np.sqrt(var)
+    groups = [np.sort(scores[np.digitize(mean, edges) == b]) for b in range(3)]
+    assert [len(g) for g in groups] == [len(g) for g in predictor.calibration_groups]
+    assert abs(len(groups[0]) - len(groups[2])) <= 1
+    for delta in (0.05, 0.2):
+        each = [-g[math.floor(delta * (len(g) + 1)) - 1] / math.sqrt(2) for g in groups]
+        assert predictor.threshold(delta) == pytest.approx(max(each))
+    # Each state's probability comes from its own bin's scores.
+    m, v = (t.numpy() for t in predictor.predict(test_x))
+    t, which = -m / np.sqrt(v), np.digitize(m, edges)
+    p = predictor.collision_probability(m, v)
+    for b, g in enumerate(groups):
+        inside = (which == b) & (t > g[0])
+        np.testing.assert_allclose(p[inside], np.searchsorted(g, t[inside]) / len(g))
+    # Coverage within each bin on the fresh collection, at the one shared threshold.
+    q = math.sqrt(2) * predictor.threshold(0.1)
+    miss = test_d.numpy() < m - q * np.sqrt(v)
+    for b in range(3):
+        n = int((which == b).sum())
+        assert miss[which == b].mean() <= 0.1 + 3 * math.sqrt(0.09 * (3 / 400 + 1 / n))
+    with pytest.raises(ConfigError, match="its smallest bin"):
+        predictor.threshold(1 / 140)  # below 1 / (n + 1) for a bin of about 133
+
+
+def test_bins_that_ties_in_the_prediction_would_leave_empty_are_merged(data):
+    predictor, (x, d), _ = data
+    mean = torch.full((len(x),), 0.5, dtype=torch.float64)
+    mean[:50] = torch.linspace(0.0, 0.4, 50)  # 50 distinct, 350 tied at the top
+    latent = torch.full_like(mean, 0.01)
+    predictor.calibrate(x, d, (mean, latent), bins=4)
+    sizes = [len(g) for g in predictor.calibration_groups]
+    assert sum(sizes) == len(x) and min(sizes) > 0 and len(sizes) < 4
+    predictor.calibrate(x, d)  # back to one bin for the other tests
+
+
+def test_a_binned_conformal_checkpoint_keeps_its_bins(tmp_path, tiny_configs):
+    run_collect(load_config(CollectConfig, tiny_configs["collect"]), tmp_path / "data")
+    options = ["prior_mean=geometric", "calibration=conformal", "calibration_bins=2"]
+    run_train(
+        load_config(TrainConfig, tiny_configs["train"], options),
+        tmp_path / "data",
+        tmp_path / "model",
+    )
+    assert json.loads((tmp_path / "model" / "meta.json").read_text())["calibration_bins"] == 2
+    plan = load_config(PlanConfig, tiny_configs["plan"])
+    world = World.from_config(WorldConfig.model_validate(TINY_WORLD))
+    predictor = load_predictor(tmp_path / "model", plan, world, make_robot(plan.robot))
+    assert len(predictor.calibration_groups) == 2
+    with pytest.raises(ValueError, match="calibration_bins > 1 needs calibration 'conformal'"):
+        TrainConfig.model_validate(
+            {"world": tiny_configs["world"], "calibration": "none", "calibration_bins": 2}
+        )

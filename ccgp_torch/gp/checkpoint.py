@@ -98,6 +98,7 @@ class CheckpointMeta(_Schema):
     kernel: Literal["rbf", "fk"]
     prior_mean: Literal["constant", "zero", "geometric"] = "constant"
     calibration: Literal["none", "conformal"] = "none"
+    calibration_bins: int = 1  # conformal quantiles in bins of E[d] (newer checkpoints)
     feature_map: Literal["identity", "se2", "fk"]
     kinematics: Kinematics | None = None
     input_dim: int

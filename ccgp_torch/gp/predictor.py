@@ -216,6 +216,8 @@ class GPPredictor(nn.Module):
         self.feature_map = _as_feature_map(feature_map)
         self.geometric = geometric
         self.calibration_scores: np.ndarray | None = None  # sorted; see calibrate
+        self.calibration_edges: np.ndarray | None = None  # bins of E[d]; see calibrate
+        self.calibration_groups: list[np.ndarray] = []  # each bin's sorted scores
         self.label: str | None = None  # the event its data labels (collect's `label`)
         self.negative_variances = 0  # count of clamped variances, reported by the stages
         self._numpy: tuple[np.ndarray | None, ...] | None = None
@@ -359,18 +361,37 @@ class GPPredictor(nn.Module):
         x: torch.Tensor,
         d: torch.Tensor,
         prediction: tuple[torch.Tensor, torch.Tensor] | None = None,
+        bins: int = 1,
     ) -> None:
         """Split-conformal calibration on held-out pairs (x (n, D) states, d (n,) distances):
         keep the sorted standardised residuals s_i = (d_i - E[d(x_i)]) / sqrt(V[d(x_i)]),
         with this predictor's variance setting, for `threshold`. `prediction`: this model's
         (mean, latent variance) at x, as the checkpoint caches them (an exact GP's prediction
-        of thousands of pairs costs a second); else predicted here."""
+        of thousands of pairs costs a second); else predicted here.
+
+        With `bins` > 1 the scores are also split into bins of the predicted E[d] with equal
+        numbers of pairs (Mondrian conformal): a state's bin is that of its own E[d], so the
+        guarantee holds within each bin, near contact as far from it, rather than only over
+        the data's mix of states. (The edges are quantiles of the held-out pairs' E[d], a
+        function of their inputs only.)"""
         if prediction is None:
             mean, var = self.predict(x)
         else:
             mean, var = prediction[0], self.variance_from_latent(prediction[1])
         scores = ((d - mean) / var.sqrt()).cpu().numpy()
         self.calibration_scores = np.sort(scores)
+        self.calibration_edges, self.calibration_groups = None, [self.calibration_scores]
+        if bins > 1:
+            mean = mean.cpu().numpy()
+            edges = list(np.unique(np.quantile(mean, np.arange(1, bins) / bins)))
+            while True:  # merge a bin that ties in E[d] left empty into its neighbour
+                counts = np.bincount(np.digitize(mean, edges), minlength=len(edges) + 1)
+                if counts.all():
+                    break
+                del edges[min(int(np.argmin(counts)), len(edges) - 1)]
+            self.calibration_edges = np.array(edges)
+            which = np.digitize(mean, self.calibration_edges)
+            self.calibration_groups = [np.sort(scores[which == b]) for b in range(len(edges) + 1)]
 
     def variance_from_latent(self, latent: torch.Tensor) -> torch.Tensor:
         """This predictor's variance setting applied to latent variances: + noise when
@@ -379,9 +400,11 @@ class GPPredictor(nn.Module):
 
     @property
     def min_delta(self) -> float:
-        """The smallest delta `threshold` accepts: 1 / (n + 1) when calibrated on n pairs."""
-        scores = self.calibration_scores
-        return 0.0 if scores is None else 1.0 / (len(scores) + 1)
+        """The smallest delta `threshold` accepts: 1 / (n + 1) when calibrated on n pairs (in
+        the smallest bin)."""
+        if self.calibration_scores is None:
+            return 0.0
+        return max(1.0 / (len(group) + 1) for group in self.calibration_groups)
 
     def threshold(self, delta: float) -> float:
         """The c in g(x) = E[d] / sqrt(2 V[d]) >= c that makes P(d(x) < 0) <= delta.
@@ -392,23 +415,26 @@ class GPPredictor(nn.Module):
         calibration pairs, P(d < E[d] - q sqrt(V)) = P(s < s_(k)) <= k / (n + 1) <= delta
         (the rank of s among n + 1 is uniform), a finite-sample guarantee that needs no
         Gaussian assumption. It holds marginally, over the data's distribution of states.
+        Calibrated in bins of E[d], c is the largest of the bins' own c: one threshold for
+        every state (the certified validator's proof needs one), which holds in every bin.
 
         Raises:
             ValueError: delta outside (0, 0.5).
             ConfigError: delta below 1 / (n + 1) (no calibration score is that low).
         """
         c = threshold(delta)
-        scores = self.calibration_scores
-        if scores is None:
+        if self.calibration_scores is None:
             return c
-        k = math.floor(delta * (len(scores) + 1))
-        if k < 1:
+        if delta < self.min_delta:
+            n = min(len(group) for group in self.calibration_groups)
             raise ConfigError(
-                f"field 'delta': {delta} is below 1 / (n + 1) = {self.min_delta:.3g} "
-                f"for the {len(scores)} calibration pairs of this conformal model; raise delta, or "
-                "train with a larger holdout_fraction or more data"
+                f"field 'delta': {delta} is below 1 / (n + 1) = {self.min_delta:.3g} for the "
+                f"{n} calibration pairs of this conformal model"
+                + (" (its smallest bin)" if len(self.calibration_groups) > 1 else "")
+                + "; raise delta, or train with a larger holdout_fraction or more data"
             )
-        return -float(scores[k - 1]) / math.sqrt(2.0)
+        groups = self.calibration_groups
+        return -min(float(g[math.floor(delta * (len(g) + 1)) - 1]) for g in groups) / math.sqrt(2)
 
     def collision_probability(
         self, mean: np.ndarray, var: np.ndarray, calibrated: bool = True
@@ -422,7 +448,14 @@ class GPPredictor(nn.Module):
         mean, var = np.asarray(mean), np.asarray(var)
         if self.calibration_scores is None or not calibrated:
             return collision_probability(torch.as_tensor(mean), torch.as_tensor(var)).numpy()
-        return calibrated_probability(self.calibration_scores, -mean / np.sqrt(var))
+        t = -mean / np.sqrt(var)
+        if self.calibration_edges is None:
+            return calibrated_probability(self.calibration_scores, t)
+        which = np.digitize(mean, self.calibration_edges)  # each state's own bin
+        p = np.empty_like(t)
+        for b, group in enumerate(self.calibration_groups):
+            p[which == b] = calibrated_probability(group, t[which == b])
+        return p
 
     def certificate(self) -> LipschitzCertificate:
         """The constants the certified validator needs (fixed by the checkpoint)."""
