@@ -58,11 +58,12 @@ def fit_problem(
     noise: dict,
     label: str | None = None,
     focus_fraction: float = 0.0,
+    calibration_bins: int = 1,
 ):
     """Collect and fit one problem's model into `out` (data, model, world.yaml); returns the
     collect config, the noisy arm's robot config and the seconds it took. With
     `focus_fraction`, that share of the collection's lines starts or ends at the problem's
-    start or goal (collect's `focus`)."""
+    start or goal (collect's `focus`); `calibration_bins`: train's."""
     out.mkdir(parents=True, exist_ok=True)
     world = out / "world.yaml"
     atomic_write_text(world, f"format_version: 1\nkind: moveit\nscene: {problem.scene}\n")
@@ -80,7 +81,8 @@ def fit_problem(
     began = time.perf_counter()
     stages.run_collect(collect, out / "data")
     train = load_config(TrainConfig, CONFIGS / "train" / "panda_fk.yaml")
-    stages.run_train(train.model_copy(update=common), out / "data", out / "model")
+    train = train.model_copy(update={**common, "calibration_bins": calibration_bins})
+    stages.run_train(train, out / "data", out / "model")
     return collect, robot, time.perf_counter() - began
 
 
