@@ -5,7 +5,7 @@
                              [--samples 1500] [--delta 0.05] [--time 30] [--trials 100]
                              [--planner RRT] [--risk 0.05] [--motion-noise 0.001]
                              [--observation-noise 1e-4] [--label swept_noise]
-                             [--focus 0.5] [--out runs/mbm]
+                             [--focus 0.5] [--calibration-bins 3] [--out runs/mbm]
 
 Per problem (its MoveIt scene and request): collect `--samples` (state, swept distance) pairs
 of the spherized Panda with self-collision (the SRDF's pairs) under the 7-DoF arm's joint
@@ -89,7 +89,9 @@ def fit_problem(
 def solve(problem, args, out: Path) -> list[dict[str, Any]]:
     """Collect, fit, plan both planners and execute one problem; its row per planner."""
     noise = {"motion_noise": args.motion_noise, "observation_noise": args.observation_noise}
-    collect, robot, model_s = fit_problem(problem, out, args.samples, noise, args.label, args.focus)
+    collect, robot, model_s = fit_problem(
+        problem, out, args.samples, noise, args.label, args.focus, args.calibration_bins
+    )
     world = out / "world.yaml"
     common = {"world": world, "seed": problem.index}
     arm = make_robot(collect.robot)
@@ -179,6 +181,9 @@ def main() -> None:
         type=float,
         default=0.0,
         help="share of collection lines from or to the problem's start or goal (default 0)",
+    )
+    parser.add_argument(
+        "--calibration-bins", type=int, default=1, help="train's calibration_bins (default 1)"
     )
     args = parser.parse_args()
     cache = args.cache or cache_dir()
