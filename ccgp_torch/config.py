@@ -365,7 +365,9 @@ class CollectConfig(StageConfig):
         [],
         description="States a share of the collection's paths start or end at (a task's start "
         "and goal, e.g. an MBM grasp): the noisy robot then spends steps where the task's "
-        "executions do, hovering at a goal. Empty: the paper's uniform random paths.",
+        "executions do, hovering at a goal. A batch's pairs are kept in time order up to "
+        "`samples`, so keep `robots_per_batch` whole paths below `samples` pairs for the "
+        "paths' ends to be kept. Empty: the paper's uniform random paths.",
     )
     focus_fraction: float = Field(
         0.5, ge=0, le=1, description="The share of paths anchored at a `focus` state."
