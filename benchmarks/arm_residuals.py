@@ -6,7 +6,8 @@ For a problem directory of benchmarks/mbm.py (its data/ and world.yaml), each co
 label d against the exact clearance at its nominal waypoint d_geom (what the geometric mean
 gives the GP): the fraction of pairs whose nominal clearance is a self pair's (the self
 distance at most the world distance), and the RMS of d - d_geom where a self pair is nearest
-and where the world is. A GP fitted to all pairs learns one noise level for both.
+and where the world is. A GP fitted to all pairs learns one noise level for both. Also the
+quartiles of the self distance at the waypoints.
 """
 
 from __future__ import annotations
@@ -46,7 +47,12 @@ def main() -> None:
         for name, mask in (("a self pair", self_nearest), ("the world", ~self_nearest))
         if mask.any()
     ]
+    quartiles = 1e3 * np.percentile(arm.clearance(empty, x).numpy(), [25, 50, 75])
     print(f"{args.problem}: {len(x)} pairs, label {data.meta.get('label')}")
+    print(
+        "self distance at the waypoints, quartiles (mm): "
+        + " / ".join(f"{v:.1f}" for v in quartiles)
+    )
     print(markdown_table(rows, list(rows[0])))
 
 
