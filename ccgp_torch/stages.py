@@ -7,10 +7,12 @@ below them take plain arguments.
 
 from __future__ import annotations
 
+import hashlib
 import time
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import torch
 
 from ccgp_torch.collect import collect_dataset
@@ -62,10 +64,14 @@ def run_collect(
             "focus",
         )
     focus = torch.tensor(config.focus, dtype=torch.float64) if config.focus else None
+    # The self pairs an arm's labels measure (a rule for them can change with the code).
+    pairs = getattr(robot, "self_pairs", np.zeros((0, 2)))
+    measured = hashlib.sha256(np.ascontiguousarray(pairs, dtype=np.int64).tobytes()).hexdigest()
     meta = {
         "robot": config.robot.kind,
         "state_dim": robot.state_dim,
         **({"kinematics": robot.kinematics} if robot.kinematics else {}),
+        **({"self_pairs_hash": measured} if len(pairs) else {}),
         "world_hash": world.content_hash(),
         "world": display_path(config.world),
         "label_state": config.label_state,
