@@ -260,6 +260,7 @@ def test_binned_quantiles_hold_in_each_bin_of_the_predicted_clearance(data):
         assert miss[which == b].mean() <= 0.1 + 3 * math.sqrt(0.09 * (3 / 400 + 1 / n))
     with pytest.raises(ConfigError, match="its smallest bin"):
         predictor.threshold(1 / 140)  # below 1 / (n + 1) for a bin of about 133
+    predictor.calibrate(x, d)  # back to one bin for the other tests
 
 
 def test_bins_that_ties_in_the_prediction_would_leave_empty_are_merged(data):
