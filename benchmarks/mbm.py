@@ -32,6 +32,7 @@ from common import markdown_table
 
 from ccgp_torch import stages
 from ccgp_torch.config import (
+    ArmRobotConfig,
     CollectConfig,
     GeometricValidatorConfig,
     PlanConfig,
@@ -51,6 +52,19 @@ REPO = Path(__file__).resolve().parents[1]
 CONFIGS = REPO / "configs"
 
 
+def write_world(problem, path: Path) -> Path:
+    """A world YAML at `path` that names the problem's MoveIt scene."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(path, f"format_version: 1\nkind: moveit\nscene: {problem.scene}\n")
+    return path
+
+
+def noisy_panda(noise: dict) -> ArmRobotConfig:
+    """configs/collect/panda.yaml's robot with the `noise` fields that are not None."""
+    collect = load_config(CollectConfig, CONFIGS / "collect" / "panda.yaml")
+    return collect.robot.model_copy(update={k: v for k, v in noise.items() if v is not None})
+
+
 def fit_problem(
     problem,
     out: Path,
@@ -64,12 +78,10 @@ def fit_problem(
     collect config, the noisy arm's robot config and the seconds it took. With
     `focus_fraction`, that share of the collection's lines starts or ends at the problem's
     start or goal (collect's `focus`); `calibration_bins`: train's."""
-    out.mkdir(parents=True, exist_ok=True)
-    world = out / "world.yaml"
-    atomic_write_text(world, f"format_version: 1\nkind: moveit\nscene: {problem.scene}\n")
+    world = write_world(problem, out / "world.yaml")
     common = {"world": world, "seed": problem.index}
     collect = load_config(CollectConfig, CONFIGS / "collect" / "panda.yaml")
-    robot = collect.robot.model_copy(update={k: v for k, v in noise.items() if v is not None})
+    robot = noisy_panda(noise)
     update = {**common, "samples": samples, "robot": robot}
     if focus_fraction:
         names = make_robot(robot).chain.get_joint_parameter_names()

@@ -26,16 +26,15 @@ from pathlib import Path
 
 import numpy as np
 from common import markdown_table
+from mbm import REPO, noisy_panda, write_world
 
-from ccgp_torch.config import CollectConfig, load_config
 from ccgp_torch.execution import execute_path
-from ccgp_torch.files import atomic_write_json, atomic_write_text
+from ccgp_torch.files import atomic_write_json
 from ccgp_torch.mbm import cache_dir, problems
 from ccgp_torch.robots import make_robot
 from ccgp_torch.stages import load_world_for
 from ccgp_torch.worlds.moveit import motion_plan_request
 
-REPO = Path(__file__).resolve().parents[1]
 COLUMNS = ["family", "problems", "median hover success", "hover success >= 95 %", "worst", "best"]
 
 
@@ -49,18 +48,14 @@ def main() -> None:
     parser.add_argument("--cache", type=Path, default=None)
     parser.add_argument("--out", type=Path, default=REPO / "runs" / "mbm_goal_hover")
     args = parser.parse_args()
-    collect = load_config(CollectConfig, REPO / "configs" / "collect" / "panda.yaml")
     noise = {"motion_noise": args.motion_noise, "observation_noise": args.observation_noise}
-    config = collect.robot.model_copy(update={k: v for k, v in noise.items() if v is not None})
-    arm = make_robot(config)
+    arm = make_robot(noisy_panda(noise))
     names = arm.chain.get_joint_parameter_names()
     table, results, began = [], {}, time.perf_counter()
     for family in args.families:
         rates = []
         for problem in problems(family, args.problems, args.cache or cache_dir()):
-            world = args.out / family / f"{problem.index:04d}.yaml"
-            world.parent.mkdir(parents=True, exist_ok=True)
-            atomic_write_text(world, f"format_version: 1\nkind: moveit\nscene: {problem.scene}\n")
+            world = write_world(problem, args.out / family / f"{problem.index:04d}.yaml")
             _, goal = motion_plan_request(problem.request, names)
             scene = load_world_for("arm", world)
             trials = execute_path(arm, scene, np.asarray(goal)[None], args.trials, problem.index)

@@ -216,7 +216,7 @@ class GPPredictor(nn.Module):
         self.feature_map = _as_feature_map(feature_map)
         self.geometric = geometric
         self.calibration_scores: np.ndarray | None = None  # sorted; see calibrate
-        self.calibration_edges: np.ndarray | None = None  # bins of E[d]; see calibrate
+        self.calibration_edges = np.empty(0)  # edges of the bins of E[d]; see calibrate
         self.calibration_groups: list[np.ndarray] = []  # each bin's sorted scores
         self.label: str | None = None  # the event its data labels (collect's `label`)
         self.negative_variances = 0  # count of clamped variances, reported by the stages
@@ -380,7 +380,7 @@ class GPPredictor(nn.Module):
             mean, var = prediction[0], self.variance_from_latent(prediction[1])
         scores = ((d - mean) / var.sqrt()).cpu().numpy()
         self.calibration_scores = np.sort(scores)
-        self.calibration_edges, self.calibration_groups = None, [self.calibration_scores]
+        self.calibration_edges, self.calibration_groups = np.empty(0), [self.calibration_scores]
         if bins > 1:
             mean = mean.cpu().numpy()
             edges = list(np.unique(np.quantile(mean, np.arange(1, bins) / bins)))
@@ -449,9 +449,7 @@ class GPPredictor(nn.Module):
         if self.calibration_scores is None or not calibrated:
             return collision_probability(torch.as_tensor(mean), torch.as_tensor(var)).numpy()
         t = -mean / np.sqrt(var)
-        if self.calibration_edges is None:
-            return calibrated_probability(self.calibration_scores, t)
-        which = np.digitize(mean, self.calibration_edges)  # each state's own bin
+        which = np.digitize(mean, self.calibration_edges)  # each state's own bin (one: 0)
         p = np.empty_like(t)
         for b, group in enumerate(self.calibration_groups):
             p[which == b] = calibrated_probability(group, t[which == b])
