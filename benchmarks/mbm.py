@@ -12,11 +12,11 @@ of the spherized Panda with self-collision (the SRDF's pairs) under the 7-DoF ar
 noise (configs/collect/panda.yaml; with `--focus`, that share of its lines from or to the
 problem's start or goal, where executions begin and hover), fit the exact FK-kernel GP of
 configs/train/panda_fk.yaml (geometric mean, conformal quantiles), plan CCGP-MP
-(configs/plan/panda.yaml: RRT, certified validator, per-state delta) and the baseline
-RRTConnect with the plain collision check, and execute each path `--trials` times with the
-noisy arm and its tracker. Per family: solve rate, median planning time, median path length
-(rad) and median execution success of the solved paths. Problems already finished in `--out`
-are read back, not redone.
+(configs/plan/panda.yaml: RRT, certified validator, per-state delta, range 0.5 rad) and the
+baseline RRTConnect with the plain collision check and OMPL's default range, and execute each
+path `--trials` times with the noisy arm and its tracker. Per family: solve rate, median
+planning time, median path length (rad) and median execution success of the solved paths.
+Problems already finished in `--out` are read back, not redone.
 """
 
 from __future__ import annotations
@@ -113,11 +113,11 @@ def solve(problem, args, out: Path) -> list[dict[str, Any]]:
     plan = load_config(PlanConfig, CONFIGS / "plan" / "panda.yaml")
     settings = {**common, "start": tuple(start), "goal": tuple(goal), "delta": args.delta}
     settings |= {"time": args.time, "trials": args.trials, "robot": robot}
-    for name, planner, validator, risk in (
-        ("CCGP-MP", args.planner, plan.validator, args.risk),
-        ("RRTConnect", "RRTConnect", GeometricValidatorConfig(), None),
+    for name, planner, validator, risk, step in (
+        ("CCGP-MP", args.planner, plan.validator, args.risk, plan.range),
+        ("RRTConnect", "RRTConnect", GeometricValidatorConfig(), None, None),  # OMPL's range
     ):
-        update = {"planner": planner, "validator": validator, "risk": risk}
+        update = {"planner": planner, "validator": validator, "risk": risk, "range": step}
         config = plan.model_copy(update=settings | update)
         row = {"family": problem.family, "problem": problem.index, "planner": name}
         try:

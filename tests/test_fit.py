@@ -6,7 +6,7 @@ import gpytorch
 import torch
 
 from ccgp_torch.gp import freeze
-from ccgp_torch.gp.fit import MAX_CHOLESKY, exact_negative_mll
+from ccgp_torch.gp.fit import MAX_CHOLESKY, exact_negative_mll, fit_exact_gp
 from ccgp_torch.gp.models import build_exact_gp
 
 
@@ -65,3 +65,22 @@ def test_zero_prior_mean_refuses_states_far_from_the_data(tmp_path):
             again = freeze(loaded).predict(x[:20] + 0.05)
             torch.testing.assert_close(again[0], mean, atol=1e-12, rtol=0)
     assert g["constant"] >= c > g["zero"] == 0.0
+
+
+def test_noise_is_fitted_in_the_data_units():
+    """Millimetre residuals (noise variance 1e-6, far below GPyTorch's 1e-4 default floor) get
+    their own noise back, and the same data in other units the same fit in those units."""
+    g = torch.Generator().manual_seed(2)
+    x = torch.rand(400, 2, generator=g, dtype=torch.float64) * 4
+    y = 3e-3 * torch.sin(x).sum(-1) + 1e-3 * torch.randn(400, generator=g, dtype=torch.float64)
+    noises = []
+    for scale in (1.0, 1e3):  # metres, millimetres
+        model, _ = fit_exact_gp(x, scale * y, iterations=500, progress=False, ard=False)
+        noises.append(float(model.likelihood.noise.detach()) / scale**2)
+        # A checkpoint rebuilds a default model and loads the state: the floor goes with it.
+        rebuilt, _ = build_exact_gp(x, scale * y, ard=False)
+        rebuilt.load_state_dict(model.state_dict())
+        assert float(rebuilt.likelihood.noise.detach()) == float(model.likelihood.noise.detach())
+    for noise in noises:
+        assert 0.7e-6 < noise < 1.4e-6
+    assert abs(noises[0] / noises[1] - 1) < 0.05

@@ -28,14 +28,17 @@ from ccgp_torch.gp.models import (
 # Exact GPs here are small enough for a Cholesky; above GPyTorch's default of 800 points it
 # would switch to CG/Lanczos approximations, which neither the fit nor the predictor wants.
 MAX_CHOLESKY = 100_000
+# The noise variance's lower bound, relative to the targets' variance (see _initialize).
+NOISE_FLOOR = 1e-4
 
 
 def _initialize(model: GPModel, train_y: torch.Tensor) -> None:
     """Start from the data's scale (lengthscale 1, outputscale var(y), noise var(y) / 100,
-    mean mean(y); with a zero mean, outputscale mean(y^2)), so that the fit does not depend on
-    units. Residuals of the geometric mean are mostly the noise itself: they start with half
-    their second moment in the noise and half in the kernel (from var / 100, Adam ends in a
-    short-lengthscale optimum that interpolates the noise: held-out NLL 0.87 against 0.32)."""
+    mean mean(y); with a zero mean, outputscale mean(y^2)) and bound the noise below by
+    NOISE_FLOOR var(y), so that the fit does not depend on units. Residuals of the geometric
+    mean are mostly the noise itself: they start with half their second moment in the noise
+    and half in the kernel (from var / 100, Adam ends in a short-lengthscale optimum that
+    interpolates the noise: held-out NLL 0.87 against 0.32)."""
     var = float(train_y.var()) if len(train_y) > 1 else 1.0
     kind = prior_mean_of(model)
     if kind == "constant":
@@ -45,7 +48,14 @@ def _initialize(model: GPModel, train_y: torch.Tensor) -> None:
     noise = var / 2 if kind == "geometric" else var / 100
     model.rbf.outputscale = max(var - noise, 1e-6)
     model.rbf.base_kernel.lengthscale = 1.0
-    model.likelihood.noise = max(noise, 2e-4)
+    # GPyTorch keeps the noise above 1e-4 in the data's units; an arm's residuals of a few
+    # millimetres (variance ~1e-5 m^2) sat at that floor, every one of them (a 1 cm noise sd
+    # for a 3 mm error). BoTorch fits standardised outcomes above the same 1e-4: a floor of
+    # 1e-4 of the data's variance, which leaves every fit far from it unchanged.
+    floor = NOISE_FLOOR * (var if var > 0 else 1.0)
+    noise_covar = model.likelihood.noise_covar
+    noise_covar.register_constraint("raw_noise", gpytorch.constraints.GreaterThan(floor))
+    model.likelihood.noise = max(noise, 2 * floor)
 
 
 def _optimise(

@@ -8,6 +8,10 @@ start: [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]
 goal: [0.0, -0.3, 0.0, -1.8, 0.0, 1.571, 0.785]
 delta: 0.05
 planner: RRT
+# Step size (rad). OMPL's default, a fifth of the joint box's diagonal (2.7 rad), sends long edges
+# into the shelves that fail whole: at 3 mrad four bookshelf problems used up 30 s with it
+# (README, MotionBenchMaker).
+range: 0.5
 time: 30.0
 goal_threshold: 0.05
 validator: {kind: certified}
