@@ -5,7 +5,8 @@
                              [--samples 1500] [--delta 0.05] [--time 30] [--trials 100]
                              [--planner RRT] [--risk 0.05] [--motion-noise 0.001]
                              [--observation-noise 1e-4] [--label swept_noise]
-                             [--focus 0.5] [--calibration-bins 3] [--out runs/mbm]
+                             [--focus 0.5] [--calibration-bins 3] [--noise-floor 1e-9]
+                             [--out runs/mbm]
 
 Per problem (its MoveIt scene and request): collect `--samples` (state, swept distance) pairs
 of the spherized Panda with self-collision (the SRDF's pairs) under the 7-DoF arm's joint
@@ -73,11 +74,13 @@ def fit_problem(
     label: str | None = None,
     focus_fraction: float = 0.0,
     calibration_bins: int = 1,
+    noise_floor: float | None = None,
 ):
     """Collect and fit one problem's model into `out` (data, model, world.yaml); returns the
     collect config, the noisy arm's robot config and the seconds it took. With
     `focus_fraction`, that share of the collection's lines starts or ends at the problem's
-    start or goal (collect's `focus`); `calibration_bins`: train's."""
+    start or goal (collect's `focus`); `calibration_bins`, `noise_floor` (None: the config's):
+    train's."""
     world = write_world(problem, out / "world.yaml")
     common = {"world": world, "seed": problem.index}
     collect = load_config(CollectConfig, CONFIGS / "collect" / "panda.yaml")
@@ -93,7 +96,8 @@ def fit_problem(
     began = time.perf_counter()
     stages.run_collect(collect, out / "data")
     train = load_config(TrainConfig, CONFIGS / "train" / "panda_fk.yaml")
-    train = train.model_copy(update={**common, "calibration_bins": calibration_bins})
+    update = {**common, "calibration_bins": calibration_bins}
+    train = train.model_copy(update=update | ({"noise_floor": noise_floor} if noise_floor else {}))
     stages.run_train(train, out / "data", out / "model")
     return collect, robot, time.perf_counter() - began
 
@@ -102,7 +106,14 @@ def solve(problem, args, out: Path) -> list[dict[str, Any]]:
     """Collect, fit, plan both planners and execute one problem; its row per planner."""
     noise = {"motion_noise": args.motion_noise, "observation_noise": args.observation_noise}
     collect, robot, model_s = fit_problem(
-        problem, out, args.samples, noise, args.label, args.focus, args.calibration_bins
+        problem,
+        out,
+        args.samples,
+        noise,
+        args.label,
+        args.focus,
+        args.calibration_bins,
+        args.noise_floor,
     )
     world = out / "world.yaml"
     common = {"world": world, "seed": problem.index}
@@ -196,6 +207,9 @@ def main() -> None:
     )
     parser.add_argument(
         "--calibration-bins", type=int, default=1, help="train's calibration_bins (default 1)"
+    )
+    parser.add_argument(
+        "--noise-floor", type=float, help="train's noise_floor, m^2 (default: the config's)"
     )
     args = parser.parse_args()
     cache = args.cache or cache_dir()

@@ -440,6 +440,14 @@ class TrainConfig(StageConfig):
         150, gt=0, description="Optimiser steps (L-BFGS: at most) on the training objective."
     )
     learning_rate: float = Field(0.05, gt=0, description="Adam learning rate (L-BFGS step).")
+    noise_floor: float = Field(
+        1e-4,
+        gt=0,
+        description="Lower bound of the GP's noise variance, in the labels' units squared "
+        "(m^2); GPyTorch's default. An arm's millimetre residuals sit at it (sd 1 cm): a lower "
+        "floor fits them better by held-out NLL but makes the model bolder where the world is "
+        "nearest (docs/results.md, section 11).",
+    )
     batch_size: int = Field(1024, gt=0, description="SVGP: pairs per minibatch.")
     holdout_fraction: float = Field(
         0.2,

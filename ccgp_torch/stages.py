@@ -124,6 +124,7 @@ def fit_options(config: TrainConfig) -> FitOptions:
         inducing_points=config.inducing_points,
         batch_size=config.batch_size,
         seed=config.seed,
+        noise_floor=config.noise_floor,
     )
 
 

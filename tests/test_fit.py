@@ -67,20 +67,26 @@ def test_zero_prior_mean_refuses_states_far_from_the_data(tmp_path):
     assert g["constant"] >= c > g["zero"] == 0.0
 
 
-def test_noise_is_fitted_in_the_data_units():
-    """Millimetre residuals (noise variance 1e-6, far below GPyTorch's 1e-4 default floor) get
-    their own noise back, and the same data in other units the same fit in those units."""
+def test_noise_floor_is_the_fit_s_in_the_data_units():
+    """Millimetre residuals (noise variance 1e-6) sit at GPyTorch's default floor of 1e-4; with
+    `noise_floor` below it they get their own noise back, in metres and in millimetres alike,
+    and a rebuilt model (as a checkpoint loads) keeps the floor."""
     g = torch.Generator().manual_seed(2)
     x = torch.rand(400, 2, generator=g, dtype=torch.float64) * 4
     y = 3e-3 * torch.sin(x).sum(-1) + 1e-3 * torch.randn(400, generator=g, dtype=torch.float64)
+    model, _ = fit_exact_gp(x, y, iterations=100, progress=False, ard=False)
+    assert float(model.likelihood.noise.detach()) >= 1e-4
     noises = []
     for scale in (1.0, 1e3):  # metres, millimetres
-        model, _ = fit_exact_gp(x, scale * y, iterations=500, progress=False, ard=False)
-        noises.append(float(model.likelihood.noise.detach()) / scale**2)
-        # A checkpoint rebuilds a default model and loads the state: the floor goes with it.
+        floor = 1e-10 * scale**2
+        model, _ = fit_exact_gp(
+            x, scale * y, iterations=500, progress=False, ard=False, noise_floor=floor
+        )
+        noise = float(model.likelihood.noise.detach())
+        noises.append(noise / scale**2)
         rebuilt, _ = build_exact_gp(x, scale * y, ard=False)
         rebuilt.load_state_dict(model.state_dict())
-        assert float(rebuilt.likelihood.noise.detach()) == float(model.likelihood.noise.detach())
+        assert float(rebuilt.likelihood.noise.detach()) == noise
     for noise in noises:
         assert 0.7e-6 < noise < 1.4e-6
     assert abs(noises[0] / noises[1] - 1) < 0.05

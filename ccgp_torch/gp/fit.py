@@ -28,17 +28,18 @@ from ccgp_torch.gp.models import (
 # Exact GPs here are small enough for a Cholesky; above GPyTorch's default of 800 points it
 # would switch to CG/Lanczos approximations, which neither the fit nor the predictor wants.
 MAX_CHOLESKY = 100_000
-# The noise variance's lower bound, relative to the targets' variance (see _initialize).
+# The noise variance's default lower bound in the targets' units: GPyTorch's.
 NOISE_FLOOR = 1e-4
 
 
-def _initialize(model: GPModel, train_y: torch.Tensor) -> None:
+def _initialize(model: GPModel, train_y: torch.Tensor, noise_floor: float) -> None:
     """Start from the data's scale (lengthscale 1, outputscale var(y), noise var(y) / 100,
-    mean mean(y); with a zero mean, outputscale mean(y^2)) and bound the noise below by
-    NOISE_FLOOR var(y), so that the fit does not depend on units. Residuals of the geometric
-    mean are mostly the noise itself: they start with half their second moment in the noise
-    and half in the kernel (from var / 100, Adam ends in a short-lengthscale optimum that
-    interpolates the noise: held-out NLL 0.87 against 0.32)."""
+    mean mean(y); with a zero mean, outputscale mean(y^2)), so that the fit does not depend on
+    units, with the noise bounded below by `noise_floor` (in y's units squared; GPyTorch's
+    default 1e-4 holds an arm's millimetre residuals at a 1 cm sd: train's `noise_floor`).
+    Residuals of the geometric mean are mostly the noise itself: they start with half their
+    second moment in the noise and half in the kernel (from var / 100, Adam ends in a
+    short-lengthscale optimum that interpolates the noise: held-out NLL 0.87 against 0.32)."""
     var = float(train_y.var()) if len(train_y) > 1 else 1.0
     kind = prior_mean_of(model)
     if kind == "constant":
@@ -48,14 +49,10 @@ def _initialize(model: GPModel, train_y: torch.Tensor) -> None:
     noise = var / 2 if kind == "geometric" else var / 100
     model.rbf.outputscale = max(var - noise, 1e-6)
     model.rbf.base_kernel.lengthscale = 1.0
-    # GPyTorch keeps the noise above 1e-4 in the data's units; an arm's residuals of a few
-    # millimetres (variance ~1e-5 m^2) sat at that floor, every one of them (a 1 cm noise sd
-    # for a 3 mm error). BoTorch fits standardised outcomes above the same 1e-4: a floor of
-    # 1e-4 of the data's variance, which leaves every fit far from it unchanged.
-    floor = NOISE_FLOOR * (var if var > 0 else 1.0)
-    noise_covar = model.likelihood.noise_covar
-    noise_covar.register_constraint("raw_noise", gpytorch.constraints.GreaterThan(floor))
-    model.likelihood.noise = max(noise, 2 * floor)
+    # The bound is a buffer of the constraint: it goes into the checkpoint's state_dict.
+    bound = gpytorch.constraints.GreaterThan(noise_floor)
+    model.likelihood.noise_covar.register_constraint("raw_noise", bound)
+    model.likelihood.noise = max(noise, 2 * noise_floor)
 
 
 def _optimise(
@@ -109,9 +106,11 @@ def fit_exact_gp(
     optimizer: str = "adam",
     ard: bool = True,
     prior_mean: str = "constant",
+    noise_floor: float = NOISE_FLOOR,
 ) -> tuple[ExactGPModel, list[float]]:
     """Fit ScaleKernel(RBF) + Gaussian noise to (train_x (n, D), train_y (n,)); `ard`: one
-    lengthscale per input; `prior_mean`: "constant" (learned) or "zero".
+    lengthscale per input; `prior_mean`: "constant" (learned) or "zero"; `noise_floor`: the
+    noise variance's lower bound.
 
     Returns:
         The model in eval mode and the negative marginal log likelihood per iteration.
@@ -122,7 +121,15 @@ def fit_exact_gp(
         return exact_negative_mll(model, train_x, train_y)
 
     losses = _fit_full_batch(
-        model, train_y, loss, iterations, learning_rate, optimizer, "train exact GP", progress
+        model,
+        train_y,
+        noise_floor,
+        loss,
+        iterations,
+        learning_rate,
+        optimizer,
+        "train exact GP",
+        progress,
     )
     return model, losses
 
@@ -163,6 +170,7 @@ def exact_negative_mll(model: ExactGPModel, x: torch.Tensor, y: torch.Tensor) ->
 def _fit_full_batch(
     model: ExactGPModel | SGPRModel,
     train_y: torch.Tensor,
+    noise_floor: float,
     loss: Callable[[int], torch.Tensor],
     iterations: int,
     learning_rate: float,
@@ -172,7 +180,7 @@ def _fit_full_batch(
 ) -> list[float]:
     """Minimise a full-batch `loss` of an ExactGP-style model from the data's scale; leaves
     the model in eval."""
-    _initialize(model, train_y)
+    _initialize(model, train_y, noise_floor)
     model.train()
     losses = _optimise(
         list(model.parameters()), loss, iterations, learning_rate, optimizer, desc, progress
@@ -203,6 +211,7 @@ def fit_sgpr(
     optimizer: str = "adam",
     ard: bool = True,
     prior_mean: str = "constant",
+    noise_floor: float = NOISE_FLOOR,
 ) -> tuple[SGPRModel, list[float]]:
     """Fit SGPR hyperparameters and inducing points on Titsias' collapsed bound (full batch)."""
     start = initial_inducing_points(train_x, inducing_points, seed)
@@ -214,7 +223,15 @@ def fit_sgpr(
         return -mll(model(train_x), train_y)
 
     losses = _fit_full_batch(
-        model, train_y, loss, iterations, learning_rate, optimizer, "train SGPR", progress
+        model,
+        train_y,
+        noise_floor,
+        loss,
+        iterations,
+        learning_rate,
+        optimizer,
+        "train SGPR",
+        progress,
     )
     return model, losses
 
@@ -243,6 +260,7 @@ def fit_svgp(
     progress: bool = True,
     ard: bool = True,
     prior_mean: str = "constant",
+    noise_floor: float = NOISE_FLOOR,
 ) -> tuple[SVGPModel, list[float]]:
     """Fit an SVGP on the ELBO with minibatches of `batch_size` pairs (Adam, `iterations` steps).
 
@@ -250,7 +268,7 @@ def fit_svgp(
     is reproducible.
     """
     model = build_svgp(initial_inducing_points(train_x, inducing_points, seed), ard, prior_mean)
-    _initialize(model, train_y)
+    _initialize(model, train_y, noise_floor)
     _start_variational(model, torch.Generator().manual_seed(seed))
     model.train()
     elbo = gpytorch.mlls.VariationalELBO(model.likelihood, model, num_data=len(train_y))

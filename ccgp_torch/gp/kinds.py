@@ -41,6 +41,7 @@ class FitOptions:
         prior_mean: "constant" or "zero".
         inducing_points, batch_size: sparse models only.
         seed: seeds the inducing points' start, minibatches and q(u)'s start.
+        noise_floor: the noise variance's lower bound, in the labels' units squared.
     """
 
     iterations: int
@@ -51,6 +52,7 @@ class FitOptions:
     inducing_points: int
     batch_size: int
     seed: int
+    noise_floor: float
     progress: bool = True
 
     def common(self) -> dict[str, Any]:
@@ -61,6 +63,7 @@ class FitOptions:
             "progress": self.progress,
             "ard": self.ard,
             "prior_mean": self.prior_mean,
+            "noise_floor": self.noise_floor,
         }
 
 
