@@ -120,16 +120,9 @@ def fit_exact_gp(
     def loss(_: int) -> torch.Tensor:
         return exact_negative_mll(model, train_x, train_y)
 
+    _initialize(model, train_y, noise_floor)
     losses = _fit_full_batch(
-        model,
-        train_y,
-        noise_floor,
-        loss,
-        iterations,
-        learning_rate,
-        optimizer,
-        "train exact GP",
-        progress,
+        model, loss, iterations, learning_rate, optimizer, "train exact GP", progress
     )
     return model, losses
 
@@ -169,8 +162,6 @@ def exact_negative_mll(model: ExactGPModel, x: torch.Tensor, y: torch.Tensor) ->
 
 def _fit_full_batch(
     model: ExactGPModel | SGPRModel,
-    train_y: torch.Tensor,
-    noise_floor: float,
     loss: Callable[[int], torch.Tensor],
     iterations: int,
     learning_rate: float,
@@ -178,9 +169,8 @@ def _fit_full_batch(
     desc: str,
     progress: bool,
 ) -> list[float]:
-    """Minimise a full-batch `loss` of an ExactGP-style model from the data's scale; leaves
-    the model in eval."""
-    _initialize(model, train_y, noise_floor)
+    """Minimise a full-batch `loss` of an ExactGP-style model (from _initialize's start);
+    leaves the model in eval."""
     model.train()
     losses = _optimise(
         list(model.parameters()), loss, iterations, learning_rate, optimizer, desc, progress
@@ -222,16 +212,9 @@ def fit_sgpr(
     def loss(_: int) -> torch.Tensor:
         return -mll(model(train_x), train_y)
 
+    _initialize(model, train_y, noise_floor)
     losses = _fit_full_batch(
-        model,
-        train_y,
-        noise_floor,
-        loss,
-        iterations,
-        learning_rate,
-        optimizer,
-        "train SGPR",
-        progress,
+        model, loss, iterations, learning_rate, optimizer, "train SGPR", progress
     )
     return model, losses
 
