@@ -67,7 +67,7 @@ def test_zero_prior_mean_refuses_states_far_from_the_data(tmp_path):
     assert g["constant"] >= c > g["zero"] == 0.0
 
 
-def test_noise_floor_is_the_fit_s_in_the_data_units():
+def test_a_low_noise_floor_fits_millimetre_noise_in_any_units():
     """Millimetre residuals (noise variance 1e-6) sit at GPyTorch's default floor of 1e-4; with
     `noise_floor` below it they get their own noise back, in metres and in millimetres alike,
     and a rebuilt model (as a checkpoint loads) keeps the floor."""
@@ -75,7 +75,7 @@ def test_noise_floor_is_the_fit_s_in_the_data_units():
     x = torch.rand(400, 2, generator=g, dtype=torch.float64) * 4
     y = 3e-3 * torch.sin(x).sum(-1) + 1e-3 * torch.randn(400, generator=g, dtype=torch.float64)
     model, _ = fit_exact_gp(x, y, iterations=100, progress=False, ard=False)
-    assert float(model.likelihood.noise.detach()) >= 1e-4
+    assert float(model.likelihood.noise.detach()) < 1.01e-4  # held at the floor
     noises = []
     for scale in (1.0, 1e3):  # metres, millimetres
         floor = 1e-10 * scale**2
