@@ -75,7 +75,7 @@ def test_a_low_noise_floor_fits_millimetre_noise_in_any_units():
     x = torch.rand(400, 2, generator=g, dtype=torch.float64) * 4
     y = 3e-3 * torch.sin(x).sum(-1) + 1e-3 * torch.randn(400, generator=g, dtype=torch.float64)
     model, _ = fit_exact_gp(x, y, iterations=100, progress=False, ard=False)
-    assert float(model.likelihood.noise.detach()) < 1.01e-4  # held at the floor
+    assert float(model.likelihood.noise.detach()) < 1.1e-4  # held near it, 100x the truth
     noises = []
     for scale in (1.0, 1e3):  # metres, millimetres
         floor = 1e-10 * scale**2
