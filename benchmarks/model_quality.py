@@ -2,11 +2,12 @@
 geometric prior mean, Gaussian against split-conformal quantiles, on every shipped world.
 
     python benchmarks/model_quality.py [--worlds demo doorway ...] [--set seed=2] [--test-seed 1]
-                                       [--calibration-pairs 8000] [--out model_quality.json]
+                                       [--test-pairs 20000] [--calibration-pairs 8000]
+                                       [--out model_quality.json]
 
 Per world: the shipped collect and train configs collect a dataset with seed 0 and a fresh
-test collection of 20,000 pairs with seed 1 (`--test-seed`; the same rollouts' distribution,
-other paths); `run_train` fits each prior mean with `calibration: conformal`. A config
+test collection of 20,000 pairs (`--test-pairs`) with seed 1 (`--test-seed`; the same rollouts'
+distribution, other paths); `run_train` fits each prior mean with `calibration: conformal`. A config
 without `train_rows` (the paper's: 2000 pairs, 80 % fit) gets 8000 more pairs and train_rows =
 80 % of its samples, so every GP fits what it fits as shipped and 8000+ held-out pairs
 calibrate. Reported on the
@@ -77,6 +78,7 @@ def evaluate_world(
     extra: list[str],
     test_seed: int = 1,
     calibration_pairs: int = CALIBRATION_PAIRS,
+    test_pairs: int = TEST_PAIRS,
 ) -> list[dict]:
     collect_name, train_name, world = WORLDS[name]
     world_set = [f"world=../worlds/{world}.yaml"] if world else []
@@ -92,7 +94,7 @@ def evaluate_world(
     test = load_config(
         CollectConfig,
         collect_path,
-        [*world_set, *extra, f"seed={test_seed}", f"samples={TEST_PAIRS}"],
+        [*world_set, *extra, f"seed={test_seed}", f"samples={test_pairs}"],
     )
     run_collect(collect, root / "data")
     run_collect(test, root / "test")
@@ -139,6 +141,7 @@ def main() -> None:
     parser.add_argument("--worlds", nargs="+", default=list(WORLDS), choices=list(WORLDS))
     parser.add_argument("--set", nargs="*", default=[], help="collect overrides, e.g. label=swept")
     parser.add_argument("--test-seed", type=int, default=1, help="the test collection's seed")
+    parser.add_argument("--test-pairs", type=int, default=TEST_PAIRS, help="test collection size")
     parser.add_argument(
         "--calibration-pairs",
         type=int,
@@ -151,7 +154,12 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         for i, name in enumerate(args.worlds):
             rows += evaluate_world(
-                name, Path(tmp) / str(i), args.set, args.test_seed, args.calibration_pairs
+                name,
+                Path(tmp) / str(i),
+                args.set,
+                args.test_seed,
+                args.calibration_pairs,
+                args.test_pairs,
             )
     columns = ["world", "prior mean", "fit pairs", "calibration pairs", "nll", "rmse"]
     columns += [k for k in rows[0] if k.split()[-1] in {f"{d:g}" for d in DELTAS}]
