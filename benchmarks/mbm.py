@@ -39,6 +39,7 @@ from ccgp_torch.config import (
     PlanConfig,
     TrainConfig,
     load_config,
+    replace_fields,
 )
 from ccgp_torch.errors import CcgpError
 from ccgp_torch.files import atomic_write_json, atomic_write_text
@@ -63,7 +64,8 @@ def write_world(problem, path: Path) -> Path:
 def noisy_panda(noise: dict) -> ArmRobotConfig:
     """configs/collect/panda.yaml's robot with the `noise` fields that are not None."""
     collect = load_config(CollectConfig, CONFIGS / "collect" / "panda.yaml")
-    return collect.robot.model_copy(update={k: v for k, v in noise.items() if v is not None})
+    changes = {k: v for k, v in noise.items() if v is not None}
+    return replace_fields(collect.robot, "--motion-noise/--observation-noise", **changes)
 
 
 def fit_problem(
@@ -92,12 +94,13 @@ def fit_problem(
         # A batch's pairs are kept in time order up to `samples`: batches of ten whole lines
         # (about 500 pairs) keep the lines' ends, where a line to the goal hovers.
         update |= {"focus": focus, "focus_fraction": focus_fraction, "robots_per_batch": 10}
-    collect = collect.model_copy(update=update | ({"label": label} if label else {}))
+    collect = replace_fields(collect, "mbm.py", **update, **({"label": label} if label else {}))
     began = time.perf_counter()
     stages.run_collect(collect, out / "data")
     train = load_config(TrainConfig, CONFIGS / "train" / "panda_fk.yaml")
     update = {**common, "calibration_bins": calibration_bins}
-    train = train.model_copy(update=update | ({"noise_floor": noise_floor} if noise_floor else {}))
+    floor = {"noise_floor": noise_floor} if noise_floor else {}
+    train = replace_fields(train, "mbm.py", **update, **floor)
     stages.run_train(train, out / "data", out / "model")
     return collect, robot, time.perf_counter() - began
 
@@ -129,7 +132,7 @@ def solve(problem, args, out: Path) -> list[dict[str, Any]]:
         ("RRTConnect", "RRTConnect", GeometricValidatorConfig(), None, None),  # OMPL's range
     ):
         update = {"planner": planner, "validator": validator, "risk": risk, "range": step}
-        config = plan.model_copy(update=settings | update)
+        config = replace_fields(plan, "mbm.py", **settings, **update)
         row = {"family": problem.family, "problem": problem.index, "planner": name}
         try:
             with intra_op_threads(config.threads):

@@ -18,6 +18,7 @@ from ccgp_torch.config import (
     PlanConfig,
     TrainConfig,
     load_config,
+    replace_fields,
 )
 from ccgp_torch.errors import CcgpError, ConfigError
 
@@ -32,8 +33,18 @@ EPILOG = """examples:
 """
 
 
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{text}: must be at least 1")
+    return value
+
+
 def _add_parallel(p: argparse.ArgumentParser, what: str) -> None:
-    p.add_argument("--workers", type=int, help="processes (default: the config's)")
+    p.add_argument("--workers", type=_positive_int, help="processes (default: the config's)")
     p.add_argument(
         "--backend",
         choices=["pool", "ray"],
@@ -270,7 +281,7 @@ def _run(args: argparse.Namespace) -> None:
     elif args.command == "collect":
         cfg = load_config(CollectConfig, args.config, args.overrides)
         if args.workers:
-            cfg = cfg.model_copy(update={"workers": args.workers})
+            cfg = replace_fields(cfg, "--workers", workers=args.workers)
         s = stages.run_collect(cfg, args.out, backend=args.backend, address=args.address)
         print(
             f"collect: {s['rows']} pairs in {s['shards']} shard(s), "
@@ -324,7 +335,7 @@ def _with_request(cfg: PlanConfig, request: Path) -> PlanConfig:
 
     joints = make_robot(cfg.robot).chain.get_joint_parameter_names()
     start, goal = motion_plan_request(request, joints)
-    return cfg.model_copy(update={"start": tuple(start), "goal": tuple(goal)})
+    return replace_fields(cfg, f"--request {request}", start=tuple(start), goal=tuple(goal))
 
 
 def _risk_line(s: dict) -> str:

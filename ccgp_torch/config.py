@@ -94,7 +94,7 @@ class RandomObstacles(Frozen):
 
     boxes: int = Field(0, ge=0, description="Number of random boxes.")
     circles: int = Field(0, ge=0, description="Number of random circles.")
-    seed: int = Field(0, description="Seed of the world generator.")
+    seed: int = Field(0, ge=0, description="Seed of the world generator.")
     box_size: float = Field(1.0, gt=0, description="Side of each random box, metres.")
     circle_radius: float = Field(0.5, gt=0, description="Radius of each random circle, metres.")
     center_low: float = Field(0.5, description="Lower bound of the uniform centre coordinates.")
@@ -180,7 +180,7 @@ class RandomScene(Frozen):
 
     boxes: int = Field(0, ge=0, description="Number of random boxes.")
     spheres: int = Field(0, ge=0, description="Number of random spheres.")
-    seed: int = Field(0, description="Seed of the scene generator.")
+    seed: int = Field(0, ge=0, description="Seed of the scene generator.")
     box_size: float = Field(0.3, gt=0, description="Side of each random (cube) box, metres.")
     sphere_radius: float = Field(0.15, gt=0, description="Radius of each random sphere, metres.")
     center_low: tuple[float, float, float] = Field(description="Lower corner of the centres.")
@@ -329,7 +329,9 @@ class StageConfig(Frozen):
     """Fields every stage config has: its world and its seed."""
 
     format_version: Literal[1] = Field(FORMAT_VERSION, description="File format version.")
-    seed: int = Field(0, description="One seed fixes worlds, rollouts, training and planning.")
+    seed: int = Field(
+        0, ge=0, description="One seed fixes worlds, rollouts, training and planning."
+    )
     world: Path = Field(description="World YAML, relative to this config file.")
 
     _resolve_world = field_validator("world")(_resolve_path)
@@ -896,6 +898,12 @@ def validate_config(
         return model.model_validate(data, context={"base_dir": base_dir})
     except ValidationError as exc:
         raise _validation_error(source, data, exc) from None
+
+
+def replace_fields(config: Model, source: str, **changes: Any) -> Model:
+    """A copy of `config` with `changes`, validated again (pydantic's `model_copy` does not
+    validate: a `--workers -3` would pass); an error names `source` and the field."""
+    return validate_config(type(config), config.model_dump() | changes, source, None)
 
 
 def load_config(model: type[Model], path: Path | str, overrides: list[str] = ()) -> Model:

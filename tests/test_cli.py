@@ -14,6 +14,7 @@ from ccgp_torch.config import (
     PlanConfig,
     TrainConfig,
     load_config,
+    replace_fields,
 )
 from ccgp_torch.errors import ConfigError, PlanningError
 from tests.helpers import REPO
@@ -62,6 +63,24 @@ def test_a_bad_flag_value_names_the_flag_and_exits_2():
     args = build_parser().parse_args(["plan", "p.yaml", "--out", "o", "--checkpoint", "c"])
     text, code = _message(args, PlanningError(f"field 'start': {reason}", "start", reason))
     assert (text, code) == (f"p.yaml: field 'start': {reason}", 1)
+
+
+def test_workers_below_one_is_refused_by_the_parser(capsys):
+    for bad in ("0", "-3", "x"):
+        with pytest.raises(SystemExit) as exit_:
+            build_parser().parse_args(["collect", "c.yaml", "--out", "o", "--workers", bad])
+        assert exit_.value.code == 2
+        assert "argument --workers" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("stage", ["collect", "train", "plan"])
+def test_replace_fields_keeps_every_shipped_config_and_validates_a_change(stage):
+    for path in sorted((REPO / "configs" / stage).glob("*.yaml")):
+        config = load_config(MODELS[stage], path)
+        assert replace_fields(config, "here") == config, path
+        assert replace_fields(config, "here", seed=7).seed == 7
+        with pytest.raises(ConfigError, match=r"here: invalid configuration\n  field 'seed'"):
+            replace_fields(config, "here", seed=-1)
 
 
 def test_the_package_root_exports_what_a_script_needs():
