@@ -902,7 +902,7 @@ def validate_config(
 
 def replace_fields(config: Model, source: str, **changes: Any) -> Model:
     """A copy of `config` with `changes`, validated again (pydantic's `model_copy` does not
-    validate: a `--workers -3` would pass); an error names `source` and the field."""
+    validate); an error names `source` and the field."""
     return validate_config(type(config), config.model_dump() | changes, source, None)
 
 
