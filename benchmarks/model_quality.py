@@ -10,10 +10,11 @@ test collection of 20,000 pairs (`--test-pairs`) with seed 1 (`--test-seed`; the
 rollouts' distribution, other paths); `run_train` fits each prior mean with `calibration:
 conformal`. A config without `train_rows` (the paper's: 2000 pairs, 80 % fit) gets 8000 more
 pairs and train_rows = 80 % of its samples, so every GP fits what it fits as shipped and 8000+
-held-out pairs calibrate. Reported on the test collection: NLL and RMSE of d, and for each delta the fraction of test pairs with
-d < E[d] - q sqrt(V[d]) (the event the chance constraint bounds), with the Gaussian
-q = sqrt(2) erfinv(1 - 2 delta), the conformal q(delta) of all held-out pairs, and that of the
-first 20 % of the fit's size (the split the configs held out before train_rows: ~40 rollouts).
+held-out pairs calibrate. Reported on the test collection: NLL and RMSE of d, and for each
+delta the fraction of test pairs with d < E[d] - q sqrt(V[d]) (the event the chance constraint
+bounds), with the Gaussian q = sqrt(2) erfinv(1 - 2 delta), the conformal q(delta) of all
+held-out pairs, and that of the first 20 % of the fit's size (the split the configs held out
+before train_rows: ~40 rollouts).
 """
 
 from __future__ import annotations
