@@ -2,12 +2,13 @@
 geometric prior mean, Gaussian against split-conformal quantiles, on every shipped world.
 
     python benchmarks/model_quality.py [--worlds demo doorway ...] [--set seed=2] [--test-seed 1]
-                                       [--test-pairs 20000] [--calibration-pairs 8000]
-                                       [--out model_quality.json]
+                                       [--test-pairs 20000] [--test-set pair_order=rollouts]
+                                       [--calibration-pairs 8000] [--out model_quality.json]
 
 Per world: the shipped collect and train configs collect a dataset with seed 0 and a fresh
 test collection of 20,000 pairs (`--test-pairs`) with seed 1 (`--test-seed`; the same
-rollouts' distribution, other paths); `run_train` fits each prior mean with `calibration:
+rollouts' distribution, other paths; `--set` overrides both collections, `--test-set` the
+test's alone); `run_train` fits each prior mean with `calibration:
 conformal`. A config without `train_rows` (the paper's: 2000 pairs, 80 % fit) gets 8000 more
 pairs and train_rows = 80 % of its samples, so every GP fits what it fits as shipped and 8000+
 held-out pairs calibrate. Reported on the test collection: NLL and RMSE of d, and for each
@@ -79,6 +80,7 @@ def evaluate_world(
     test_seed: int = 1,
     calibration_pairs: int = CALIBRATION_PAIRS,
     test_pairs: int = TEST_PAIRS,
+    test_extra: list[str] = (),
 ) -> list[dict]:
     collect_name, train_name, world = WORLDS[name]
     world_set = [f"world=../worlds/{world}.yaml"] if world else []
@@ -94,7 +96,7 @@ def evaluate_world(
     test = load_config(
         CollectConfig,
         collect_path,
-        [*world_set, *extra, f"seed={test_seed}", f"samples={test_pairs}"],
+        [*world_set, *extra, *test_extra, f"seed={test_seed}", f"samples={test_pairs}"],
     )
     run_collect(collect, root / "data")
     run_collect(test, root / "test")
@@ -142,6 +144,7 @@ def main() -> None:
     parser.add_argument("--set", nargs="*", default=[], help="collect overrides, e.g. label=swept")
     parser.add_argument("--test-seed", type=int, default=1, help="the test collection's seed")
     parser.add_argument("--test-pairs", type=int, default=TEST_PAIRS, help="test collection size")
+    parser.add_argument("--test-set", nargs="*", default=[], help="the test collection's alone")
     parser.add_argument(
         "--calibration-pairs",
         type=int,
@@ -160,6 +163,7 @@ def main() -> None:
                 args.test_seed,
                 args.calibration_pairs,
                 args.test_pairs,
+                args.test_set,
             )
     columns = ["world", "prior mean", "fit pairs", "calibration pairs", "nll", "rmse"]
     columns += [k for k in rows[0] if k.split()[-1] in {f"{d:g}" for d in DELTAS}]

@@ -48,12 +48,15 @@ def collect_rollouts(
     record_swept: bool = False,
     focus: torch.Tensor | None = None,
     focus_fraction: float = 0.0,
+    pair_order: str = "time",
 ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor | None]:
     """Roll out batches of robots along the robot's `training_paths` until `rows` pairs are
     collected: the linear robot and the arm along random straight lines (waypoints
     `waypoint_spacing` apart, a pair per step), the Dubins car along Dubins curves between random
     poses (a pair every `waypoint_spacing` of travel); a share `focus_fraction` of the paths
-    starts or ends at one of the `focus` states (F, D) (polylines.anchor_ends).
+    starts or ends at one of the `focus` states (F, D) (polylines.anchor_ends). The pairs past
+    `rows` are dropped from a batch in `pair_order`: "time" (every robot's later steps) or
+    "rollouts" (the later robots).
 
     Returns:
         inputs (rows, D) target waypoints (D = 3 for the car: x, y, theta; the joint angles for
@@ -102,6 +105,10 @@ def collect_rollouts(
         inputs.append(aims)
         robots = torch.arange(mask.shape[1]) + len(rollouts) * robots_per_batch
         rollouts.append(robots.expand_as(mask)[mask])
+        if pair_order == "rollouts":  # the batch's pairs by rollout (in time order within one)
+            order = torch.argsort(rollouts[-1], stable=True)
+            for kept in (inputs, distances, rollouts, *([swept] if swept else [])):
+                kept[-1] = kept[-1][order]
         total += int(mask.sum())
     steps = torch.cat(swept)[:rows] if record_swept else None
     return torch.cat(inputs)[:rows], torch.cat(distances)[:rows], torch.cat(rollouts)[:rows], steps
@@ -133,6 +140,7 @@ def collect_dataset(
     robots_per_batch: int,
     shard_size: int,
     workers: int,
+    pair_order: str = "time",
     meta: dict,
     backend: Backend = "pool",
     address: str | None = None,
@@ -157,6 +165,7 @@ def collect_dataset(
         "line_margin": line_margin,
         "waypoint_spacing": waypoint_spacing,
         "robots_per_batch": robots_per_batch,
+        "pair_order": pair_order,
     }
     tasks = [
         (out / shard_name(i), fingerprint, n, s, robot, world, opts)

@@ -367,9 +367,10 @@ class CollectConfig(StageConfig):
         [],
         description="States a share of the collection's paths start or end at (a task's start "
         "and goal, e.g. an MBM grasp): the noisy robot then spends steps where the task's "
-        "executions do, hovering at a goal. A batch's pairs are kept in time order up to "
-        "`samples`, so keep `robots_per_batch` whole paths below `samples` pairs for the "
-        "paths' ends to be kept. Empty: the paper's uniform random paths.",
+        "executions do, hovering at a goal. With `pair_order: time` a batch's pairs are kept "
+        "in time order up to `samples`, so keep `robots_per_batch` whole paths below `samples` "
+        "pairs for the paths' ends to be kept (or take `pair_order: rollouts`). Empty: the "
+        "paper's uniform random paths.",
     )
     focus_fraction: float = Field(
         0.5, ge=0, le=1, description="The share of paths anchored at a `focus` state."
@@ -379,6 +380,14 @@ class CollectConfig(StageConfig):
     )
     waypoint_spacing: float = Field(0.5, gt=0, description="Spacing of the tracked waypoints, m.")
     robots_per_batch: int = Field(100, gt=0, description="Robots rolled out at once.")
+    pair_order: Literal["time", "rollouts"] = Field(
+        "time",
+        description="Which of a batch's pairs a shard keeps when the batch has more than it "
+        "needs: `time`, every robot's first steps (each rollout cut after the same number of "
+        "steps: a 1000-pair shard of 100 lines holds each line's first ~10; every shipped "
+        "result so far), or `rollouts`, whole rollouts one after another (their ends and "
+        "steady tracking error kept, as in an execution; docs/results.md, 9.2).",
+    )
     shard_size: int = Field(1000, gt=0, description="Pairs per dataset shard.")
     workers: int = Field(1, ge=1, description="Processes collecting shards (1 = in process).")
 

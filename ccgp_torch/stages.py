@@ -94,6 +94,7 @@ def run_collect(
         line_margin=config.line_margin,
         waypoint_spacing=config.waypoint_spacing,
         robots_per_batch=config.robots_per_batch,
+        pair_order=config.pair_order,
         shard_size=config.shard_size,
         workers=config.workers,
         meta=meta,

@@ -96,6 +96,45 @@ def test_collection_ends_a_rollout_where_the_robot_leaves_the_map(monkeypatch):
     assert float(d.max()) > most + 1.0
 
 
+def test_pair_order_rollouts_keeps_whole_rollouts_where_time_keeps_first_steps():
+    """A batch of 40 lines, half of its pairs kept, against the whole batch: `time` keeps the
+    time-major sequence cut (each rollout's first steps, many rollouts without their ends),
+    `rollouts` whole rollouts one after another, each equal to the whole batch's pairs of that
+    rollout, at most the last one cut. Inputs, labels (state and swept) and the recorded swept
+    column stay together."""
+    from ccgp_torch.collect import collect_rollouts
+    from ccgp_torch.config import WorldConfig
+    from ccgp_torch.worlds import World
+    from tests.helpers import TINY_WORLD
+
+    world = World.from_config(WorldConfig.model_validate(TINY_WORLD))
+    common = {"seed": 0, "label_state": "true", "line_margin": 1.0, "waypoint_spacing": 0.5}
+    common |= {"robots_per_batch": 40, "record_swept": True}
+    for label in ("state", "swept"):
+        x, d, ids, swept = collect_rollouts(linear_robot(), world, 3000, label=label, **common)
+        batch = int((ids < 40).sum())  # the first batch, whole, then more
+        assert 200 < batch < 3000 - 40
+        whole = {int(r): (x[ids == r], d[ids == r], swept[ids == r]) for r in ids[:batch]}
+        for order in ("time", "rollouts"):
+            kx, kd, kept_ids, ks = collect_rollouts(
+                linear_robot(), world, batch // 2, label=label, pair_order=order, **common
+            )
+            kept, counts = kept_ids.unique(return_counts=True)
+            for r, count in zip(kept.tolist(), counts.tolist(), strict=True):
+                for column, expected in zip((kx, kd, ks), whole[r], strict=True):
+                    same = column[kept_ids == r], expected[:count]  # a prefix, in time order
+                    torch.testing.assert_close(*same, rtol=0, atol=0, equal_nan=True)
+            full = torch.tensor([len(whole[r][0]) for r in kept.tolist()])
+            blocks = len(kept_ids.unique_consecutive())
+            if order == "rollouts":
+                assert blocks == len(kept) < 40  # one block each, in order
+                assert torch.equal(counts[:-1], full[:-1])  # whole, but for the last
+            else:
+                assert blocks > len(kept)  # interleaved, step by step
+                assert int((counts < full).sum()) > 10
+                assert torch.equal(kx, x[: batch // 2])  # the time-major sequence, cut
+
+
 def test_focused_collection_anchors_its_share_of_paths_and_leaves_the_rest_as_before():
     bounds, focus = np.array([[0.0, 10.0], [0.0, 10.0]]), torch.tensor([[1.0, 2.0], [8.0, 7.0]])
     plain = random_lines(bounds, 400, 1.0, 0.5, torch.Generator().manual_seed(5))
