@@ -383,10 +383,10 @@ class CollectConfig(StageConfig):
     pair_order: Literal["time", "rollouts"] = Field(
         "time",
         description="Which of a batch's pairs a shard keeps when the batch has more than it "
-        "needs: `time`, every robot's first steps (each rollout cut after the same number of "
-        "steps: a 1000-pair shard of 100 lines holds each line's first ~10; every shipped "
-        "result so far), or `rollouts`, whole rollouts one after another (their ends and "
-        "steady tracking error kept, as in an execution; docs/results.md, 9.2).",
+        "needs: `time`, every robot's first steps (a 1000-pair shard of 100 lines holds each "
+        "line's first ~10; the order of every shipped result), or `rollouts`, whole rollouts "
+        "one after another, as an execution makes them: its conformal quantiles cover whole "
+        "rollouts within 0.6 points where `time`'s miss up to 1.4 (docs/results.md, 9.2).",
     )
     shard_size: int = Field(1000, gt=0, description="Pairs per dataset shard.")
     workers: int = Field(1, ge=1, description="Processes collecting shards (1 = in process).")
