@@ -5,6 +5,7 @@
                              [--samples 1500] [--delta 0.05] [--time 30] [--trials 100]
                              [--planner RRT] [--risk 0.05] [--motion-noise 0.001]
                              [--observation-noise 1e-4] [--label swept_noise]
+                             [--pair-order rollouts]
                              [--focus 0.5] [--calibration-bins 3] [--noise-floor 1e-9]
                              [--out runs/mbm]
 
@@ -73,13 +74,14 @@ def fit_problem(
     out: Path,
     samples: int,
     noise: dict,
-    label: str | None = None,
+    collect_changes: dict | None = None,
     focus_fraction: float = 0.0,
     calibration_bins: int = 1,
     noise_floor: float | None = None,
 ):
     """Collect and fit one problem's model into `out` (data, model, world.yaml); returns the
-    collect config, the noisy arm's robot config and the seconds it took. With
+    collect config, the noisy arm's robot config and the seconds it took. `collect_changes`:
+    collect fields other than configs/collect/panda.yaml's (label, pair_order). With
     `focus_fraction`, that share of the collection's lines starts or ends at the problem's
     start or goal (collect's `focus`); `calibration_bins`, `noise_floor` (None: the config's):
     train's."""
@@ -94,7 +96,7 @@ def fit_problem(
         # A batch's pairs are kept in time order up to `samples`: batches of ten whole lines
         # (about 500 pairs) keep the lines' ends, where a line to the goal hovers.
         update |= {"focus": focus, "focus_fraction": focus_fraction, "robots_per_batch": 10}
-    collect = replace_fields(collect, "mbm.py", **update, **({"label": label} if label else {}))
+    collect = replace_fields(collect, "mbm.py", **update, **(collect_changes or {}))
     began = time.perf_counter()
     stages.run_collect(collect, out / "data")
     train = load_config(TrainConfig, CONFIGS / "train" / "panda_fk.yaml")
@@ -108,12 +110,13 @@ def fit_problem(
 def solve(problem, args, out: Path) -> list[dict[str, Any]]:
     """Collect, fit, plan both planners and execute one problem; its row per planner."""
     noise = {"motion_noise": args.motion_noise, "observation_noise": args.observation_noise}
+    changes = {"label": args.label, "pair_order": args.pair_order}
     collect, robot, model_s = fit_problem(
         problem,
         out,
         args.samples,
         noise,
-        args.label,
+        {k: v for k, v in changes.items() if v is not None},
         args.focus,
         args.calibration_bins,
         args.noise_floor,
@@ -201,6 +204,9 @@ def main() -> None:
     parser.add_argument("--observation-noise", type=float, help="rad^2 (default: arm7's)")
     parser.add_argument(
         "--label", choices=["state", "swept", "swept_noise"], help="collect's (default: swept)"
+    )
+    parser.add_argument(
+        "--pair-order", choices=["time", "rollouts"], help="collect's (default: time)"
     )
     parser.add_argument(
         "--focus",
