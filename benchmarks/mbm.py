@@ -62,11 +62,15 @@ def write_world(problem, path: Path) -> Path:
     return path
 
 
+def given(**fields: Any) -> dict[str, Any]:
+    """The fields a command line set (not None): what replaces a config's own."""
+    return {k: v for k, v in fields.items() if v is not None}
+
+
 def noisy_panda(noise: dict) -> ArmRobotConfig:
     """configs/collect/panda.yaml's robot with the `noise` fields that are not None."""
     collect = load_config(CollectConfig, CONFIGS / "collect" / "panda.yaml")
-    changes = {k: v for k, v in noise.items() if v is not None}
-    return replace_fields(collect.robot, "--motion-noise/--observation-noise", **changes)
+    return replace_fields(collect.robot, "--motion-noise/--observation-noise", **given(**noise))
 
 
 def fit_problem(
@@ -76,15 +80,14 @@ def fit_problem(
     noise: dict,
     collect_changes: dict | None = None,
     focus_fraction: float = 0.0,
-    calibration_bins: int = 1,
-    noise_floor: float | None = None,
+    train_changes: dict | None = None,
 ):
     """Collect and fit one problem's model into `out` (data, model, world.yaml); returns the
     collect config, the noisy arm's robot config and the seconds it took. `collect_changes`:
     collect fields other than configs/collect/panda.yaml's (label, pair_order). With
     `focus_fraction`, that share of the collection's lines starts or ends at the problem's
-    start or goal (collect's `focus`); `calibration_bins`, `noise_floor` (None: the config's):
-    train's."""
+    start or goal (collect's `focus`); `train_changes`: train fields other than
+    configs/train/panda_fk.yaml's (calibration_bins, noise_floor)."""
     world = write_world(problem, out / "world.yaml")
     common = {"world": world, "seed": problem.index}
     collect = load_config(CollectConfig, CONFIGS / "collect" / "panda.yaml")
@@ -100,9 +103,7 @@ def fit_problem(
     began = time.perf_counter()
     stages.run_collect(collect, out / "data")
     train = load_config(TrainConfig, CONFIGS / "train" / "panda_fk.yaml")
-    update = {**common, "calibration_bins": calibration_bins}
-    floor = {"noise_floor": noise_floor} if noise_floor else {}
-    train = replace_fields(train, "mbm.py", **update, **floor)
+    train = replace_fields(train, "mbm.py", **common, **(train_changes or {}))
     stages.run_train(train, out / "data", out / "model")
     return collect, robot, time.perf_counter() - began
 
@@ -110,16 +111,14 @@ def fit_problem(
 def solve(problem, args, out: Path) -> list[dict[str, Any]]:
     """Collect, fit, plan both planners and execute one problem; its row per planner."""
     noise = {"motion_noise": args.motion_noise, "observation_noise": args.observation_noise}
-    changes = {"label": args.label, "pair_order": args.pair_order}
     collect, robot, model_s = fit_problem(
         problem,
         out,
         args.samples,
         noise,
-        {k: v for k, v in changes.items() if v is not None},
+        given(label=args.label, pair_order=args.pair_order),
         args.focus,
-        args.calibration_bins,
-        args.noise_floor,
+        given(calibration_bins=args.calibration_bins, noise_floor=args.noise_floor),
     )
     world = out / "world.yaml"
     common = {"world": world, "seed": problem.index}
