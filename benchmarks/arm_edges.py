@@ -26,12 +26,12 @@ from common import markdown_table
 from mbm import CONFIGS, REPO, fit_problem
 
 from ccgp_torch.config import PlanConfig, load_config
+from ccgp_torch.gp.loading import load_predictor
 from ccgp_torch.mbm import problems
 from ccgp_torch.parallel import intra_op_threads
-from ccgp_torch.plan_execute import load_predictor
+from ccgp_torch.planning.validators import CertifiedValidator, GeometricValidator
 from ccgp_torch.robots import make_robot
 from ccgp_torch.stages import load_world_for
-from ccgp_torch.validators import CertifiedValidator, GeometricValidator
 
 
 def per_call_ms(function, calls: int) -> float:

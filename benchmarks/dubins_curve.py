@@ -22,10 +22,11 @@ from pathlib import Path
 import numpy as np
 from common import markdown_table
 
-from ccgp_torch import compiled_walk, planning
 from ccgp_torch.config import PlanConfig, load_config
+from ccgp_torch.gp.loading import load_predictor
 from ccgp_torch.parallel import intra_op_threads
-from ccgp_torch.plan_execute import load_predictor, plan_once
+from ccgp_torch.planning import compiled_walk, ompl
+from ccgp_torch.planning.workflow import plan_once
 from ccgp_torch.robots import make_robot
 from ccgp_torch.robots.dubins_path import DubinsSegments
 from ccgp_torch.worlds import load_world
@@ -39,7 +40,7 @@ MODES = ("OMPL interpolate, numpy walk", "closed form, numpy walk", "closed form
 def run(config: PlanConfig, model: Path, mode: str) -> dict:
     world, robot = load_world(config.world), make_robot(config.robot)
     times: list[float] = []
-    check = planning.CCGPMotionValidator.checkMotion
+    check = ompl.CCGPMotionValidator.checkMotion
     matches, supports = DubinsSegments.matches, compiled_walk.supports
 
     def timed(self, s1, s2):
@@ -48,7 +49,7 @@ def run(config: PlanConfig, model: Path, mode: str) -> dict:
         times.append(time.perf_counter() - t0)
         return valid
 
-    planning.CCGPMotionValidator.checkMotion = timed
+    ompl.CCGPMotionValidator.checkMotion = timed
     if mode.startswith("OMPL"):
         DubinsSegments.matches = lambda *args, **kwargs: False  # OMPL's interpolate per pose
     if mode.endswith("numpy walk"):
@@ -58,7 +59,7 @@ def run(config: PlanConfig, model: Path, mode: str) -> dict:
             predictor = load_predictor(model, config, world, robot)
             result, validator = plan_once(config, predictor, world, robot)
     finally:
-        planning.CCGPMotionValidator.checkMotion = check
+        ompl.CCGPMotionValidator.checkMotion = check
         DubinsSegments.matches, compiled_walk.supports = matches, supports
     ms = 1e3 * np.array(times)
     return {

@@ -44,9 +44,10 @@ from ccgp_torch.config import (
 )
 from ccgp_torch.errors import CcgpError
 from ccgp_torch.files import atomic_write_json, atomic_write_text
+from ccgp_torch.gp.loading import load_predictor
 from ccgp_torch.mbm import cache_dir, problems
 from ccgp_torch.parallel import intra_op_threads
-from ccgp_torch.plan_execute import load_predictor, plan_and_execute
+from ccgp_torch.planning.workflow import plan_and_execute
 from ccgp_torch.robots import make_robot
 from ccgp_torch.stages import load_world_for
 from ccgp_torch.worlds.moveit import motion_plan_request

@@ -28,9 +28,9 @@ import numpy as np
 from common import markdown_table
 from mbm import REPO, noisy_panda, write_world
 
-from ccgp_torch.execution import execute_path
 from ccgp_torch.files import atomic_write_json
 from ccgp_torch.mbm import cache_dir, problems
+from ccgp_torch.planning.execution import execute_path
 from ccgp_torch.robots import make_robot
 from ccgp_torch.stages import load_world_for
 from ccgp_torch.worlds.moveit import motion_plan_request

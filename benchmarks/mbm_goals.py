@@ -20,11 +20,11 @@ import numpy as np
 from common import markdown_table
 
 from ccgp_torch.gp import load_checkpoint
+from ccgp_torch.gp.loading import frozen_predictor
 from ccgp_torch.mbm import cache_dir, problems
-from ccgp_torch.plan_execute import frozen_predictor
+from ccgp_torch.planning.validators import CertifiedValidator
 from ccgp_torch.robots.arm import ArmRobot
 from ccgp_torch.stages import load_world_for
-from ccgp_torch.validators import CertifiedValidator
 from ccgp_torch.worlds.moveit import motion_plan_request
 
 

@@ -77,9 +77,9 @@ def plan_task(
     from pydantic import TypeAdapter
 
     from ccgp_torch.config import LinearRobotConfig, ValidatorConfig
-    from ccgp_torch.execution import execute_path
-    from ccgp_torch.plan_execute import build_validator
-    from ccgp_torch.planning import plan_path
+    from ccgp_torch.planning.execution import execute_path
+    from ccgp_torch.planning.ompl import plan_path
+    from ccgp_torch.planning.validators import build_validator
 
     model, _ = load_checkpoint(checkpoint)
     kind, _, inducing = validator.partition("@")  # "certified@256": the sparse planning model

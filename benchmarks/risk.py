@@ -19,11 +19,11 @@ from common import DEMO_WORLD, markdown_table
 
 from ccgp_torch.collect import collect_pairs
 from ccgp_torch.config import LinearRobotConfig
-from ccgp_torch.execution import execute_path
 from ccgp_torch.gp import fit_exact_gp, freeze
 from ccgp_torch.gp.geometric import GeometricMean
+from ccgp_torch.planning.execution import execute_path
+from ccgp_torch.planning.risk import path_risk_bound
 from ccgp_torch.polylines import path_length
-from ccgp_torch.risk import path_risk_bound
 from ccgp_torch.robots import make_robot
 from ccgp_torch.worlds import load_world
 

@@ -24,7 +24,8 @@ from pathlib import Path
 from common import markdown_table
 
 from ccgp_torch.config import CollectConfig, PlanConfig, TrainConfig, load_config
-from ccgp_torch.plan_execute import load_predictor, plan_and_execute
+from ccgp_torch.gp.loading import load_predictor
+from ccgp_torch.planning.workflow import plan_and_execute
 from ccgp_torch.robots import make_robot
 from ccgp_torch.stages import load_world_for, run_collect, run_train
 

@@ -38,7 +38,7 @@ from common import (
 )
 
 from ccgp_torch.gp import GPPredictor, freeze
-from ccgp_torch.validators import CertifiedValidator, DenseValidator, ShgoValidator
+from ccgp_torch.planning.validators import CertifiedValidator, DenseValidator, ShgoValidator
 
 DELTA = 0.05
 

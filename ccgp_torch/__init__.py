@@ -29,12 +29,12 @@ _EXPORTS = {
     "run_collect": "ccgp_torch.stages",
     "run_train": "ccgp_torch.stages",
     "run_plan": "ccgp_torch.stages",
-    "load_predictor": "ccgp_torch.plan_execute",
-    "build_validator": "ccgp_torch.plan_execute",
-    "plan_and_execute": "ccgp_torch.plan_execute",
-    "PlanOutcome": "ccgp_torch.plan_execute",
-    "plan_path": "ccgp_torch.planning",
-    "execute_path": "ccgp_torch.execution",
+    "load_predictor": "ccgp_torch.gp.loading",
+    "build_validator": "ccgp_torch.planning.validators",
+    "plan_and_execute": "ccgp_torch.planning.workflow",
+    "PlanOutcome": "ccgp_torch.planning.workflow",
+    "plan_path": "ccgp_torch.planning.ompl",
+    "execute_path": "ccgp_torch.planning.execution",
 }
 __all__ = [
     "CollectConfig",
@@ -68,15 +68,12 @@ if TYPE_CHECKING:
         load_config,
     )
     from ccgp_torch.data import read_dataset
-    from ccgp_torch.execution import execute_path
     from ccgp_torch.gp import GPPredictor, freeze, load_checkpoint
-    from ccgp_torch.plan_execute import (
-        PlanOutcome,
-        build_validator,
-        load_predictor,
-        plan_and_execute,
-    )
-    from ccgp_torch.planning import plan_path
+    from ccgp_torch.gp.loading import load_predictor
+    from ccgp_torch.planning.execution import execute_path
+    from ccgp_torch.planning.ompl import plan_path
+    from ccgp_torch.planning.validators import build_validator
+    from ccgp_torch.planning.workflow import PlanOutcome, plan_and_execute
     from ccgp_torch.robots import make_robot
     from ccgp_torch.stages import load_world_for, run_collect, run_plan, run_train
 

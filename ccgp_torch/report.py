@@ -18,7 +18,7 @@ import numpy as np
 
 from ccgp_torch.errors import DataError
 from ccgp_torch.files import atomic_write_bytes, atomic_write_json, atomic_write_text
-from ccgp_torch.risk import exceeds_budget
+from ccgp_torch.planning.risk import exceeds_budget
 from ccgp_torch.viz.report_figures import (
     box_figure,
     min_distance_figure,

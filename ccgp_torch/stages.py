@@ -244,7 +244,8 @@ def run_plan(
         NoSolutionError: after writing every output, when no solution was found.
     """
     # Imported here so that collect and train never load OMPL, rerun or matplotlib.
-    from ccgp_torch.plan_execute import load_predictor, plan_and_execute
+    from ccgp_torch.gp.loading import load_predictor
+    from ccgp_torch.planning.workflow import plan_and_execute
     from ccgp_torch.viz.plan_pictures import write_plan_pictures
 
     world = load_world_for(config.robot.kind, config.world)

@@ -35,7 +35,7 @@ from ccgp_torch.files import atomic_write_json, atomic_write_text
 from ccgp_torch.gp import GPPredictor
 from ccgp_torch.gp.checkpoint import read_checkpoint_meta
 from ccgp_torch.parallel import Backend, map_tasks
-from ccgp_torch.risk import step_probability
+from ccgp_torch.planning.risk import step_probability
 from ccgp_torch.robots import Robot, make_robot
 from ccgp_torch.seeds import task_seeds
 from ccgp_torch.worlds import Scene, World, load_world
@@ -112,7 +112,8 @@ class PairTask:
 def run_pair(task: PairTask) -> list[dict[str, Any]]:
     """All planners and deltas for one start/goal pair of one setup (runs in its own process),
     each cell through plan_execute with the plan config ExperimentConfig.plan_config gives."""
-    from ccgp_torch.plan_execute import load_predictor, lqg_mp_and_execute, plan_and_execute
+    from ccgp_torch.gp.loading import load_predictor
+    from ccgp_torch.planning.workflow import lqg_mp_and_execute, plan_and_execute
 
     config, size = task.config, task.size
     world = load_world(task.world)

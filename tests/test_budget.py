@@ -1,4 +1,4 @@
-"""Planning to a path budget: the risk allocation and verification loop (ccgp_torch.budget)
+"""Planning to a path budget: the risk allocation and verification loop (ccgp_torch.planning.budget)
 against planners and executions whose answers are known in closed form, and `ccgp plan
 --risk` end to end."""
 
@@ -11,10 +11,10 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from ccgp_torch import budget
 from ccgp_torch.config import PlanConfig, VerifyConfig
 from ccgp_torch.errors import NoSolutionError, VerificationError
-from ccgp_torch.planning import PlanResult
+from ccgp_torch.planning import budget
+from ccgp_torch.planning.ompl import PlanResult
 from tests.helpers import run_cli
 
 
@@ -26,8 +26,7 @@ class FakeProblem:
     solvable_from: float = 0.0  # no path below this delta
     optimism: float = 1.0  # true failure = optimism * bound
 
-    def plan_once(self, config, predictor, world, robot, progress):
-        delta = config.delta
+    def plan(self, delta):
         solved = delta >= self.solvable_from
         result = PlanResult(
             states=np.array([[delta, 0.0], [1.0, 1.0]]),
@@ -41,96 +40,93 @@ class FakeProblem:
         )
         return result, None
 
-    def plan_bound(self, config, predictor, robot, states):
+    def path_bound(self, states):
         delta = float(states[0, 0])
         return SimpleNamespace(bound=self.bound(delta), p=np.array([0.8 * delta]))
 
-    def execute_path(self, robot, world, states, trials, seed, waypoint_spacing):
+    def execute(self, states, trials, seed):
         failures = round(trials * self.optimism * self.bound(float(states[0, 0])))
-        return SimpleNamespace(success=np.arange(trials) >= failures)
+        return np.arange(trials) >= failures
 
 
-@pytest.fixture
-def problem(monkeypatch):
-    def install(p: FakeProblem) -> FakeProblem:
-        for name in ("plan_once", "plan_bound", "execute_path"):
-            monkeypatch.setattr(budget, name, getattr(p, name))
-        monkeypatch.setattr(budget, "finish", lambda config, *a, **kw: (config, a[3], kw))
-        return p
-
-    return install
-
-
-def _plan(**fields):
+def _plan(problem: FakeProblem, **fields) -> budget.Allocation:
     config = PlanConfig(world="w.yaml", start=(0.0, 0.0), goal=(1.0, 1.0), **fields)
-    predictor = SimpleNamespace(min_delta=0.0)
-    return budget.plan_to_risk(config, predictor, None, None)
+    settings = budget.BudgetSettings(
+        risk=config.risk,
+        rounds=config.risk_rounds,
+        tightness=config.risk_tightness,
+        verify=config.verify,
+        seed=config.seed,
+        lowest_delta=0.0,
+        planner=config.planner,
+        planner_budget=config.budget,
+    )
+    steps = budget.Steps(problem.plan, problem.path_bound, problem.execute)
+    return budget.plan_to_risk(settings, steps)
 
 
-def test_a_bound_within_the_tight_band_stops_at_once(problem):
-    problem(FakeProblem(bound=lambda d: 2 * d))
-    config, result, record = _plan(risk=0.05)
-    assert len(record["allocation"]) == 1 and record["failure"] is None
-    assert config.delta == 0.025 and result.solved
+def test_a_bound_within_the_tight_band_stops_at_once():
+    a = _plan(FakeProblem(bound=lambda d: 2 * d), risk=0.05)
+    assert len(a.rounds) == 1 and a.failure is None
+    assert a.delta == 0.025 and a.result.solved
 
 
-def test_over_the_budget_rescales_the_delta_the_path_uses(problem):
+def test_over_the_budget_rescales_the_delta_the_path_uses():
     # bound 4 delta: delta 0.025 -> 0.1; the path's worst waypoint 0.8 delta = 0.02 is
     # rescaled by 0.05 / 0.1 -> 0.01, whose bound 0.04 is in [0.7, 1] x 0.05.
-    problem(FakeProblem(bound=lambda d: 4 * d))
-    config, result, record = _plan(risk=0.05)
-    assert [r.delta for r in record["allocation"]] == pytest.approx([0.025, 0.01])
-    assert config.delta == pytest.approx(0.01) and record["allocation"][-1].risk_bound <= 0.05
+    a = _plan(FakeProblem(bound=lambda d: 4 * d), risk=0.05)
+    assert [r.delta for r in a.rounds] == pytest.approx([0.025, 0.01])
+    assert a.delta == pytest.approx(0.01) and a.rounds[-1].risk_bound <= 0.05
 
 
-def test_unsolvable_deltas_are_bisected_and_the_shortest_feasible_path_kept(problem):
-    problem(FakeProblem(bound=lambda d: 1.2 * d, solvable_from=0.03))
-    config, result, record = _plan(risk=0.05)
-    rounds = record["allocation"]
+def test_unsolvable_deltas_are_bisected_and_the_shortest_feasible_path_kept():
+    a = _plan(FakeProblem(bound=lambda d: 1.2 * d, solvable_from=0.03), risk=0.05)
+    rounds = a.rounds
     assert not rounds[0].solved and rounds[1].delta == pytest.approx(0.05)
     feasible = [r for r in rounds if r.solved and r.risk_bound <= 0.05]
-    assert feasible and record["failure"] is None
-    assert config.delta == max(r.delta for r in feasible)  # the shortest of them
+    assert feasible and a.failure is None
+    assert a.delta == max(r.delta for r in feasible)  # the shortest of them
     assert all(r.delta >= 0.03 or not r.solved for r in rounds)
 
 
-def test_no_path_within_the_budget_is_a_no_solution_error(problem):
-    problem(FakeProblem(bound=lambda d: 10 * d + 0.08))  # never below 0.08
-    config, result, record = _plan(risk=0.05, risk_rounds=4)
-    assert isinstance(record["failure"], NoSolutionError)
-    assert "field 'risk'" in str(record["failure"]) and "4 rounds" in str(record["failure"])
-    assert not result.solved and record["failure"].exit_code == 3
+def test_no_path_within_the_budget_is_a_no_solution_error():
+    # never below 0.08
+    a = _plan(FakeProblem(bound=lambda d: 10 * d + 0.08), risk=0.05, risk_rounds=4)
+    assert isinstance(a.failure, NoSolutionError)
+    assert "field 'risk'" in str(a.failure) and "4 rounds" in str(a.failure)
+    assert not a.result.solved and a.failure.exit_code == 3
 
 
-def test_a_failed_verification_tightens_the_target_and_replans(problem):
+def test_a_failed_verification_tightens_the_target_and_replans():
     # True failure 1.5 x the bound: the first path (bound 0.05) fails 7.5 % of the executions;
     # the target shrinks by 0.05 / upper until a path passes.
-    problem(FakeProblem(bound=lambda d: 2 * d, optimism=1.5))
     verify = VerifyConfig(trials=4000, required=True, rounds=3)
-    config, result, record = _plan(risk=0.05, verify=verify)
-    checks = record["verification"]
+    a = _plan(FakeProblem(bound=lambda d: 2 * d, optimism=1.5), risk=0.05, verify=verify)
+    checks = a.verification
     assert [c.passed for c in checks] == [False] * (len(checks) - 1) + [True]
-    assert len(checks) >= 2 and record["failure"] is None
+    assert len(checks) >= 2 and a.failure is None
     # ruled out at the third look: 225 failures of 4000 could no longer pass
     assert checks[0].trials == 3000 and checks[0].risk_mc == pytest.approx(0.075)
     assert checks[0].risk_mc_upper > 0.075
-    assert checks[-1].risk_mc_upper <= 0.05 and config.delta < 0.025
+    assert checks[-1].risk_mc_upper <= 0.05 and a.delta < 0.025
 
 
-def test_verification_that_never_passes_is_a_verification_error(problem):
-    problem(FakeProblem(bound=lambda d: 2 * d, optimism=40.0))
+def test_verification_that_never_passes_is_a_verification_error():
     verify = VerifyConfig(trials=500, required=True, rounds=2)
-    config, result, record = _plan(risk=0.05, verify=verify)
-    assert isinstance(record["failure"], VerificationError)
-    assert record["failure"].exit_code == 4 and len(record["verification"]) == 2
-    assert not result.solved and "field 'verify'" in str(record["failure"])
+    a = _plan(FakeProblem(bound=lambda d: 2 * d, optimism=40.0), risk=0.05, verify=verify)
+    assert isinstance(a.failure, VerificationError)
+    assert a.failure.exit_code == 4 and len(a.verification) == 2
+    assert not a.result.solved and "field 'verify'" in str(a.failure)
 
 
-def test_unrequired_verification_reports_and_returns_the_path(problem):
-    problem(FakeProblem(bound=lambda d: 2 * d, optimism=3.0))
-    config, result, record = _plan(risk=0.05, verify=VerifyConfig(trials=1000))
-    assert len(record["verification"]) == 1 and not record["verification"][0].passed
-    assert result.solved and record["failure"] is None
+def test_unrequired_verification_reports_and_returns_the_path():
+    a = _plan(
+        FakeProblem(bound=lambda d: 2 * d, optimism=3.0),
+        risk=0.05,
+        verify=VerifyConfig(trials=1000),
+    )
+    assert len(a.verification) == 1 and not a.verification[0].passed
+    assert a.result.solved and a.failure is None
 
 
 def test_plan_with_a_risk_budget_end_to_end(tiny_run, tmp_path):
@@ -153,16 +149,22 @@ def test_plan_with_a_risk_budget_end_to_end(tiny_run, tmp_path):
     assert "risk: the model bounds" in proc.stdout and "budget 30 %" in proc.stdout
 
 
-def test_verification_stops_at_the_first_look_that_decides(problem):
+def test_verification_stops_at_the_first_look_that_decides():
     # A path failing 1 % passes at the first look of 250 (upper bound at 98.75 % < 5 %); one
     # failing 40 % is ruled out there too (even 750 more successes could not pass it).
-    problem(FakeProblem(bound=lambda d: 2 * d, optimism=0.2))
-    _, _, record = _plan(risk=0.05, verify=VerifyConfig(trials=1000))
-    (check,) = record["verification"]
+    a = _plan(
+        FakeProblem(bound=lambda d: 2 * d, optimism=0.2),
+        risk=0.05,
+        verify=VerifyConfig(trials=1000),
+    )
+    (check,) = a.verification
     assert check.trials == 250 and check.failures == 2 and check.passed
-    problem(FakeProblem(bound=lambda d: 2 * d, optimism=8.0))
-    _, _, record = _plan(risk=0.05, verify=VerifyConfig(trials=1000))
-    (check,) = record["verification"]
+    a = _plan(
+        FakeProblem(bound=lambda d: 2 * d, optimism=8.0),
+        risk=0.05,
+        verify=VerifyConfig(trials=1000),
+    )
+    (check,) = a.verification
     assert check.trials == 250 and check.failures == 100 and not check.passed
 
 

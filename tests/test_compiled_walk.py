@@ -10,8 +10,8 @@ from ccgp_torch.collect import collect_pairs
 from ccgp_torch.config import WorldConfig
 from ccgp_torch.gp import GPPredictor, fit_exact_gp, freeze
 from ccgp_torch.gp.features import SE2Features
+from ccgp_torch.planning.validators import CertifiedValidator
 from ccgp_torch.robots.dubins_path import DubinsSegments
-from ccgp_torch.validators import CertifiedValidator
 from ccgp_torch.worlds import World
 from tests.helpers import assert_certified_sound, linear_robot, random_edges
 
@@ -149,7 +149,7 @@ def test_compiled_dubins_curves_decide_as_the_numpy_walk_and_are_sound():
 def test_the_compiled_exponential_is_within_an_ulp_of_numpy():
     """The kernel row's exponential (_scaled_exp, written out to vectorise) against np.exp,
     across the range a kernel row spans and its ends."""
-    from ccgp_torch.compiled_walk import _scaled_exp
+    from ccgp_torch.planning.compiled_walk import _scaled_exp
 
     rng = np.random.default_rng(0)
     x = np.concatenate([rng.uniform(0, 1500, 100_000), rng.uniform(0, 2, 100_000), [0, 1416]])

@@ -17,7 +17,7 @@ from ccgp_torch.data import Dataset, holdout_split
 from ccgp_torch.errors import ConfigError
 from ccgp_torch.gp import fit_exact_gp, freeze, load_checkpoint
 from ccgp_torch.gp.checkpoint import read_calibration
-from ccgp_torch.plan_execute import frozen_predictor, load_predictor
+from ccgp_torch.gp.loading import frozen_predictor, load_predictor
 from ccgp_torch.robots import make_robot
 from ccgp_torch.stages import run_collect, run_plan, run_train
 from ccgp_torch.worlds import World

@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 
 from ccgp_torch.gp import load_checkpoint
-from ccgp_torch.plan_execute import frozen_predictor
-from ccgp_torch.planning import StateIO
+from ccgp_torch.gp.loading import frozen_predictor
+from ccgp_torch.planning.ompl import StateIO
+from ccgp_torch.planning.validators import CertifiedValidator
 from ccgp_torch.robots.dubins import dubins_curve
-from ccgp_torch.validators import CertifiedValidator
 from ccgp_torch.worlds import load_world
 from tests.helpers import dubins_robot, run_cli, write_yaml
 
@@ -118,7 +118,7 @@ def test_a_steps_prediction_turns_the_short_way_through_pi(dubins_run, tiny_conf
     """risk.step_probability on SE(2): a step from heading 3.1 to -3.1 turns 0.083 rad through
     pi, not 6.2 rad the other way (through heading 0, facing the box, where the model's
     probability is higher); brute force over the short turn's 9 points."""
-    from ccgp_torch.risk import step_probability
+    from ccgp_torch.planning.risk import step_probability
 
     out, _ = dubins_run
     model, meta = load_checkpoint(out / "model")

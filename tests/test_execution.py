@@ -7,7 +7,7 @@ import pytest
 import torch
 
 from ccgp_torch.config import WorldConfig
-from ccgp_torch.execution import execute_path
+from ccgp_torch.planning.execution import execute_path
 from ccgp_torch.polylines import densify, path_length
 from ccgp_torch.worlds import World
 from tests.helpers import linear_robot

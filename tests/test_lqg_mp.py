@@ -6,7 +6,7 @@ import numpy as np
 import torch
 
 from ccgp_torch.config import WorldConfig
-from ccgp_torch.lqg_mp import lqg_mp_robot, path_score, plan_lqg_mp, position_covariances
+from ccgp_torch.planning.lqg_mp import lqg_mp_robot, path_score, plan_lqg_mp, position_covariances
 from ccgp_torch.worlds import World
 from tests.helpers import linear_robot
 

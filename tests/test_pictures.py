@@ -7,9 +7,9 @@ import numpy as np
 from matplotlib.collections import LineCollection
 
 from ccgp_torch.config import WorldConfig
-from ccgp_torch.execution import execute_path
-from ccgp_torch.planning import plan_path
-from ccgp_torch.validators import GeometricValidator
+from ccgp_torch.planning.execution import execute_path
+from ccgp_torch.planning.ompl import plan_path
+from ccgp_torch.planning.validators import GeometricValidator
 from ccgp_torch.viz.figures import plan_figure
 from ccgp_torch.viz.plan_pictures import tree_polylines
 from ccgp_torch.viz.rerun_log import GField

@@ -9,11 +9,11 @@ import torch
 
 from ccgp_torch.config import WorldConfig
 from ccgp_torch.errors import PlanningError
-from ccgp_torch.lqg_mp import plan_lqg_mp
 from ccgp_torch.parallel import intra_op_threads
-from ccgp_torch.planning import plan_path
+from ccgp_torch.planning.lqg_mp import plan_lqg_mp
+from ccgp_torch.planning.ompl import plan_path
+from ccgp_torch.planning.validators import GeometricValidator
 from ccgp_torch.seeds import derive, lqg_mp_seeds, task_seeds
-from ccgp_torch.validators import GeometricValidator
 from ccgp_torch.worlds import World
 from tests.helpers import TINY_WORLD, linear_robot
 

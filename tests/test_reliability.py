@@ -124,7 +124,7 @@ def test_planning_time_budget_bar_shows_the_time_spent():
 
     from tqdm import tqdm
 
-    from ccgp_torch.planning import _budget
+    from ccgp_torch.planning.ompl import _budget
 
     out = io.StringIO()
     bar = tqdm(total=0.3, file=out, mininterval=0)

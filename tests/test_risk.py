@@ -9,10 +9,10 @@ from scipy.stats import binom, norm
 
 from ccgp_torch.collect import collect_pairs
 from ccgp_torch.config import WorldConfig
-from ccgp_torch.execution import execute_path
 from ccgp_torch.gp import fit_exact_gp, freeze
 from ccgp_torch.gp.geometric import GeometricMean
-from ccgp_torch.risk import (
+from ccgp_torch.planning.execution import execute_path
+from ccgp_torch.planning.risk import (
     clopper_pearson_upper,
     exceeds_budget,
     expected_visits,

@@ -23,7 +23,7 @@ from ccgp_torch.gp import (
 )
 from ccgp_torch.gp.checkpoint import Calibration
 from ccgp_torch.gp.predictor import rbf_kernel
-from ccgp_torch.validators import CertifiedValidator
+from ccgp_torch.planning.validators import CertifiedValidator
 from ccgp_torch.worlds import World
 from tests.helpers import TINY_WORLD, brute_min_g, linear_robot, random_edges
 
@@ -204,7 +204,7 @@ def test_a_sparse_planning_model_frozen_from_the_exact_checkpoint(tiny_run, tiny
     """`inducing: m` plans with an SGPR of the exact GP's data and hyperparameters on m
     pivoted-Cholesky pivots: with every input it is the exact GP; with too few it is refused."""
     from ccgp_torch.config import PlanConfig, load_config
-    from ccgp_torch.plan_execute import load_predictor
+    from ccgp_torch.gp.loading import load_predictor
     from ccgp_torch.robots import make_robot
     from ccgp_torch.worlds import load_world
 
@@ -237,7 +237,7 @@ def test_a_sparse_planning_model_that_loses_too_much_is_refused(data, tmp_path):
     """A constant-mean GP of the tiny world's distances (structure a few points cannot hold):
     two inducing points lose far more than the tolerance; 150 keep within it."""
     from ccgp_torch.gp import fit_exact_gp
-    from ccgp_torch.plan_execute import SPARSE_NLL_TOLERANCE, frozen_predictor, heldout_nll
+    from ccgp_torch.gp.loading import SPARSE_NLL_TOLERANCE, frozen_predictor, heldout_nll
 
     x, d = data
     model, _ = fit_exact_gp(x[:450], d[:450], iterations=40, learning_rate=0.1, progress=False)

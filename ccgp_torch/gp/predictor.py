@@ -478,7 +478,7 @@ class GPPredictor(nn.Module):
         sq = xs.square().sum(-1, keepdim=True) + self.train_sq - 2.0 * xs @ self.train_scaled.T
         return self.outputscale * torch.exp(-0.5 * sq.clamp_min(0.0))
 
-    def _numpy_state(self) -> tuple[np.ndarray | None, ...]:
+    def numpy_state(self) -> tuple[np.ndarray | None, ...]:
         """The buffers as numpy arrays (cached: the checkpoint makes them constant)."""
         if self._numpy is None:
             self._numpy = tuple(
@@ -496,7 +496,7 @@ class GPPredictor(nn.Module):
 
     def _numpy_mean_and_kernel(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(m, D) states -> E[d] (m,), k(x, C) (m, n) and the scaled features (m, F), in numpy."""
-        inv_ls, train, train_sq, alpha, _, _ = self._numpy_state()
+        inv_ls, train, train_sq, alpha, _, _ = self.numpy_state()
         x = np.asarray(x, dtype=np.float64)
         if x.ndim != 2 or not np.isfinite(x).all():
             raise ValueError(f"GPPredictor: 'x' must be a finite (m, D) array, got shape {x.shape}")
@@ -533,7 +533,7 @@ class GPPredictor(nn.Module):
         does not. tests/test_predictor.py checks it equals `predict`.
         """
         mean, k, _ = self._numpy_mean_and_kernel(x)
-        *_, chol_inv_t, extra = self._numpy_state()
+        *_, chol_inv_t, extra = self.numpy_state()
         return mean, self._numpy_variance(k, chol_inv_t, extra)
 
     @property
@@ -590,13 +590,13 @@ class GPPredictor(nn.Module):
             return mean, var, lambda rows: self._numpy_variance(k[rows], factor)
         if self.variance_bound != "subsets":
             raise ValueError(f"GPPredictor: this {self.kind} model has no variance bound")
-        anchors, anchors_sq, subsets, factors = self._variance_subsets()
+        anchors, anchors_sq, subsets, factors = self.variance_subsets()
         nearest = np.argmin(anchors_sq - 2.0 * (xs @ anchors.T), axis=1)
         var = np.empty(len(xs))
         for anchor in np.unique(nearest):
             rows = nearest == anchor
             var[rows] = self._numpy_variance(k[rows][:, subsets[anchor]], factors[anchor])
-        chol_inv_t = self._numpy_state()[4]
+        chol_inv_t = self.numpy_state()[4]
         return mean, var, lambda rows: self._numpy_variance(k[rows], chol_inv_t)
 
     def variance_factor(self) -> np.ndarray | None:
@@ -607,14 +607,14 @@ class GPPredictor(nn.Module):
         if self.kind not in ("exact", "sgpr") or self.variance_bound == "subsets":
             return None
         if self._directions is None:
-            _, centres, centres_sq, _, factor, _ = self._numpy_state()
+            _, centres, centres_sq, _, factor, _ = self.numpy_state()
             sq = centres_sq[:, None] + centres_sq - 2.0 * (centres @ centres.T)
             kernel = self.outputscale * np.exp(-0.5 * np.maximum(sq, 0.0))
             _, _, rotation_t = np.linalg.svd(kernel @ factor, full_matrices=False)
             self._directions = np.ascontiguousarray(factor @ rotation_t.T)
         return self._directions
 
-    def _variance_subsets(self) -> tuple[np.ndarray, ...]:
+    def variance_subsets(self) -> tuple[np.ndarray, ...]:
         """The variance bound's anchors (A, F) (scaled features) and their squared norms (A,),
         each anchor's subset S_a (A, r) of training-pair indices and
         F_a = chol(k(S_a, S_a) + noise I)^-T (A, r, r)."""

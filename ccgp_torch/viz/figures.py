@@ -14,7 +14,7 @@ from matplotlib.lines import Line2D  # noqa: E402
 from matplotlib.patches import Circle, Polygon, Rectangle  # noqa: E402
 from scipy.spatial import ConvexHull  # noqa: E402
 
-from ccgp_torch.execution import TrialResults  # noqa: E402
+from ccgp_torch.planning.execution import TrialResults  # noqa: E402
 from ccgp_torch.viz.colors import G_CMAP, g_norm  # noqa: E402
 from ccgp_torch.viz.rerun_log import GField  # noqa: E402
 from ccgp_torch.worlds import Scene, World  # noqa: E402

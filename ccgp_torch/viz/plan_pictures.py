@@ -8,10 +8,10 @@ from pathlib import Path
 import numpy as np
 
 from ccgp_torch.files import atomic_write_bytes
-from ccgp_torch.plan_execute import PlanOutcome
+from ccgp_torch.planning.validators import EdgeValidator
+from ccgp_torch.planning.workflow import PlanOutcome
 from ccgp_torch.robots import Robot
 from ccgp_torch.robots.dubins import dubins_curve
-from ccgp_torch.validators import EdgeValidator
 from ccgp_torch.viz.figures import arm_plan_figure, plan_figure, save_png
 from ccgp_torch.viz.rerun_log import (
     GField,

@@ -16,8 +16,7 @@ the arms, meshes) walk in numpy.
 from __future__ import annotations
 
 import math
-import warnings
-from typing import TYPE_CHECKING
+from dataclasses import dataclass
 
 import numba
 import numpy as np
@@ -28,9 +27,6 @@ from ccgp_torch.gp.predictor import VARIANCE_FLOOR, GPPredictor
 from ccgp_torch.robots.dubins_path import DubinsSegments, dubins_poses
 from ccgp_torch.robots.planar import PlanarRobot
 from ccgp_torch.worlds.world import World, disc_distance
-
-if TYPE_CHECKING:
-    from ccgp_torch.validators import CertifiedValidator
 
 NO_BOUND, DIRECTIONS, SUBSETS = 0, 1, 2
 STRAIGHT_EDGE, DUBINS_CURVE = 0, 1
@@ -54,21 +50,56 @@ def _disc_world(world) -> bool:
     return isinstance(world, World) and not world.num_bodies
 
 
-class CompiledWalk:
-    """The walk for one CertifiedValidator: `edges` for straight edges, `curve` for a
-    Dubins curve; both count into the validator's stats."""
+@dataclass(frozen=True)
+class WalkParameters:
+    """What the walk needs of its CertifiedValidator, frozen at construction.
 
-    def __init__(self, validator: CertifiedValidator) -> None:
-        predictor = validator.predictor
-        inv_ls, centres, centres_sq, alpha, chol_inv_t, _ = predictor._numpy_state()
+    Attributes:
+        c: c(delta) of the constraint.
+        lipschitz: h's Lipschitz constant in the kernel metric (the certificate's).
+        tol: the slack below which a gap is accepted.
+        shrink: the factor every certified radius is shrunk by against round-off.
+        max_fill: cap on the points put into one gap per round.
+        max_evaluations: cap on the g-evaluations of one edge (past it: undecided, rejected).
+        newton_steps: on the geometric mean's radius equation.
+        bounded: use the predictor's variance bound (else the exact variance everywhere).
+    """
+
+    c: float
+    lipschitz: float
+    tol: float
+    shrink: float
+    max_fill: int
+    max_evaluations: int
+    newton_steps: int
+    bounded: bool
+
+
+@dataclass
+class WalkCounts:
+    """What one call of the walk spent: g-evaluations, exact variances the bound left, edges
+    left undecided, and variances clamped at VARIANCE_FLOOR."""
+
+    evaluations: int = 0
+    exact_variances: int = 0
+    undecided: int = 0
+    clamped_variances: int = 0
+
+
+class CompiledWalk:
+    """The walk for one model and one set of WalkParameters: `edges` for straight edges,
+    `curve` for a Dubins curve; each returns its decisions with the WalkCounts it spent."""
+
+    def __init__(self, predictor: GPPredictor, walk: WalkParameters) -> None:
+        inv_ls, centres, centres_sq, alpha, chol_inv_t, _ = predictor.numpy_state()
         empty = np.zeros((1, 1))
         anchors, anchors_sq, subsets = empty, np.zeros(1), np.zeros((1, 1), dtype=np.int64)
         factors = np.zeros((1, 1, 1))
-        if validator.bounded and predictor.variance_bound == "subsets":
+        if walk.bounded and predictor.variance_bound == "subsets":
             bound, head, tail = SUBSETS, empty, chol_inv_t
-            anchors, anchors_sq, subsets, factors = predictor._variance_subsets()
+            anchors, anchors_sq, subsets, factors = predictor.variance_subsets()
             anchors = anchors.T
-        elif validator.bounded:  # the factor's first directions (predict_bounded_numpy)
+        elif walk.bounded:  # the factor's first directions (predict_bounded_numpy)
             factor, width = predictor.variance_factor(), gp_predictor.VARIANCE_BOUND_DIRECTIONS
             bound, head, tail = DIRECTIONS, factor[:, :width], factor[:, width:]
         else:  # V_lat = s^2 - ||k F||^2, exact GP and SGPR alike
@@ -86,10 +117,10 @@ class CompiledWalk:
                 predictor.mean,
                 predictor.outputscale,
                 noise,
-                math.sqrt(2.0) * validator.c,
-                validator.lipschitz,
-                validator.tol,
-                validator.shrink,
+                math.sqrt(2.0) * walk.c,
+                walk.lipschitz,
+                walk.tol,
+                walk.shrink,
             ]
         )
         self.options = np.array(
@@ -97,48 +128,40 @@ class CompiledWalk:
                 bound,
                 FEATURES[type(predictor.feature_map)],
                 geometric is not None,
-                validator.max_fill,
-                validator.max_evaluations,
-                validator.newton_steps,
+                walk.max_fill,
+                walk.max_evaluations,
+                walk.newton_steps,
             ],
             dtype=np.int64,
         )
-        self.validator = validator
         # Compile now (or load numba's cache: ~0.2 s), not inside a planner's time budget: the
         # first compilation after an install takes seconds.
         self._walk(STRAIGHT_EDGE, np.zeros((0, 2)), [], [])
 
     def edges(
         self, a: np.ndarray, step: np.ndarray, rho: np.ndarray, gamma: np.ndarray
-    ) -> np.ndarray:
+    ) -> tuple[np.ndarray, WalkCounts]:
         """(E,) whether each straight edge a + t step (both (E, D)) is valid; rho and gamma
         (E,) its scaled length and geometric rate (CertifiedValidator._decide_edges)."""
         params = np.ascontiguousarray(np.concatenate([a, step], axis=1), dtype=np.float64)
         return self._walk(STRAIGHT_EDGE, params, rho, gamma)
 
-    def curve(self, segments: DubinsSegments, rho: float, gamma: float) -> bool:
+    def curve(self, segments: DubinsSegments, rho: float, gamma: float) -> tuple[bool, WalkCounts]:
         """Whether the Dubins curve is valid; rho its scaled length, gamma the geometric
         mean's Lipschitz bound along it (CertifiedValidator)."""
         params = np.concatenate(
             [segments.start, [segments.radius], segments.turns, segments.lengths]
         )
-        walk = self._walk(DUBINS_CURVE, params[None].astype(np.float64), [rho], [gamma])
-        return bool(walk[0])
+        valid, counts = self._walk(DUBINS_CURVE, params[None].astype(np.float64), [rho], [gamma])
+        return bool(valid[0]), counts
 
-    def _walk(self, curve: int, params: np.ndarray, rho, gamma) -> np.ndarray:
-        v = self.validator
+    def _walk(self, curve: int, params: np.ndarray, rho, gamma) -> tuple[np.ndarray, WalkCounts]:
         valid = np.empty(len(params), dtype=np.bool_)
         counts = np.zeros(4, dtype=np.int64)
         rho, gamma = np.asarray(rho, dtype=np.float64), np.asarray(gamma, dtype=np.float64)
         _walk(curve, params, rho, gamma, self.model, self.disc, self.scalars, self.options,
               valid, counts)  # fmt: skip
-        v.stats.evaluations += int(counts[0])
-        v.stats.exact_variances += int(counts[1])
-        v.stats.undecided += int(counts[2])
-        if counts[3]:
-            v.predictor.negative_variances += int(counts[3])
-            warnings.warn("GP variance below 1e-12 clamped (round-off)", stacklevel=4)
-        return valid
+        return valid, WalkCounts(*(int(n) for n in counts))
 
 
 @numba.njit(cache=True)

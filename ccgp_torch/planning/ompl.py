@@ -20,10 +20,10 @@ from ompl import util as ou
 
 from ccgp_torch.errors import PlanningError
 from ccgp_torch.parallel import intra_op_threads
+from ccgp_torch.planning.validators import Validator
 from ccgp_torch.polylines import path_length
 from ccgp_torch.robots.dubins_path import DubinsSegments, ompl_curve
 from ccgp_torch.seeds import ompl_seed
-from ccgp_torch.validators import Validator
 
 
 @dataclass(frozen=True)

@@ -20,21 +20,23 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from abc import ABC, abstractmethod
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 import torch
 from scipy.optimize import shgo
 
-from ccgp_torch import compiled_walk
 from ccgp_torch.gp.predictor import GPPredictor
+from ccgp_torch.planning import compiled_walk
 from ccgp_torch.robots.dubins_path import DubinsSegments
 from ccgp_torch.worlds import Scene, World
 
 if TYPE_CHECKING:
+    from ccgp_torch.config import ValidatorConfig
     from ccgp_torch.robots import Robot
 
 NUMPY_MAX_TRAIN = 512  # above this many training points the GP runs in torch (see _predict)
@@ -75,10 +77,23 @@ class Validator(ABC):
         constraint: the constraint in words, for error messages (with the fix for a failure).
     """
 
+    name: ClassVar[str]  # the `kind` of its ValidatorConfig (VALIDATORS)
     constraint = "the validity check"
 
     def __init__(self) -> None:
         self.stats = ValidatorStats()
+
+    @classmethod
+    @abstractmethod
+    def from_config(
+        cls,
+        config: ValidatorConfig,
+        predictor: GPPredictor,
+        delta: float,
+        world: World | Scene,
+        robot: Robot,
+    ) -> Validator:
+        """The validator a plan config's `validator:` names, with its settings."""
 
     def check_state(self, x: np.ndarray) -> bool:
         """(D,) state -> whether it is valid."""
@@ -150,6 +165,7 @@ class GeometricValidator(Validator):
     which is a proof because a planar robot's signed distance is 1-Lipschitz in its position.
     """
 
+    name = "geometric"
     constraint = "the collision check d >= 0 (it is inside an obstacle; move it)"
 
     def __init__(self, world: World | Scene, robot: Robot, spacing: float = 0.01) -> None:
@@ -157,6 +173,17 @@ class GeometricValidator(Validator):
         self.world = world
         self.robot = robot
         self.spacing = spacing
+
+    @classmethod
+    def from_config(
+        cls,
+        config: ValidatorConfig,
+        predictor: GPPredictor,
+        delta: float,
+        world: World | Scene,
+        robot: Robot,
+    ) -> Validator:
+        return cls(world, robot)
 
     def _distance(self, x: np.ndarray) -> np.ndarray:
         self.stats.evaluations += len(x)
@@ -200,6 +227,17 @@ class EdgeValidator(Validator):
         self.device = predictor.alpha.device
         self.use_numpy = self.device.type == "cpu" and len(predictor.alpha) <= NUMPY_MAX_TRAIN
 
+    @classmethod
+    def from_config(
+        cls,
+        config: ValidatorConfig,
+        predictor: GPPredictor,
+        delta: float,
+        world: World | Scene,
+        robot: Robot,
+    ) -> Validator:
+        return cls(predictor, delta, **config.model_dump(exclude={"kind"}))
+
     def _predict(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(m, D) -> mean (m,), variance (m,); counts the evaluations.
 
@@ -232,6 +270,8 @@ class EdgeValidator(Validator):
 class DenseValidator(EdgeValidator):
     """g at points no more than `spacing` apart along the edge (both ends included)."""
 
+    name = "dense"
+
     def __init__(self, predictor: GPPredictor, delta: float, spacing: float = 0.02) -> None:
         super().__init__(predictor, delta)
         self.spacing = spacing
@@ -251,6 +291,8 @@ class ShgoValidator(EdgeValidator):
     defaults are the paper's call (rrt_motion_val.py): shgo(G, bounds=[(0, 1)], iters=10), with
     SciPy's default sampling (simplicial) and n; n=10 with Sobol sampling is a heavier search.
     """
+
+    name = "shgo"
 
     def __init__(
         self,
@@ -335,8 +377,12 @@ class CertifiedValidator(EdgeValidator):
     tested against, and `variance_bound=False` computes the exact variance everywhere.
     """
 
+    name = "certified"
+
     # Cap on the points put into one gap per round; a deeper dip takes another round.
     max_fill = 64
+    newton_steps = 4  # on the geometric mean's radius equation (each iterate is sound)
+    shrink = 1.0 - 1e-9  # every radius is shrunk by this against round-off
 
     def __init__(
         self,
@@ -357,7 +403,17 @@ class CertifiedValidator(EdgeValidator):
         self.bounded = variance_bound and cpu and predictor.has_variance_bound and self.c > 0
         self.walk: compiled_walk.CompiledWalk | None = None  # where it covers the model
         if compiled and (self.use_numpy or self.bounded) and compiled_walk.supports(predictor):
-            self.walk = compiled_walk.CompiledWalk(self)
+            parameters = compiled_walk.WalkParameters(
+                self.c,
+                self.lipschitz,
+                tol,
+                self.shrink,
+                self.max_fill,
+                max_evaluations,
+                self.newton_steps,
+                self.bounded,
+            )
+            self.walk = compiled_walk.CompiledWalk(predictor, parameters)
 
     def h(self, x: np.ndarray) -> np.ndarray:
         """(m, D) -> (m,) h = E[d] - sqrt(2) c sqrt(V[d]); with the variance bound (class
@@ -394,7 +450,9 @@ class CertifiedValidator(EdgeValidator):
         geometric = self.certificate.geometric
         gamma = length * geometric.lipschitz if geometric else 0.0
         if self.walk is not None and isinstance(interpolate, DubinsSegments):
-            return self.walk.curve(interpolate, length * speed, gamma)
+            valid, counts = self.walk.curve(interpolate, length * speed, gamma)
+            self._tally(counts)
+            return valid
         rho, gamma = np.array([length * speed]), np.array([gamma])
         return bool(self._decide_batch(lambda ids, t: interpolate(t), rho, gamma)[0])
 
@@ -405,11 +463,19 @@ class CertifiedValidator(EdgeValidator):
         geometric = self.certificate.geometric
         gamma = geometric.rate(step) if geometric else np.zeros(len(step))
         if self.walk is not None:
-            return self.walk.edges(a, step, rho, gamma)
+            valid, counts = self.walk.edges(a, step, rho, gamma)
+            self._tally(counts)
+            return valid
         return self._decide_batch(lambda ids, t: a[ids] + t[:, None] * step[ids], rho, gamma)
 
-    newton_steps = 4  # on the geometric mean's radius equation (each iterate is sound)
-    shrink = 1.0 - 1e-9  # every radius is shrunk by this against round-off
+    def _tally(self, counts: compiled_walk.WalkCounts) -> None:
+        """Add what a compiled walk spent to the counters (its own and the predictor's)."""
+        self.stats.evaluations += counts.evaluations
+        self.stats.exact_variances += counts.exact_variances
+        self.stats.undecided += counts.undecided
+        if counts.clamped_variances:
+            self.predictor.negative_variances += counts.clamped_variances
+            warnings.warn("GP variance below 1e-12 clamped (round-off)", stacklevel=3)
 
     def _reach(self, h: np.ndarray, rho: np.ndarray, gamma: np.ndarray) -> np.ndarray:
         """Half-width in t of the interval each point certifies (shrunk against round-off):
@@ -487,3 +553,22 @@ class CertifiedValidator(EdgeValidator):
             ids = np.concatenate([ids, new_ids])
             t = np.concatenate([t, new_t])
             h = np.concatenate([h, new_h])
+
+
+# The validators by their config's `kind`: `build_validator` is the only place that looks a
+# validator up; a new one is one more class here (and its config in ValidatorConfig, which a
+# test keeps equal to this registry).
+VALIDATORS: dict[str, type[Validator]] = {
+    cls.name: cls for cls in (DenseValidator, ShgoValidator, CertifiedValidator, GeometricValidator)
+}
+
+
+def build_validator(
+    config: ValidatorConfig,
+    predictor: GPPredictor,
+    delta: float,
+    world: World | Scene,
+    robot: Robot,
+) -> Validator:
+    """The validator a plan config names, with its settings (geometric ignores delta)."""
+    return VALIDATORS[config.kind].from_config(config, predictor, delta, world, robot)

@@ -90,8 +90,8 @@ def plan_lqg_mp(
     Raises:
         PlanningError: from the planner, when start or goal is invalid.
     """
-    from ccgp_torch.planning import plan_path  # OMPL only where planning happens
-    from ccgp_torch.validators import GeometricValidator
+    from ccgp_torch.planning.ompl import plan_path  # OMPL only where planning happens
+    from ccgp_torch.planning.validators import GeometricValidator
 
     model = lqg_mp_robot(robot)
     best, best_score, scores, elapsed = None, -1.0, [], 0.0

@@ -1,42 +1,68 @@
 """Planning to a path budget: iterative risk allocation, then verification by execution.
 
-`plan_to_risk` turns the path's collision budget `risk` (Δ) into a per-state δ by iterative
-risk allocation (Ono & Williams): plan at δ, bound the path's risk B with the model
-(plan_execute.plan_bound, Boole over the tracker's steps), rescale δ by Δ / B and replan (over
-the budget, the δ rescaled is the one the path uses: its worst waypoint's probability), until
-tightness·Δ <= B <= Δ or `risk_rounds` are spent; it returns the shortest path whose bound is
-within the budget (a bound far below Δ would mean a needlessly long path). A round that finds
-no path doubles δ. With `verify`, the chosen path is executed up to `verify.trials` times in the
-true world (four batches that stop once the verdict is clear, Bonferroni-corrected); with
-`verify.required`, a path whose Clopper-Pearson upper bound exceeds Δ is not returned: the
-target the bound must meet shrinks by Δ / upper and the allocation reruns, at most
-`verify.rounds` times (this catches model error the bound cannot see).
+`plan_to_risk` turns the path's collision budget Δ into a per-state δ by iterative risk
+allocation (Ono & Williams): plan at δ, bound the path's risk B with the model (Boole over the
+tracker's steps, planning.risk), rescale δ by Δ / B and replan (over the budget, the δ rescaled
+is the one the path uses: its worst waypoint's probability), until tightness·Δ <= B <= Δ or the
+rounds are spent; it returns the shortest path whose bound is within the budget (a bound far
+below Δ would mean a needlessly long path). A round that finds no path doubles δ. With
+`verify`, the chosen path is executed up to `verify.trials` times in the true world (four
+batches that stop once the verdict is clear, Bonferroni-corrected); with `verify.required`, a
+path whose Clopper-Pearson upper bound exceeds Δ is not returned: the target the bound must
+meet shrinks by Δ / upper and the allocation reruns, at most `verify.rounds` times (this
+catches model error the bound cannot see).
 
-It calls the planner and the executor (plan_execute); neither calls it.
+It is an algorithm over the three callables it is handed (`Steps`: plan at δ, bound a path,
+execute a path), so it imports neither the workflow that calls it nor the executor.
 """
 
 from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, replace
+from typing import Generic, TypeVar
 
 import numpy as np
 
-from ccgp_torch.config import PlanConfig
-from ccgp_torch.errors import NoSolutionError, PlanningError, VerificationError
-from ccgp_torch.execution import execute_path
-from ccgp_torch.gp import GPPredictor
-from ccgp_torch.plan_execute import PlanOutcome, finish, plan_bound, plan_once
-from ccgp_torch.planning import PlanResult
-from ccgp_torch.risk import PathRiskBound, clopper_pearson_upper
-from ccgp_torch.robots import Robot
+from ccgp_torch.config import VerifyConfig
+from ccgp_torch.errors import CcgpError, NoSolutionError, PlanningError, VerificationError
+from ccgp_torch.planning.ompl import PlanResult
+from ccgp_torch.planning.risk import ObservedRisk, PathRiskBound
 from ccgp_torch.seeds import verification_seed
-from ccgp_torch.validators import Validator
-from ccgp_torch.worlds import Scene, World
 
 MAX_DELTA = 0.49  # a per-state delta below 1/2 (c(delta) > 0)
 VERIFY_LOOKS = 4  # batches of a verification, each a chance to stop early
+
+V = TypeVar("V")  # the planner's validator, passed through untouched
+
+
+@dataclass(frozen=True)
+class Steps(Generic[V]):
+    """What the allocation calls: `plan(delta)` plans once at a per-state delta (raising
+    PlanningError when it cannot start), `bound(states)` is the model's risk bound of a path,
+    `execute(states, count, seed)` gives (count,) success flags of executions in the true
+    world."""
+
+    plan: Callable[[float], tuple[PlanResult, V]]
+    bound: Callable[[np.ndarray], PathRiskBound]
+    execute: Callable[[np.ndarray, int, int], np.ndarray]
+
+
+@dataclass(frozen=True)
+class BudgetSettings:
+    """The budget and how to spend it (PlanConfig's risk fields; `planner` and `planner_budget`
+    name the planner and its time for the errors)."""
+
+    risk: float
+    rounds: int
+    tightness: float
+    verify: VerifyConfig | None
+    seed: int
+    lowest_delta: float
+    planner: str
+    planner_budget: str
 
 
 @dataclass(frozen=True)
@@ -66,52 +92,58 @@ class Verification:
 
 
 @dataclass(frozen=True)
-class _Candidate:
+class Allocation(Generic[V]):
+    """What `plan_to_risk` returns: the path (the chosen one, or on failure the last round's,
+    marked unsolved), its validator and allocated delta, its bound (None on failure), the
+    rounds and verifications, and the failure (None when a path is returned). The result's
+    planning time is that of every round and verification together."""
+
+    result: PlanResult
+    validator: V
+    delta: float
+    bound: PathRiskBound | None
+    rounds: tuple[AllocationRound, ...]
+    verification: tuple[Verification, ...]
+    failure: CcgpError | None
+
+
+@dataclass(frozen=True)
+class _Candidate(Generic[V]):
     delta: float
     result: PlanResult
-    validator: Validator
+    validator: V
     bound: PathRiskBound
 
 
-def plan_to_risk(
-    config: PlanConfig,
-    predictor: GPPredictor,
-    world: World | Scene,
-    robot: Robot,
-    progress: bool = False,
-) -> PlanOutcome:
-    """Plan to the path budget config.risk (module docstring); the outcome's `config.delta` is
-    the allocated delta, its planning time that of every round and verification together.
+def plan_to_risk(settings: BudgetSettings, steps: Steps[V]) -> Allocation[V]:
+    """Plan to the path budget settings.risk (module docstring).
 
     A failure (no path within the budget; no path that passed a required verification) is
-    returned as the outcome's `failure` with result.solved False, so that callers still write
-    what was tried.
+    returned as the allocation's `failure` with result.solved False, so that callers still
+    write what was tried.
     """
-    budget, verify = config.risk, config.verify
-    assert budget is not None
+    budget, verify = settings.risk, settings.verify
     t0 = time.perf_counter()
     target, delta = budget, budget / 2
     rounds: list[AllocationRound] = []
     checks: list[Verification] = []
-    chosen = last = None
+    chosen: _Candidate[V] | None = None
     for v in range(verify.rounds if verify is not None and verify.required else 1):
-        chosen, last, delta = _allocate(
-            config, predictor, world, robot, target, delta, rounds, progress
-        )
+        chosen, last, delta = _allocate(settings, steps, target, delta, rounds)
         if chosen is None or verify is None:
             break
-        check = _verify(config, world, robot, chosen, v)
+        check = _verify(settings, verify, steps, chosen, v)
         checks.append(check)
         if check.passed or not verify.required:
             break
         # The model was optimistic by at least this factor on this path: ask more of its bound.
         target *= budget / check.risk_mc_upper
         delta = chosen.delta * budget / check.risk_mc_upper
-    failure = None
+    failure: CcgpError | None = None
     if chosen is None:
         failure = NoSolutionError(
             f"field 'risk': no path with a risk bound within {target:g} after {len(rounds)} "
-            f"rounds of {config.planner} ({config.budget} each; per-state deltas "
+            f"rounds of {settings.planner} ({settings.planner_budget} each; per-state deltas "
             f"{', '.join(f'{r.delta:.3g}' for r in rounds)}); raise risk, risk_rounds or time"
         )
     elif verify is not None and verify.required and not checks[-1].passed:
@@ -121,7 +153,7 @@ def plan_to_risk(
             f"{checks[-1].risk_mc_upper:.4f} > risk {budget:g}); raise risk or verify.rounds"
         )
     bound = None
-    if failure is None:
+    if failure is None and chosen is not None:
         result, validator, delta, bound = (
             chosen.result,
             chosen.validator,
@@ -132,30 +164,16 @@ def plan_to_risk(
         result, validator, delta = last
         result = replace(result, solved=False)
     result = replace(result, planning_time_s=time.perf_counter() - t0)
-    return finish(
-        config.model_copy(update={"delta": delta}),
-        predictor,
-        world,
-        robot,
-        result,
-        validator,
-        bound,
-        allocation=tuple(rounds),
-        verification=tuple(checks),
-        failure=failure,
-    )
+    return Allocation(result, validator, delta, bound, tuple(rounds), tuple(checks), failure)
 
 
 def _allocate(
-    config: PlanConfig,
-    predictor: GPPredictor,
-    world: World | Scene,
-    robot: Robot,
+    settings: BudgetSettings,
+    steps: Steps[V],
     target: float,
     delta: float,
     rounds: list[AllocationRound],
-    progress: bool,
-) -> tuple[_Candidate | None, tuple[PlanResult, Validator, float], float]:
+) -> tuple[_Candidate[V] | None, tuple[PlanResult, V, float], float]:
     """Iterative risk allocation to `target`, from `delta`, appending to `rounds`: the shortest
     path whose bound is <= target (None if none), the last round's plan, and the delta a
     further round would start from.
@@ -163,16 +181,17 @@ def _allocate(
     Raises:
         PlanningError: no round could plan at all (e.g. the start fails every delta tried).
     """
-    lowest = predictor.min_delta * (1 + 1e-9)
-    best, last, error = None, None, None
+    lowest = settings.lowest_delta * (1 + 1e-9)
+    best: _Candidate[V] | None = None
+    last: tuple[PlanResult, V, float] | None = None
+    error: PlanningError | None = None
     low, high = 0.0, 1.0  # deltas known too low (no path, or a needlessly safe one) / too high
     previous = None  # the last round's path
-    for _ in range(config.risk_rounds):
+    for _ in range(settings.rounds):
         delta = float(np.clip(delta, lowest, MAX_DELTA))
+        result: PlanResult | None
         try:
-            result, validator = plan_once(
-                config.model_copy(update={"delta": delta}), predictor, world, robot, progress
-            )
+            result, validator = steps.plan(delta)
         except PlanningError as exc:  # e.g. a start that fails this delta's constraint
             error, result = exc, None
         if result is None or not result.solved:
@@ -183,12 +202,12 @@ def _allocate(
             delta = _between(2 * delta, low, high)
             continue
         last = (result, validator, delta)
-        path_bound = plan_bound(config, predictor, robot, result.states)
+        path_bound = steps.bound(result.states)
         bound = path_bound.bound
         rounds.append(AllocationRound(delta, True, result.length, bound, result.planning_time_s))
         if bound <= target and (best is None or result.length < best.result.length):
             best = _Candidate(delta, result, validator, path_bound)
-        if config.risk_tightness * target <= bound <= target:
+        if settings.tightness * target <= bound <= target:
             break
         if bound == 0.0 or (bound > target and delta <= lowest):
             break  # nothing to rescale by, or no lower delta to try
@@ -204,6 +223,7 @@ def _allocate(
             low = max(low, delta)
             delta = _between(delta * target / bound, low, high)
     if last is None:
+        assert error is not None  # every round raised
         raise error
     return best, last, delta
 
@@ -217,41 +237,36 @@ def _between(delta: float, low: float, high: float) -> float:
 
 
 def _verify(
-    config: PlanConfig, world: World | Scene, robot: Robot, chosen: _Candidate, round_: int
+    settings: BudgetSettings,
+    verify: VerifyConfig,
+    steps: Steps[V],
+    chosen: _Candidate[V],
+    round_: int,
 ) -> Verification:
     """Execute the chosen path up to verify.trials times (their own seeds) against the budget,
     in VERIFY_LOOKS equal batches: stop at the first look whose upper bound is within the
     budget, or once no later look could bring it there. Each look's bound is at confidence
     1 - (1 - confidence) / VERIFY_LOOKS (Bonferroni), so the verdict keeps `confidence` however
     early it comes."""
-    verify = config.verify
     confidence = 1 - (1 - verify.confidence) / VERIFY_LOOKS
     batch = math.ceil(verify.trials / VERIFY_LOOKS)
-    failures = trials = 0
+    success: list[np.ndarray] = []
     for look in range(VERIFY_LOOKS):
-        count = min(batch, verify.trials - trials)
+        count = min(batch, verify.trials - sum(map(len, success)))
         if count <= 0:
             break
-        executions = execute_path(
-            robot,
-            world,
-            chosen.result.states,
-            count,
-            seed=verification_seed(config.seed, round_, look),
-            waypoint_spacing=config.waypoint_spacing,
-        )
-        failures += count - int(executions.success.sum())
-        trials += count
-        upper = clopper_pearson_upper(failures, trials, confidence)
-        best_case = clopper_pearson_upper(failures, verify.trials, confidence)
-        if upper <= config.risk or best_case > config.risk:
+        seed = verification_seed(settings.seed, round_, look)
+        success.append(steps.execute(chosen.result.states, count, seed))
+        observed = ObservedRisk.of(np.concatenate(success), confidence)
+        best_case = ObservedRisk(observed.failures, verify.trials, confidence)
+        if observed.upper <= settings.risk or best_case.upper > settings.risk:
             break
     return Verification(
         chosen.delta,
-        trials,
-        failures,
-        failures / trials,
-        upper,
+        observed.trials,
+        observed.failures,
+        observed.rate,
+        observed.upper,
         verify.confidence,
-        upper <= config.risk,
+        observed.upper <= settings.risk,
     )

@@ -1,150 +1,41 @@
 """Plan one path and execute it: the one workflow behind `ccgp plan` and every cell of a sweep.
 
-`load_predictor` opens a checkpoint for a plan config, checked against its world and robot.
 `plan_and_execute` builds the validator the config names, plans with OMPL (`plan_once`; with
-a path budget `risk`, the allocation rounds of ccgp_torch.budget), and `finish`es: executes a
-solution `config.trials` times with the noisy robot, bounds its risk with the model and
-evaluates g along the path; `lqg_mp_and_execute` does the same with the LQG-MP baseline as
-the planner. Seeds follow ccgp_torch.seeds: OMPL from the config's seed, the executions from
+a path budget `risk`, the allocation rounds of planning.budget, handed this module's planner,
+bound and executor), and `finish`es: executes a solution `config.trials` times with the noisy
+robot, bounds its risk with the model and evaluates g along the path; `lqg_mp_and_execute`
+does the same with the LQG-MP baseline as the planner. Seeds follow ccgp_torch.seeds: OMPL from the config's seed, the executions from
 execution_seed(seed). Files, pictures and recordings are the callers' (stages, sweep, viz/).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import numpy as np
-import torch
 
-from ccgp_torch.config import PlanConfig, ValidatorConfig
-from ccgp_torch.devices import resolve_device
-from ccgp_torch.errors import CcgpError, CheckpointError, ConfigError
-from ccgp_torch.execution import TrialResults, execute_path
-from ccgp_torch.gp import CheckpointMeta, GPModel, GPPredictor, freeze, load_checkpoint
-from ccgp_torch.gp.checkpoint import read_calibration
-from ccgp_torch.gp.geometric import GeometricMean
-from ccgp_torch.gp.predictor import gaussian_nll
-from ccgp_torch.lqg_mp import plan_lqg_mp
-from ccgp_torch.planning import PlanResult, plan_path
+from ccgp_torch.config import PlanConfig
+from ccgp_torch.errors import CcgpError, ConfigError
+from ccgp_torch.gp.predictor import GPPredictor
+from ccgp_torch.planning.budget import (
+    AllocationRound,
+    BudgetSettings,
+    Steps,
+    Verification,
+    plan_to_risk,
+)
+from ccgp_torch.planning.execution import TrialResults, execute_path
+from ccgp_torch.planning.lqg_mp import plan_lqg_mp
+from ccgp_torch.planning.ompl import PlanResult, plan_path
+from ccgp_torch.planning.risk import ObservedRisk, PathRiskBound, path_risk_bound
+from ccgp_torch.planning.validators import DenseValidator, Validator, build_validator
 from ccgp_torch.polylines import path_length
-from ccgp_torch.risk import PathRiskBound, clopper_pearson_upper, path_risk_bound
 from ccgp_torch.robots import Robot
 from ccgp_torch.seeds import bound_seed, execution_seed
-from ccgp_torch.validators import (
-    CertifiedValidator,
-    DenseValidator,
-    GeometricValidator,
-    ShgoValidator,
-    Validator,
-)
-from ccgp_torch.worlds import Scene, World, world_mismatch
+from ccgp_torch.worlds import Scene, World
 
-SPARSE_NLL_TOLERANCE = 0.05  # nats a held-out pair a sparse planning model may lose
 REPORT_SPACING = 0.005  # metres (an arm: rad) between points where the path's g is reported
-VALIDATORS = {"dense": DenseValidator, "shgo": ShgoValidator, "certified": CertifiedValidator}
-
-
-def load_predictor(
-    checkpoint: Path | str, config: PlanConfig, world: World | Scene, robot: Robot
-) -> GPPredictor:
-    """The frozen predictor of a checkpoint, on the config's device with its variance, after
-    checking that the checkpoint was trained for this world and robot."""
-    checkpoint = Path(checkpoint)
-    model, meta = load_checkpoint(checkpoint, resolve_device(config.device))
-    problems = []
-    if meta.robot != config.robot.kind:
-        problems.append(
-            f"field 'robot': it was trained for the {meta.robot} robot, the plan config's is "
-            f"the {config.robot.kind} robot"
-        )
-    elif meta.state_dim != robot.state_dim:
-        problems.append(
-            f"field 'state_dim': its states have {meta.state_dim} values, this "
-            f"{config.robot.kind} robot's have {robot.state_dim}"
-        )
-    mismatch = world_mismatch(meta.world_hash, meta.world, world, config.world)
-    if mismatch:
-        problems.append(f"field 'world_hash': {mismatch}")
-    if problems:
-        raise CheckpointError(
-            f"{checkpoint}/meta.json: trained for another problem: {'; '.join(problems)}. "
-            "Train a model for this robot and world (or plan with the config it was trained for)"
-        )
-    predictive = config.variance == "predictive"
-    return frozen_predictor(checkpoint, model, meta, world, robot, predictive, config.inducing)
-
-
-def frozen_predictor(
-    checkpoint: Path | str,
-    model: GPModel,
-    meta: CheckpointMeta,
-    world: World | Scene,
-    robot: Robot,
-    include_noise: bool = True,
-    inducing: int | None = None,
-) -> GPPredictor:
-    """A loaded checkpoint's model frozen with all its meta.json names: the feature map, the
-    geometric prior mean (from this world and robot), the conformal calibration pairs; with
-    `inducing`, as a sparse model of the exact one (kinds.freeze), refused when it loses more
-    than SPARSE_NLL_TOLERANCE nats a pair of held-out NLL against it.
-
-    Raises:
-        ConfigError: a sparse model that loses too much.
-    """
-    geometric = GeometricMean(robot, world) if meta.prior_mean == "geometric" else None
-    predictor = freeze(model, include_noise, meta.features(), geometric, inducing)
-    predictor.label = meta.label
-    if meta.calibration != "conformal":
-        if inducing is not None:
-            raise ConfigError(
-                "field 'inducing': a sparse planning model is checked on the checkpoint's "
-                "held-out pairs, which only a conformal checkpoint keeps (train with "
-                "calibration: conformal)",
-                "inducing",
-            )
-        return predictor
-    calibration = read_calibration(checkpoint)  # the held-out pairs
-    x, d = calibration.inputs.to(predictor.alpha), calibration.targets.to(predictor.alpha)
-    cached = None
-    if calibration.mean is not None:
-        cached = (calibration.mean.to(x), calibration.latent_variance.to(x))
-    if inducing is None:
-        predictor.calibrate(x, d, cached, meta.calibration_bins)
-        return predictor
-    if cached is None:
-        exact_nll = heldout_nll(freeze(model, include_noise, meta.features(), geometric), x, d)
-    else:  # the same hyperparameters and variance setting, so the same noise
-        exact_nll = gaussian_nll(cached[0], predictor.variance_from_latent(cached[1]), d)
-    loss = heldout_nll(predictor, x, d) - exact_nll
-    if loss > SPARSE_NLL_TOLERANCE:
-        raise ConfigError(
-            f"field 'inducing': {inducing} inducing points lose {loss:.3f} nats a pair of "
-            f"held-out NLL against the exact GP (at most {SPARSE_NLL_TOLERANCE}); raise "
-            "inducing, or plan with the exact model (inducing: null)",
-            "inducing",
-        )
-    predictor.calibrate(x, d, bins=meta.calibration_bins)
-    return predictor
-
-
-def heldout_nll(predictor: GPPredictor, x: torch.Tensor, d: torch.Tensor) -> float:
-    """The mean Gaussian negative log likelihood of distances d (n,) at states x (n, D)."""
-    return gaussian_nll(*predictor.predict(x), d)
-
-
-def build_validator(
-    config: ValidatorConfig,
-    predictor: GPPredictor,
-    delta: float,
-    world: World | Scene,
-    robot: Robot,
-) -> Validator:
-    """The validator a plan config names, with its settings (geometric ignores delta)."""
-    if config.kind == "geometric":
-        return GeometricValidator(world, robot)
-    return VALIDATORS[config.kind](predictor, delta, **config.model_dump(exclude={"kind"}))
 
 
 @dataclass(frozen=True)
@@ -161,7 +52,7 @@ class PlanOutcome:
         reference_g: (M,) g along it (the GP's view, for any planner).
         reporter: the dense validator that computed reference_g (counted apart from the
             planner's); pictures take their g-field from it.
-        bound: the model's path risk bound (ccgp_torch.risk; None when there is no path).
+        bound: the model's path risk bound (ccgp_torch.planning.risk; None when there is no path).
         allocation: with `risk`, the rounds of the risk allocation (budget.AllocationRound).
         verification: with `risk` and `verify`, its rounds (budget.Verification).
         failure: with `risk`, why no path is returned (result.solved is then False); the
@@ -176,8 +67,8 @@ class PlanOutcome:
     reference_g: np.ndarray
     reporter: DenseValidator
     bound: PathRiskBound | None = None
-    allocation: tuple[Any, ...] = ()
-    verification: tuple[Any, ...] = ()
+    allocation: tuple[AllocationRound, ...] = ()
+    verification: tuple[Verification, ...] = ()
     failure: CcgpError | None = field(default=None, compare=False)
 
     @property
@@ -220,10 +111,9 @@ class PlanOutcome:
         if self.bound is not None:
             record["risk_bound"] = self.bound.bound
         if self.trials is not None:
-            trials = len(self.trials.success)
-            failures = trials - int(self.trials.success.sum())
-            record["risk_mc"] = failures / trials
-            record["risk_mc_upper"] = clopper_pearson_upper(failures, trials)
+            observed = ObservedRisk.of(self.trials.success)
+            record["risk_mc"] = observed.rate
+            record["risk_mc_upper"] = observed.upper
         if self.allocation:
             record["allocation"] = [vars(r) for r in self.allocation]
         if self.verification:
@@ -266,12 +156,43 @@ def plan_and_execute(
         ConfigError: a start or goal with the wrong number of values for the robot.
         PlanningError: an unknown planner, or a start or goal that is invalid.
     """
-    if config.risk is not None:
-        from ccgp_torch.budget import plan_to_risk  # it calls back into this module
+    if config.risk is None:
+        result, validator = plan_once(config, predictor, world, robot, progress)
+        return finish(config, predictor, world, robot, result, validator)
+    settings = BudgetSettings(
+        risk=config.risk,
+        rounds=config.risk_rounds,
+        tightness=config.risk_tightness,
+        verify=config.verify,
+        seed=config.seed,
+        lowest_delta=predictor.min_delta,
+        planner=config.planner,
+        planner_budget=config.budget,
+    )
 
-        return plan_to_risk(config, predictor, world, robot, progress)
-    result, validator = plan_once(config, predictor, world, robot, progress)
-    return finish(config, predictor, world, robot, result, validator)
+    def plan_at(delta: float) -> tuple[PlanResult, Validator]:
+        return plan_once(
+            config.model_copy(update={"delta": delta}), predictor, world, robot, progress
+        )
+
+    def execute(states: np.ndarray, count: int, seed: int) -> np.ndarray:
+        spacing = config.waypoint_spacing
+        return execute_path(robot, world, states, count, seed, spacing).success
+
+    steps = Steps(plan_at, lambda states: plan_bound(config, predictor, robot, states), execute)
+    allocation = plan_to_risk(settings, steps)
+    return finish(
+        config.model_copy(update={"delta": allocation.delta}),
+        predictor,
+        world,
+        robot,
+        allocation.result,
+        allocation.validator,
+        allocation.bound,
+        allocation=allocation.rounds,
+        verification=allocation.verification,
+        failure=allocation.failure,
+    )
 
 
 def plan_once(
@@ -348,11 +269,13 @@ def finish(
     result: PlanResult,
     validator: Validator | None,
     bound: PathRiskBound | None = None,
-    **budget: Any,
+    allocation: tuple[AllocationRound, ...] = (),
+    verification: tuple[Verification, ...] = (),
+    failure: CcgpError | None = None,
 ) -> PlanOutcome:
     """The PlanOutcome of a planned path: its executions (when solved), the model's risk
-    bound (`bound` when the caller has it already), and g along it; `budget` holds the
-    allocation's records (PlanOutcome's fields)."""
+    bound (`bound` when the caller has it already), and g along it; with a path budget, the
+    allocation's rounds, verifications and failure (PlanOutcome's fields)."""
     trials = None
     if result.solved and config.trials:
         trials = execute_path(
@@ -371,7 +294,17 @@ def finish(
     if bound is None and len(result.states):
         bound = plan_bound(config, predictor, robot, result.states)
     return PlanOutcome(
-        config, result, validator, trials, reference, reference_g, reporter, bound, **budget
+        config,
+        result,
+        validator,
+        trials,
+        reference,
+        reference_g,
+        reporter,
+        bound,
+        allocation,
+        verification,
+        failure,
     )
 
 

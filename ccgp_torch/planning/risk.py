@@ -107,6 +107,34 @@ def path_risk_bound(
     return PathRiskBound(waypoints, p, expected_visits(robot, waypoints, seed, rollouts))
 
 
+@dataclass(frozen=True)
+class ObservedRisk:
+    """What `trials` executions of a path show of its risk: `failures` (not reaching the goal
+    collision-free), their rate, and its one-sided Clopper-Pearson `upper` bound at
+    `confidence`. The one place an execution count becomes a risk (workflow, budget, report)."""
+
+    failures: int
+    trials: int
+    confidence: float = 0.95
+
+    @classmethod
+    def of(cls, success: np.ndarray, confidence: float = 0.95) -> ObservedRisk:
+        """(N,) per-execution success flags -> their observed risk."""
+        return cls(len(success) - int(np.sum(success)), len(success), confidence)
+
+    @property
+    def rate(self) -> float:
+        return self.failures / self.trials
+
+    @property
+    def upper(self) -> float:
+        return clopper_pearson_upper(self.failures, self.trials, self.confidence)
+
+    def exceeds(self, budget: float, level: float = 0.05) -> bool:
+        """Whether the failures reject "failure <= budget" (exceeds_budget)."""
+        return exceeds_budget(self.failures, self.trials, budget, level)
+
+
 def clopper_pearson_upper(failures: int, trials: int, confidence: float = 0.95) -> float:
     """The one-sided upper confidence bound of a failure probability from `failures` of
     `trials` independent executions: the p with P(Binomial(trials, p) <= failures) =

@@ -1,0 +1,17 @@
+"""Planning: validators, OMPL, the path's risk, execution, the path budget and the workflow.
+
+The modules import one way, each only those listed before it (tests/test_layers.py checks):
+
+- `validators`, `compiled_walk`: the chance constraint on states, edges and curves
+  (`build_validator` looks one up by its config's kind in `VALIDATORS`); the compiled walk is
+  handed a frozen `WalkParameters` and returns what it spent.
+- `ompl`: state spaces, planners by name, the motion validator, path extraction.
+- `risk`: the model's bound on a path's risk, and `ObservedRisk` (what executions show).
+- `execution`: executing a path many times with the noisy robot.
+- `lqg_mp`: the LQG-MP baseline.
+- `budget`: planning to a path budget, an algorithm over the callables it is handed.
+- `workflow`: plan, execute and bound one path (`plan_and_execute`), what `ccgp plan` and
+  each cell of a sweep run.
+
+Opening a checkpoint for planning is gp.loading's (`load_predictor`).
+"""
