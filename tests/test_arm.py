@@ -19,7 +19,8 @@ from ccgp_torch.gp.features import ForwardKinematicsFeatures
 from ccgp_torch.gp.fk_kernel import ControlPoints, ForwardKinematicsKernel
 from ccgp_torch.gp.predictor import GPPredictor
 from ccgp_torch.robots import ArmRobot, make_robot
-from ccgp_torch.robots.arm import distance_request, read_urdf
+from ccgp_torch.robots.arm import read_urdf
+from ccgp_torch.robots.arm_collision import distance_request
 from ccgp_torch.worlds import Scene
 from tests.helpers import REPO, rrd_entities
 

@@ -15,7 +15,7 @@ from scipy.spatial.transform import Rotation
 from ccgp_torch.cli import _with_request
 from ccgp_torch.config import PlanConfig, SceneConfig, load_config, validate_config
 from ccgp_torch.errors import ConfigError
-from ccgp_torch.robots.arm import distance_request
+from ccgp_torch.robots.arm_collision import distance_request
 from ccgp_torch.worlds import load_world
 from ccgp_torch.worlds.scene import Scene
 from tests.helpers import REPO

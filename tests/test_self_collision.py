@@ -13,7 +13,8 @@ import torch
 from ccgp_torch.config import ArmRobotConfig, SceneConfig, validate_config
 from ccgp_torch.errors import ConfigError
 from ccgp_torch.robots import make_robot
-from ccgp_torch.robots.arm import ArmRobot, distance_request
+from ccgp_torch.robots.arm import ArmRobot
+from ccgp_torch.robots.arm_collision import distance_request
 from ccgp_torch.robots.urdf import parse_urdf, read_srdf, read_urdf, srdf_disabled_pairs
 from ccgp_torch.worlds.scene import Scene
 from tests.helpers import REPO

@@ -12,6 +12,7 @@ import torch
 from linear_operator.utils.errors import NotPSDError
 from tqdm.auto import tqdm
 
+from ccgp_torch.config import TrainConfig, default
 from ccgp_torch.errors import ConfigError, DataError
 from ccgp_torch.gp.linalg import stable_cholesky
 from ccgp_torch.gp.models import (
@@ -28,8 +29,10 @@ from ccgp_torch.gp.models import (
 # Exact GPs here are small enough for a Cholesky; above GPyTorch's default of 800 points it
 # would switch to CG/Lanczos approximations, which neither the fit nor the predictor wants.
 MAX_CHOLESKY = 100_000
-# The noise variance's default lower bound in the targets' units: GPyTorch's.
-NOISE_FLOOR = 1e-4
+# The fits' defaults are TrainConfig's (the noise floor: GPyTorch's, in the targets' units).
+ITERATIONS = default(TrainConfig, "iterations")
+LEARNING_RATE = default(TrainConfig, "learning_rate")
+NOISE_FLOOR = default(TrainConfig, "noise_floor")
 
 
 def _initialize(model: GPModel, train_y: torch.Tensor, noise_floor: float) -> None:
@@ -100,8 +103,8 @@ def _optimise(
 def fit_exact_gp(
     train_x: torch.Tensor,
     train_y: torch.Tensor,
-    iterations: int = 150,
-    learning_rate: float = 0.05,
+    iterations: int = ITERATIONS,
+    learning_rate: float = LEARNING_RATE,
     progress: bool = True,
     optimizer: str = "adam",
     ard: bool = True,
@@ -194,8 +197,8 @@ def fit_sgpr(
     train_x: torch.Tensor,
     train_y: torch.Tensor,
     inducing_points: int = 100,
-    iterations: int = 150,
-    learning_rate: float = 0.05,
+    iterations: int = ITERATIONS,
+    learning_rate: float = LEARNING_RATE,
     seed: int = 0,
     progress: bool = True,
     optimizer: str = "adam",

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
+from ccgp_torch.config import WAYPOINT_SPACING
 from ccgp_torch.robots import Robot
 from ccgp_torch.worlds import Scene, World
 
@@ -69,7 +70,7 @@ def execute_path(
     states: np.ndarray,
     trials: int,
     seed: int,
-    waypoint_spacing: float = 0.5,
+    waypoint_spacing: float = WAYPOINT_SPACING,
 ) -> TrialResults:
     """Execute the path `states` (K, D) `trials` times, all trials batched in one rollout."""
     path = torch.as_tensor(robot.reference_path(states, waypoint_spacing))

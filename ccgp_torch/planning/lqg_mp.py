@@ -22,6 +22,7 @@ import numpy as np
 import torch
 from scipy.stats import norm
 
+from ccgp_torch.config import WAYPOINT_SPACING
 from ccgp_torch.polylines import densify
 from ccgp_torch.robots import LinearRobot
 from ccgp_torch.seeds import lqg_mp_seeds
@@ -82,7 +83,7 @@ def plan_lqg_mp(
     candidates: int = 100,
     planner: str = "RRT",
     time_per_candidate: float = 1.0,
-    waypoint_spacing: float = 0.5,
+    waypoint_spacing: float = WAYPOINT_SPACING,
     seed: int = 0,
 ) -> LQGMPResult:
     """Plan `candidates` geometric paths and return the one LQG-MP scores best.

@@ -18,6 +18,7 @@ from ompl import base as ob
 from ompl import geometric as og
 from ompl import util as ou
 
+from ccgp_torch.config import GOAL_THRESHOLD
 from ccgp_torch.errors import PlanningError
 from ccgp_torch.parallel import intra_op_threads
 from ccgp_torch.planning.validators import Validator
@@ -179,7 +180,7 @@ def plan_path(
     *,
     planner: str = "RRT",
     time_limit: float = 5.0,
-    goal_threshold: float = 0.05,
+    goal_threshold: float = GOAL_THRESHOLD,
     step_range: float | None = None,
     max_edges: int | None = None,
     seed: int = 0,

@@ -30,13 +30,19 @@ import numpy as np
 import torch
 from scipy.optimize import shgo
 
+from ccgp_torch.config import (
+    CertifiedValidatorConfig,
+    DenseValidatorConfig,
+    ShgoValidatorConfig,
+    ValidatorConfig,
+    default,
+)
 from ccgp_torch.gp.predictor import GPPredictor
 from ccgp_torch.planning import compiled_walk
 from ccgp_torch.robots.dubins_path import DubinsSegments
 from ccgp_torch.worlds import Scene, World
 
 if TYPE_CHECKING:
-    from ccgp_torch.config import ValidatorConfig
     from ccgp_torch.robots import Robot
 
 NUMPY_MAX_TRAIN = 512  # above this many training points the GP runs in torch (see _predict)
@@ -272,7 +278,12 @@ class DenseValidator(EdgeValidator):
 
     name = "dense"
 
-    def __init__(self, predictor: GPPredictor, delta: float, spacing: float = 0.02) -> None:
+    def __init__(
+        self,
+        predictor: GPPredictor,
+        delta: float,
+        spacing: float = default(DenseValidatorConfig, "spacing"),
+    ) -> None:
         super().__init__(predictor, delta)
         self.spacing = spacing
 
@@ -298,9 +309,9 @@ class ShgoValidator(EdgeValidator):
         self,
         predictor: GPPredictor,
         delta: float,
-        n: int | None = None,
-        iters: int = 10,
-        sampling_method: str = "simplicial",
+        n: int | None = default(ShgoValidatorConfig, "n"),
+        iters: int = default(ShgoValidatorConfig, "iters"),
+        sampling_method: str = default(ShgoValidatorConfig, "sampling_method"),
     ) -> None:
         super().__init__(predictor, delta)
         self.options = {"iters": iters, "sampling_method": sampling_method}
@@ -388,8 +399,8 @@ class CertifiedValidator(EdgeValidator):
         self,
         predictor: GPPredictor,
         delta: float,
-        tol: float = 1e-6,
-        max_evaluations: int = 10_000,
+        tol: float = default(CertifiedValidatorConfig, "tol"),
+        max_evaluations: int = default(CertifiedValidatorConfig, "max_evaluations"),
         compiled: bool = True,
         variance_bound: bool = True,
     ) -> None:

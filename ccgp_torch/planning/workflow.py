@@ -4,8 +4,9 @@
 a path budget `risk`, the allocation rounds of planning.budget, handed this module's planner,
 bound and executor), and `finish`es: executes a solution `config.trials` times with the noisy
 robot, bounds its risk with the model and evaluates g along the path; `lqg_mp_and_execute`
-does the same with the LQG-MP baseline as the planner. Seeds follow ccgp_torch.seeds: OMPL from the config's seed, the executions from
-execution_seed(seed). Files, pictures and recordings are the callers' (stages, sweep, viz/).
+does the same with the LQG-MP baseline as the planner. Seeds follow ccgp_torch.seeds: OMPL from
+the config's seed, the executions from execution_seed(seed). Files, pictures and recordings
+are the callers' (stages, sweep, viz/).
 """
 
 from __future__ import annotations

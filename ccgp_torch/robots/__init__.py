@@ -10,7 +10,8 @@ which robot it is: `state_dim`, `turning_radius` (None: straight edges in R^n),
 from ccgp_torch.config import ArmRobotConfig, DubinsRobotConfig, LinearRobotConfig
 from ccgp_torch.robots.arm import ArmRobot
 from ccgp_torch.robots.dubins import DubinsRobot
-from ccgp_torch.robots.linear import LinearRobot, Rollout
+from ccgp_torch.robots.linear import LinearRobot
+from ccgp_torch.robots.rollout import Rollout
 
 Robot = LinearRobot | DubinsRobot | ArmRobot
 ROBOTS = {"linear": LinearRobot, "dubins": DubinsRobot, "arm": ArmRobot}

@@ -12,20 +12,20 @@ its GJK is accurate to about 1e-4 m on cylinders, far below the data's noise).
 
 from __future__ import annotations
 
-import math
 from functools import cached_property
 from typing import Any
 
 import fcl
-import numba
 import numpy as np
 import torch
 
 from ccgp_torch.config import ArmRobotConfig
 from ccgp_torch.errors import ConfigError
 from ccgp_torch.polylines import densify, random_lines
+from ccgp_torch.robots.arm_collision import bounding_radius, distance_request, sphere_clearance
 from ccgp_torch.robots.fk import CompiledChain
-from ccgp_torch.robots.linear import LinearRobot, Rollout
+from ccgp_torch.robots.linear import LinearRobot
+from ccgp_torch.robots.rollout import Rollout
 from ccgp_torch.robots.urdf import (
     adjacent_pairs,
     carried_links,
@@ -39,24 +39,7 @@ from ccgp_torch.robots.urdf import (
     srdf_disabled_pairs,
     strip_declaration,
 )
-from ccgp_torch.worlds.scene import Scene, obstacle_distance
-
-
-def distance_request() -> fcl.DistanceRequest:
-    """Signed distance by FCL's own GJK/EPA (GST_INDEP: ~3x closer to the truth on cylinders
-    than libccd, 1e-4 m against 4e-4 m in tests/test_arm.py, at the same cost)."""
-    return fcl.DistanceRequest(
-        enable_signed_distance=True, gjk_solver_type=fcl.GJKSolverType.GST_INDEP
-    )
-
-
-def _bounding_radius(shape) -> float:
-    """Radius of a sphere about the shape's centre that encloses it."""
-    if isinstance(shape, fcl.Box):
-        return float(np.linalg.norm(shape.side)) / 2
-    if isinstance(shape, fcl.Cylinder):
-        return float(np.hypot(shape.radius, shape.lz / 2))
-    return float(shape.radius)
+from ccgp_torch.worlds.scene import Scene
 
 
 class ArmRobot:
@@ -123,7 +106,7 @@ class ArmRobot:
         shapes = collision_shapes(robot, place)
         self.shape_links = [s[0] for s in shapes]  # each primitive's own link, for the SRDF
         self.shapes = [s[1:] for s in shapes]  # (chain link carrying it, fcl geometry, pose)
-        self.shape_radii = np.array([_bounding_radius(s) for _, s, _ in self.shapes])
+        self.shape_radii = np.array([bounding_radius(s) for _, s, _ in self.shapes])
         self.self_pairs = self._self_pairs(robot) if self_collision else np.zeros((0, 2), int)
 
     def _self_pairs(self, robot) -> np.ndarray:
@@ -303,7 +286,7 @@ class ArmRobot:
 
     @cached_property
     def _sphere_layout(self) -> tuple[np.ndarray, ...]:
-        """For `_sphere_clearance`, an arm of spheres grouped by the chain link that carries
+        """For `sphere_clearance`, an arm of spheres grouped by the chain link that carries
         them: each sphere's centre in its link (S, 3) and radius (S,); the sphere indices
         ordered by group (S,), group g's from members[start[g]] to members[start[g + 1]]; each
         group's link (G,), bounding ball centre in that link (G, 3) and radius (G,); the self
@@ -346,7 +329,7 @@ class ArmRobot:
         exactly. A sphere's bound is its signed distance (the obstacles are convex, so a
         sphere's penetration depth is its radius minus its centre's signed distance too) and
         is used as is: python-fcl's GJK answer is off by ~1e-6 and varies between calls. An
-        arm made of spheres (the MBM Panda) takes one compiled pass (`_sphere_clearance`).
+        arm made of spheres (the MBM Panda) takes one compiled pass (arm_collision.py).
         """
         shape = states.shape[:-1]
         q = states.reshape(-1, self.state_dim)
@@ -355,7 +338,7 @@ class ArmRobot:
         carrier, locals_, spheres = self._shape_layout
         transforms = self.transforms(q.numpy())
         if spheres.all():  # every pair's bound is its distance: one compiled pass
-            out = _sphere_clearance(transforms, *self._sphere_layout, *world.distance_arrays)
+            out = sphere_clearance(transforms, *self._sphere_layout, *world.distance_arrays)
             return torch.as_tensor(out).reshape(shape)
         poses = transforms[:, carrier] @ locals_  # (N, S, 4, 4)
         centers = poses[..., :3, 3]
@@ -453,81 +436,3 @@ class ArmRobot:
 
 def _rebuild(args: tuple, settings: dict) -> ArmRobot:
     return ArmRobot(*args, **settings)
-
-
-@numba.njit(cache=True)
-def _sphere_clearance(
-    transforms, offsets, radii, members, start, links, ball_offsets, ball_radii, pairs,
-    group_pairs, pair_start, box_centers, box_half, box_rotations, sphere_centers,
-    sphere_radii, cylinder_centers, cylinder_radii, cylinder_half_lengths, cylinder_rotations,
-):  # fmt: skip
-    """(N, F, 4, 4) frames -> (N,) `ArmRobot.clearance` of an arm made of spheres
-    (ArmRobot._sphere_layout): the least of each sphere's signed distance to each obstacle
-    (its centre's minus its radius) and each self pair's centre distance minus both radii.
-
-    Exact, and pruned by each link's bounding ball: a (link, obstacle) or (link, link) bound
-    (the ball centre's distance minus the ball radii; the distance is 1-Lipschitz, and a
-    ball holds all its link's spheres) is at most every sphere term it covers, so the
-    bounds are visited in increasing order and the visit stops at the first one not below
-    the least term found. Compiled: per edge the planner asks for 2-100 configurations of 59
-    spheres, 690 self pairs and a few obstacles, where numpy's per-call overhead dominated."""
-    n, count = transforms.shape[0], len(offsets)
-    groups, obstacles = len(links), len(box_centers) + len(sphere_centers) + len(cylinder_centers)
-    out = np.empty(n)
-    centres = np.empty((count, 3))
-    balls = np.empty((groups, 3))
-    bounds = np.empty(groups * obstacles + len(group_pairs))
-    local = np.empty(3)
-    for i in range(n):
-        for g in range(groups):
-            frame = transforms[i, links[g]]
-            _place(frame, ball_offsets[g], balls[g])
-            for m in range(start[g], start[g + 1]):
-                _place(frame, offsets[members[m]], centres[members[m]])
-            for o in range(obstacles):
-                d = obstacle_distance(
-                    balls[g], o, box_centers, box_half, box_rotations, sphere_centers,
-                    sphere_radii, cylinder_centers, cylinder_radii, cylinder_half_lengths,
-                    cylinder_rotations, local,
-                )  # fmt: skip
-                bounds[g * obstacles + o] = d - ball_radii[g]
-        for p in range(len(group_pairs)):
-            a, b = group_pairs[p, 0], group_pairs[p, 1]
-            gap = _norm(balls[a], balls[b]) - ball_radii[a] - ball_radii[b]
-            bounds[groups * obstacles + p] = gap
-        best = np.inf
-        for index in np.argsort(bounds):
-            if bounds[index] >= best:
-                break
-            if index < groups * obstacles:
-                g, o = index // obstacles, index % obstacles
-                for m in range(start[g], start[g + 1]):
-                    k = members[m]
-                    d = obstacle_distance(
-                        centres[k], o, box_centers, box_half, box_rotations, sphere_centers,
-                        sphere_radii, cylinder_centers, cylinder_radii, cylinder_half_lengths,
-                        cylinder_rotations, local,
-                    )  # fmt: skip
-                    best = min(best, d - radii[k])
-            else:
-                p = index - groups * obstacles
-                for q in range(pair_start[p], pair_start[p + 1]):
-                    a, b = pairs[q, 0], pairs[q, 1]
-                    best = min(best, _norm(centres[a], centres[b]) - radii[a] - radii[b])
-        out[i] = best
-    return out
-
-
-@numba.njit(cache=True)
-def _place(frame, offset, out):
-    """out <- the world position of a point at `offset` in a link with (4, 4) pose `frame`."""
-    for r in range(3):
-        out[r] = (
-            frame[r, 0] * offset[0] + frame[r, 1] * offset[1] + frame[r, 2] * offset[2]
-            + frame[r, 3]
-        )  # fmt: skip
-
-
-@numba.njit(cache=True)
-def _norm(a, b):
-    return math.sqrt((a[0] - b[0]) ** 2 + (a[1] - b[1]) ** 2 + (a[2] - b[2]) ** 2)

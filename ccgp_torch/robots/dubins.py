@@ -26,8 +26,8 @@ import torch
 from ccgp_torch.config import DubinsRobotConfig
 from ccgp_torch.polylines import anchor_ends
 from ccgp_torch.robots.dubins_path import ompl_curve
-from ccgp_torch.robots.linear import Rollout, RolloutRecorder
 from ccgp_torch.robots.planar import PlanarRobot
+from ccgp_torch.robots.rollout import Rollout, track_loop
 from ccgp_torch.worlds import World
 
 
@@ -232,10 +232,10 @@ class DubinsRobot(PlanarRobot):
         mean, cov = x.clone(), torch.zeros(num, 3, 3, **kw)
         target = torch.zeros(num, dtype=torch.long, device=references.device)
         ahead = torch.arange(min(width, self.search_window), device=references.device)
-        active = torch.ones(num, dtype=torch.bool, device=references.device)
         speed = torch.full((num,), self.speed, **kw)
-        record = RolloutRecorder()
-        for _ in range(steps):
+
+        def step(active: torch.Tensor) -> tuple[torch.Tensor, ...]:
+            nonlocal x, mean, cov, target
             # Search a window of poses ahead of the target (a step covers about one pose).
             window = torch.minimum(target[:, None] + ahead, last[:, None])  # (R, K)
             dist = (references[rows[:, None], window, :2] - mean[:, None, :2]).norm(dim=-1)
@@ -253,12 +253,12 @@ class DubinsRobot(PlanarRobot):
             new_mean, new_cov = self.ekf_step(mean, cov, speed, w, z)
             mean = torch.where(active[:, None], new_mean, mean)
             cov = torch.where(active[:, None, None], new_cov, cov)
-            record.add(x, mean, ref, target, active)
-            at_goal = (target == last) & ((mean[:, :2] - goal).norm(dim=-1) < self.goal_tolerance)
-            active = active & ~at_goal
-            if not active.any():
-                break
-        return record.rollout(active)
+            return x, mean, ref, target
+
+        def at_goal(estimate: torch.Tensor) -> torch.Tensor:
+            return (estimate[:, :2] - goal).norm(dim=-1) < self.goal_tolerance
+
+        return track_loop(steps, step, last, at_goal)
 
 
 def dubins_curve(start: np.ndarray, goal: np.ndarray, turning_radius: float, spacing: float):

@@ -20,43 +20,8 @@ import torch
 from ccgp_torch.config import LinearRobotConfig
 from ccgp_torch.polylines import densify, random_lines
 from ccgp_torch.robots.planar import PlanarRobot
+from ccgp_torch.robots.rollout import Rollout, track_loop
 from ccgp_torch.worlds import World
-
-
-@dataclass(frozen=True)
-class Rollout:
-    """What a batch of rollouts recorded, step-major.
-
-    Attributes:
-        true_states: (T, R, 2) x[t+1], after the step's control.
-        estimates: (T, R, 2) x_hat[t+1], the Kalman filter's posterior mean.
-        targets: (T, R, 2) the waypoint tracked during step t.
-        target_index: (T, R) its index in the robot's waypoint path.
-        active: (T, R) bool, the robot was still moving during step t.
-        reached: (R,) bool, the estimate reached the goal within the tolerance.
-    """
-
-    true_states: torch.Tensor
-    estimates: torch.Tensor
-    targets: torch.Tensor
-    target_index: torch.Tensor
-    active: torch.Tensor
-    reached: torch.Tensor
-
-
-class RolloutRecorder:
-    """Collects each step's tensors during a rollout; `rollout` stacks them step-major."""
-
-    def __init__(self) -> None:
-        self.steps: list[tuple[torch.Tensor, ...]] = []
-
-    def add(self, true_state, estimate, target, target_index, active) -> None:
-        self.steps.append((true_state, estimate, target, target_index, active))
-
-    def rollout(self, active: torch.Tensor) -> Rollout:
-        """The Rollout; robots still `active` after the last step did not reach the goal."""
-        x, x_hat, w, index, was_active = (torch.stack(t) for t in zip(*self.steps, strict=True))
-        return Rollout(x, x_hat, w, index, was_active, reached=~active)
 
 
 @dataclass(frozen=True)
@@ -131,9 +96,9 @@ class LinearRobot(PlanarRobot):
         x_hat = waypoints[:, 0].clone()
         target = torch.zeros(num, dtype=torch.long, device=waypoints.device)
         ahead = torch.arange(width, device=waypoints.device)
-        active = torch.ones(num, dtype=torch.bool, device=waypoints.device)
-        record = RolloutRecorder()
-        for _ in range(steps):
+
+        def step(active: torch.Tensor) -> tuple[torch.Tensor, ...]:
+            nonlocal x, x_hat, target, cov
             # Target: the waypoint after the nearest one at or ahead of the current target.
             dist = (waypoints - x_hat[:, None]).norm(dim=-1)  # (R, W)
             dist = dist.masked_fill((ahead < target[:, None]) | (ahead > last[:, None]), np.inf)
@@ -147,12 +112,12 @@ class LinearRobot(PlanarRobot):
             gain_kf, cov = self.kalman_update(cov)
             prior = x_hat + u
             x_hat = torch.where(active[:, None], prior + (z - prior) @ gain_kf.T, x_hat)
-            record.add(x, x_hat, w, target, active)
-            at_goal = (target == last) & ((x_hat - goal).norm(dim=-1) < self.goal_tolerance)
-            active = active & ~at_goal
-            if not active.any():
-                break
-        return record.rollout(active)
+            return x, x_hat, w, target
+
+        def at_goal(estimate: torch.Tensor) -> torch.Tensor:
+            return (estimate - goal).norm(dim=-1) < self.goal_tolerance
+
+        return track_loop(steps, step, last, at_goal)
 
     def _noise(self, num: int, generator: torch.Generator, kw: dict) -> torch.Tensor:
         return torch.randn(num, self.state_dim, generator=generator, **kw)

@@ -1,0 +1,109 @@
+"""The arm's collision geometry: FCL's signed-distance request, bounding radii of the URDF's
+primitives, and the compiled clearance of an arm made of spheres (the MotionBenchMaker Panda)
+against a Scene's primitives and itself. ArmRobot (robots/arm.py) holds the kinematics and
+lays its geometry out for these."""
+
+from __future__ import annotations
+
+import math
+
+import fcl
+import numba
+import numpy as np
+
+from ccgp_torch.worlds.scene import obstacle_distance
+
+
+def distance_request() -> fcl.DistanceRequest:
+    """Signed distance by FCL's own GJK/EPA (GST_INDEP: ~3x closer to the truth on cylinders
+    than libccd, 1e-4 m against 4e-4 m in tests/test_arm.py, at the same cost)."""
+    return fcl.DistanceRequest(
+        enable_signed_distance=True, gjk_solver_type=fcl.GJKSolverType.GST_INDEP
+    )
+
+
+def bounding_radius(shape) -> float:
+    """Radius of a sphere about the shape's centre that encloses it."""
+    if isinstance(shape, fcl.Box):
+        return float(np.linalg.norm(shape.side)) / 2
+    if isinstance(shape, fcl.Cylinder):
+        return float(np.hypot(shape.radius, shape.lz / 2))
+    return float(shape.radius)
+
+
+@numba.njit(cache=True)
+def sphere_clearance(
+    transforms, offsets, radii, members, start, links, ball_offsets, ball_radii, pairs,
+    group_pairs, pair_start, box_centers, box_half, box_rotations, sphere_centers,
+    sphere_radii, cylinder_centers, cylinder_radii, cylinder_half_lengths, cylinder_rotations,
+):  # fmt: skip
+    """(N, F, 4, 4) frames -> (N,) `ArmRobot.clearance` of an arm made of spheres
+    (ArmRobot._sphere_layout): the least of each sphere's signed distance to each obstacle
+    (its centre's minus its radius) and each self pair's centre distance minus both radii.
+
+    Exact, and pruned by each link's bounding ball: a (link, obstacle) or (link, link) bound
+    (the ball centre's distance minus the ball radii; the distance is 1-Lipschitz, and a
+    ball holds all its link's spheres) is at most every sphere term it covers, so the
+    bounds are visited in increasing order and the visit stops at the first one not below
+    the least term found. Compiled: per edge the planner asks for 2-100 configurations of 59
+    spheres, 690 self pairs and a few obstacles, where numpy's per-call overhead dominated."""
+    n, count = transforms.shape[0], len(offsets)
+    groups, obstacles = len(links), len(box_centers) + len(sphere_centers) + len(cylinder_centers)
+    out = np.empty(n)
+    centres = np.empty((count, 3))
+    balls = np.empty((groups, 3))
+    bounds = np.empty(groups * obstacles + len(group_pairs))
+    local = np.empty(3)
+    for i in range(n):
+        for g in range(groups):
+            frame = transforms[i, links[g]]
+            _place(frame, ball_offsets[g], balls[g])
+            for m in range(start[g], start[g + 1]):
+                _place(frame, offsets[members[m]], centres[members[m]])
+            for o in range(obstacles):
+                d = obstacle_distance(
+                    balls[g], o, box_centers, box_half, box_rotations, sphere_centers,
+                    sphere_radii, cylinder_centers, cylinder_radii, cylinder_half_lengths,
+                    cylinder_rotations, local,
+                )  # fmt: skip
+                bounds[g * obstacles + o] = d - ball_radii[g]
+        for p in range(len(group_pairs)):
+            a, b = group_pairs[p, 0], group_pairs[p, 1]
+            gap = _norm(balls[a], balls[b]) - ball_radii[a] - ball_radii[b]
+            bounds[groups * obstacles + p] = gap
+        best = np.inf
+        for index in np.argsort(bounds):
+            if bounds[index] >= best:
+                break
+            if index < groups * obstacles:
+                g, o = index // obstacles, index % obstacles
+                for m in range(start[g], start[g + 1]):
+                    k = members[m]
+                    d = obstacle_distance(
+                        centres[k], o, box_centers, box_half, box_rotations, sphere_centers,
+                        sphere_radii, cylinder_centers, cylinder_radii, cylinder_half_lengths,
+                        cylinder_rotations, local,
+                    )  # fmt: skip
+                    best = min(best, d - radii[k])
+            else:
+                p = index - groups * obstacles
+                for q in range(pair_start[p], pair_start[p + 1]):
+                    a, b = pairs[q, 0], pairs[q, 1]
+                    best = min(best, _norm(centres[a], centres[b]) - radii[a] - radii[b])
+        out[i] = best
+    return out
+
+
+@numba.njit(cache=True)
+def _place(frame, offset, out):
+    """out <- the world position of a point at `offset` in a link with (4, 4) pose `frame`."""
+    for r in range(3):
+        out[r] = (
+            frame[r, 0] * offset[0] + frame[r, 1] * offset[1] + frame[r, 2] * offset[2]
+            + frame[r, 3]
+        )  # fmt: skip
+
+
+@numba.njit(cache=True)
+def _norm(a, b):
+    return math.sqrt((a[0] - b[0]) ** 2 + (a[1] - b[1]) ** 2 + (a[2] - b[2]) ** 2)
