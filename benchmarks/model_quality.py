@@ -120,7 +120,7 @@ def evaluate_world(
             "world": name,
             "prior mean": mean,
             "fit pairs": meta.num_train,
-            "calibration pairs": len(predictor.calibration_scores),
+            "calibration pairs": len(predictor.calibration.scores),
             "nll": gaussian_nll(predicted, var, d),
             "rmse": float((predicted - d).square().mean().sqrt()),
         }

@@ -24,8 +24,8 @@ from scipy.stats import norm
 
 from ccgp_torch.collect import collect_pairs
 from ccgp_torch.config import CollectConfig, PlanConfig, load_config
+from ccgp_torch.gp.conformal import calibrated_probability
 from ccgp_torch.gp.loading import load_predictor
-from ccgp_torch.gp.predictor import calibrated_probability
 from ccgp_torch.planning.risk import exceeds_budget, expected_visits
 from ccgp_torch.robots import make_robot
 from ccgp_torch.worlds import load_world

@@ -108,7 +108,7 @@ def main() -> None:
             "dense (2 cm)": DenseValidator(predictor, DELTA, spacing=0.02),
             "dense (10 cm)": DenseValidator(predictor, DELTA, spacing=0.10),
         }
-        if predictor.has_variance_bound:
+        if predictor.bounds.kind is not None:
             validators["certified, exact variance everywhere"] = CertifiedValidator(
                 predictor, DELTA, variance_bound=False
             )

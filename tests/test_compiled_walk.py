@@ -93,14 +93,14 @@ def test_models_the_walk_does_not_cover_walk_in_numpy(models):
 def test_compiled_walk_through_the_subsets_bound(models, monkeypatch):
     """An exact GP above the subsets bound's size (here 40-pair subsets of 400): the same
     verdicts and work as the numpy walk, sound against brute force."""
-    import ccgp_torch.gp.predictor as predictor_module
+    import ccgp_torch.gp.variance_bounds as bounds_module
 
-    monkeypatch.setattr(predictor_module, "VARIANCE_BOUND_RANK", 40)
-    monkeypatch.setattr(predictor_module, "VARIANCE_BOUND_SUBSETS_ABOVE", 80)
+    monkeypatch.setattr(bounds_module, "VARIANCE_BOUND_RANK", 40)
+    monkeypatch.setattr(bounds_module, "VARIANCE_BOUND_SUBSETS_ABOVE", 80)
     predictor = models["exact 400"]
     predictor._subset = None
     try:
-        assert predictor.variance_bound == "subsets"
+        assert predictor.bounds.kind == "subsets"
         a, b = random_edges(150, seed=9)
         compiled = CertifiedValidator(predictor, delta=0.05)
         reference = CertifiedValidator(predictor, delta=0.05, compiled=False)

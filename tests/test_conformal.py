@@ -74,7 +74,7 @@ def test_a_geometric_conformal_model_trains_saves_and_plans(tmp_path, tiny_confi
     world = World.from_config(WorldConfig.model_validate(TINY_WORLD))
     predictor = load_predictor(tmp_path / "model", plan, world, make_robot(plan.robot))
     # The held-out whole rollouts: at least 20 % of the 400 rows.
-    assert len(predictor.calibration_scores) == meta.metrics["holdout_rows"] >= 80
+    assert len(predictor.calibration.scores) == meta.metrics["holdout_rows"] >= 80
     assert predictor.threshold(0.1) != threshold(0.1)
     far = torch.tensor([[30.0, 30.0]], dtype=torch.float64)
     assert float(predictor.predict(far)[0]) == pytest.approx(
@@ -117,10 +117,10 @@ def test_train_rows_caps_the_fit_and_the_rest_calibrate_from_a_cached_prediction
         predictor = frozen_predictor(
             tmp_path / "model", model, meta, world, linear_robot(), include_noise
         )
-        cached = predictor.calibration_scores
+        cached = predictor.calibration.scores
         predictor.calibrate(calibration.inputs, calibration.targets)  # predicted again
         assert len(cached) == summary["holdout_rows"]
-        np.testing.assert_allclose(cached, predictor.calibration_scores, rtol=1e-9, atol=1e-9)
+        np.testing.assert_allclose(cached, predictor.calibration.scores, rtol=1e-9, atol=1e-9)
 
 
 def test_a_conformal_model_with_nothing_held_out_is_refused_before_the_fit(tmp_path, tiny_configs):
@@ -219,8 +219,8 @@ def test_swept_calibration_scores_the_swept_label_of_the_held_out_pairs(tmp_path
     calibration = read_calibration(tmp_path / "swept")
     mean, var = swept.predict(calibration.inputs)
     expected = np.sort(((calibration.targets - mean) / var.sqrt()).numpy())
-    np.testing.assert_allclose(np.sort(swept.calibration_scores), expected, atol=1e-9)
-    assert len(swept.calibration_scores) <= len(state.calibration_scores)  # free steps only
+    np.testing.assert_allclose(np.sort(swept.calibration.scores), expected, atol=1e-9)
+    assert len(swept.calibration.scores) <= len(state.calibration.scores)  # free steps only
     for delta in (0.05, 0.2):
         assert swept.threshold(delta) >= state.threshold(delta)
     run_collect(load_config(CollectConfig, tiny_configs["collect"], []), tmp_path / "plain")
@@ -237,10 +237,10 @@ def test_binned_quantiles_hold_in_each_bin_of_the_predicted_clearance(data):
     predictor.calibrate(x, d, bins=3)
     mean, var = (t.numpy() for t in predictor.predict(x))
     edges = np.quantile(mean, [1 / 3, 2 / 3])
-    np.testing.assert_allclose(predictor.calibration_edges, edges)
+    np.testing.assert_allclose(predictor.calibration.edges, edges)
     scores = (d.numpy() - mean) / np.sqrt(var)
     groups = [np.sort(scores[np.digitize(mean, edges) == b]) for b in range(3)]
-    assert [len(g) for g in groups] == [len(g) for g in predictor.calibration_groups]
+    assert [len(g) for g in groups] == [len(g) for g in predictor.calibration.groups]
     assert abs(len(groups[0]) - len(groups[2])) <= 1
     for delta in (0.05, 0.2):
         each = [-g[math.floor(delta * (len(g) + 1)) - 1] / math.sqrt(2) for g in groups]
@@ -269,7 +269,7 @@ def test_bins_that_ties_in_the_prediction_would_leave_empty_are_merged(data):
     mean[:50] = torch.linspace(0.0, 0.4, 50)  # 50 distinct, 350 tied at the top
     latent = torch.full_like(mean, 0.01)
     predictor.calibrate(x, d, (mean, latent), bins=4)
-    sizes = [len(g) for g in predictor.calibration_groups]
+    sizes = [len(g) for g in predictor.calibration.groups]
     assert sum(sizes) == len(x) and min(sizes) > 0 and len(sizes) < 4
     predictor.calibrate(x, d)  # back to one bin for the other tests
 
@@ -286,7 +286,7 @@ def test_a_binned_conformal_checkpoint_keeps_its_bins(tmp_path, tiny_configs):
     plan = load_config(PlanConfig, tiny_configs["plan"])
     world = World.from_config(WorldConfig.model_validate(TINY_WORLD))
     predictor = load_predictor(tmp_path / "model", plan, world, make_robot(plan.robot))
-    assert len(predictor.calibration_groups) == 2
+    assert len(predictor.calibration.groups) == 2
     with pytest.raises(ValueError, match="calibration_bins > 1 needs calibration 'conformal'"):
         TrainConfig.model_validate(
             {"world": tiny_configs["world"], "calibration": "none", "calibration_bins": 2}

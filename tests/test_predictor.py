@@ -9,6 +9,7 @@ import torch
 
 from ccgp_torch.errors import DataError
 from ccgp_torch.gp import GPPredictor, fit_exact_gp, freeze, load_checkpoint, save_checkpoint
+from ccgp_torch.gp.variance_bounds import VarianceBounds
 
 
 @pytest.fixture(scope="module")
@@ -53,17 +54,17 @@ def test_the_variance_bounds_bound_the_exact_variance(model, include_noise, boun
     """Each variance bound is >= the exact variance everywhere (in the data, between, far
     from it) and equals it when it keeps everything (every pair, every direction); the mean
     is the exact mean."""
-    import ccgp_torch.gp.predictor as predictor_module
+    import ccgp_torch.gp.variance_bounds as bounds_module
 
     kind = bound.split()[0]
-    monkeypatch.setattr(GPPredictor, "variance_bound", property(lambda self: kind))
+    monkeypatch.setattr(VarianceBounds, "kind", property(lambda self: kind))
     setting = "VARIANCE_BOUND_RANK" if kind == "subsets" else "VARIANCE_BOUND_DIRECTIONS"
     x = np.random.default_rng(3).uniform(-2, 8, (400, 2))
     for size, equal in ((16, False), (300, True)):
-        monkeypatch.setattr(predictor_module, setting, size)
+        monkeypatch.setattr(bounds_module, setting, size)
         predictor = freeze(model, include_noise, inducing=100 if "SGPR" in bound else None)
         mean, var = predictor.predict_numpy(x)
-        bound_mean, bound, exact = predictor.predict_bounded_numpy(x)
+        bound_mean, bound, exact = predictor.bounds.predict_numpy(x)
         np.testing.assert_allclose(bound_mean, mean, rtol=0, atol=1e-12)
         np.testing.assert_allclose(exact(np.arange(len(x))), var, rtol=0, atol=1e-9)
         assert np.all(bound >= var - 1e-9)

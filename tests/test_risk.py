@@ -132,7 +132,7 @@ def test_a_swept_noise_model_bounds_each_step_along_its_nominal_segment(conforma
 
 def test_calibrated_probabilities_have_a_gaussian_tail_below_the_scores(conformal):
     predictor, _ = conformal
-    scores = predictor.calibration_scores
+    scores = predictor.calibration.scores
     n = len(scores)
     t = np.array([scores[0] - 3.0, scores[0] - 1.0, scores[0], scores[0] + 1e-9, scores[5] + 1e-9])
     p = predictor.collision_probability(-t, np.ones_like(t))  # -E/sqrt(V) = t

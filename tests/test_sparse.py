@@ -230,7 +230,7 @@ def test_a_sparse_planning_model_frozen_from_the_exact_checkpoint(tiny_run, tiny
     np.testing.assert_allclose(every.predict(x)[1], var, rtol=1e-5)
     half = predictor(n // 2)
     assert len(torch.unique(half.train_scaled, dim=0)) == n // 2  # distinct pivots
-    assert half.calibration_scores is not None  # calibrated on the held-out pairs, as exact
+    assert half.calibration is not None  # calibrated on the held-out pairs, as exact
 
 
 def test_a_sparse_planning_model_that_loses_too_much_is_refused(data, tmp_path):

@@ -102,10 +102,10 @@ def test_certified_through_the_variance_bound_is_sound_and_decides_alike(models,
     certified validator stays sound against brute force, accepts every clearly valid edge, and
     decides as the exact-variance walk does wherever that one is not near c; the exact variance
     is needed at some points only."""
-    import ccgp_torch.gp.predictor as predictor_module
+    import ccgp_torch.gp.variance_bounds as bounds_module
 
-    monkeypatch.setattr(predictor_module, "VARIANCE_BOUND_RANK", 40)
-    monkeypatch.setattr(predictor_module, "VARIANCE_BOUND_SUBSETS_ABOVE", 80)
+    monkeypatch.setattr(bounds_module, "VARIANCE_BOUND_RANK", 40)
+    monkeypatch.setattr(bounds_module, "VARIANCE_BOUND_SUBSETS_ABOVE", 80)
     for i, predictor in enumerate(models):
         predictor._subset = None
         a, b = random_edges(150, seed=i)

@@ -31,3 +31,10 @@ def stable_cholesky(matrix: torch.Tensor, scale: float, tries: int = 4) -> torch
         f"jitter {jitter / 10:.1e}: the training states are (near) duplicates or the noise is "
         "too small; collect more varied data or retrain with a larger noise"
     )
+
+
+def inverse_factor(matrix: torch.Tensor, scale: float) -> tuple[torch.Tensor, torch.Tensor]:
+    """(L, F = L^-T) for matrix = L L^T, so that k^T matrix^-1 k = ||k F||^2 (k a row)."""
+    chol = stable_cholesky(matrix, scale)
+    eye = torch.eye(len(matrix), dtype=matrix.dtype, device=matrix.device)
+    return chol, torch.linalg.solve_triangular(chol, eye, upper=False).T

@@ -17,88 +17,21 @@ from __future__ import annotations
 
 import math
 import warnings
-from collections.abc import Callable
-from dataclasses import dataclass
 
 import numpy as np
-import scipy.special
 import torch
 from torch import nn
 
 from ccgp_torch.chance import collision_probability, threshold
-from ccgp_torch.errors import ConfigError
+from ccgp_torch.gp.certificate import LipschitzCertificate
+from ccgp_torch.gp.conformal import ConformalCalibration
 from ccgp_torch.gp.features import FeatureMap
 from ccgp_torch.gp.features import feature_map as named_feature_map
 from ccgp_torch.gp.geometric import GeometricMean
-from ccgp_torch.gp.linalg import stable_cholesky
+from ccgp_torch.gp.linalg import inverse_factor
+from ccgp_torch.gp.variance_bounds import VarianceBounds
 
 VARIANCE_FLOOR = 1e-12
-# The variance bounds (predict_bounded_numpy). Exact GPs of more pairs than SUBSETS_ABOVE:
-# subsets of RANK training pairs about each of ANCHORS anchors (chosen by measurement with
-# benchmarks/edge_eval.py and dubins_curve.py: 128 x 64 took 0.5-0.6x the time of 256 x 32 at
-# the median; twice the anchors keep the smaller subsets about as tight). Sparse and smaller
-# exact models: this many directions.
-VARIANCE_BOUND_SUBSETS_ABOVE = 512
-VARIANCE_BOUND_RANK = 128
-VARIANCE_BOUND_ANCHORS = 64
-VARIANCE_BOUND_DIRECTIONS = 64
-
-
-@dataclass(frozen=True)
-class LipschitzCertificate:
-    """What a model supplies so that a validator can bound h(x) = E[d] - b sqrt(V[d]) on an edge.
-
-    The argument (see CertifiedValidator): in the RKHS H of the kernel k,
-        |E[d](x) - E[d](x')|  <= ||mu - m||_H d_k(x, x'),
-        |sqrt V(x) - sqrt V(x')| <= d_k(x, x'),
-    with the kernel metric d_k(x, x') = ||k(x, .) - k(x', .)||_H. A model supplies its mean's
-    RKHS norm and an upper bound of d_k as a function of the lengthscale-scaled input distance
-    r = ||(x - x') / l||, with its inverse. (Sparse models: the same with the inducing points
-    as centres; the sqrt V bound holds with constant std_lipschitz.) For ScaleKernel(RBF) with
-    outputscale s^2 the metric is exact: d_k = s sqrt(2 (1 - exp(-r^2 / 2))) (<= s r, the
-    linear bound, never used).
-
-    Attributes:
-        mean_rkhs_norm: ||mu - m||_H = sqrt(alpha^T K alpha) (K without the noise term).
-        outputscale: s^2 = k(x, x).
-        inv_lengthscale: (D,) per state coordinate, so that r <= ||dx * inv_lengthscale||_p (1 / l
-            for the identity feature map; see gp/features.py).
-        std_lipschitz: L_V with |sqrt V(x) - sqrt V(x')| <= L_V d_k(x, x') (1 unless an SVGP's
-            variational covariance exceeds the prior somewhere).
-        geometric: the geometric prior mean d_geom, whose own variation along a motion adds
-            to the bound (its `rate` and `lipschitz`), or None (a constant prior mean).
-        state_norm: the p of that norm (the feature map's: 1 for the fk map, else 2).
-    """
-
-    mean_rkhs_norm: float
-    outputscale: float
-    inv_lengthscale: np.ndarray
-    std_lipschitz: float = 1.0
-    geometric: GeometricMean | None = None
-    state_norm: int = 2
-
-    def scaled_length(self, step: np.ndarray) -> np.ndarray:
-        """(E, D) straight motions -> (E,) their bound of r: ||step * inv_lengthscale||_p."""
-        return np.linalg.norm(step * self.inv_lengthscale, ord=self.state_norm, axis=-1)
-
-    @property
-    def speed(self) -> float:
-        """The bound of r per unit of a curve's arc length in state space: the largest
-        ||v * inv_lengthscale||_p over unit vectors v (its largest entry for p = 2, its
-        2-norm for p = 1, by Cauchy-Schwarz)."""
-        s = self.inv_lengthscale
-        return float(s.max() if self.state_norm == 2 else np.linalg.norm(s))
-
-    def kernel_distance(self, r: np.ndarray) -> np.ndarray:
-        """d_k as a function of the scaled distance r (elementwise)."""
-        return math.sqrt(self.outputscale) * np.sqrt(2.0 * -np.expm1(-0.5 * np.square(r)))
-
-    def scaled_radius(self, d: np.ndarray) -> np.ndarray:
-        """The largest r with kernel_distance(r) <= d (inf where d >= s sqrt(2)), elementwise."""
-        u = np.square(d) / (2.0 * self.outputscale)
-        with np.errstate(divide="ignore"):
-            r = np.sqrt(-2.0 * np.log1p(-np.minimum(u, 1.0)))
-        return np.where(u >= 1.0, np.inf, r)
 
 
 def check_tensor(
@@ -131,25 +64,9 @@ def rbf_kernel(a: torch.Tensor, b: torch.Tensor, inv_ls: torch.Tensor, s2: float
     return s2 * torch.exp(-0.5 * torch.cdist(a * inv_ls, b * inv_ls).square())
 
 
-def _inverse_factor(matrix: torch.Tensor, scale: float) -> tuple[torch.Tensor, torch.Tensor]:
-    """(L, F = L^-T) for matrix = L L^T, so that k^T matrix^-1 k = ||k F||^2 (k a row)."""
-    chol = stable_cholesky(matrix, scale)
-    eye = torch.eye(len(matrix), dtype=matrix.dtype, device=matrix.device)
-    return chol, torch.linalg.solve_triangular(chol, eye, upper=False).T
-
-
 def gaussian_nll(mean: torch.Tensor, var: torch.Tensor, d: torch.Tensor) -> float:
     """The mean negative log likelihood of distances d under N(mean, var), elementwise."""
     return float((0.5 * torch.log(2 * math.pi * var) + (d - mean).square() / (2 * var)).mean())
-
-
-def calibrated_probability(scores: np.ndarray, t: np.ndarray) -> np.ndarray:
-    """P(s < t) from sorted calibration `scores` of standardised residuals: the fraction of
-    scores below t, and below the smallest score s_(1) the Gaussian tail scaled to 1/n there
-    (GPPredictor.collision_probability)."""
-    n, low = len(scores), scores[0]
-    tail = np.exp(scipy.special.log_ndtr(np.minimum(t, low)) - scipy.special.log_ndtr(low)) / n
-    return np.where(t <= low, tail, np.searchsorted(scores, t, side="left") / n)
 
 
 class GPPredictor(nn.Module):
@@ -215,14 +132,11 @@ class GPPredictor(nn.Module):
         self.kind = kind
         self.feature_map = _as_feature_map(feature_map)
         self.geometric = geometric
-        self.calibration_scores: np.ndarray | None = None  # sorted; see calibrate
-        self.calibration_edges = np.empty(0)  # edges of the bins of E[d]; see calibrate
-        self.calibration_groups: list[np.ndarray] = []  # each bin's sorted scores
+        self.calibration: ConformalCalibration | None = None  # see calibrate
         self.label: str | None = None  # the event its data labels (collect's `label`)
         self.negative_variances = 0  # count of clamped variances, reported by the stages
         self._numpy: tuple[np.ndarray | None, ...] | None = None
-        self._subset: tuple[np.ndarray, ...] | None = None  # see predict_bounded_numpy
-        self._directions: np.ndarray | None = None  # see variance_factor
+        self.bounds = VarianceBounds(self)  # cheaper upper bounds of the variance
 
     @staticmethod
     def _rkhs_norm(alpha: torch.Tensor, kernel: torch.Tensor) -> float:
@@ -245,7 +159,7 @@ class GPPredictor(nn.Module):
         inv_ls = 1.0 / lengthscale.to(train_x).reshape(-1)
         kernel = rbf_kernel(train_x, train_x, inv_ls, outputscale)
         eye = torch.eye(len(train_x), dtype=train_x.dtype, device=train_x.device)
-        chol, factor = _inverse_factor(kernel + noise * eye, outputscale)
+        chol, factor = inverse_factor(kernel + noise * eye, outputscale)
         alpha = torch.cholesky_solve((train_y - mean)[:, None], chol)[:, 0]
         norm = cls._rkhs_norm(alpha, kernel)
         return cls(
@@ -288,7 +202,7 @@ class GPPredictor(nn.Module):
         inv_ls = 1.0 / lengthscale.to(train_x).reshape(-1)
         k_zz = rbf_kernel(inducing, inducing, inv_ls, outputscale)
         k_zx = rbf_kernel(inducing, train_x, inv_ls, outputscale)
-        _, chol_inv_t = _inverse_factor(k_zz, outputscale)
+        _, chol_inv_t = inverse_factor(k_zz, outputscale)
         whitened = chol_inv_t.T @ k_zx  # L^-1 K_ZX
         eigval, eigvec = torch.linalg.eigh(whitened @ whitened.T / noise)
         eigval = eigval.clamp_min(0.0)  # P >= 0; below 0 is round-off
@@ -336,7 +250,7 @@ class GPPredictor(nn.Module):
         inv_ls = 1.0 / lengthscale.to(inducing).reshape(-1)
         k_zz = rbf_kernel(inducing, inducing, inv_ls, outputscale)
         eye = torch.eye(len(inducing), dtype=inducing.dtype, device=inducing.device)
-        _, f = _inverse_factor(k_zz + jitter * eye, outputscale)
+        _, f = inverse_factor(k_zz + jitter * eye, outputscale)
         alpha = f @ whitened_mean
         cov = whitened_chol @ whitened_chol.T
         top = float(torch.linalg.eigvalsh(cov).max())
@@ -379,19 +293,7 @@ class GPPredictor(nn.Module):
         else:
             mean, var = prediction[0], self.variance_from_latent(prediction[1])
         scores = ((d - mean) / var.sqrt()).cpu().numpy()
-        self.calibration_scores = np.sort(scores)
-        self.calibration_edges, self.calibration_groups = np.empty(0), [self.calibration_scores]
-        if bins > 1:
-            mean = mean.cpu().numpy()
-            edges = list(np.unique(np.quantile(mean, np.arange(1, bins) / bins)))
-            while True:  # merge a bin that ties in E[d] left empty into its neighbour
-                counts = np.bincount(np.digitize(mean, edges), minlength=len(edges) + 1)
-                if counts.all():
-                    break
-                del edges[min(int(np.argmin(counts)), len(edges) - 1)]
-            self.calibration_edges = np.array(edges)
-            which = np.digitize(mean, self.calibration_edges)
-            self.calibration_groups = [np.sort(scores[which == b]) for b in range(len(edges) + 1)]
+        self.calibration = ConformalCalibration.from_scores(scores, mean.cpu().numpy(), bins)
 
     def variance_from_latent(self, latent: torch.Tensor) -> torch.Tensor:
         """This predictor's variance setting applied to latent variances: + noise when
@@ -402,9 +304,7 @@ class GPPredictor(nn.Module):
     def min_delta(self) -> float:
         """The smallest delta `threshold` accepts: 1 / (n + 1) when calibrated on n pairs (in
         the smallest bin)."""
-        if self.calibration_scores is None:
-            return 0.0
-        return max(1.0 / (len(group) + 1) for group in self.calibration_groups)
+        return 0.0 if self.calibration is None else self.calibration.min_delta
 
     def threshold(self, delta: float) -> float:
         """The c in g(x) = E[d] / sqrt(2 V[d]) >= c that makes P(d(x) < 0) <= delta.
@@ -423,18 +323,7 @@ class GPPredictor(nn.Module):
             ConfigError: delta below 1 / (n + 1) (no calibration score is that low).
         """
         c = threshold(delta)
-        if self.calibration_scores is None:
-            return c
-        if delta < self.min_delta:
-            n = min(len(group) for group in self.calibration_groups)
-            raise ConfigError(
-                f"field 'delta': {delta} is below 1 / (n + 1) = {self.min_delta:.3g} for the "
-                f"{n} calibration pairs of this conformal model"
-                + (" (its smallest bin)" if len(self.calibration_groups) > 1 else "")
-                + "; raise delta, or train with a larger holdout_fraction or more data"
-            )
-        groups = self.calibration_groups
-        return -min(float(g[math.floor(delta * (len(g) + 1)) - 1]) for g in groups) / math.sqrt(2)
+        return c if self.calibration is None else self.calibration.threshold(delta)
 
     def collision_probability(
         self, mean: np.ndarray, var: np.ndarray, calibrated: bool = True
@@ -446,14 +335,9 @@ class GPPredictor(nn.Module):
         which would call every state far from obstacles certain: there the Gaussian tail takes
         over, scaled to 1/n at s_(1) (continuous, and it decays as the Gaussian model's does)."""
         mean, var = np.asarray(mean), np.asarray(var)
-        if self.calibration_scores is None or not calibrated:
+        if self.calibration is None or not calibrated:
             return collision_probability(torch.as_tensor(mean), torch.as_tensor(var)).numpy()
-        t = -mean / np.sqrt(var)
-        which = np.digitize(mean, self.calibration_edges)  # each state's own bin (one: 0)
-        p = np.empty_like(t)
-        for b, group in enumerate(self.calibration_groups):
-            p[which == b] = calibrated_probability(group, t[which == b])
-        return p
+        return self.calibration.probability(mean, var)
 
     def certificate(self) -> LipschitzCertificate:
         """The constants the certified validator needs (fixed by the checkpoint)."""
@@ -494,7 +378,7 @@ class GPPredictor(nn.Module):
             )
         return self._numpy
 
-    def _numpy_mean_and_kernel(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def numpy_mean_and_kernel(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(m, D) states -> E[d] (m,), k(x, C) (m, n) and the scaled features (m, F), in numpy."""
         inv_ls, train, train_sq, alpha, _, _ = self.numpy_state()
         x = np.asarray(x, dtype=np.float64)
@@ -508,7 +392,7 @@ class GPPredictor(nn.Module):
             mean = mean + self.geometric(x)
         return mean, k, xs
 
-    def _numpy_variance(
+    def numpy_variance(
         self, k: np.ndarray, factor: np.ndarray, extra: np.ndarray | None = None
     ) -> np.ndarray:
         """V = s^2 - ||k F||^2 (+ ||k G||^2) (+ noise), clamped at VARIANCE_FLOOR."""
@@ -532,117 +416,9 @@ class GPPredictor(nn.Module):
         torch's per-op dispatch (~5 us an op) costs more than the arithmetic and numpy's (~1 us)
         does not. tests/test_predictor.py checks it equals `predict`.
         """
-        mean, k, _ = self._numpy_mean_and_kernel(x)
+        mean, k, _ = self.numpy_mean_and_kernel(x)
         *_, chol_inv_t, extra = self.numpy_state()
-        return mean, self._numpy_variance(k, chol_inv_t, extra)
-
-    @property
-    def variance_bound(self) -> str | None:
-        """Which upper bound of the variance `predict_bounded_numpy` computes, where it is
-        cheaper than the exact variance: "subsets" for an exact GP with many more training
-        pairs than a subset, "directions" for an SGPR or a smaller exact GP with many more
-        centres than directions, else None (an SVGP's posterior can exceed the prior)."""
-        n = len(self.alpha)
-        if self.kind == "exact" and n > VARIANCE_BOUND_SUBSETS_ABOVE:
-            return "subsets"
-        if self.kind in ("exact", "sgpr") and n > 2 * VARIANCE_BOUND_DIRECTIONS:
-            return "directions"
-        return None
-
-    @property
-    def has_variance_bound(self) -> bool:
-        """Whether `predict_bounded_numpy` applies (see `variance_bound`)."""
-        return self.variance_bound is not None
-
-    def predict_bounded_numpy(
-        self, x: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray, Callable[[np.ndarray], np.ndarray]]:
-        """The exact mean, an upper bound of the variance, and a function that gives the exact
-        variance at chosen rows, for a (m, D) numpy batch (a model with a `variance_bound`).
-
-        "subsets": the posterior variance given only a subset S of the training pairs, with
-        the same kernel and noise: for jointly Gaussian values, conditioning on more
-        observations never raises a posterior variance, so V[d(x) | y_S] >= V[d(x) | y] for any
-        S. Each point takes the subset of its nearest anchor (VARIANCE_BOUND_ANCHORS pivots of
-        the kernel matrix's greedy pivoted Cholesky, spread over the data): the
-        VARIANCE_BOUND_RANK training pairs nearest that anchor, which carry most of what the
-        data says near the point. It costs O(|S|^2) a point against the exact O(n^2).
-
-        "directions": V_lat = s^2 - ||k(x, C) W||^2 for a factor W of the PSD matrix that the
-        variance subtracts (exact GP: K^-1; SGPR: K_ZZ^-1 - A^-1), so keeping only some of
-        W's columns subtracts less: an upper bound for any choice of columns, and W's columns
-        can be rotated freely. They are rotated to the principal directions of k(C, C) W, so
-        the first VARIANCE_BOUND_DIRECTIONS carry most of ||k W||^2 near the data: O(r m) a
-        point against O(m^2).
-
-        The mean stays exact (O(n) a point). Hand-written because no library offers these
-        bounds; tests/test_predictor.py checks them against the exact variance and the
-        certified validator's soundness tests run through them.
-
-        Returns:
-            mean (m,), var_upper (m,) >= the exact variance (up to round-off), and
-            exact(rows) -> the exact variance at x[rows] (rows a bool mask or indices).
-        """
-        mean, k, xs = self._numpy_mean_and_kernel(x)
-        if self.variance_bound == "directions":
-            factor = self.variance_factor()
-            var = self._numpy_variance(k, factor[:, :VARIANCE_BOUND_DIRECTIONS])
-            return mean, var, lambda rows: self._numpy_variance(k[rows], factor)
-        if self.variance_bound != "subsets":
-            raise ValueError(f"GPPredictor: this {self.kind} model has no variance bound")
-        anchors, anchors_sq, subsets, factors = self.variance_subsets()
-        nearest = np.argmin(anchors_sq - 2.0 * (xs @ anchors.T), axis=1)
-        var = np.empty(len(xs))
-        for anchor in np.unique(nearest):
-            rows = nearest == anchor
-            var[rows] = self._numpy_variance(k[rows][:, subsets[anchor]], factors[anchor])
-        chol_inv_t = self.numpy_state()[4]
-        return mean, var, lambda rows: self._numpy_variance(k[rows], chol_inv_t)
-
-    def variance_factor(self) -> np.ndarray | None:
-        """W (m, m) with V_lat = s^2 - ||k(x, C) W||^2: the factor F rotated so that its
-        columns are ordered by how much of ||k W||^2 they carry at the centres
-        (predict_bounded_numpy, "directions"), for an exact GP without the subsets bound or an
-        SGPR; None for other models."""
-        if self.kind not in ("exact", "sgpr") or self.variance_bound == "subsets":
-            return None
-        if self._directions is None:
-            _, centres, centres_sq, _, factor, _ = self.numpy_state()
-            sq = centres_sq[:, None] + centres_sq - 2.0 * (centres @ centres.T)
-            kernel = self.outputscale * np.exp(-0.5 * np.maximum(sq, 0.0))
-            _, _, rotation_t = np.linalg.svd(kernel @ factor, full_matrices=False)
-            self._directions = np.ascontiguousarray(factor @ rotation_t.T)
-        return self._directions
-
-    def variance_subsets(self) -> tuple[np.ndarray, ...]:
-        """The variance bound's anchors (A, F) (scaled features) and their squared norms (A,),
-        each anchor's subset S_a (A, r) of training-pair indices and
-        F_a = chol(k(S_a, S_a) + noise I)^-T (A, r, r)."""
-        if self._subset is None:
-            from linear_operator.functions import pivoted_cholesky
-
-            with torch.no_grad():
-                xs = self.train_scaled
-                kernel = self.outputscale * torch.exp(-0.5 * torch.cdist(xs, xs).square())
-                count = min(VARIANCE_BOUND_ANCHORS, len(xs))
-                _, pivots = pivoted_cholesky(kernel, rank=count, return_pivots=True)
-                anchors = pivots[:count]
-                rank = min(VARIANCE_BOUND_RANK, len(xs))
-                subsets = torch.topk(kernel[anchors], rank, dim=1).indices  # nearest pairs
-                eye = torch.eye(rank, dtype=xs.dtype, device=xs.device)
-                factors = torch.stack(
-                    [
-                        _inverse_factor(kernel[s][:, s] + self.noise * eye, self.outputscale)[1]
-                        for s in subsets
-                    ]
-                )
-            self._subset = (
-                xs[anchors].cpu().numpy(),
-                self.train_sq[anchors].cpu().numpy(),
-                subsets.cpu().numpy(),
-                factors.cpu().numpy(),
-            )
-        return self._subset
+        return mean, self.numpy_variance(k, chol_inv_t, extra)
 
     @torch.no_grad()
     def predict(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:

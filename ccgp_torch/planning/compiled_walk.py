@@ -9,7 +9,7 @@ prediction of a handful of points. Compiled, an edge costs what its arithmetic c
 It covers the models the CPU predicts in numpy with the identity or SE(2) feature map and a
 constant prior mean or the planar disc's geometric one in a world of boxes and circles: exact
 GPs (through the subsets variance bound above 512 pairs) and SGPR, whose variance has one
-factor, V_lat = s^2 - ||k(x, C) W||^2 (GPPredictor.variance_factor). Other models (an SVGP,
+factor, V_lat = s^2 - ||k(x, C) W||^2 (VarianceBounds.factor). Other models (an SVGP,
 the arms, meshes) walk in numpy.
 """
 
@@ -21,9 +21,9 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from ccgp_torch.gp import predictor as gp_predictor
 from ccgp_torch.gp.features import FeatureMap, SE2Features
 from ccgp_torch.gp.predictor import VARIANCE_FLOOR, GPPredictor
+from ccgp_torch.gp.variance_bounds import VARIANCE_BOUND_DIRECTIONS
 from ccgp_torch.robots.dubins_path import DubinsSegments, dubins_poses
 from ccgp_torch.robots.planar import PlanarRobot
 from ccgp_torch.worlds.world import World, disc_distance
@@ -95,12 +95,12 @@ class CompiledWalk:
         empty = np.zeros((1, 1))
         anchors, anchors_sq, subsets = empty, np.zeros(1), np.zeros((1, 1), dtype=np.int64)
         factors = np.zeros((1, 1, 1))
-        if walk.bounded and predictor.variance_bound == "subsets":
+        if walk.bounded and predictor.bounds.kind == "subsets":
             bound, head, tail = SUBSETS, empty, chol_inv_t
-            anchors, anchors_sq, subsets, factors = predictor.variance_subsets()
+            anchors, anchors_sq, subsets, factors = predictor.bounds.subsets()
             anchors = anchors.T
         elif walk.bounded:  # the factor's first directions (predict_bounded_numpy)
-            factor, width = predictor.variance_factor(), gp_predictor.VARIANCE_BOUND_DIRECTIONS
+            factor, width = predictor.bounds.factor(), VARIANCE_BOUND_DIRECTIONS
             bound, head, tail = DIRECTIONS, factor[:, :width], factor[:, width:]
         else:  # V_lat = s^2 - ||k F||^2, exact GP and SGPR alike
             bound, head, tail = NO_BOUND, chol_inv_t, empty
@@ -283,7 +283,7 @@ def _scaled_exp(x, a, b, bits):
 @numba.njit(cache=True)
 def _subsets_variance(xs, k, anchors_t, anchors_sq, subsets, factors, prior):
     """The variance given only the subset of pairs of each point's nearest anchor
-    (GPPredictor.predict_bounded_numpy): one product per anchor for its points."""
+    (VarianceBounds.predict_numpy): one product per anchor for its points."""
     nearest = np.argmin(anchors_sq - 2.0 * np.dot(xs, anchors_t), axis=1)
     order = np.argsort(nearest)
     var = np.empty(len(xs))

@@ -368,7 +368,7 @@ class CertifiedValidator(EdgeValidator):
 
     Variance bound. Every radius above needs only a lower bound h_i <= h(t_i) at its point (the
     Lipschitz bound is of the true h), and a rejection needs h(t_i) < 0. So for a model with a
-    variance bound (GPPredictor.predict_bounded_numpy; c > 0) h_i is first computed with an
+    variance bound (VarianceBounds.predict_numpy; c > 0) h_i is first computed with an
     upper bound of V (an exact GP's posterior given a subset of its pairs, O(|S|^2) a point
     instead of O(n^2); or the first directions of the variance's factor, O(r m) instead of
     O(m^2)). Where that gives h_i < 0, a lower bound of V (the noise, for the predictive
@@ -411,7 +411,7 @@ class CertifiedValidator(EdgeValidator):
         self.tol = tol
         self.max_evaluations = max_evaluations
         cpu = self.device.type == "cpu"
-        self.bounded = variance_bound and cpu and predictor.has_variance_bound and self.c > 0
+        self.bounded = variance_bound and cpu and (predictor.bounds.kind is not None) and self.c > 0
         self.walk: compiled_walk.CompiledWalk | None = None  # where it covers the model
         if compiled and (self.use_numpy or self.bounded) and compiled_walk.supports(predictor):
             parameters = compiled_walk.WalkParameters(
@@ -435,7 +435,7 @@ class CertifiedValidator(EdgeValidator):
             mean, var = self._predict(x)
             return mean - scale * np.sqrt(var)
         self.stats.evaluations += len(x)
-        mean, var, exact_variance = self.predictor.predict_bounded_numpy(x)
+        mean, var, exact_variance = self.predictor.bounds.predict_numpy(x)
         h = mean - scale * np.sqrt(var)
         low = h < 0
         if low.any():  # V >= the noise (predictive) or 0 (latent): h at that V bounds h above

@@ -90,9 +90,7 @@ class PlanOutcome:
             "approximate": result.approximate,
             "delta": config.delta,
             "threshold_c": self.threshold_c,
-            "quantile": "gaussian"
-            if self.reporter.predictor.calibration_scores is None
-            else "conformal",
+            "quantile": "gaussian" if self.reporter.predictor.calibration is None else "conformal",
             "planner": config.planner,
             "validator": config.validator.kind,
             "min_g": self.min_g,
