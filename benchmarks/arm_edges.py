@@ -29,7 +29,8 @@ from ccgp_torch.config import PlanConfig, load_config
 from ccgp_torch.gp.loading import load_predictor
 from ccgp_torch.mbm import problems
 from ccgp_torch.parallel import intra_op_threads
-from ccgp_torch.planning.validators import CertifiedValidator, GeometricValidator
+from ccgp_torch.planning.certified import CertifiedValidator
+from ccgp_torch.planning.validators import GeometricValidator
 from ccgp_torch.robots import make_robot
 from ccgp_torch.stages import load_world_for
 

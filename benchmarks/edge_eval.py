@@ -32,7 +32,8 @@ from scipy.optimize import shgo
 from ccgp_torch.chance import threshold
 from ccgp_torch.gp import freeze
 from ccgp_torch.parallel import intra_op_threads
-from ccgp_torch.planning.validators import CertifiedValidator, DenseValidator, ShgoValidator
+from ccgp_torch.planning.certified import CertifiedValidator
+from ccgp_torch.planning.validators import DenseValidator, ShgoValidator
 
 DELTA = 0.05
 SPARSE = 256

@@ -23,7 +23,7 @@ from common import markdown_table
 from ccgp_torch.collect import collect_pairs
 from ccgp_torch.config import LinearRobotConfig
 from ccgp_torch.gp import fit_exact_gp, fit_sgpr, freeze
-from ccgp_torch.planning.validators import CertifiedValidator
+from ccgp_torch.planning.certified import CertifiedValidator
 from ccgp_torch.robots import make_robot
 from ccgp_torch.worlds import load_world
 from train import WORLD

@@ -22,7 +22,7 @@ from common import markdown_table
 from ccgp_torch.gp import load_checkpoint
 from ccgp_torch.gp.loading import frozen_predictor
 from ccgp_torch.mbm import cache_dir, problems
-from ccgp_torch.planning.validators import CertifiedValidator
+from ccgp_torch.planning.certified import CertifiedValidator
 from ccgp_torch.robots.arm import ArmRobot
 from ccgp_torch.stages import load_world_for
 from ccgp_torch.worlds.moveit import motion_plan_request

@@ -79,7 +79,7 @@ def plan_task(
     from ccgp_torch.config import LinearRobotConfig, ValidatorConfig
     from ccgp_torch.planning.execution import execute_path
     from ccgp_torch.planning.ompl import plan_path
-    from ccgp_torch.planning.validators import build_validator
+    from ccgp_torch.planning.registry import build_validator
 
     model, _ = load_checkpoint(checkpoint)
     kind, _, inducing = validator.partition("@")  # "certified@256": the sparse planning model

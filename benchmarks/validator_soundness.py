@@ -38,7 +38,8 @@ from common import (
 )
 
 from ccgp_torch.gp import GPPredictor, freeze
-from ccgp_torch.planning.validators import CertifiedValidator, DenseValidator, ShgoValidator
+from ccgp_torch.planning.certified import CertifiedValidator
+from ccgp_torch.planning.validators import DenseValidator, ShgoValidator
 
 DELTA = 0.05
 

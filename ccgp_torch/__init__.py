@@ -30,7 +30,7 @@ _EXPORTS = {
     "run_train": "ccgp_torch.stages",
     "run_plan": "ccgp_torch.stages",
     "load_predictor": "ccgp_torch.gp.loading",
-    "build_validator": "ccgp_torch.planning.validators",
+    "build_validator": "ccgp_torch.planning.registry",
     "plan_and_execute": "ccgp_torch.planning.workflow",
     "PlanOutcome": "ccgp_torch.planning.workflow",
     "plan_path": "ccgp_torch.planning.ompl",
@@ -72,7 +72,7 @@ if TYPE_CHECKING:
     from ccgp_torch.gp.loading import load_predictor
     from ccgp_torch.planning.execution import execute_path
     from ccgp_torch.planning.ompl import plan_path
-    from ccgp_torch.planning.validators import build_validator
+    from ccgp_torch.planning.registry import build_validator
     from ccgp_torch.planning.workflow import PlanOutcome, plan_and_execute
     from ccgp_torch.robots import make_robot
     from ccgp_torch.stages import load_world_for, run_collect, run_plan, run_train

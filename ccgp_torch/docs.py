@@ -1,6 +1,7 @@
-"""The config reference in README.md, generated from the config models' fields and descriptions.
+"""The config reference (docs/config.md), generated from the config models' fields and
+descriptions.
 
-Regenerate it with `python -m ccgp_torch.docs README.md` (`make docs`).
+Regenerate it with `python -m ccgp_torch.docs` (`make docs` does, before it builds the site).
 """
 
 from __future__ import annotations
@@ -60,7 +61,7 @@ def _type_name(annotation: Any) -> str:
 
 
 def reference_markdown() -> str:
-    """The config reference (README.md), generated from the models' fields and descriptions."""
+    """The config reference (docs/config.md), generated from the models' fields and descriptions."""
     sections = [
         ("World YAML (`configs/worlds/`)", WorldConfig),
         ("Random obstacles (`random:` in a world)", RandomObstacles),
@@ -89,7 +90,7 @@ def reference_markdown() -> str:
     ]
     out = []
     for title, model in sections:
-        out += [f"#### {title}", "", "| field | type | default | meaning |", "|---|---|---|---|"]
+        out += [f"## {title}", "", "| field | type | default | meaning |", "|---|---|---|---|"]
         for name, info in model.model_fields.items():
             default = "required" if info.is_required() else f"`{info.get_default()!r}`"
             if isinstance(info.get_default(), BaseModel):
@@ -100,7 +101,8 @@ def reference_markdown() -> str:
     return "\n".join(out)
 
 
-def update_readme(path: Path) -> None:
+def update_reference(path: Path) -> None:
+    """Rewrite the generated part of `path` (between START and END)."""
     text = path.read_text()
     head, rest = text.split(START, 1)
     _, tail = rest.split(END, 1)
@@ -108,4 +110,4 @@ def update_readme(path: Path) -> None:
 
 
 if __name__ == "__main__":
-    update_readme(Path(sys.argv[1] if len(sys.argv) > 1 else "README.md"))
+    update_reference(Path(sys.argv[1] if len(sys.argv) > 1 else "docs/config.md"))

@@ -10,7 +10,7 @@ from ccgp_torch.collect import collect_pairs
 from ccgp_torch.config import WorldConfig
 from ccgp_torch.gp import GPPredictor, fit_exact_gp, freeze
 from ccgp_torch.gp.features import SE2Features
-from ccgp_torch.planning.validators import CertifiedValidator
+from ccgp_torch.planning.certified import CertifiedValidator
 from ccgp_torch.robots.dubins_path import DubinsSegments
 from ccgp_torch.worlds import World
 from tests.helpers import assert_certified_sound, linear_robot, random_edges

@@ -10,8 +10,8 @@ import pytest
 
 from ccgp_torch.gp import load_checkpoint
 from ccgp_torch.gp.loading import frozen_predictor
+from ccgp_torch.planning.certified import CertifiedValidator
 from ccgp_torch.planning.ompl import StateIO
-from ccgp_torch.planning.validators import CertifiedValidator
 from ccgp_torch.robots.dubins import dubins_curve
 from ccgp_torch.worlds import load_world
 from tests.helpers import dubins_robot, run_cli, write_yaml

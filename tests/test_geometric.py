@@ -11,7 +11,7 @@ from ccgp_torch.collect import collect_pairs
 from ccgp_torch.config import WorldConfig
 from ccgp_torch.gp import fit_exact_gp, fit_sgpr, freeze
 from ccgp_torch.gp.geometric import GeometricMean
-from ccgp_torch.planning.validators import CertifiedValidator
+from ccgp_torch.planning.certified import CertifiedValidator
 from ccgp_torch.robots.planar import PlanarRobot
 from ccgp_torch.worlds import World
 from tests.helpers import assert_certified_sound, brute_min_g, linear_robot, random_edges

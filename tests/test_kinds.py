@@ -10,7 +10,8 @@ import torch
 
 from ccgp_torch.config import TrainConfig
 from ccgp_torch.gp import KINDS, GPPredictor, fit_exact_gp, freeze, kind_of
-from ccgp_torch.planning.validators import CertifiedValidator, DenseValidator
+from ccgp_torch.planning.certified import CertifiedValidator
+from ccgp_torch.planning.validators import DenseValidator
 from tests.helpers import brute_min_g, random_edges
 
 DEVICES = ["cpu"] + (["cuda"] if torch.cuda.is_available() else [])

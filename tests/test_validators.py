@@ -10,9 +10,9 @@ from ccgp_torch.collect import collect_pairs
 from ccgp_torch.config import WorldConfig
 from ccgp_torch.errors import PlanningError
 from ccgp_torch.gp import GPPredictor, fit_exact_gp, freeze
+from ccgp_torch.planning.certified import CertifiedValidator
 from ccgp_torch.planning.ompl import plan_path
 from ccgp_torch.planning.validators import (
-    CertifiedValidator,
     DenseValidator,
     GeometricValidator,
     ShgoValidator,

@@ -9,15 +9,12 @@ against the exact variance and the certified validator's soundness tests run thr
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import numpy as np
 import torch
 
 from ccgp_torch.gp.linalg import inverse_factor
-
-if TYPE_CHECKING:
-    from ccgp_torch.gp.predictor import GPPredictor
 
 # The variance bounds (VarianceBounds.predict_numpy). Exact GPs of more pairs than SUBSETS_ABOVE:
 # subsets of RANK training pairs about each of ANCHORS anchors (chosen by measurement with
@@ -30,11 +27,31 @@ VARIANCE_BOUND_ANCHORS = 64
 VARIANCE_BOUND_DIRECTIONS = 64
 
 
+class Posterior(Protocol):
+    """What the bounds read of a frozen predictor (GPPredictor): its kind, hyperparameters,
+    buffers and numpy fast path."""
+
+    kind: str
+    outputscale: float
+    noise: float
+    alpha: torch.Tensor
+    train_scaled: torch.Tensor
+    train_sq: torch.Tensor
+
+    def numpy_state(self) -> tuple[np.ndarray | None, ...]: ...
+
+    def numpy_mean_and_kernel(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]: ...
+
+    def numpy_variance(
+        self, k: np.ndarray, factor: np.ndarray, extra: np.ndarray | None = None
+    ) -> np.ndarray: ...
+
+
 class VarianceBounds:
     """The variance bounds of one frozen predictor (GPPredictor.bounds), with their factors
     computed once (the checkpoint makes them constant)."""
 
-    def __init__(self, predictor: GPPredictor) -> None:
+    def __init__(self, predictor: Posterior) -> None:
         self.predictor = predictor
         self._subsets: tuple[np.ndarray, ...] | None = None
         self._directions: np.ndarray | None = None

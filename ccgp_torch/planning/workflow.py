@@ -29,8 +29,9 @@ from ccgp_torch.planning.budget import (
 from ccgp_torch.planning.execution import TrialResults, execute_path
 from ccgp_torch.planning.lqg_mp import plan_lqg_mp
 from ccgp_torch.planning.ompl import PlanResult, plan_path
+from ccgp_torch.planning.registry import build_validator
 from ccgp_torch.planning.risk import ObservedRisk, PathRiskBound, path_risk_bound
-from ccgp_torch.planning.validators import DenseValidator, Validator, build_validator
+from ccgp_torch.planning.validators import DenseValidator, Validator
 from ccgp_torch.polylines import path_length
 from ccgp_torch.robots import Robot
 from ccgp_torch.seeds import bound_seed, execution_seed

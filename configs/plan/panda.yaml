@@ -1,13 +1,14 @@
-# CCGP-MP for the MotionBenchMaker Panda: RRT in joint space with the certified validator. The
-# start and goal here are the MBM "ready" pose and a pose above the box; a MoveIt request
-# replaces them: --request ~/.cache/ccgp_torch/mbm/vamp-planner-0.6.4/problems/box_panda/request0001.yaml
+# CCGP-MP for the MotionBenchMaker Panda: RRTConnect in joint space with the certified validator
+# (as benchmarks/mbm.py plans MBM; RRT finds no path to MBM's grasps in 30 s). The start and goal
+# here are the MBM "ready" pose and a pose above the box; a MoveIt request replaces them:
+# --request ../worlds/mbm/box_request0001.yaml (the fetched problems: `ccgp mbm fetch`).
 format_version: 1
 seed: 0
 world: ../worlds/mbm_box_0001.yaml
 start: [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]
 goal: [0.0, -0.3, 0.0, -1.8, 0.0, 1.571, 0.785]
 delta: 0.05
-planner: RRT
+planner: RRTConnect
 # Step size (rad). OMPL's default, a fifth of the joint box's diagonal (2.7 rad), sends long edges
 # into the shelves that fail whole: at 3 mrad four bookshelf problems used up 30 s with it
 # (README, MotionBenchMaker).
