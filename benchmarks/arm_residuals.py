@@ -30,9 +30,9 @@ def main() -> None:
     args = parser.parse_args()
     data = read_dataset(args.problem / "data")
     world = load_world_for("arm", args.problem / "world.yaml")
-    kinematics = data.meta["kinematics"]
+    kinematics = data.meta.kinematics
     arm = ArmRobot.from_kinematics(kinematics)
-    without_self = ArmRobot.from_kinematics({**kinematics, "self_collision": False})
+    without_self = ArmRobot.from_kinematics(kinematics.model_copy(update={"self_collision": False}))
     empty = Scene(np.zeros((0, 3)), np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0))
     x = data.inputs.double()
     residual = data.distances.double().numpy() - arm.clearance(world, x).numpy()
@@ -48,7 +48,7 @@ def main() -> None:
         if mask.any()
     ]
     quartiles = 1e3 * np.percentile(arm.clearance(empty, x).numpy(), [25, 50, 75])
-    print(f"{args.problem}: {len(x)} pairs, label {data.meta.get('label')}")
+    print(f"{args.problem}: {len(x)} pairs, label {data.meta.label}")
     print(
         "self distance at the waypoints, quartiles (mm): "
         + " / ".join(f"{v:.1f}" for v in quartiles)

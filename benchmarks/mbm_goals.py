@@ -46,7 +46,7 @@ def main() -> None:
         risk = {b: [] for b in args.bins}
         for directory in dirs:
             model, meta = load_checkpoint(directory / "model")
-            arm = ArmRobot.from_kinematics(meta.kinematics.model_dump(exclude_none=True))
+            arm = ArmRobot.from_kinematics(meta.kinematics)
             world = load_world_for("arm", directory / "world.yaml")
             problem = listed[int(directory.name)]
             _, goal = motion_plan_request(problem.request, arm.chain.get_joint_parameter_names())

@@ -9,8 +9,9 @@ from __future__ import annotations
 
 import argparse
 import sys
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ccgp_torch.config import (
     CollectConfig,
@@ -21,6 +22,9 @@ from ccgp_torch.config import (
     replace_fields,
 )
 from ccgp_torch.errors import CcgpError, ConfigError
+
+if TYPE_CHECKING:
+    from ccgp_torch.planning.workflow import PlanOutcome
 
 EPILOG = """examples:
   ccgp collect configs/collect/linear.yaml --out runs/demo/data
@@ -99,16 +103,7 @@ def _subcommand(sub: Any, name: str, help: str, description: str) -> argparse.Ar
     )
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog="ccgp",
-        description="Chance-constrained motion planning with GP models of distance-to-collision.",
-        epilog=EPILOG,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
-    parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")
-    sub = parser.add_subparsers(dest="command", required=True)
-
+def _add_collect(sub: Any) -> None:
     p = _subcommand(
         sub,
         "collect",
@@ -118,6 +113,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_common(p, "collect")
     _add_parallel(p, "shards")
 
+
+def _add_train(sub: Any) -> None:
     p = _subcommand(
         sub,
         "train",
@@ -127,6 +124,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_common(p, "train")
     p.add_argument("--data", type=Path, required=True, help="dataset directory from collect")
 
+
+def _add_plan(sub: Any) -> None:
     p = _subcommand(
         sub,
         "plan",
@@ -153,6 +152,8 @@ def build_parser() -> argparse.ArgumentParser:
     viewer.add_argument("--spawn", action="store_true", help="stream to a new rerun viewer")
     viewer.add_argument("--connect", metavar="URL", help="stream to a running rerun viewer")
 
+
+def _add_evaluate(sub: Any) -> None:
     p = _subcommand(
         sub,
         "evaluate",
@@ -166,6 +167,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_parallel(p, "start/goal pairs")
     _add_ompl_log(p)
 
+
+def _add_report(sub: Any) -> None:
     p = _subcommand(
         sub,
         "report",
@@ -175,6 +178,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("directory", type=Path, help="an experiment's output directory")
     _add_ompl_log(p)
 
+
+def _add_info(sub: Any) -> None:
     p = _subcommand(
         sub,
         "info",
@@ -183,6 +188,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("path", type=Path, help="a dataset or checkpoint directory")
 
+
+def _add_mbm(sub: Any) -> None:
     p = _subcommand(
         sub,
         "mbm",
@@ -194,6 +201,19 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("action", choices=["fetch"], help="what to do")
     p.add_argument("--cache", type=Path, help="where to unpack (default: the cache)")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="ccgp",
+        description="Chance-constrained motion planning with GP models of distance-to-collision.",
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")
+    sub = parser.add_subparsers(dest="command", required=True)
+    for add, _ in COMMANDS.values():
+        add(sub)
     return parser
 
 
@@ -240,90 +260,123 @@ def _message(args: argparse.Namespace, exc: CcgpError) -> tuple[str, int]:
     return text, exc.exit_code
 
 
+def _info(args: argparse.Namespace) -> None:
+    from ccgp_torch.info import describe
+
+    print(describe(args.path))
+
+
+def _mbm(args: argparse.Namespace) -> None:
+    from ccgp_torch.mbm import fetch
+
+    print(f"mbm: the Panda and the MotionBenchMaker problems in {fetch(args.cache)}")
+
+
+def _evaluate(args: argparse.Namespace) -> None:
+    from ccgp_torch.sweep import run_experiment
+
+    cfg = load_config(ExperimentConfig, args.config, args.overrides)
+    rows = run_experiment(
+        cfg, args.out, quick=args.quick, workers=args.workers, backend=args.backend,
+        address=args.address,
+    )  # fmt: skip
+    print(f"evaluate: {len(rows)} rows -> {args.out / 'results.json'}")
+    _write_report(args.out, args.ompl_log)
+
+
+def _report(args: argparse.Namespace) -> None:
+    _write_report(args.directory, args.ompl_log)
+
+
+def _write_report(directory: Path, ompl_log: bool) -> None:
+    from ccgp_torch.report import write_report
+
+    print(f"report: {write_report(directory, title=directory.name)}")
+    if ompl_log:
+        from ccgp_torch.ompl_log import write_ompl_logs
+
+        for path in write_ompl_logs(directory):
+            print(f"ompl log: {path} (ompl_benchmark_statistics {path} -d benchmark.db)")
+
+
+def _collect(args: argparse.Namespace) -> None:
+    from ccgp_torch.stages import run_collect
+
+    cfg = load_config(CollectConfig, args.config, args.overrides)
+    if args.workers:
+        cfg = replace_fields(cfg, "--workers", workers=args.workers)
+    s = run_collect(cfg, args.out, backend=args.backend, address=args.address)
+    print(
+        f"collect: {s.rows} pairs in {s.shards} shard(s), "
+        f"{100 * s.fraction_negative:.1f} % with d < 0, {s.wall_time_s:.1f} s -> {s.out}"
+    )
+
+
+def _train(args: argparse.Namespace) -> None:
+    from ccgp_torch.stages import run_train
+
+    cfg = load_config(TrainConfig, args.config, args.overrides)
+    s = run_train(cfg, args.data, args.out)
+    m = s.metrics
+    held = (
+        f"held-out RMSE {m.holdout_rmse:.3f} m, NLL {m.holdout_nll:.3f} ({m.holdout_rows} pairs)"
+        if m.holdout_rows
+        else "no held-out pairs"
+    )
+    print(
+        f"train: {m.model} GP on {m.train_rows} pairs, {held}, "
+        f"fit {m.fit_time_s:.1f} s on {m.device} -> {s.out}"
+    )
+
+
+def _plan(args: argparse.Namespace) -> None:
+    from ccgp_torch.stages import run_plan
+
+    cfg = load_config(PlanConfig, args.config, args.overrides + _flag_overrides(args))
+    if args.request is not None:
+        cfg = _with_request(cfg, args.request)
+    s = run_plan(cfg, args.checkpoint, args.out, spawn=args.spawn, connect=args.connect)
+    outcome, result = s.outcome, s.outcome.result
+    config, validator = outcome.config, outcome.validator
+    min_g, c = outcome.min_g, outcome.threshold_c
+    print(
+        f"plan: {config.planner} solved in {result.planning_time_s:.2f} s, length "
+        f"{result.length:.2f} {s.robot.length_unit}, {len(result.states)} waypoints, min g "
+        f"along the path {min_g:.3f} {'>=' if min_g >= c else '<'} c {c:.3f} (delta "
+        f"{config.delta}, {outcome.quantile} quantile, {config.validator.kind} validator), "
+        f"{validator.stats.edges if validator else 0} edges checked -> {s.out}"
+    )
+    if outcome.trials is not None:
+        e, observed = outcome.trials, outcome.observed
+        print(
+            f"execute: {observed.trials} trials of the path with the noisy robot, "
+            f"{100 * e.success_rate:.0f} % succeeded, {100 * e.collision_rate:.0f} % "
+            f"collided, median clearance {e.median_min_distance:.2f} m; path failure "
+            f"at most {100 * observed.upper:.1f} % (95 % Clopper-Pearson)"
+        )
+    print(_risk_line(outcome))
+
+
+# subcommand -> (its parser, its handler)
+COMMANDS: dict[str, tuple[Callable[[Any], None], Callable[[argparse.Namespace], None]]] = {
+    "collect": (_add_collect, _collect),
+    "train": (_add_train, _train),
+    "plan": (_add_plan, _plan),
+    "evaluate": (_add_evaluate, _evaluate),
+    "report": (_add_report, _report),
+    "info": (_add_info, _info),
+    "mbm": (_add_mbm, _mbm),
+}
+
+
 def _run(args: argparse.Namespace) -> None:
     out = getattr(args, "out", None)
     if out is not None and out.exists() and not out.is_dir():
         raise ConfigError(
             f"--out {out}: is a file; give a directory (new, or a run's to resume)", "out"
         )
-    from ccgp_torch import stages  # heavy imports only once argv is valid
-
-    if args.command == "info":
-        from ccgp_torch.info import describe
-
-        print(describe(args.path))
-    elif args.command == "mbm":
-        from ccgp_torch.mbm import fetch
-
-        print(f"mbm: the Panda and the MotionBenchMaker problems in {fetch(args.cache)}")
-    elif args.command in ("evaluate", "report"):
-        from ccgp_torch.report import write_report
-        from ccgp_torch.sweep import run_experiment
-
-        if args.command == "evaluate":
-            cfg = load_config(ExperimentConfig, args.config, args.overrides)
-            rows = run_experiment(
-                cfg,
-                args.out,
-                quick=args.quick,
-                workers=args.workers,
-                backend=args.backend,
-                address=args.address,
-            )
-            print(f"evaluate: {len(rows)} rows -> {args.out / 'results.json'}")
-        out = args.out if args.command == "evaluate" else args.directory
-        print(f"report: {write_report(out, title=out.name)}")
-        if args.ompl_log:
-            from ccgp_torch.ompl_log import write_ompl_logs
-
-            for path in write_ompl_logs(out):
-                print(f"ompl log: {path} (ompl_benchmark_statistics {path} -d benchmark.db)")
-    elif args.command == "collect":
-        cfg = load_config(CollectConfig, args.config, args.overrides)
-        if args.workers:
-            cfg = replace_fields(cfg, "--workers", workers=args.workers)
-        s = stages.run_collect(cfg, args.out, backend=args.backend, address=args.address)
-        print(
-            f"collect: {s['rows']} pairs in {s['shards']} shard(s), "
-            f"{100 * s['fraction_negative']:.1f} % with d < 0, {s['wall_time_s']:.1f} s "
-            f"-> {s['out']}"
-        )
-    elif args.command == "train":
-        cfg = load_config(TrainConfig, args.config, args.overrides)
-        s = stages.run_train(cfg, args.data, args.out)
-        held = (
-            f"held-out RMSE {s['holdout_rmse']:.3f} m, NLL {s['holdout_nll']:.3f} "
-            f"({s['holdout_rows']} pairs)"
-            if s["holdout_rows"]
-            else "no held-out pairs"
-        )
-        print(
-            f"train: {s['model']} GP on {s['train_rows']} pairs, {held}, "
-            f"fit {s['fit_time_s']:.1f} s on {s['device']} -> {s['out']}"
-        )
-    else:
-        cfg = load_config(PlanConfig, args.config, args.overrides + _flag_overrides(args))
-        if args.request is not None:
-            cfg = _with_request(cfg, args.request)
-        s = stages.run_plan(cfg, args.checkpoint, args.out, spawn=args.spawn, connect=args.connect)
-        print(
-            f"plan: {s['planner']} solved in {s['planning_time_s']:.2f} s, length "
-            f"{s['length']:.2f} {'rad' if cfg.robot.kind == 'arm' else 'm'}, "
-            f"{s['waypoints']} waypoints, min g along the path "
-            f"{s['min_g']:.3f} {'>=' if s['min_g'] >= s['threshold_c'] else '<'} c "
-            f"{s['threshold_c']:.3f} (delta {s['delta']}, {s['quantile']} quantile, "
-            f"{s['validator']} validator), "
-            f"{s['validator_stats']['edges']} edges checked -> {s['out']}"
-        )
-        if s["execution"]:
-            e = s["execution"]
-            print(
-                f"execute: {e['trials']} trials of the path with the noisy robot, "
-                f"{100 * e['success_rate']:.0f} % succeeded, {100 * e['collision_rate']:.0f} % "
-                f"collided, median clearance {e['median_min_distance']:.2f} m; path failure "
-                f"at most {100 * s['risk_mc_upper']:.1f} % (95 % Clopper-Pearson)"
-            )
-        print(_risk_line(s))
+    _, handler = COMMANDS[args.command]
+    handler(args)  # heavy imports only inside, once argv is valid
 
 
 def _with_request(cfg: PlanConfig, request: Path) -> PlanConfig:
@@ -338,23 +391,23 @@ def _with_request(cfg: PlanConfig, request: Path) -> PlanConfig:
     return replace_fields(cfg, f"--request {request}", start=tuple(start), goal=tuple(goal))
 
 
-def _risk_line(s: dict) -> str:
+def _risk_line(outcome: PlanOutcome) -> str:
     """The plan summary's risk line: the model's path bound, and with a budget the allocation
     and the verification."""
-    line = (
-        f"risk: the model bounds the path's collision probability by {100 * s['risk_bound']:.2f} %"
-    )
-    if "risk" not in s:
+    bound = outcome.bound.bound if outcome.bound is not None else float("nan")
+    line = f"risk: the model bounds the path's collision probability by {100 * bound:.2f} %"
+    budget = outcome.config.risk
+    if budget is None:
         return line + " (Boole over the tracker's steps; set --risk to plan to a budget)"
     line += (
-        f", budget {100 * s['risk']:g} %, after {len(s['allocation'])} planning round(s) "
-        f"(per-state delta {s['delta']:.4g})"
+        f", budget {100 * budget:g} %, after {len(outcome.allocation)} planning round(s) "
+        f"(per-state delta {outcome.config.delta:.4g})"
     )
-    for v in s.get("verification", []):
+    for v in outcome.verification:
         line += (
-            f"; verified: {v['failures']} of {v['trials']} executions failed "
-            f"({100 * v['risk_mc']:.2f} %, at most {100 * v['risk_mc_upper']:.2f} % at "
-            f"{100 * v['confidence']:g} %, {'passed' if v['passed'] else 'over budget'})"
+            f"; verified: {v.failures} of {v.trials} executions failed "
+            f"({100 * v.risk_mc:.2f} %, at most {100 * v.risk_mc_upper:.2f} % at "
+            f"{100 * v.confidence:g} %, {'passed' if v.passed else 'over budget'})"
         )
     return line
 

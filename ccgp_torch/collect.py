@@ -23,7 +23,7 @@ from pathlib import Path
 
 import torch
 
-from ccgp_torch.data import shard_is_complete, shard_name, write_manifest, write_shard
+from ccgp_torch.data import DatasetMeta, shard_is_complete, shard_name, write_manifest, write_shard
 from ccgp_torch.parallel import Backend, map_tasks
 from ccgp_torch.robots import Robot
 from ccgp_torch.seeds import task_seeds
@@ -141,7 +141,7 @@ def collect_dataset(
     shard_size: int,
     workers: int,
     pair_order: str = "time",
-    meta: dict,
+    meta: DatasetMeta,
     backend: Backend = "pool",
     address: str | None = None,
 ) -> list[int]:
@@ -153,7 +153,7 @@ def collect_dataset(
     out.mkdir(parents=True, exist_ok=True)
     for stale in out.glob(".shard-*.tmp"):  # left by a run killed mid-write; never read
         stale.unlink()
-    fingerprint = hashlib.sha256(json.dumps(meta, sort_keys=True).encode()).hexdigest()
+    fingerprint = hashlib.sha256(json.dumps(meta.record(), sort_keys=True).encode()).hexdigest()
     count = math.ceil(samples / shard_size)
     rows = [min(shard_size, samples - i * shard_size) for i in range(count)]
     opts = {

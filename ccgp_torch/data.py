@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any
 
 import torch
+from pydantic import BaseModel, ConfigDict, ValidationError
 from safetensors import SafetensorError
 from safetensors.torch import safe_open, save
 
@@ -30,10 +31,58 @@ from ccgp_torch.files import (
     read_meta_json,
     read_safetensors,
 )
+from ccgp_torch.robots.arm import Kinematics
 
 DATASET_FORMAT = "ccgp_dataset"
 DATASET_VERSION = 1
 MANIFEST = "meta.json"
+
+
+class ShardEntry(BaseModel):
+    """One shard of the manifest: its file name and row count."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    file: str
+    rows: int
+
+
+class DatasetMeta(BaseModel):
+    """meta.json of a dataset: what the collection was (robot, world, labels, its resolved
+    config) and, once written, its shards. Validated once on read; a collection sets only the
+    fields that apply (an arm's kinematics, its self pairs' hash), and only those are written,
+    so the manifest and the collection's fingerprint are the same as when it was a dict.
+
+    Attributes:
+        robot: the robot's kind; state_dim: its state's size.
+        kinematics: an arm's geometry (robots/arm.py), for the fk map and the geometric mean.
+        self_pairs_hash: sha256 of the arm's self-collision pairs its labels measure.
+        world_hash, world: the world's content hash and its file.
+        label_state, label, seed: collect's settings of the same names.
+        config: the collect config as resolved (JSON, less its world and worker count).
+        rows, shards: written by `write_manifest` once every shard is on disk.
+    """
+
+    model_config = ConfigDict(frozen=True, extra="ignore")  # older files may hold more
+
+    format: str = DATASET_FORMAT
+    format_version: int = DATASET_VERSION
+    robot: str | None = None
+    state_dim: int | None = None
+    kinematics: Kinematics | None = None
+    self_pairs_hash: str | None = None
+    world_hash: str | None = None
+    world: str | None = None
+    label_state: str | None = None
+    label: str | None = None
+    seed: int | None = None
+    config: dict[str, Any] = {}  # the collect config's JSON (a boundary with the file)
+    rows: int | None = None
+    shards: tuple[ShardEntry, ...] = ()
+
+    def record(self) -> dict[str, object]:
+        """The fields set, as JSON values (the manifest; hashed, the fingerprint)."""
+        return self.model_dump(mode="json", exclude_unset=True)
 
 
 @dataclass(frozen=True)
@@ -43,7 +92,7 @@ class Dataset:
     Attributes:
         inputs: (N, D) float64 states at which the distance was observed.
         distances: (N,) float64 signed distances, metres.
-        meta: the manifest (robot, world_hash, config, ...).
+        meta: the manifest (DatasetMeta).
         rollouts: (N,) int64 the rollout each pair comes from, unique over the dataset (None
             for older datasets): consecutive pairs of a rollout are alike, so a held-out split
             that should look like new data holds out whole rollouts.
@@ -53,7 +102,7 @@ class Dataset:
 
     inputs: torch.Tensor
     distances: torch.Tensor
-    meta: dict[str, Any] = field(default_factory=dict)
+    meta: DatasetMeta = field(default_factory=DatasetMeta)
     rollouts: torch.Tensor | None = None
     swept: torch.Tensor | None = None
 
@@ -126,27 +175,33 @@ def shard_is_complete(path: Path, fingerprint: str, rows: int) -> bool:
         return False
 
 
-def write_manifest(directory: Path, meta: dict[str, Any], shard_rows: list[int]) -> None:
+def write_manifest(directory: Path, meta: DatasetMeta, shard_rows: list[int]) -> None:
     """Write meta.json listing the shards, after all of them are on disk."""
+    shards = tuple(ShardEntry(file=shard_name(i), rows=n) for i, n in enumerate(shard_rows))
     manifest = {
         "format": DATASET_FORMAT,
         "format_version": DATASET_VERSION,
-        **meta,
+        **meta.record(),
         "rows": sum(shard_rows),
-        "shards": [{"file": shard_name(i), "rows": n} for i, n in enumerate(shard_rows)],
+        "shards": [shard.model_dump() for shard in shards],
     }
     atomic_write_json(directory / MANIFEST, manifest)
 
 
-def _read_manifest(directory: Path) -> dict[str, Any]:
+def _read_manifest(directory: Path) -> DatasetMeta:
     remedy = "rerun `ccgp collect`, which resumes where it stopped"
-    meta = read_meta_json(directory, DataError, DATASET_FORMAT, DATASET_VERSION, "dataset", remedy)
-    if not isinstance(meta.get("shards"), list):
-        raise DataError(f"{directory / MANIFEST}: field 'shards' must be a list")
-    return meta
+    values = read_meta_json(
+        directory, DataError, DATASET_FORMAT, DATASET_VERSION, "dataset", remedy
+    )
+    try:
+        return DatasetMeta.model_validate(values)
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        field = ".".join(str(p) for p in err["loc"]) or "(top level)"
+        raise DataError(f"{directory / MANIFEST}: field '{field}': {err['msg']}") from None
 
 
-def _read_shard(path: Path, rows: Any) -> tuple[torch.Tensor | None, ...]:
+def _read_shard(path: Path, rows: int) -> tuple[torch.Tensor | None, ...]:
     """A shard's inputs, distances, rollouts and swept minima (the last two may be None)."""
     tensors = read_safetensors(path, DataError, "a shard listed in meta.json; rerun collect")
     x, y, r = tensors.get("inputs"), tensors.get("distances"), tensors.get("rollouts")
@@ -169,11 +224,9 @@ def read_dataset(directory: Path | str) -> Dataset:
     directory = Path(directory)
     meta = _read_manifest(directory)
     xs, ys, rs, ss = [], [], [], []
-    for i, entry in enumerate(meta["shards"]):
-        if not isinstance(entry, dict) or "file" not in entry or "rows" not in entry:
-            raise DataError(f"{directory / MANIFEST}: field 'shards.{i}' needs 'file' and 'rows'")
-        name = Path(str(entry["file"])).name  # never follow paths out of the dataset directory
-        x, y, r, swept = _read_shard(directory / name, entry["rows"])
+    for entry in meta.shards:
+        name = Path(entry.file).name  # never follow paths out of the dataset directory
+        x, y, r, swept = _read_shard(directory / name, entry.rows)
         xs.append(x)
         ys.append(y)
         rs.append(r)

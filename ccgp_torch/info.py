@@ -26,14 +26,14 @@ def describe(path: Path) -> str:
         m, d = data.meta, data.distances
         return "\n".join(
             [
-                f"{path}: ccgp_torch dataset (format version {m['format_version']})",
-                f"  rows: {len(data)} in {len(m['shards'])} shard(s), "
+                f"{path}: ccgp_torch dataset (format version {m.format_version})",
+                f"  rows: {len(data)} in {len(m.shards)} shard(s), "
                 f"state dim {data.inputs.shape[1]}",
-                f"  robot: {m.get('robot')}, label_state: {m.get('label_state')}, "
-                f"seed: {m.get('seed')}",
+                f"  robot: {m.robot}, label_state: {m.label_state}, label: {m.label}, "
+                f"seed: {m.seed}",
                 f"  signed distance: min {float(d.min()):.3f} m, max {float(d.max()):.3f} m, "
                 f"{100 * float((d < 0).double().mean()):.1f} % negative",
-                f"  world hash: {m.get('world_hash')}",
+                f"  world hash: {m.world_hash}",
             ]
         )
     if kind == CHECKPOINT_FORMAT:

@@ -1,7 +1,7 @@
 """The pipeline's stages: collect, train, plan, each from a validated config into a run directory.
 
 Each stage writes its resolved `config.yaml` and `metrics.json` beside its outputs and returns
-a summary dict for the CLI to print. Stages own file I/O and logging; the numerical parts
+a typed summary for the CLI to print. Stages own file I/O and logging; the numerical parts
 below them take plain arguments.
 """
 
@@ -9,47 +9,66 @@ from __future__ import annotations
 
 import hashlib
 import time
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 import torch
+from pydantic import BaseModel
 
 from ccgp_torch.collect import collect_dataset
 from ccgp_torch.config import CollectConfig, PlanConfig, TrainConfig, dump_config
-from ccgp_torch.data import Dataset, holdout_split, read_dataset
+from ccgp_torch.data import Dataset, DatasetMeta, holdout_split, read_dataset
 from ccgp_torch.devices import resolve_device
 from ccgp_torch.errors import ConfigError, DataError, NoSolutionError
 from ccgp_torch.files import atomic_write_json, atomic_write_text, display_path
 from ccgp_torch.gp import KINDS, FitOptions, freeze, save_checkpoint
-from ccgp_torch.gp.checkpoint import Calibration
-from ccgp_torch.gp.features import feature_map, resolve_feature_map
+from ccgp_torch.gp.checkpoint import Calibration, Hyperparameters
+from ccgp_torch.gp.features import FeatureMap, feature_map, resolve_feature_map
 from ccgp_torch.gp.geometric import GeometricMean, geometry_of
 from ccgp_torch.gp.predictor import gaussian_nll
 from ccgp_torch.parallel import Backend, intra_op_threads
-from ccgp_torch.robots import make_robot
+from ccgp_torch.robots import ROBOTS, Robot, make_robot
 from ccgp_torch.worlds import Scene, World, load_world, world_mismatch
+
+if TYPE_CHECKING:
+    from ccgp_torch.planning.workflow import PlanOutcome
 
 
 def load_world_for(robot_kind: str, path: Path) -> World | Scene:
-    """The world a stage config names, checked to be the kind its robot moves in: a 3D Scene
-    for an arm, a 2D World for the planar robots."""
+    """The world a stage config names, checked to be the kind its robot moves in (the robot's
+    `world_type`: a 3D Scene for an arm, a 2D World for the planar robots)."""
     world = load_world(path)
-    if (robot_kind == "arm") != isinstance(world, Scene):
-        need = "a 3D scene (`kind: scene`)" if robot_kind == "arm" else "a 2D world"
-        raise ConfigError(f"field 'world': the {robot_kind} robot needs {need}; {path} is not one")
+    robot = ROBOTS[robot_kind]
+    if not isinstance(world, robot.world_type):
+        raise ConfigError(
+            f"field 'world': the {robot_kind} robot needs {robot.world_words}; {path} is not one"
+        )
     return world
 
 
-def _write_run_files(out: Path, config: Any, metrics: dict[str, Any]) -> None:
+def _write_run_files(out: Path, config: BaseModel, metrics: Mapping[str, object]) -> None:
     atomic_write_text(out / "config.yaml", dump_config(config))
     atomic_write_json(out / "metrics.json", metrics)
 
 
 # --------------------------------------------------------------------------- collect
+@dataclass(frozen=True)
+class CollectSummary:
+    """What `run_collect` did (its metrics.json)."""
+
+    rows: int
+    shards: int
+    fraction_negative: float
+    wall_time_s: float
+    out: str
+
+
 def run_collect(
     config: CollectConfig, out: Path, backend: Backend = "pool", address: str | None = None
-) -> dict[str, Any]:
+) -> CollectSummary:
     """Collect the dataset into `out` (resuming from shards already there); shards run on the
     local pool (config.workers processes) or on Ray."""
     world = load_world_for(config.robot.kind, config.world)
@@ -67,18 +86,18 @@ def run_collect(
     # The self pairs an arm's labels measure (a rule for them can change with the code).
     pairs = getattr(robot, "self_pairs", np.zeros((0, 2)))
     measured = hashlib.sha256(np.ascontiguousarray(pairs, dtype=np.int64).tobytes()).hexdigest()
-    meta = {
-        "robot": config.robot.kind,
-        "state_dim": robot.state_dim,
+    meta = DatasetMeta(
+        robot=config.robot.kind,
+        state_dim=robot.state_dim,
         **({"kinematics": robot.kinematics} if robot.kinematics else {}),
         **({"self_pairs_hash": measured} if len(pairs) else {}),
-        "world_hash": world.content_hash(),
-        "world": display_path(config.world),
-        "label_state": config.label_state,
-        "label": config.label,
-        "seed": config.seed,
-        "config": config.model_dump(mode="json", exclude={"world", "workers"} | unset),
-    }
+        world_hash=world.content_hash(),
+        world=display_path(config.world),
+        label_state=config.label_state,
+        label=config.label,
+        seed=config.seed,
+        config=config.model_dump(mode="json", exclude={"world", "workers"} | unset),
+    )
     t0 = time.perf_counter()
     rows = collect_dataset(
         out,
@@ -102,14 +121,14 @@ def run_collect(
         address=address,
     )
     data = read_dataset(out)
-    summary = {
-        "rows": len(data),
-        "shards": len(rows),
-        "fraction_negative": float((data.distances < 0).double().mean()),
-        "wall_time_s": time.perf_counter() - t0,
-        "out": str(out),
-    }
-    _write_run_files(out, config, summary)
+    summary = CollectSummary(
+        rows=len(data),
+        shards=len(rows),
+        fraction_negative=float((data.distances < 0).double().mean()),
+        wall_time_s=time.perf_counter() - t0,
+        out=str(out),
+    )
+    _write_run_files(out, config, asdict(summary))
     return summary
 
 
@@ -132,7 +151,7 @@ def fit_options(config: TrainConfig) -> FitOptions:
 def swept_labels(data: Dataset, data_dir: Path) -> torch.Tensor:
     """(N,) each pair's swept minimum: its label in a swept-labelled dataset, else the column
     `record_swept` collects (NaN where the step starts in collision)."""
-    if data.meta.get("label") == "swept":
+    if data.meta.label == "swept":
         return data.distances
     if data.swept is None:
         raise DataError(
@@ -142,18 +161,45 @@ def swept_labels(data: Dataset, data_dir: Path) -> torch.Tensor:
     return data.swept
 
 
-def run_train(config: TrainConfig, data_dir: Path, out: Path) -> dict[str, Any]:
-    """Fit the configured GP to the dataset, report held-out RMSE/NLL, save the checkpoint."""
-    data = read_dataset(data_dir)
-    world = load_world(config.world)
-    mismatch = world_mismatch(
-        data.meta.get("world_hash"), data.meta.get("world"), world, config.world
-    )
+@dataclass(frozen=True)
+class TrainMetrics:
+    """What a fit measured (metrics.json, and the checkpoint's `metrics`); the held-out
+    figures are None without held-out pairs."""
+
+    model: str
+    kernel: str
+    train_rows: int
+    holdout_rows: int
+    final_loss: float
+    fit_time_s: float
+    device: str
+    holdout_rmse: float | None = None
+    holdout_nll: float | None = None
+
+    def record(self) -> dict[str, object]:
+        return {k: v for k, v in asdict(self).items() if v is not None}
+
+
+@dataclass(frozen=True)
+class TrainSummary:
+    """What `run_train` did: its metrics, the fitted hyperparameters and where it wrote."""
+
+    metrics: TrainMetrics
+    hyperparameters: Hyperparameters
+    out: str
+
+
+def _check_world(data: Dataset, data_dir: Path, world: World | Scene, config: TrainConfig) -> None:
+    mismatch = world_mismatch(data.meta.world_hash, data.meta.world, world, config.world)
     if mismatch:
         raise DataError(
             f"{data_dir}/meta.json: field 'world_hash': {mismatch}; use the config's world for "
             "every stage, or recollect / retrain"
         )
+
+
+def _split(data: Dataset, data_dir: Path, config: TrainConfig) -> tuple[torch.Tensor, int]:
+    """holdout_split of the dataset, refused when it leaves too little to train or calibrate."""
     n = len(data)
     perm, held = holdout_split(data, config.holdout_fraction, config.seed, config.train_rows)
     if n - held < 2:
@@ -163,81 +209,101 @@ def run_train(config: TrainConfig, data_dir: Path, out: Path) -> dict[str, Any]:
             f"{data_dir}: {n} rows leave none held out to calibrate with; collect more than "
             "train_rows, or raise holdout_fraction"
         )
-    device = resolve_device(config.device)
-    dtype = getattr(torch, config.dtype)
-    x = data.inputs[perm].to(device=device, dtype=dtype)
-    y = data.distances[perm].to(device=device, dtype=dtype)
-    robot = data.meta.get("robot")
+    return perm, held
+
+
+def _features(config: TrainConfig, data: Dataset, data_dir: Path, dim: int) -> FeatureMap:
+    """The feature map the config asks for, checked against the dataset's robot and states."""
+    robot = data.meta.robot
     name = resolve_feature_map(config.feature_map, config.kernel, robot)
-    if name == "se2" and x.shape[-1] != 3:
+    if name == "se2" and dim != 3:
         raise DataError(
             f"{data_dir}: field 'feature_map' se2 needs (x, y, theta) states, the dataset's "
-            f"have {x.shape[-1]} dimensions"
+            f"have {dim} dimensions"
         )
-    if name == "fk" and robot != "arm":
+    if name == "fk" and data.meta.kinematics is None:
         raise DataError(
             f"{data_dir}: field 'kernel' fk needs an arm's dataset, this one is the "
             f"{robot} robot's; use kernel rbf"
         )
-    features = feature_map(name, data.meta)
+    return feature_map(name, data.meta.kinematics)
+
+
+def run_train(config: TrainConfig, data_dir: Path, out: Path) -> TrainSummary:
+    """Fit the configured GP to the dataset, report held-out RMSE/NLL, save the checkpoint."""
+    data = read_dataset(data_dir)
+    world = load_world(config.world)
+    _check_world(data, data_dir, world, config)
+    perm, held = _split(data, data_dir, config)
+    device = resolve_device(config.device)
+    x = data.inputs[perm].to(device=device, dtype=getattr(torch, config.dtype))
+    y = data.distances[perm].to(x)
+    features = _features(config, data, data_dir, x.shape[-1])
     geometric = None
     if config.prior_mean == "geometric":  # the GP fits what the noise adds to the map
-        geometric = GeometricMean(geometry_of(robot, data.meta), world)
+        geometric = GeometricMean(geometry_of(data.meta.robot, data.meta.kinematics), world)
     targets = y[held:] if geometric is None else y[held:] - geometric(x[held:])
     t0 = time.perf_counter()
     model, losses = KINDS[config.model].fit(features(x[held:]), targets, fit_options(config))
-    fit_time = time.perf_counter() - t0
-    metrics: dict[str, Any] = {
-        "model": config.model,
-        "kernel": config.kernel,
-        "train_rows": n - held,
-        "holdout_rows": held,
-        "final_loss": losses[-1],
-        "fit_time_s": fit_time,
-        "device": str(device),
-    }
+    metrics = TrainMetrics(
+        config.model, config.kernel, len(data) - held, held, losses[-1],
+        time.perf_counter() - t0, str(device),
+    )  # fmt: skip
     calibration = None
     if held:
         frozen = freeze(model, include_noise=False, features=features, geometric=geometric)
         mean, latent = frozen.predict(x[:held])
-        metrics["holdout_rmse"] = float((mean - y[:held]).square().mean().sqrt())
-        metrics["holdout_nll"] = gaussian_nll(mean, latent + frozen.noise, y[:held])
+        rmse = float((mean - y[:held]).square().mean().sqrt())
+        nll = gaussian_nll(mean, latent + frozen.noise, y[:held])
+        metrics = replace(metrics, holdout_rmse=rmse, holdout_nll=nll)
         if config.calibration == "conformal":
             scores_of = y[:held]
             if config.calibration_label == "swept":
                 scores_of = swept_labels(data, data_dir)[perm][:held].to(y)
             keep = ~torch.isnan(scores_of)  # steps that start in collision (swept)
             calibration = Calibration(x[:held][keep], scores_of[keep], mean[keep], latent[keep])
-    save_checkpoint(
+    meta = save_checkpoint(
         out,
         model,
-        num_train=n - held,
+        num_train=len(data) - held,
         calibration=calibration,
-        robot=robot,
+        robot=data.meta.robot,
         kernel=config.kernel,
-        **features.meta(),
+        feature_map=features.name,
+        **({"kinematics": features.kinematics} if features.kinematics else {}),
         state_dim=int(x.shape[-1]),
-        world_hash=data.meta.get("world_hash"),
+        world_hash=data.meta.world_hash,
         world=display_path(config.world),
         data_hash=data.content_hash(),
-        label=data.meta.get("label"),
+        label=data.meta.label,
         **({"calibration_bins": config.calibration_bins} if config.calibration_bins > 1 else {}),
-        metrics=metrics,
+        metrics=metrics.record(),
         train_config=config.model_dump(mode="json", exclude={"world"}),
     )
-    _write_run_files(out, config, metrics)
-    return {**metrics, "hyperparameters": model.hyperparameters(), "out": str(out)}
+    _write_run_files(out, config, metrics.record())
+    return TrainSummary(metrics, meta.hyperparameters, str(out))
 
 
 # --------------------------------------------------------------------------- plan
+@dataclass(frozen=True)
+class PlanSummary:
+    """What `run_plan` did: the outcome (path, validator, executions, bound), the robot that
+    executed it, the variances clamped on the way, and where it wrote."""
+
+    outcome: PlanOutcome
+    robot: Robot
+    negative_variances: int
+    out: str
+
+
 def run_plan(
     config: PlanConfig,
     checkpoint: Path,
     out: Path,
     spawn: bool = False,
     connect: str | None = None,
-) -> dict[str, Any]:
-    """Plan and execute (plan_execute.plan_and_execute); write path.json, metrics.json,
+) -> PlanSummary:
+    """Plan and execute (planning.workflow.plan_and_execute); write path.json, metrics.json,
     plan.rrd and plan.png.
 
     Raises:
@@ -277,4 +343,4 @@ def run_plan(
             f"{config.planner} found no solution within {config.budget} (outputs and the "
             f"partial tree are in {out}); raise --time, raise delta, or check the start and goal"
         )
-    return {**metrics, "out": str(out)}
+    return PlanSummary(outcome, robot, predictor.negative_variances, str(out))

@@ -19,7 +19,7 @@ from ccgp_torch.gp.features import ForwardKinematicsFeatures
 from ccgp_torch.gp.fk_kernel import ControlPoints, ForwardKinematicsKernel
 from ccgp_torch.gp.predictor import GPPredictor
 from ccgp_torch.robots import ArmRobot, make_robot
-from ccgp_torch.robots.arm import read_urdf
+from ccgp_torch.robots.arm import Kinematics, read_urdf
 from ccgp_torch.robots.arm_collision import distance_request
 from ccgp_torch.worlds import Scene
 from tests.helpers import REPO, rrd_entities
@@ -194,7 +194,7 @@ def test_fk_features_equal_gpytorch_fk_kernel():
     """The frozen predictor on fk features equals GPyTorch's exact GP with the
     ForwardKinematicsKernel on joint angles (same hyperparameters)."""
     text = read_urdf("arm_7dof.urdf")
-    features = ForwardKinematicsFeatures({"urdf": text, "end_link": "flange"})
+    features = ForwardKinematicsFeatures(Kinematics(urdf=text, end_link="flange"))
     robot = ArmRobot(text)
     x = random_configs(robot, 60, 4)
     y = torch.sin(x).sum(-1)
@@ -236,7 +236,7 @@ def test_fk_features_equal_gpytorch_fk_kernel():
 def test_fk_certificate_bounds_the_feature_distance(urdf, end):
     """||P(q) - P(q')|| / l <= ||(q - q') * state_scales||_1 (brute force over random pairs, small
     and large steps), and the bound is not loose by more than the joints' count."""
-    features = ForwardKinematicsFeatures({"urdf": read_urdf(urdf), "end_link": end})
+    features = ForwardKinematicsFeatures(Kinematics(urdf=read_urdf(urdf), end_link=end))
     rng = torch.Generator().manual_seed(6)
     dim = features.arm.state_dim
     a = (torch.rand(4000, dim, generator=rng, dtype=torch.float64) * 2 - 1) * math.pi
@@ -344,11 +344,12 @@ def test_arm_pipeline_collect_train_plan(tmp_path):
     summary = run_train(train, tmp_path / "data", tmp_path / "model")
     meta = json.loads((tmp_path / "model/meta.json").read_text())
     assert meta["kernel"] == "fk" and meta["feature_map"] == "fk" and meta["label"] == "swept"
-    assert meta["kinematics"]["end_link"] == "tip" and summary["holdout_rmse"] < 0.2
+    assert meta["kinematics"]["end_link"] == "tip" and summary.metrics.holdout_rmse < 0.2
     plan = load_config(PlanConfig, configs / "plan/arm3.yaml", ["trials=5", "time=30"])
     result = run_plan(plan, tmp_path / "model", tmp_path / "plan")
-    assert result["solved"] and result["min_g"] >= result["threshold_c"]
-    assert result["execution"]["trials"] == 5
+    outcome = result.outcome
+    assert outcome.result.solved and outcome.min_g >= outcome.threshold_c
+    assert len(outcome.trials.success) == 5
     assert (tmp_path / "plan/plan.png").stat().st_size > 0
     entities = rrd_entities(tmp_path / "plan/plan.rrd")
     assert {"/world/obstacles/boxes", "/world/obstacles/spheres", "/plan/arm"} <= entities

@@ -69,7 +69,7 @@ def test_a_geometric_conformal_model_trains_saves_and_plans(tmp_path, tiny_confi
     summary = run_train(train, tmp_path / "data", tmp_path / "model")
     model, meta = load_checkpoint(tmp_path / "model")
     assert (meta.prior_mean, meta.calibration) == ("geometric", "conformal")
-    assert summary["holdout_nll"] < 1.0
+    assert summary.metrics.holdout_nll < 1.0
     plan = load_config(PlanConfig, tiny_configs["plan"], ["trials=20"])
     world = World.from_config(WorldConfig.model_validate(TINY_WORLD))
     predictor = load_predictor(tmp_path / "model", plan, world, make_robot(plan.robot))
@@ -110,7 +110,7 @@ def test_train_rows_caps_the_fit_and_the_rest_calibrate_from_a_cached_prediction
     train = load_config(TrainConfig, tiny_configs["train"], ["train_rows=150"])
     summary = run_train(train, tmp_path / "data", tmp_path / "model")
     model, meta = load_checkpoint(tmp_path / "model")
-    assert meta.num_train <= 150 and meta.num_train + summary["holdout_rows"] == 400
+    assert meta.num_train <= 150 and meta.num_train + summary.metrics.holdout_rows == 400
     calibration = read_calibration(tmp_path / "model")
     world = World.from_config(WorldConfig.model_validate(TINY_WORLD))
     for include_noise in (True, False):
@@ -119,7 +119,7 @@ def test_train_rows_caps_the_fit_and_the_rest_calibrate_from_a_cached_prediction
         )
         cached = predictor.calibration.scores
         predictor.calibrate(calibration.inputs, calibration.targets)  # predicted again
-        assert len(cached) == summary["holdout_rows"]
+        assert len(cached) == summary.metrics.holdout_rows
         np.testing.assert_allclose(cached, predictor.calibration.scores, rtol=1e-9, atol=1e-9)
 
 
@@ -214,7 +214,7 @@ def test_swept_calibration_scores_the_swept_label_of_the_held_out_pairs(tmp_path
         model, meta = load_checkpoint(tmp_path / label)
         predictors[label] = frozen_predictor(tmp_path / label, model, meta, world, linear_robot())
     state, swept = predictors["label"], predictors["swept"]
-    assert state.label == swept.label == data.meta["label"] == "state"  # the data's, recorded
+    assert state.label == swept.label == data.meta.label == "state"  # the data's, recorded
     torch.testing.assert_close(state.alpha, swept.alpha)  # the same GP
     calibration = read_calibration(tmp_path / "swept")
     mean, var = swept.predict(calibration.inputs)

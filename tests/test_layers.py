@@ -57,9 +57,7 @@ def _imports(modules: dict[str, Path]) -> dict[str, set[str]]:
                     base = ".".join(parts + ([node.module] if node.module else []))
                 names += [base] + [f"{base}.{alias.name}" for alias in node.names]
         targets = {resolve(n) for n in names if n.startswith("ccgp_torch")}
-        graph[module] = {
-            t for t in targets if t and t != module and not module.startswith(t + ".")
-        }
+        graph[module] = {t for t in targets if t and t != module and not module.startswith(t + ".")}
     return graph
 
 

@@ -30,11 +30,11 @@ def test_every_stage_succeeds_with_a_clean_stderr(tiny_run):
 def test_dataset_has_the_requested_rows_and_world(tiny_run):
     data = read_dataset(tiny_run["dirs"]["data"])
     assert len(data) == 400 and data.inputs.shape == (400, 2)
-    assert [s["rows"] for s in data.meta["shards"]] == [150, 150, 100]
+    assert [s.rows for s in data.meta.shards] == [150, 150, 100]
     assert (
-        data.meta["label_state"] == "true"
-        and data.meta["label"] == "state"
-        and len(data.meta["world_hash"]) == 64
+        data.meta.label_state == "true"
+        and data.meta.label == "state"
+        and len(data.meta.world_hash) == 64
     )
     assert (data.distances < 0).any() and (data.distances > 0).any()
 

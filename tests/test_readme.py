@@ -1,5 +1,5 @@
-"""The README's config reference is the one the schemas generate, and its Python example runs
-as written."""
+"""The docs' config reference is the one the schemas generate, and the README's Python example
+runs as written."""
 
 from __future__ import annotations
 
@@ -16,7 +16,7 @@ from tests.helpers import REPO
 
 
 def test_config_reference_is_in_sync():
-    text = (REPO / "README.md").read_text()
+    text = (REPO / "docs" / "config.md").read_text()
     inside = text[text.index(START) + len(START) : text.index(END)]
     assert inside.strip() == reference_markdown().strip(), "run `make docs` to regenerate"
 

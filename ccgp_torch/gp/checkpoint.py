@@ -36,6 +36,7 @@ from ccgp_torch.files import (
 from ccgp_torch.gp.features import FeatureMap, feature_map
 from ccgp_torch.gp.kinds import KINDS, kind_of
 from ccgp_torch.gp.models import GPModel, prior_mean_of
+from ccgp_torch.robots.arm import Kinematics
 
 CHECKPOINT_FORMAT = "ccgp_checkpoint"
 CHECKPOINT_VERSION = 1
@@ -70,18 +71,6 @@ class Hyperparameters(_Schema):
     lengthscale: list[float]
     outputscale: float
     noise: float
-
-
-class Kinematics(_Schema):
-    """An arm's geometry (ArmRobot.kinematics: the fk feature map and the geometric mean
-    rebuild the arm from it); an older checkpoint has the URDF text and end link only."""
-
-    urdf: str
-    end_link: str
-    base_link: str | None = None
-    held_joints: dict[str, float] | None = None
-    self_collision: bool | None = None
-    disabled_pairs: list[tuple[str, str]] | None = None
 
 
 class CheckpointMeta(_Schema):
@@ -145,8 +134,7 @@ class CheckpointMeta(_Schema):
 
     def features(self) -> FeatureMap:
         """The feature map the model was trained on."""
-        kinematics = self.kinematics.model_dump(exclude_none=True) if self.kinematics else None
-        return feature_map(self.feature_map, {"kinematics": kinematics})
+        return feature_map(self.feature_map, self.kinematics)
 
 
 def save_checkpoint(

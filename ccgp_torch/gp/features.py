@@ -26,14 +26,16 @@ import numpy as np
 import torch
 
 from ccgp_torch.errors import CheckpointError
+from ccgp_torch.robots.arm import Kinematics
 
 FEATURE_MAPS = ("identity", "se2", "fk")
 
 
 class FeatureMap:
-    """x (..., D) -> (..., F), torch or numpy; `name` and `meta()` go into the checkpoint."""
+    """x (..., D) -> (..., F), torch or numpy; `name` and `kinematics` go into the checkpoint."""
 
     name = "identity"
+    kinematics: Kinematics | None = None  # the fk map's arm
 
     def __call__(self, x: Any) -> Any:
         return x
@@ -43,9 +45,6 @@ class FeatureMap:
     def state_scales(self, inv_lengthscale: np.ndarray) -> np.ndarray:
         """(F,) or (1,) feature 1 / l -> (D,) scales s (see the module docstring)."""
         return inv_lengthscale
-
-    def meta(self) -> dict[str, Any]:
-        return {"feature_map": self.name}
 
 
 class SE2Features(FeatureMap):
@@ -66,7 +65,7 @@ class ForwardKinematicsFeatures(FeatureMap):
 
     name = "fk"
 
-    def __init__(self, kinematics: dict[str, Any]) -> None:
+    def __init__(self, kinematics: Kinematics) -> None:
         from ccgp_torch.robots.arm import ArmRobot
 
         self.arm = ArmRobot.from_kinematics(kinematics)
@@ -89,15 +88,13 @@ class ForwardKinematicsFeatures(FeatureMap):
     def state_scales(self, inv_lengthscale: np.ndarray) -> np.ndarray:
         return self.reach() * float(np.max(inv_lengthscale))
 
-    def meta(self) -> dict[str, Any]:
-        return {
-            "feature_map": self.name,
-            "kinematics": self.arm.kinematics,
-        }
+    @property
+    def kinematics(self) -> Kinematics:
+        return self.arm.kinematics
 
 
-def feature_map(name: str, meta: dict[str, Any] | None = None) -> FeatureMap:
-    """The map `name`; fk reads its arm from `meta['kinematics']` (a dataset or checkpoint's).
+def feature_map(name: str, kinematics: Kinematics | None = None) -> FeatureMap:
+    """The map `name`; fk rebuilds its arm from `kinematics` (a dataset or checkpoint's).
 
     Raises:
         CheckpointError: fk without kinematics in `meta`.
@@ -108,8 +105,7 @@ def feature_map(name: str, meta: dict[str, Any] | None = None) -> FeatureMap:
         return SE2Features()
     if name != "fk":
         raise ValueError(f"unknown feature map {name!r}; known: {', '.join(FEATURE_MAPS)}")
-    kinematics = (meta or {}).get("kinematics")
-    if not isinstance(kinematics, dict):
+    if kinematics is None:
         raise CheckpointError("feature map 'fk' needs the arm's 'kinematics' in meta.json")
     return ForwardKinematicsFeatures(kinematics)
 

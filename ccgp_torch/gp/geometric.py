@@ -19,6 +19,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import torch
 
+from ccgp_torch.errors import CheckpointError
+from ccgp_torch.robots.arm import Kinematics
 from ccgp_torch.worlds import Scene, World
 
 if TYPE_CHECKING:
@@ -49,12 +51,14 @@ class GeometricMean:
         return float(self.robot.clearance_lipschitz)
 
 
-def geometry_of(robot_kind: str | None, meta: dict[str, Any]) -> Robot:
+def geometry_of(robot_kind: str | None, kinematics: Kinematics | None) -> Robot:
     """The robot's geometry as a dataset's or checkpoint's metadata records it: a planar disc
-    (its radius is the world's), or the arm of meta['kinematics']."""
+    (its radius is the world's), or the arm of `kinematics`."""
     from ccgp_torch.robots.arm import ArmRobot
     from ccgp_torch.robots.planar import PlanarRobot
 
     if robot_kind != "arm":
         return PlanarRobot()
-    return ArmRobot.from_kinematics(meta["kinematics"])
+    if kinematics is None:
+        raise CheckpointError("an arm's geometric mean needs its 'kinematics' in meta.json")
+    return ArmRobot.from_kinematics(kinematics)

@@ -51,15 +51,23 @@ class TrialResults:
     def success_rate(self) -> float:
         return float(self.success.mean())
 
+    @property
+    def collision_rate(self) -> float:
+        return float((self.first_collision >= 0).mean())
+
+    @property
+    def median_min_distance(self) -> float:
+        return float(np.median(self.min_distance))
+
     def summary(self) -> dict[str, float]:
         return {
             "trials": len(self.success),
             "successes": int(self.success.sum()),
             "collisions": int((self.first_collision >= 0).sum()),
             "success_rate": self.success_rate,
-            "collision_rate": float((self.first_collision >= 0).mean()),
+            "collision_rate": self.collision_rate,
             "reached_rate": float(self.reached.mean()),
-            "median_min_distance": float(np.median(self.min_distance)),
+            "median_min_distance": self.median_min_distance,
             "median_steps": float(np.median(self.steps)),
         }
 

@@ -79,6 +79,16 @@ class PlanOutcome:
         return self.reporter.c
 
     @property
+    def quantile(self) -> str:
+        """Which quantile c is: "gaussian" (erfinv) or "conformal" (held-out scores)."""
+        return "gaussian" if self.reporter.predictor.calibration is None else "conformal"
+
+    @property
+    def observed(self) -> ObservedRisk | None:
+        """What the executions show of the path's risk (None without executions)."""
+        return None if self.trials is None else ObservedRisk.of(self.trials.success)
+
+    @property
     def min_g(self) -> float | None:
         return float(self.reference_g.min()) if len(self.reference_g) else None
 
@@ -91,7 +101,7 @@ class PlanOutcome:
             "approximate": result.approximate,
             "delta": config.delta,
             "threshold_c": self.threshold_c,
-            "quantile": "gaussian" if self.reporter.predictor.calibration is None else "conformal",
+            "quantile": self.quantile,
             "planner": config.planner,
             "validator": config.validator.kind,
             "min_g": self.min_g,
@@ -110,10 +120,9 @@ class PlanOutcome:
             record["risk"] = self.config.risk
         if self.bound is not None:
             record["risk_bound"] = self.bound.bound
-        if self.trials is not None:
-            observed = ObservedRisk.of(self.trials.success)
-            record["risk_mc"] = observed.rate
-            record["risk_mc_upper"] = observed.upper
+        if self.observed is not None:
+            record["risk_mc"] = self.observed.rate
+            record["risk_mc_upper"] = self.observed.upper
         if self.allocation:
             record["allocation"] = [vars(r) for r in self.allocation]
         if self.verification:

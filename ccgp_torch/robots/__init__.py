@@ -1,7 +1,9 @@
 """Noisy robots with their estimators and tracking controllers.
 
 Every robot answers the same questions, so that collection, planning and execution never ask
-which robot it is: `state_dim`, `turning_radius` (None: straight edges in R^n),
+which robot it is: its traits `state_words`, `length_unit`, `world_type` (the World or Scene
+it moves in), `world_words`, `bounds_name`; `state_dim`, `turning_radius` (None: straight
+edges in R^n),
 `state_bounds(world)`, `off_map(world, states, margin)`, `clearance(world, states)`,
 `swept_clearance(world, a, b)`,
 `reference_path(states, spacing)`, `training_paths(...)`, `track(...)` and `kinematics`.

@@ -18,6 +18,7 @@ from typing import Any
 import fcl
 import numpy as np
 import torch
+from pydantic import BaseModel, ConfigDict
 
 from ccgp_torch.config import ArmRobotConfig
 from ccgp_torch.errors import ConfigError
@@ -42,6 +43,22 @@ from ccgp_torch.robots.urdf import (
 from ccgp_torch.worlds.scene import Scene
 
 
+class Kinematics(BaseModel):
+    """An arm's geometry as datasets and checkpoints record it (ArmRobot.kinematics): the fk
+    feature map and the geometric mean rebuild the arm from it. Only the settings that differ
+    from the defaults are set, so an arm without them records what it always did; an older
+    file has the URDF text and end link only."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    urdf: str
+    end_link: str
+    base_link: str | None = None
+    held_joints: dict[str, float] | None = None
+    self_collision: bool | None = None
+    disabled_pairs: list[tuple[str, str]] | None = None
+
+
 class ArmRobot:
     """The arm's kinematics, collision geometry and joint-space noisy closed loop.
 
@@ -62,6 +79,9 @@ class ArmRobot:
     turning_radius = None  # plans in R^J (straight edges in joint space)
     bounds_name = "this arm's joint limits"
     state_words = "one angle per joint"
+    length_unit = "rad"  # of a path's length (joint space)
+    world_type = Scene  # the kind of world it moves in
+    world_words = "a 3D scene (`kind: scene`)"
 
     def __init__(
         self,
@@ -176,15 +196,15 @@ class ArmRobot:
         )
 
     @classmethod
-    def from_kinematics(cls, kinematics: dict[str, Any]) -> ArmRobot:
+    def from_kinematics(cls, kinematics: Kinematics) -> ArmRobot:
         """The arm's geometry as a dataset or checkpoint records it (`kinematics`)."""
         return cls(
-            kinematics["urdf"],
-            kinematics["end_link"],
-            base_link=kinematics.get("base_link"),
-            held_joints=kinematics.get("held_joints"),
-            self_collision=kinematics.get("self_collision", False),
-            disabled_pairs=kinematics.get("disabled_pairs"),
+            kinematics.urdf,
+            kinematics.end_link,
+            base_link=kinematics.base_link,
+            held_joints=kinematics.held_joints,
+            self_collision=bool(kinematics.self_collision),
+            disabled_pairs=kinematics.disabled_pairs,
         )
 
     def __reduce__(self):  # pickled as its arguments (pytorch_kinematics chains and fcl do not)
@@ -207,10 +227,10 @@ class ArmRobot:
         return {k: v for k, v in extra.items() if v is not None}
 
     @property
-    def kinematics(self) -> dict[str, Any]:
+    def kinematics(self) -> Kinematics:
         """The URDF, end link and the rest of the geometry, recorded in datasets so that the
         fk kernel and the geometric mean can rebuild them (ArmRobot.from_kinematics)."""
-        return {"urdf": self.urdf_text, "end_link": self.end_link, **self._geometry()}
+        return Kinematics(urdf=self.urdf_text, end_link=self.end_link, **self._geometry())
 
     @cached_property
     def compiled_chain(self) -> CompiledChain:

@@ -18,6 +18,9 @@ class PlanarRobot:
     kinematics = None  # an arm's URDF and end link, recorded in datasets (see ArmRobot)
     bounds_name = "the world bounds"  # what state_bounds are, in words
     state_words = "x, y"  # what a state's values are, in words
+    length_unit = "m"  # of a path's length (in the plane)
+    world_type = World  # the kind of world it moves in
+    world_words = "a 2D world"
 
     def state_bounds(self, world: World) -> np.ndarray:
         """(2, 2) the world's bounds: the states are positions."""

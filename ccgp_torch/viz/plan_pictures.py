@@ -76,7 +76,7 @@ def write_plan_pictures(
     if not result.solved:
         shown = "the tree and the closest path (dashed)" if result.approximate else "the tree"
         title += f"\nno solution within {config.budget}: {shown}"
-    arm = isinstance(world, Scene)
+    arm = robot.world_type is Scene  # a 3D scene: the arm drawn along the path
     tree = tree_polylines(result.tree_vertices, result.tree_edges, robot, arm)
     start, goal = np.asarray(config.start), np.asarray(config.goal)
     rec = open_recording("ccgp_plan", out / "plan.rrd", spawn=spawn, connect=connect)
