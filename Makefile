@@ -6,7 +6,7 @@ PY := $(VENV)/bin/python
 # (this project's machines do), pip takes it instead of a multi-GB CUDA build.
 TORCH_VERSION ?= 2.13.0
 
-.PHONY: demo test bench docs lint clean
+.PHONY: demo test test-fast tutorials typecheck bench docs lint clean
 
 $(VENV)/.installed: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -22,8 +22,20 @@ demo: $(VENV)/.installed
 	$(PY) -m plan configs/plan/ccgp_risk.yaml --checkpoint runs/demo/model --out runs/demo/plan_risk
 	@echo "demo done: open runs/demo/plan/plan.png and runs/demo/plan_risk/plan.png, or view a recording with '$(VENV)/bin/rerun runs/demo/plan/plan.rrd'"
 
+# The whole suite but the tutorials, on two workers (each test file on one of them).
 test: $(VENV)/.installed
-	$(PY) -m pytest
+	$(PY) -m pytest -n 2 --dist loadfile
+
+# The tests that start no subprocess, process pool or Ray: under a minute.
+test-fast: $(VENV)/.installed
+	$(PY) -m pytest -n 2 --dist loadfile -m "not slow and not tutorial"
+
+# Every command of the tutorial pages, against what the pages show (minutes; CI runs it).
+tutorials: $(VENV)/.installed
+	$(PY) -m pytest -m tutorial -p no:xdist -v
+
+typecheck: $(VENV)/.installed
+	$(VENV)/bin/mypy ccgp_torch
 
 bench: $(VENV)/.installed
 	$(PY) -m pip install --quiet -e ".[paper]"
@@ -35,8 +47,10 @@ bench: $(VENV)/.installed
 	$(PY) benchmarks/train.py
 	$(PY) benchmarks/collect.py
 
+# The config reference regenerated from the schemas, then the site built strictly into site/.
 docs: $(VENV)/.installed
-	$(PY) -m ccgp_torch.docs README.md
+	$(PY) -m ccgp_torch.docs docs/config.md
+	NO_MKDOCS_2_WARNING=1 $(VENV)/bin/mkdocs build --strict
 
 lint: $(VENV)/.installed
 	$(VENV)/bin/ruff check .

@@ -19,7 +19,7 @@ LAYERS = [
     {"robots"},
     {"gp", "data"},
     {"planning", "collect"},
-    {"viz", "report", "info", "mbm", "docs"},
+    {"viz", "report", "report_tables", "report_risk", "info", "mbm", "docs"},
     {"stages", "sweep", "ompl_log"},
     {"cli", "__init__"},
 ]

@@ -16,7 +16,7 @@ class LipschitzCertificate:
     """What a model supplies so that a validator can bound h(x) = E[d] - b sqrt(V[d]) on an edge.
 
     The argument (see CertifiedValidator): in the RKHS H of the kernel k,
-        |E[d](x) - E[d](x')|  <= ||mu - m||_H d_k(x, x'),
+        |E[d(x)] - E[d(x')]|  <= ||mu - m||_H d_k(x, x'),
         |sqrt V(x) - sqrt V(x')| <= d_k(x, x'),
     with the kernel metric d_k(x, x') = ||k(x, .) - k(x', .)||_H. A model supplies its mean's
     RKHS norm and an upper bound of d_k as a function of the lengthscale-scaled input distance

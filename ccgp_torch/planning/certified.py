@@ -31,7 +31,7 @@ class CertifiedValidator(EdgeValidator):
     Lipschitz bound. Let H be the RKHS of the kernel k and d_k(x, x') = ||k(x,.) - k(x',.)||_H.
     (1) The mean is m + sum_i alpha_i k(x_i, .) = m + f with f in H, ||f||_H^2 = alpha^T K alpha,
         so by the reproducing property and Cauchy-Schwarz
-        |E[d](x) - E[d](x')| = |<f, k(x,.) - k(x',.)>_H| <= ||f||_H d_k(x, x').
+        |E[d(x)] - E[d(x')]| = |<f, k(x,.) - k(x',.)>_H| <= ||f||_H d_k(x, x').
     (2) The latent posterior covariance k_p = k - k_X^T (K + s_n^2 I)^{-1} k_X is a kernel with
         k - k_p positive semi-definite, so its metric d_p <= d_k; and sqrt V_lat(x) = ||phi_p(x)||
         for a feature map of k_p, so |sqrt V_lat(x) - sqrt V_lat(x')| <= d_p(x, x') <= d_k(x, x').

@@ -172,6 +172,48 @@ def _budget(
     return ob.PlannerTerminationCondition(done)
 
 
+def _check_problem(
+    validator: Validator,
+    bounds: np.ndarray,
+    start: np.ndarray,
+    goal: np.ndarray,
+    planner: str,
+    max_edges: int | None,
+    bounds_name: str,
+) -> None:
+    """Refuse an unknown planner, a start or goal out of bounds or failing the constraint, and
+    an edge budget for a planner that cannot keep one (PlanningError naming the field)."""
+    if planner not in geometric_planners():
+        reason = (
+            f"unknown OMPL planner {planner!r}; choose one of {', '.join(geometric_planners())}"
+        )
+        raise PlanningError(f"field 'planner': {reason}", "planner", reason)
+    for name, q in (("start", start), ("goal", goal)):
+        inside = q[: len(bounds)]  # a car's heading is not bounded
+        if np.any(inside < bounds[:, 0]) or np.any(inside > bounds[:, 1]):
+            reason = f"{q.tolist()} lies outside {bounds_name} {bounds.tolist()}"
+            raise PlanningError(f"field '{name}': {reason}", name, reason)
+        if not validator.check_state(q):
+            seen = validator.describe(q)
+            reason = f"{q.tolist()} fails {validator.constraint}" + (f": {seen}" if seen else "")
+            raise PlanningError(f"field '{name}': {reason}", name, reason)
+    if planner in THREADED_TERMINATION and max_edges is not None:
+        raise PlanningError(
+            f"field 'edges': {planner} checks its budget on a second thread, where only a time "
+            "budget works; remove 'edges' or pick another planner"
+        )
+
+
+def _time_bar(planner: str, time_limit: float) -> Any:
+    """A progress bar of the spent time budget (shown on a terminal only)."""
+    from tqdm.auto import tqdm
+
+    return tqdm(
+        total=round(time_limit, 1), desc=f"{planner} time budget", unit="s", leave=False,
+        disable=None,
+    )  # fmt: skip
+
+
 def plan_path(
     validator: Validator,
     bounds: np.ndarray,
@@ -210,27 +252,8 @@ def plan_path(
     """
     dubins = turning_radius is not None
     io = StateIO(3 if dubins else len(bounds), turning_radius)
-    if planner not in geometric_planners():
-        reason = (
-            f"unknown OMPL planner {planner!r}; choose one of {', '.join(geometric_planners())}"
-        )
-        raise PlanningError(f"field 'planner': {reason}", "planner", reason)
-    for name, q in (("start", start), ("goal", goal)):
-        inside = q[: len(bounds)]  # a car's heading is not bounded
-        if np.any(inside < bounds[:, 0]) or np.any(inside > bounds[:, 1]):
-            reason = f"{q.tolist()} lies outside {bounds_name} {bounds.tolist()}"
-            raise PlanningError(f"field '{name}': {reason}", name, reason)
-        if not validator.check_state(q):
-            seen = validator.describe(q)
-            reason = f"{q.tolist()} fails {validator.constraint}" + (f": {seen}" if seen else "")
-            raise PlanningError(f"field '{name}': {reason}", name, reason)
-
+    _check_problem(validator, bounds, start, goal, planner, max_edges, bounds_name)
     threaded = planner in THREADED_TERMINATION
-    if threaded and max_edges is not None:
-        raise PlanningError(
-            f"field 'edges': {planner} checks its budget on a second thread, where only a time "
-            "budget works; remove 'edges' or pick another planner"
-        )
     ou.setLogLevel(ou.LOG_WARN)
     _seed_ompl(seed)
     space = ob.DubinsStateSpace(turning_radius) if dubins else ob.RealVectorStateSpace(len(bounds))
@@ -255,17 +278,7 @@ def plan_path(
     algo.setProblemDefinition(pdef)
     algo.setup()
     t0 = time.perf_counter()
-    bar = None
-    if progress and not threaded:
-        from tqdm.auto import tqdm
-
-        bar = tqdm(
-            total=round(time_limit, 1),
-            desc=f"{planner} time budget",
-            unit="s",
-            leave=False,
-            disable=None,
-        )
+    bar = _time_bar(planner, time_limit) if progress and not threaded else None
     with intra_op_threads(threads):
         algo.solve(_budget(float(time_limit), max_edges, motion_validator, bar))
     elapsed = time.perf_counter() - t0

@@ -124,27 +124,8 @@ def log_trials(
         rec.log("eval/robots", rr.Points2D(trajectories[:, t], colors=colors, radii=0.05))
 
 
-def log_arm_plan(
-    rec: rr.RecordingStream,
-    scene: Scene,
-    frames: np.ndarray,
-    path_g: np.ndarray,
-    c: float,
-    tree: list[np.ndarray],
-    ends: np.ndarray,
-    trial_tips: list[np.ndarray] | None = None,
-    trial_success: np.ndarray | None = None,
-) -> None:
-    """Log an arm's plan in 3D: `world/obstacles/*`, the planner's tree through the tips of its
-    configurations at `plan/tree`, the arm at `plan/start` and `plan/goal`, the tip's path
-    coloured by g at `plan/tip_path`, the arm itself at `plan/arm` on the `waypoint` timeline,
-    and executed tip paths at `eval/trials/<i>` (green: success, red: failure).
-
-    Args:
-        frames: (K, F, 3) link-frame origins along the densified path; path_g: (K,) g there.
-        tree: (P, 3) tip polylines; ends: (2, F, 3) the link frames at the start and the goal.
-        trial_tips: per trial, (T, 3) tip positions; trial_success: (N,) bool.
-    """
+def log_scene(rec: rr.RecordingStream, scene: Scene) -> None:
+    """Log a 3D scene's boxes, cylinders and spheres at `world/obstacles/*` (static)."""
     gray = [60, 60, 60]
     if len(scene.box_centers):
         rec.log(
@@ -179,6 +160,30 @@ def log_arm_plan(
             ),
             static=True,
         )
+
+
+def log_arm_plan(
+    rec: rr.RecordingStream,
+    scene: Scene,
+    frames: np.ndarray,
+    path_g: np.ndarray,
+    c: float,
+    tree: list[np.ndarray],
+    ends: np.ndarray,
+    trial_tips: list[np.ndarray] | None = None,
+    trial_success: np.ndarray | None = None,
+) -> None:
+    """Log an arm's plan in 3D: `world/obstacles/*`, the planner's tree through the tips of its
+    configurations at `plan/tree`, the arm at `plan/start` and `plan/goal`, the tip's path
+    coloured by g at `plan/tip_path`, the arm itself at `plan/arm` on the `waypoint` timeline,
+    and executed tip paths at `eval/trials/<i>` (green: success, red: failure).
+
+    Args:
+        frames: (K, F, 3) link-frame origins along the densified path; path_g: (K,) g there.
+        tree: (P, 3) tip polylines; ends: (2, F, 3) the link frames at the start and the goal.
+        trial_tips: per trial, (T, 3) tip positions; trial_success: (N,) bool.
+    """
+    log_scene(rec, scene)
     if tree:
         rec.log(
             "plan/tree", rr.LineStrips3D(tree, colors=[150, 150, 200], radii=0.003), static=True

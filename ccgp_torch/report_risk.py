@@ -1,0 +1,223 @@
+"""The path-risk part of an experiment's report: the observed failure against the model's
+bound and the budget per (setup, planner, level), and budgeted paths' lengths against the
+per-state planners' at equal observed failure."""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from typing import Any
+
+import numpy as np
+
+from ccgp_torch.planning.risk import exceeds_budget
+from ccgp_torch.report_tables import cell, groups, level_fields, level_text, median, sort_key
+
+
+def _failures(row: dict[str, Any]) -> int:
+    return row["trials"] - row["successes"]
+
+
+def _executed(row: dict[str, Any]) -> bool:
+    """A solved path whose executions the row records."""
+    return row["solved"] and "trials" in row
+
+
+def risk_summary(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Per (setup, planner, level), over solved paths with executions and a model bound: the
+    observed path failure (mean, median), for a budgeted planner the fraction of paths that
+    fail the one-sided binomial test of "failure <= Δ" at 5 %, and the bound's coverage: the
+    fraction of paths whose failures do not reject "failure <= risk_bound" at 5 % (the bound
+    holds within binomial noise), and the median ratio bound / observed (paths with failures)."""
+    out = []
+    for (setup, planner, level), group in groups(rows).items():
+        paths = [r for r in group if _executed(r) and "risk_bound" in r]
+        if not paths:
+            continue
+        failure = [1 - r["success_rate"] for r in paths]
+        line = {
+            "setup": setup,
+            "planner": planner,
+            **level_fields(level),
+            "paths": len(paths),
+            "mean_failure": float(np.mean(failure)),
+            "median_failure": median(failure),
+            "bound_holds": float(
+                np.mean(
+                    [not exceeds_budget(_failures(r), r["trials"], r["risk_bound"]) for r in paths]
+                )
+            ),
+            "median_bound_ratio": median(
+                [r["risk_bound"] / (1 - r["success_rate"]) for r in paths if _failures(r)]
+            ),
+            "median_length": median([r["length"] for r in paths]),
+        }
+        if line["risk"] is not None:
+            line["fail_test"] = float(
+                np.mean([exceeds_budget(_failures(r), r["trials"], line["risk"]) for r in paths])
+            )
+            line["median_allocated_delta"] = median([r["allocated_delta"] for r in paths])
+        out.append(line)
+    return sorted(out, key=sort_key)
+
+
+def _interpolate(x: float, xs: list[float], ys: list[float]) -> float | None:
+    """y at x, linear between the first pair of consecutive points that brackets x (None if
+    none does)."""
+    for k in range(len(xs) - 1):
+        x0, x1, y0, y1 = xs[k], xs[k + 1], ys[k], ys[k + 1]
+        if min(x0, x1) <= x <= max(x0, x1):
+            return float(y0 if x0 == x1 else y0 + (x - x0) / (x1 - x0) * (y1 - y0))
+    return None
+
+
+def matched_lengths(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Budgeted paths against the others at equal observed failure, on the pairs that every
+    compared group solved (a budget or a small δ leaves the hard pairs unsolved, which would
+    bias the medians): per budgeted (planner, Δ) and per-state planner, the δ* whose median
+    observed failure is Δ and the per-state median length there (both interpolated linearly
+    between the swept deltas); per delta-free planner (e.g. LQG-MP) with mean failure f (the
+    average P(fail) a budget bounds), the budgeted median length at Δ = f (interpolated between
+    the budgets). Ratios are budgeted / other."""
+    levels: dict[tuple, dict[float | None, dict[int, dict]]] = defaultdict(dict)
+    for (setup, planner, level), group in groups(rows).items():
+        solved = {r["pair"]: r for r in group if _executed(r)}
+        kind = None if level is None else level[0]
+        levels[(setup, planner, kind)][None if level is None else level[1]] = solved
+
+    def median_of(by_pair: dict[int, dict], pairs: set[int], key: str) -> float:
+        return median([by_pair[p][key] if key == "length" else 1 - by_pair[p]["success_rate"]
+                        for p in pairs])  # fmt: skip
+
+    out = []
+    for (setup, name, kind), budgets in levels.items():
+        if kind != "Δ":
+            continue
+        risks = sorted(budgets)
+        for (other_setup, other, other_kind), theirs in levels.items():
+            if other_setup != setup or other_kind == "Δ":
+                continue
+            if other_kind == "δ":
+                deltas = sorted(theirs)
+                for risk in risks:
+                    common = set(budgets[risk]).intersection(*(theirs[d] for d in deltas))
+                    failure = [median_of(theirs[d], common, "failure") for d in deltas]
+                    delta = _interpolate(risk, failure, deltas) if common else None
+                    if delta is None:
+                        continue
+                    length = _interpolate(
+                        delta, deltas, [median_of(theirs[d], common, "length") for d in deltas]
+                    )
+                    mine = median_of(budgets[risk], common, "length")
+                    out.append(_match(setup, name, risk, other, delta, len(common), mine, length))
+            else:
+                common = set(theirs[None]).intersection(*(budgets[r] for r in risks))
+                if not common:
+                    continue
+                failure = float(np.mean([1 - theirs[None][p]["success_rate"] for p in common]))
+                lengths = [median_of(budgets[r], common, "length") for r in risks]
+                length = _interpolate(failure, risks, lengths)
+                if length is not None:
+                    theirs_length = median_of(theirs[None], common, "length")
+                    out.append(
+                        _match(
+                            setup, name, failure, other, None, len(common), length, theirs_length
+                        )
+                    )
+    return out
+
+
+def _match(setup, budgeted, risk, other, delta, pairs, length, other_length) -> dict[str, Any]:
+    return {
+        "setup": setup,
+        "budgeted": budgeted,
+        "risk": risk,
+        "other": other,
+        "other_delta": delta,
+        "pairs": pairs,
+        "budgeted_length": length,
+        "other_length": other_length,
+        "ratio": length / other_length,
+    }
+
+
+def paired_lengths(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Each budgeted (planner, Δ) against each delta-free planner on the pairs both solved (the
+    hard pairs a budget leaves unsolved would otherwise bias the medians): median length and
+    mean and median failure of each, and the median per-pair length ratio budgeted / other."""
+    out = []
+    grouped = groups([r for r in rows if _executed(r)])
+    for (setup, name, level), mine in grouped.items():
+        if level is None or level[0] != "Δ":
+            continue
+        for (other_setup, other, other_level), theirs in grouped.items():
+            if other_setup != setup or other_level is not None:
+                continue
+            by_pair = {r["pair"]: r for r in theirs}
+            both = [(r, by_pair[r["pair"]]) for r in mine if r["pair"] in by_pair]
+            if not both:
+                continue
+            out.append(
+                {
+                    "setup": setup,
+                    "budgeted": name,
+                    "risk": level[1],
+                    "other": other,
+                    "pairs": len(both),
+                    "budgeted_length": median([a["length"] for a, _ in both]),
+                    "other_length": median([b["length"] for _, b in both]),
+                    "length_ratio": median([a["length"] / b["length"] for a, b in both]),
+                    "budgeted_failure": float(np.mean([1 - a["success_rate"] for a, _ in both])),
+                    "other_failure": float(np.mean([1 - b["success_rate"] for _, b in both])),
+                    "budgeted_median_failure": median([1 - a["success_rate"] for a, _ in both]),
+                    "other_median_failure": median([1 - b["success_rate"] for _, b in both]),
+                }
+            )
+    return out
+
+
+def risk_tables(
+    lines: list[dict[str, Any]], matched: list[dict[str, Any]], paired: list[dict[str, Any]]
+) -> str:
+    out = [
+        "| setup | planner | δ (or Δ) | paths | mean failure | median failure | fail the test "
+        "of failure ≤ Δ | bound holds | median bound / observed | median allocated δ |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in lines:
+        fail_test = cell(r.get("fail_test"), ".1f", 100, " %")
+        out.append(
+            f"| {r['setup']} | {r['planner']} | {level_text(r)} | {r['paths']} | "
+            f"{100 * r['mean_failure']:.2f} % | {100 * r['median_failure']:.2f} % | {fail_test} | "
+            f"{100 * r['bound_holds']:.1f} % | {cell(r['median_bound_ratio'], '.2f')} | "
+            f"{cell(r.get('median_allocated_delta'), '.4f')} |"
+        )
+    if matched:
+        out += [
+            "",
+            "| setup | budgeted planner | at Δ | against | its δ at equal median failure | "
+            "pairs all solved | budgeted median length | its median length | ratio |",
+            "|---|---|---|---|---|---|---|---|---|",
+        ]
+        for m in matched:
+            out.append(
+                f"| {m['setup']} | {m['budgeted']} | {m['risk']:.4f} | {m['other']} | "
+                f"{cell(m['other_delta'], '.4f')} | {m['pairs']} | {m['budgeted_length']:.2f} | "
+                f"{m['other_length']:.2f} | {m['ratio']:.3f} |"
+            )
+    if paired:
+        out += [
+            "",
+            "| setup | budgeted planner | Δ | against | pairs both solved | budgeted median length "
+            "| its median length | median length ratio | budgeted failure: mean, median | its "
+            "failure: mean, median |",
+            "|---|---|---|---|---|---|---|---|---|---|",
+        ]
+        for m in paired:
+            out.append(
+                f"| {m['setup']} | {m['budgeted']} | {m['risk']:g} | {m['other']} | "
+                f"{m['pairs']} | {m['budgeted_length']:.2f} | {m['other_length']:.2f} | "
+                f"{m['length_ratio']:.3f} | {100 * m['budgeted_failure']:.2f} %, "
+                f"{100 * m['budgeted_median_failure']:.2f} % | {100 * m['other_failure']:.2f} %, "
+                f"{100 * m['other_median_failure']:.2f} % |"
+            )
+    return "\n".join(out)
