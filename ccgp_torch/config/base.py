@@ -5,7 +5,7 @@ that needs one reads it from the one place it is written)."""
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated, Any, Union
+from typing import Annotated, Any, Literal, Union
 
 from pydantic import (
     BaseModel,
@@ -15,7 +15,7 @@ from pydantic import (
     ValidationInfo,
 )
 
-FORMAT_VERSION = 1
+FORMAT_VERSION: Literal[1] = 1
 # Defaults that several schemas share, written once (code beneath reads them with `default`).
 WAYPOINT_SPACING = 0.5  # m between the waypoints a tracker follows
 GOAL_THRESHOLD = 0.05  # m, the goal region's radius
@@ -44,7 +44,7 @@ def kind_union(default: str, *models: type[BaseModel]) -> Any:
     is the `default` kind (so `--set robot.motion_noise=0.2` works on a config that names no
     robot, as its default robot is that kind)."""
 
-    def kind_of(value: Any) -> str:
+    def kind_of(value: Any) -> str | None:
         return (
             value.get("kind", default) if isinstance(value, dict) else getattr(value, "kind", None)
         )

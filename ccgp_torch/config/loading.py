@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, TypeVar
 
@@ -102,7 +103,7 @@ def replace_fields(config: Model, source: str, **changes: Any) -> Model:
     return validate_config(type(config), config.model_dump() | changes, source, None)
 
 
-def load_config(model: type[Model], path: Path | str, overrides: list[str] = ()) -> Model:
+def load_config(model: type[Model], path: Path | str, overrides: Sequence[str] = ()) -> Model:
     """Read a YAML file, apply `--set` overrides, and validate it against `model`."""
     path = Path(path)
     data = apply_overrides(read_yaml(path), list(overrides))
@@ -114,8 +115,11 @@ def load_world_config(path: Path | str) -> WorldConfig | SceneConfig | MoveItSce
     MoveIt planning scene (`kind: moveit`)."""
     path = Path(path)
     kind = read_yaml(path).get("kind")
-    model = {"scene": SceneConfig, "moveit": MoveItSceneConfig}.get(kind, WorldConfig)
-    return load_config(model, path)
+    if kind == "scene":
+        return load_config(SceneConfig, path)
+    if kind == "moveit":
+        return load_config(MoveItSceneConfig, path)
+    return load_config(WorldConfig, path)
 
 
 def dump_config(config: BaseModel) -> str:

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 from pydantic import Field, model_validator
 
@@ -47,13 +47,21 @@ class GeometricValidatorConfig(Frozen):
     )
 
 
-ValidatorConfig = kind_union(
-    "certified",
-    DenseValidatorConfig,
-    ShgoValidatorConfig,
-    CertifiedValidatorConfig,
-    GeometricValidatorConfig,
-)
+if TYPE_CHECKING:  # what the tagged union validates to
+    ValidatorConfig = (
+        DenseValidatorConfig
+        | ShgoValidatorConfig
+        | CertifiedValidatorConfig
+        | GeometricValidatorConfig
+    )
+else:
+    ValidatorConfig = kind_union(
+        "certified",
+        DenseValidatorConfig,
+        ShgoValidatorConfig,
+        CertifiedValidatorConfig,
+        GeometricValidatorConfig,
+    )
 
 
 class VerifyConfig(Frozen):

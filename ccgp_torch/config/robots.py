@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 from pydantic import Field, ValidationInfo, field_validator
 
@@ -114,4 +114,7 @@ class ArmRobotConfig(Frozen):
         return str(beside.resolve()) if beside.is_file() else value
 
 
-RobotConfig = kind_union("linear", LinearRobotConfig, DubinsRobotConfig, ArmRobotConfig)
+if TYPE_CHECKING:  # what the tagged union validates to
+    RobotConfig = LinearRobotConfig | DubinsRobotConfig | ArmRobotConfig
+else:
+    RobotConfig = kind_union("linear", LinearRobotConfig, DubinsRobotConfig, ArmRobotConfig)

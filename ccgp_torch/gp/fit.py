@@ -70,6 +70,7 @@ def _optimise(
     """Minimise loss_fn(step) with Adam (`iterations` steps) or L-BFGS (`iterations` at most)."""
     losses: list[float] = []
     bar = tqdm(total=iterations, desc=desc, leave=False, disable=None if progress else True)
+    opt: torch.optim.Optimizer
 
     def closure() -> torch.Tensor:
         opt.zero_grad()

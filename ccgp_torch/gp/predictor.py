@@ -91,6 +91,14 @@ class GPPredictor(nn.Module):
             gp/geometric.py), or None.
     """
 
+    # The posterior's buffers (registered in __init__, so that .to() moves them).
+    inv_lengthscale: torch.Tensor
+    train_scaled: torch.Tensor
+    train_sq: torch.Tensor
+    alpha: torch.Tensor
+    chol_inv_t: torch.Tensor
+    var_extra: torch.Tensor | None
+
     def __init__(
         self,
         centers: torch.Tensor,

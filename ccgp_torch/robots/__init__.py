@@ -21,7 +21,11 @@ ROBOTS = {"linear": LinearRobot, "dubins": DubinsRobot, "arm": ArmRobot}
 
 def make_robot(config: LinearRobotConfig | DubinsRobotConfig | ArmRobotConfig) -> Robot:
     """The robot a config describes."""
-    return ROBOTS[config.kind].from_config(config)
+    if isinstance(config, LinearRobotConfig):
+        return LinearRobot.from_config(config)
+    if isinstance(config, DubinsRobotConfig):
+        return DubinsRobot.from_config(config)
+    return ArmRobot.from_config(config)
 
 
 __all__ = ["ArmRobot", "DubinsRobot", "LinearRobot", "Robot", "Rollout", "make_robot"]

@@ -41,6 +41,14 @@ from ccgp_torch.robots.urdf import (
     strip_declaration,
 )
 from ccgp_torch.worlds.scene import Scene
+from ccgp_torch.worlds.world import World
+
+
+def scene_of(world: World | Scene) -> Scene:
+    """The 3D scene an arm moves in (stages.load_world_for checks it first)."""
+    if not isinstance(world, Scene):
+        raise TypeError("an arm moves in a 3D Scene, not a 2D World")
+    return world
 
 
 class Kinematics(BaseModel):
@@ -285,12 +293,12 @@ class ArmRobot:
         return reach
 
     # ------------------------------------------------------------------ the robot protocol
-    def state_bounds(self, world: Scene) -> np.ndarray:
+    def state_bounds(self, world: World | Scene) -> np.ndarray:
         """(J, 2) the joint limits."""
         low, high = self.chain.get_joint_limits()
         return np.column_stack([low, high]).astype(np.float64)
 
-    def off_map(self, world: Scene, states: torch.Tensor, margin: float) -> torch.Tensor:
+    def off_map(self, world: World | Scene, states: torch.Tensor, margin: float) -> torch.Tensor:
         """(..., J) -> (...) False: joint-space tracking keeps an arm near its path."""
         return torch.zeros(states.shape[:-1], dtype=torch.bool)
 
@@ -338,7 +346,7 @@ class ArmRobot:
             np.r_[pair_start, len(order)].astype(np.int64),
         )
 
-    def clearance(self, world: Scene, states: torch.Tensor) -> torch.Tensor:
+    def clearance(self, world: World | Scene, states: torch.Tensor) -> torch.Tensor:
         """(..., J) configurations -> (...) signed distance between the arm's collision geometry
         and the nearest obstacle, and (with self_collision) between its own links
         (python-fcl; +inf when there is nothing to be near).
@@ -351,6 +359,7 @@ class ArmRobot:
         is used as is: python-fcl's GJK answer is off by ~1e-6 and varies between calls. An
         arm made of spheres (the MBM Panda) takes one compiled pass (arm_collision.py).
         """
+        world = scene_of(world)
         shape = states.shape[:-1]
         q = states.reshape(-1, self.state_dim)
         if not self.shapes or len(q) == 0 or world.num_obstacles + len(self.self_pairs) == 0:
@@ -412,7 +421,7 @@ class ArmRobot:
         """L with |clearance(q) - clearance(q')| <= L ||q - q'|| (Cauchy-Schwarz on the rate)."""
         return float(np.linalg.norm(self.geometry_reach))
 
-    def swept_clearance(self, world: Scene, start: torch.Tensor, end: torch.Tensor):
+    def swept_clearance(self, world: World | Scene, start: torch.Tensor, end: torch.Tensor):
         """(..., J) twice -> (...) minimum clearance over configurations along each straight
         joint-space motion, at most `check_spacing` apart (sampled: not a proof between them)."""
         step = float((end - start).abs().max()) if start.numel() else 0.0
@@ -428,7 +437,7 @@ class ArmRobot:
 
     def training_paths(
         self,
-        world: Scene,
+        world: World | Scene,
         count: int,
         margin: float,
         spacing: float,

@@ -24,6 +24,7 @@ import scipy.linalg
 import torch
 
 from ccgp_torch.config import DubinsRobotConfig
+from ccgp_torch.devices import options_of
 from ccgp_torch.polylines import anchor_ends
 from ccgp_torch.robots.dubins_path import ompl_curve
 from ccgp_torch.robots.planar import PlanarRobot
@@ -181,7 +182,7 @@ class DubinsRobot(PlanarRobot):
         Args:
             mean: (R, 3); cov: (R, 3, 3); v, w: (R,) commanded controls; z: (R, 3).
         """
-        kw = {"dtype": mean.dtype, "device": mean.device}
+        kw = options_of(mean)
         g, jac = self.jacobians(mean, v, w)
         m = torch.diag(torch.tensor(self.control_noise, **kw))
         prior_mean = self.motion(mean, v, w, torch.zeros_like(v))
@@ -213,7 +214,7 @@ class DubinsRobot(PlanarRobot):
             The Rollout (states (T, R, 3)); a car stops once its target is its last pose and its
             estimated position is within the goal tolerance of it, or after 1.5 W + 100 steps.
         """
-        kw = {"dtype": references.dtype, "device": references.device}
+        kw = options_of(references)
         num, width, _ = references.shape
         # At speed v the car passes one pose a step: past 1.5 W + 100 steps it is lost (e.g.
         # circling a goal it overshot), so the rollout stops there too.

@@ -18,6 +18,7 @@ import scipy.linalg
 import torch
 
 from ccgp_torch.config import LinearRobotConfig
+from ccgp_torch.devices import options_of
 from ccgp_torch.polylines import densify, random_lines
 from ccgp_torch.robots.planar import PlanarRobot
 from ccgp_torch.robots.rollout import Rollout, track_loop
@@ -85,7 +86,7 @@ class LinearRobot(PlanarRobot):
             of their last waypoint.
         """
         steps = max_steps or self.max_steps
-        kw = {"dtype": waypoints.dtype, "device": waypoints.device}
+        kw = options_of(waypoints)
         num, width, _ = waypoints.shape
         rows = torch.arange(num, device=waypoints.device)
         last = lengths - 1

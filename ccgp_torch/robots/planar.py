@@ -5,7 +5,14 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from ccgp_torch.worlds import World
+from ccgp_torch.worlds import Scene, World
+
+
+def plane(world: World | Scene) -> World:
+    """The 2D world a planar robot moves in (stages.load_world_for checks it first)."""
+    if not isinstance(world, World):
+        raise TypeError("a planar robot moves in a 2D World, not a 3D Scene")
+    return world
 
 
 class PlanarRobot:
@@ -22,30 +29,32 @@ class PlanarRobot:
     world_type = World  # the kind of world it moves in
     world_words = "a 2D world"
 
-    def state_bounds(self, world: World) -> np.ndarray:
+    def state_bounds(self, world: World | Scene) -> np.ndarray:
         """(2, 2) the world's bounds: the states are positions."""
-        return world.bounds
+        return plane(world).bounds
 
     # How far past the region its collection paths cover a robot may stray before it counts as
     # having lost its path (a tracked robot stays within centimetres to a few decimetres).
     stray = 1.0
 
-    def off_map(self, world: World, states: torch.Tensor, margin: float) -> torch.Tensor:
+    def off_map(self, world: World | Scene, states: torch.Tensor, margin: float) -> torch.Tensor:
         """(..., D) states -> (...) bool: the position is more than `stray` outside the world's
         bounds grown by `margin` (the collection paths' reach), where a robot has lost its path
         (a Dubins car that missed a waypoint drove 11 m away); collection ends its rollout."""
-        bounds = torch.as_tensor(world.bounds, dtype=states.dtype)
+        bounds = torch.as_tensor(plane(world).bounds, dtype=states.dtype)
         reach = margin + self.stray
         xy = states[..., :2]
         return ((xy < bounds[:, 0] - reach) | (xy > bounds[:, 1] + reach)).any(-1)
 
-    def clearance(self, world: World, states: torch.Tensor) -> torch.Tensor:
+    def clearance(self, world: World | Scene, states: torch.Tensor) -> torch.Tensor:
         """(..., D) states -> (...) signed distance of the robot disc at their positions."""
-        return world.signed_distance(states[..., :2])
+        return plane(world).signed_distance(states[..., :2])
 
-    def swept_clearance(self, world: World, start: torch.Tensor, end: torch.Tensor):
+    def swept_clearance(
+        self, world: World | Scene, start: torch.Tensor, end: torch.Tensor
+    ) -> torch.Tensor:
         """(..., D) twice -> (...) minimum signed distance along each straight motion (exact)."""
-        return world.segment_distance(start[..., :2], end[..., :2])
+        return plane(world).segment_distance(start[..., :2], end[..., :2])
 
     def clearance_rate(self, step: np.ndarray) -> np.ndarray:
         """(..., D) motions -> (...) bound of the clearance's change per unit of the straight

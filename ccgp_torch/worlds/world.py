@@ -27,6 +27,7 @@ from ccgp_torch.config import (
     WorldConfig,
     load_world_config,
 )
+from ccgp_torch.devices import options_of
 from ccgp_torch.files import display_path
 from ccgp_torch.worlds.mesh import cross_section, ring_edges
 from ccgp_torch.worlds.polygons import polygon_sdf, polygon_segment_distance
@@ -100,7 +101,7 @@ class World:
         return len(self.box_centers) + len(self.circle_centers) + self.num_bodies
 
     def _mesh_args(self, like: torch.Tensor) -> tuple:
-        kw = {"dtype": like.dtype, "device": like.device}
+        kw = options_of(like)
         edges = torch.as_tensor(self.edges, **kw)
         return edges, torch.as_tensor(self.edge_groups, device=like.device), self.num_bodies
 
@@ -173,7 +174,7 @@ class World:
         Returns:
             (...,) minimum signed distance along each segment, metres.
         """
-        kw = {"dtype": start.dtype, "device": start.device}
+        kw = options_of(start)
         d = torch.full(start.shape[:-1], float("inf"), **kw)
         p0 = start[..., None, None, :]  # (..., 1, 1, 2)
         step = (end - start)[..., None, None, :]
@@ -213,7 +214,7 @@ class World:
 
     def _box_sdf(self, p: torch.Tensor, pairwise: bool = True) -> torch.Tensor:
         """Signed distance to each box: (..., 2) -> (..., B), or (..., B, 2) -> (..., B)."""
-        kw = {"dtype": p.dtype, "device": p.device}
+        kw = options_of(p)
         if pairwise:
             p = p.unsqueeze(-2)
         q = (p - torch.as_tensor(self.box_centers, **kw)).abs() - torch.as_tensor(
@@ -223,7 +224,7 @@ class World:
 
     def _circle_sdf(self, p: torch.Tensor, pairwise: bool = True) -> torch.Tensor:
         """Signed distance to each circle: (..., 2) -> (..., C), or (..., C, 2) -> (..., C)."""
-        kw = {"dtype": p.dtype, "device": p.device}
+        kw = options_of(p)
         if pairwise:
             p = p.unsqueeze(-2)
         centers = torch.as_tensor(self.circle_centers, **kw)
