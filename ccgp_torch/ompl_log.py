@@ -14,12 +14,11 @@ import socket
 from collections import defaultdict
 from datetime import datetime
 from pathlib import Path
-from typing import Any
 
 from ccgp_torch.config import ExperimentConfig, load_config
 from ccgp_torch.files import atomic_write_text
+from ccgp_torch.planning.records import SweepRow, row_level
 from ccgp_torch.report import read_rows
-from ccgp_torch.viz.report_figures import level_text, row_level
 
 # (property name and type as OMPL writes them, the row's key)
 PROPERTIES = (
@@ -34,7 +33,7 @@ PROPERTIES = (
 )
 
 
-def _value(row: dict[str, Any], key: str) -> str:
+def _value(row: SweepRow, key: str) -> str:
     value = row.get(key)
     if key == "approximate" and value is None:  # a row with an error planned nothing
         value = False
@@ -45,13 +44,13 @@ def _value(row: dict[str, Any], key: str) -> str:
     return repr(float(value)) if isinstance(value, float) else str(value)
 
 
-def ompl_log(rows: list[dict[str, Any]], setup: str, seed: int, date: str) -> str:
+def ompl_log(rows: list[SweepRow], setup: str, seed: int, date: str) -> str:
     """The OMPL benchmark log of one setup's rows."""
     mine = [r for r in rows if r.get("setup", "main") == setup]
-    planners: dict[str, list[dict[str, Any]]] = defaultdict(list)
+    planners: dict[str, list[SweepRow]] = defaultdict(list)
     for row in mine:
         level = row_level(row)
-        name = row["planner"] + ("" if level is None else f" ({level_text(level)})")
+        name = row["planner"] + ("" if level is None else f" ({level})")
         planners[name].append(row)
     runs = max((len(v) for v in planners.values()), default=0)
     time_limit = max((r.get("planning_time_s") or 0.0 for r in mine), default=0.0)

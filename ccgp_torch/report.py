@@ -11,14 +11,34 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Any
+from typing import TypedDict
 
 import numpy as np
 
 from ccgp_torch.errors import DataError
 from ccgp_torch.files import atomic_write_bytes, atomic_write_json, atomic_write_text
-from ccgp_torch.report_risk import matched_lengths, paired_lengths, risk_summary, risk_tables
-from ccgp_torch.report_tables import cell, groups, level_fields, level_text, median, sort_key
+from ccgp_torch.planning.records import SweepRow
+from ccgp_torch.report_risk import (
+    MatchedLine,
+    PairedLine,
+    RiskLine,
+    matched_lengths,
+    paired_lengths,
+    risk_summary,
+    risk_tables,
+)
+from ccgp_torch.report_tables import (
+    CalibrationLine,
+    Reliability,
+    ReliabilityBin,
+    SummaryLine,
+    cell,
+    groups,
+    level_fields,
+    level_text,
+    median,
+    sort_key,
+)
 from ccgp_torch.viz.report_figures import (
     box_figure,
     min_distance_figure,
@@ -32,9 +52,21 @@ CALIBRATION_BINS = (0.0, 0.002, 0.005, 0.01, 0.02, 0.05, 0.1, 0.2, 0.3, 0.5, 1.0
 MIN_VISITS = 10  # a waypoint's observed frequency counts in per-state figures from this many steps
 
 
-def summarise(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+class ReportSummary(TypedDict, total=False):
+    """summary.json: the tables' lines, and the calibration and path-risk parts where the rows
+    carry them."""
+
+    lines: list[SummaryLine]
+    reliability: dict[str, Reliability]
+    state_vs_path: list[CalibrationLine]
+    risk: list[RiskLine]
+    matched_lengths: list[MatchedLine]
+    paired_lengths: list[PairedLine]
+
+
+def summarise(rows: list[SweepRow]) -> list[SummaryLine]:
     """One line per (setup, planner, level): solved fraction, success, lengths, times."""
-    out = []
+    out: list[SummaryLine] = []
     for (setup, planner, level), group in groups(rows).items():
         solved = [r for r in group if r["solved"]]
         success = [r["success_rate"] for r in solved]
@@ -57,7 +89,7 @@ def summarise(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     return sorted(out, key=sort_key)
 
 
-def _table(summary: list[dict[str, Any]]) -> str:
+def _table(summary: list[SummaryLine]) -> str:
     lines = [
         "| setup | planner | δ (or path budget Δ) | pairs | solved | median success | mean "
         "success | median length (m; arms: rad) | median planning time (s) | median edge time "
@@ -76,7 +108,7 @@ def _table(summary: list[dict[str, Any]]) -> str:
 
 
 # --------------------------------------------------------------------------- calibration
-def reliability(rows: list[dict[str, Any]], key: str = "predicted") -> dict[str, Any]:
+def reliability(rows: list[SweepRow], key: str = "predicted") -> Reliability:
     """Predicted P(d < 0) against the observed collision frequency, pooled over waypoints.
 
     Every step of every execution is one Bernoulli observation at the waypoint it tracked; the
@@ -85,11 +117,11 @@ def reliability(rows: list[dict[str, Any]], key: str = "predicted") -> dict[str,
     Bins of predicted probability hold the visit-weighted mean prediction and the observed
     frequency; ECE is their visit-weighted mean absolute difference.
     """
-    p = np.concatenate([r["calibration"][key] for r in rows])
+    p = np.concatenate([r["calibration"][key] for r in rows])  # type: ignore[literal-required]
     visits = np.concatenate([r["calibration"]["visits"] for r in rows]).astype(float)
     hits = np.concatenate([r["calibration"]["hits"] for r in rows]).astype(float)
     which = np.clip(np.digitize(p, CALIBRATION_BINS[1:-1]), 0, len(CALIBRATION_BINS) - 2)
-    bins = []
+    bins: list[ReliabilityBin] = []
     for b in range(len(CALIBRATION_BINS) - 1):
         n = visits[which == b].sum()
         if n > 0:
@@ -107,7 +139,7 @@ def reliability(rows: list[dict[str, Any]], key: str = "predicted") -> dict[str,
     return {"bins": bins, "ece": float(ece), "visits": int(total)}
 
 
-def _prediction_key(rows: list[dict[str, Any]]) -> str:
+def _prediction_key(rows: list[SweepRow]) -> str:
     """The step's prediction where every row has it (results from before it: the waypoint's)."""
     steps = all("predicted_step" in r["calibration"] for r in rows)
     return "predicted_step" if steps else "predicted"
@@ -116,7 +148,7 @@ def _prediction_key(rows: list[dict[str, Any]]) -> str:
 ECE_RESAMPLES = 200
 
 
-def _ece_interval(rows: list[dict[str, Any]]) -> list[float]:
+def _ece_interval(rows: list[SweepRow]) -> list[float]:
     """The ECE's 5-95 % interval over resamples of the paths (with replacement; fixed seed):
     its sampling error, where a path's steps are not independent of each other."""
     rng = np.random.default_rng(0)
@@ -128,13 +160,13 @@ def _ece_interval(rows: list[dict[str, Any]]) -> list[float]:
     return [float(np.quantile(draws, 0.05)), float(np.quantile(draws, 0.95))]
 
 
-def state_vs_path(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+def state_vs_path(rows: list[SweepRow]) -> list[CalibrationLine]:
     """Per (setup, planner, delta): the worst state's predicted and observed failure vs the path's.
 
     A chance constraint bounds each state's P(d < 0); the path fails if any state does, so its
     failure rate (1 - success) is larger. Per-state figures use waypoints with >= MIN_VISITS steps.
     """
-    out = []
+    out: list[CalibrationLine] = []
     for (setup, planner, level), group in groups(rows).items():
         cal = [r for r in group if "calibration" in r]
         if not cal:
@@ -163,7 +195,7 @@ def state_vs_path(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     return sorted(out, key=sort_key)
 
 
-def _calibration_table(lines: list[dict[str, Any]]) -> str:
+def _calibration_table(lines: list[CalibrationLine]) -> str:
     out = [
         "| setup | planner | δ | paths | worst state: predicted P(d<0) | worst state: observed "
         "| path failure (1 − success) | ECE | ECE 90 % interval | ECE (waypoint) |",
@@ -181,7 +213,7 @@ def _calibration_table(lines: list[dict[str, Any]]) -> str:
 
 
 # --------------------------------------------------------------------------- the report
-def read_rows(path: Path) -> list[dict[str, Any]]:
+def read_rows(path: Path) -> list[SweepRow]:
     """An experiment's results.json, or a DataError naming it."""
     try:
         return json.loads(path.read_text())
@@ -192,7 +224,7 @@ def read_rows(path: Path) -> list[dict[str, Any]]:
 
 
 def _calibration_section(
-    directory: Path, calibrated: list[dict[str, Any]], summary: dict[str, Any]
+    directory: Path, calibrated: list[SweepRow], summary: ReportSummary
 ) -> list[str]:
     """The report's calibration section (and its figure and summary entries) for the rows
     that carry calibration records."""
@@ -226,7 +258,7 @@ def _calibration_section(
 def write_report(directory: Path, title: str = "Experiment") -> Path:
     """Write DIR/report.md, DIR/summary.json and the figures from DIR/results.json."""
     rows = read_rows(directory / "results.json")
-    summary = {"lines": summarise(rows)}
+    summary: ReportSummary = {"lines": summarise(rows)}
     atomic_write_bytes(directory / "success.png", box_figure(rows))
     lengths = box_figure(rows, "length", 1.0, "path length (m; an arm's: rad)")
     atomic_write_bytes(directory / "lengths.png", lengths)

@@ -5,30 +5,84 @@ per-state planners' at equal observed failure."""
 from __future__ import annotations
 
 from collections import defaultdict
-from typing import Any
+from typing import TypedDict
 
 import numpy as np
 
+from ccgp_torch.planning.records import LevelKind, SweepRow
 from ccgp_torch.planning.risk import exceeds_budget
-from ccgp_torch.report_tables import cell, groups, level_fields, level_text, median, sort_key
+from ccgp_torch.report_tables import (
+    Line,
+    cell,
+    groups,
+    level_fields,
+    level_text,
+    median,
+    sort_key,
+)
 
 
-def _failures(row: dict[str, Any]) -> int:
+class RiskLine(Line, total=False):
+    """A line of the path-risk table: the observed failure, the bound's coverage and (for a
+    budgeted planner) the binomial test of failure <= Δ and the allocated δ."""
+
+    paths: int
+    mean_failure: float
+    median_failure: float
+    bound_holds: float
+    median_bound_ratio: float
+    median_length: float
+    fail_test: float
+    median_allocated_delta: float
+
+
+class MatchedLine(TypedDict):
+    """A budgeted planner against another at equal observed failure."""
+
+    setup: str
+    budgeted: str
+    risk: float
+    other: str
+    other_delta: float | None
+    pairs: int
+    budgeted_length: float
+    other_length: float
+    ratio: float
+
+
+class PairedLine(TypedDict):
+    """A budgeted planner against a δ-free one on the pairs both solved."""
+
+    setup: str
+    budgeted: str
+    risk: float
+    other: str
+    pairs: int
+    budgeted_length: float
+    other_length: float
+    length_ratio: float
+    budgeted_failure: float
+    other_failure: float
+    budgeted_median_failure: float
+    other_median_failure: float
+
+
+def _failures(row: SweepRow) -> int:
     return row["trials"] - row["successes"]
 
 
-def _executed(row: dict[str, Any]) -> bool:
+def _executed(row: SweepRow) -> bool:
     """A solved path whose executions the row records."""
     return row["solved"] and "trials" in row
 
 
-def risk_summary(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+def risk_summary(rows: list[SweepRow]) -> list[RiskLine]:
     """Per (setup, planner, level), over solved paths with executions and a model bound: the
     observed path failure (mean, median), for a budgeted planner the fraction of paths that
     fail the one-sided binomial test of "failure <= Δ" at 5 %, and the bound's coverage: the
     fraction of paths whose failures do not reject "failure <= risk_bound" at 5 % (the bound
     holds within binomial noise), and the median ratio bound / observed (paths with failures)."""
-    out = []
+    out: list[RiskLine] = []
     for (setup, planner, level), group in groups(rows).items():
         paths = [r for r in group if _executed(r) and "risk_bound" in r]
         if not paths:
@@ -70,7 +124,7 @@ def _interpolate(x: float, xs: list[float], ys: list[float]) -> float | None:
     return None
 
 
-def matched_lengths(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+def matched_lengths(rows: list[SweepRow]) -> list[MatchedLine]:
     """Budgeted paths against the others at equal observed failure, on the pairs that every
     compared group solved (a budget or a small δ leaves the hard pairs unsolved, which would
     bias the medians): per budgeted (planner, Δ) and per-state planner, the δ* whose median
@@ -81,22 +135,22 @@ def matched_lengths(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     levels: dict[tuple, dict[float | None, dict[int, dict]]] = defaultdict(dict)
     for (setup, planner, level), group in groups(rows).items():
         solved = {r["pair"]: r for r in group if _executed(r)}
-        kind = None if level is None else level[0]
-        levels[(setup, planner, kind)][None if level is None else level[1]] = solved
+        kind = None if level is None else level.kind
+        levels[(setup, planner, kind)][None if level is None else level.value] = solved
 
     def median_of(by_pair: dict[int, dict], pairs: set[int], key: str) -> float:
         return median([by_pair[p][key] if key == "length" else 1 - by_pair[p]["success_rate"]
                         for p in pairs])  # fmt: skip
 
-    out = []
+    out: list[MatchedLine] = []
     for (setup, name, kind), budgets in levels.items():
-        if kind != "Δ":
+        if kind is not LevelKind.RISK:
             continue
         risks = sorted(budgets)
         for (other_setup, other, other_kind), theirs in levels.items():
-            if other_setup != setup or other_kind == "Δ":
+            if other_setup != setup or other_kind is LevelKind.RISK:
                 continue
-            if other_kind == "δ":
+            if other_kind is LevelKind.DELTA:
                 deltas = sorted(theirs)
                 for risk in risks:
                     common = set(budgets[risk]).intersection(*(theirs[d] for d in deltas))
@@ -126,7 +180,16 @@ def matched_lengths(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     return out
 
 
-def _match(setup, budgeted, risk, other, delta, pairs, length, other_length) -> dict[str, Any]:
+def _match(
+    setup: str,
+    budgeted: str,
+    risk: float,
+    other: str,
+    delta: float | None,
+    pairs: int,
+    length: float,
+    other_length: float,
+) -> MatchedLine:
     return {
         "setup": setup,
         "budgeted": budgeted,
@@ -140,14 +203,14 @@ def _match(setup, budgeted, risk, other, delta, pairs, length, other_length) -> 
     }
 
 
-def paired_lengths(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+def paired_lengths(rows: list[SweepRow]) -> list[PairedLine]:
     """Each budgeted (planner, Δ) against each delta-free planner on the pairs both solved (the
     hard pairs a budget leaves unsolved would otherwise bias the medians): median length and
     mean and median failure of each, and the median per-pair length ratio budgeted / other."""
-    out = []
+    out: list[PairedLine] = []
     grouped = groups([r for r in rows if _executed(r)])
     for (setup, name, level), mine in grouped.items():
-        if level is None or level[0] != "Δ":
+        if level is None or level.kind is not LevelKind.RISK:
             continue
         for (other_setup, other, other_level), theirs in grouped.items():
             if other_setup != setup or other_level is not None:
@@ -160,7 +223,7 @@ def paired_lengths(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
                 {
                     "setup": setup,
                     "budgeted": name,
-                    "risk": level[1],
+                    "risk": level.value,
                     "other": other,
                     "pairs": len(both),
                     "budgeted_length": median([a["length"] for a, _ in both]),
@@ -175,9 +238,7 @@ def paired_lengths(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     return out
 
 
-def risk_tables(
-    lines: list[dict[str, Any]], matched: list[dict[str, Any]], paired: list[dict[str, Any]]
-) -> str:
+def risk_tables(lines: list[RiskLine], matched: list[MatchedLine], paired: list[PairedLine]) -> str:
     out = [
         "| setup | planner | δ (or Δ) | paths | mean failure | median failure | fail the test "
         "of failure ≤ Δ | bound holds | median bound / observed | median allocated δ |",

@@ -4,11 +4,69 @@ level), their order, and how a number or a level is written in a cell."""
 from __future__ import annotations
 
 from collections import defaultdict
-from typing import Any
+from typing import TypedDict
 
 import numpy as np
 
-from ccgp_torch.viz.report_figures import row_level
+from ccgp_torch.planning.records import Level, LevelKind, SweepRow, row_level
+
+
+class LevelFields(TypedDict):
+    """A line's level: its delta, or its budget's risk (the other None)."""
+
+    delta: float | None
+    risk: float | None
+
+
+class Line(LevelFields):
+    """What every line of a report's tables has: its setup, planner and level."""
+
+    setup: str
+    planner: str
+
+
+class SummaryLine(Line):
+    """A line of the main table (the paper's Table I): solved fraction, success, length, times."""
+
+    pairs: int
+    solved: float
+    median_success: float
+    mean_success: float
+    median_length: float
+    median_planning_time_s: float
+    median_edge_time_ms: float
+
+
+class CalibrationLine(Line):
+    """A line of the calibration table: the worst state's predicted and observed P(d < 0)
+    against the path's failure, and the ECE (with its resampled interval)."""
+
+    paths: int
+    median_worst_predicted: float
+    median_worst_observed: float
+    mean_path_failure: float
+    ece: float
+    ece_interval: list[float]
+    ece_waypoint: float
+
+
+class ReliabilityBin(TypedDict):
+    low: float
+    high: float
+    visits: int
+    predicted: float
+    observed: float
+
+
+class Reliability(TypedDict):
+    """A reliability diagram: its bins, the ECE and the visits it pools."""
+
+    bins: list[ReliabilityBin]
+    ece: float
+    visits: int
+
+
+Groups = dict[tuple[str, str, Level | None], list[SweepRow]]
 
 
 def median(values: list[float]) -> float:
@@ -23,15 +81,15 @@ def cell(value: float | None, spec: str, scale: float = 1.0, unit: str = "") -> 
     return f"{scale * value:{spec}}{unit}"
 
 
-def groups(rows: list[dict[str, Any]]) -> dict[tuple, list[dict[str, Any]]]:
+def groups(rows: list[SweepRow]) -> Groups:
     """Rows by (setup, planner, level): the level is the delta, or a budgeted planner's risk."""
-    groups: dict[tuple, list[dict]] = defaultdict(list)
+    grouped: Groups = defaultdict(list)
     for row in rows:
-        groups[(row.get("setup", "main"), row["planner"], row_level(row))].append(row)
-    return groups
+        grouped[(row.get("setup", "main"), row["planner"], row_level(row))].append(row)
+    return grouped
 
 
-def sort_key(line: dict[str, Any]) -> tuple:
+def sort_key(line: Line) -> tuple[str, bool, tuple[bool, float], str]:
     level = (line.get("risk") is not None, line.get("risk") or line["delta"] or 0.0)
     return (
         line["setup"],
@@ -41,14 +99,14 @@ def sort_key(line: dict[str, Any]) -> tuple:
     )
 
 
-def level_fields(level: tuple[str, float] | None) -> dict[str, float | None]:
+def level_fields(level: Level | None) -> LevelFields:
     return {
-        "delta": level[1] if level and level[0] == "δ" else None,
-        "risk": level[1] if level and level[0] == "Δ" else None,
+        "delta": level.value if level and level.kind is LevelKind.DELTA else None,
+        "risk": level.value if level and level.kind is LevelKind.RISK else None,
     }
 
 
-def level_text(line: dict[str, Any]) -> str:
+def level_text(line: Line) -> str:
     if line.get("risk") is not None:
         return f"Δ = {line['risk']:g}"
     return "—" if line["delta"] is None else f"{line['delta']:g}"

@@ -35,6 +35,7 @@ from ccgp_torch.files import atomic_write_json, atomic_write_text
 from ccgp_torch.gp import GPPredictor
 from ccgp_torch.gp.checkpoint import read_checkpoint_meta
 from ccgp_torch.parallel import Backend, map_tasks
+from ccgp_torch.planning.records import SweepRow
 from ccgp_torch.planning.risk import step_probability
 from ccgp_torch.robots import Robot, make_robot
 from ccgp_torch.seeds import task_seeds
@@ -109,7 +110,7 @@ class PairTask:
     fingerprint: str
 
 
-def run_pair(task: PairTask) -> list[dict[str, Any]]:
+def run_pair(task: PairTask) -> list[SweepRow]:
     """All planners and deltas for one start/goal pair of one setup (runs in its own process),
     each cell through plan_execute with the plan config ExperimentConfig.plan_config gives."""
     from ccgp_torch.gp.loading import load_predictor
@@ -224,7 +225,7 @@ def _cell_fingerprint(config: ExperimentConfig, size: ExperimentSize, checkpoint
     return hashlib.sha256(blob.encode()).hexdigest()
 
 
-def _cached_rows(path: Path, fingerprint: str) -> list[dict[str, Any]] | None:
+def _cached_rows(path: Path, fingerprint: str) -> list[SweepRow] | None:
     """The rows of a finished cell made under `fingerprint`, else None."""
     if not path.is_file():
         return None
@@ -241,7 +242,7 @@ def run_experiment(
     workers: int | None = None,
     backend: Backend = "pool",
     address: str | None = None,
-) -> list[dict[str, Any]]:
+) -> list[SweepRow]:
     """Run (or resume) an experiment into `out`; returns every row."""
     size = config.quick if quick else config.full
     budgeted = [p.name for p in config.planners if p.budgeted]

@@ -10,7 +10,7 @@ in TrainConfig.model, which a test keeps equal to KINDS).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import ClassVar
 
 import torch
 
@@ -55,7 +55,7 @@ class FitOptions:
     noise_floor: float
     progress: bool = True
 
-    def common(self) -> dict[str, Any]:
+    def common(self) -> dict[str, int | float | bool | str]:
         """The arguments every fit function of gp/fit.py takes."""
         return {
             "iterations": self.iterations,

@@ -12,7 +12,6 @@ are the callers' (stages, sweep, viz/).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
 
 import numpy as np
 
@@ -29,6 +28,7 @@ from ccgp_torch.planning.budget import (
 from ccgp_torch.planning.execution import TrialResults, execute_path
 from ccgp_torch.planning.lqg_mp import plan_lqg_mp
 from ccgp_torch.planning.ompl import PlanResult, plan_path
+from ccgp_torch.planning.records import PathRecord, RiskRecord, SweepRow
 from ccgp_torch.planning.registry import build_validator
 from ccgp_torch.planning.risk import ObservedRisk, PathRiskBound, path_risk_bound
 from ccgp_torch.planning.validators import DenseValidator, Validator
@@ -92,10 +92,10 @@ class PlanOutcome:
     def min_g(self) -> float | None:
         return float(self.reference_g.min()) if len(self.reference_g) else None
 
-    def path_record(self) -> dict[str, Any]:
+    def path_record(self) -> PathRecord:
         """path.json: the path and what the model says of it."""
         config, result = self.config, self.result
-        return {
+        record: PathRecord = {
             "states": result.states.tolist(),
             "solved": result.solved,
             "approximate": result.approximate,
@@ -109,13 +109,14 @@ class PlanOutcome:
             "length": result.length,
             **self.risk_record(),
         }
+        return record
 
-    def risk_record(self) -> dict[str, Any]:
+    def risk_record(self) -> RiskRecord:
         """What is known of the path's risk: the budget (`risk`), the model's bound
         (`risk_bound`), the executions' failure rate (`risk_mc`: not reaching the goal
         collision-free) and its 95 % Clopper-Pearson upper bound (`risk_mc_upper`), and the
         allocation and verification rounds; each only where it applies."""
-        record: dict[str, Any] = {}
+        record: RiskRecord = {}
         if self.config.risk is not None:
             record["risk"] = self.config.risk
         if self.bound is not None:
@@ -129,10 +130,10 @@ class PlanOutcome:
             record["verification"] = [vars(v) for v in self.verification]
         return record
 
-    def row(self) -> dict[str, Any]:
+    def row(self) -> SweepRow:
         """A sweep's row of this cell: solved, length, times, the path, executions."""
         result = self.result
-        row: dict[str, Any] = {
+        row: SweepRow = {
             "solved": result.solved,
             "length": result.length,
             "planning_time_s": result.planning_time_s,

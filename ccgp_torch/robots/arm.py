@@ -13,7 +13,6 @@ its GJK is accurate to about 1e-4 m on cylinders, far below the data's noise).
 from __future__ import annotations
 
 from functools import cached_property
-from typing import Any
 
 import fcl
 import numpy as np
@@ -223,7 +222,7 @@ class ArmRobot:
         return f"ArmRobot({self.end_link!r}, {self.state_dim} joints)"
 
     # ------------------------------------------------------------------ kinematics
-    def _geometry(self) -> dict[str, Any]:
+    def _geometry(self) -> dict[str, object]:
         """The geometry's arguments beyond the URDF and end link, where they are not the
         defaults (so an arm without them records what it always did)."""
         extra = {

@@ -3,9 +3,13 @@
 from __future__ import annotations
 
 import io
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
+
+from ccgp_torch.planning.records import Level, SweepRow, row_level
+from ccgp_torch.report_tables import Reliability
 
 
 def _figure_bytes(fig: Any) -> bytes:
@@ -27,20 +31,8 @@ def _pyplot() -> Any:
     return plt
 
 
-def row_level(row: dict[str, Any]) -> tuple[str, float] | None:
-    """A row's sweep level: ("δ", delta) for a per-state planner, ("Δ", risk) for a budgeted
-    one, None for a planner that uses neither (it belongs to every level)."""
-    if row.get("risk") is not None:
-        return ("Δ", row["risk"])
-    return None if row["delta"] is None else ("δ", row["delta"])
-
-
-def level_text(level: tuple[str, float] | None) -> str:
-    return "—" if level is None else f"{level[0]} = {level[1]:g}"
-
-
 def box_figure(
-    rows: list[dict[str, Any]],
+    rows: list[SweepRow],
     key: str = "success_rate",
     scale: float = 100.0,
     ylabel: str = "executions without collision (%)",
@@ -72,13 +64,13 @@ def box_figure(
         ]
         ax.boxplot([d or [np.nan] for d in data], showmeans=True)
         ax.set_xticks(range(1, len(boxes) + 1), labels, rotation=30, ha="right")
-        ax.set_title("δ-free" if level is None else level_text(level))
+        ax.set_title("δ-free" if level is None else str(level))
         ax.grid(axis="y", alpha=0.3)
     axes[0][0].set_ylabel(ylabel)
     return _figure_bytes(fig)
 
 
-def reliability_figure(per_setup: dict[str, dict[str, Any]]) -> bytes:
+def reliability_figure(per_setup: Mapping[str, Reliability]) -> bytes:
     """Reliability diagram: observed frequency vs predicted P(d < 0), one line per setup."""
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(4.8, 4.4), dpi=110)
@@ -96,14 +88,14 @@ def reliability_figure(per_setup: dict[str, dict[str, Any]]) -> bytes:
     return _figure_bytes(fig)
 
 
-def min_distance_figure(groups: dict[tuple, list[dict[str, Any]]]) -> bytes:
+def min_distance_figure(groups: dict[tuple[str, str, Level | None], list[SweepRow]]) -> bytes:
     """Histograms of the executions' minimum signed distance, one per (setup, planner, delta)
     group of rows."""
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(6.4, 3.8), dpi=110)
     for (setup, planner, level), group in groups.items():
         values = np.concatenate([r["min_distances"] for r in group if "min_distances" in r])
-        label = f"{planner}" + ("" if level is None else f", {level_text(level)}")
+        label = f"{planner}" + ("" if level is None else f", {str(level)}")
         label += f": {100 * np.mean(values < 0):.1f} % below 0"
         ax.hist(values, bins=40, alpha=0.5, label=label if setup == "main" else f"{setup} {label}")
     ax.axvline(0.0, color="k", lw=1)
@@ -113,7 +105,7 @@ def min_distance_figure(groups: dict[tuple, list[dict[str, Any]]]) -> bytes:
     return _figure_bytes(fig)
 
 
-def risk_figure(rows: list[dict[str, Any]]) -> bytes:
+def risk_figure(rows: list[SweepRow]) -> bytes:
     """Two panels: each budgeted path's observed failure against its budget Δ (the line y = Δ
     drawn), and every path's model bound against its observed failure (y = x drawn)."""
     plt = _pyplot()
