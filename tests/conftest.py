@@ -2,12 +2,18 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
 import torch
 
 from tests.helpers import TINY_WORLD, run_cli, write_yaml
+
+# Under pytest-xdist each worker has a core of its own: torch's default (every core) would run
+# two workers' BLAS on each core, which on 2 cores is slower than one thread each.
+if os.environ.get("PYTEST_XDIST_WORKER"):
+    torch.set_num_threads(1)
 
 
 @pytest.fixture(autouse=True)

@@ -129,6 +129,7 @@ def test_unrequired_verification_reports_and_returns_the_path():
     assert a.result.solved and a.failure is None
 
 
+@pytest.mark.slow
 def test_plan_with_a_risk_budget_end_to_end(tiny_run, tmp_path):
     """`ccgp plan --risk` on the tiny world: path.json holds the budget, the bound within it,
     the allocation rounds, the verification, and the allocated delta."""

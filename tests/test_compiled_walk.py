@@ -41,7 +41,13 @@ def models() -> dict[str, GPPredictor]:
 
 
 @pytest.mark.parametrize(
-    "name", ["exact 100", "exact 400", "exact 400, latent variance", "sgpr 150"]
+    "name",
+    [
+        "exact 100",
+        pytest.param("exact 400", marks=pytest.mark.slow),
+        pytest.param("exact 400, latent variance", marks=pytest.mark.slow),
+        "sgpr 150",
+    ],
 )
 def test_compiled_walk_decides_as_the_numpy_walk_and_is_sound(models, name):
     """The same verdicts and the same work (evaluations, exact variances) as the numpy
@@ -90,6 +96,7 @@ def test_models_the_walk_does_not_cover_walk_in_numpy(models):
     assert validator.check_edge(x, x) == validator.check_state(x)
 
 
+@pytest.mark.slow
 def test_compiled_walk_through_the_subsets_bound(models, monkeypatch):
     """An exact GP above the subsets bound's size (here 40-pair subsets of 400): the same
     verdicts and work as the numpy walk, sound against brute force."""
@@ -98,7 +105,7 @@ def test_compiled_walk_through_the_subsets_bound(models, monkeypatch):
     monkeypatch.setattr(bounds_module, "VARIANCE_BOUND_RANK", 40)
     monkeypatch.setattr(bounds_module, "VARIANCE_BOUND_SUBSETS_ABOVE", 80)
     predictor = models["exact 400"]
-    predictor._subset = None
+    predictor.bounds._subsets = None
     try:
         assert predictor.bounds.kind == "subsets"
         a, b = random_edges(150, seed=9)
@@ -110,7 +117,7 @@ def test_compiled_walk_through_the_subsets_bound(models, monkeypatch):
         assert compiled.stats.evaluations == reference.stats.evaluations
         assert 0 < compiled.stats.exact_variances == reference.stats.exact_variances
     finally:
-        predictor._subset = None
+        predictor.bounds._subsets = None
 
 
 def test_compiled_dubins_curves_decide_as_the_numpy_walk_and_are_sound():

@@ -191,6 +191,7 @@ def test_swept_noise_labels_the_waypoint_with_what_the_noise_sweeps_beyond_the_n
     assert bool(((labels - swept_labels).abs() > 1e-3).any())
 
 
+@pytest.mark.slow
 def test_swept_calibration_scores_the_swept_label_of_the_held_out_pairs(tmp_path, tiny_configs):
     """calibration_label swept: the GP fits the state labels, the conformal scores compare its
     prediction with the held-out steps' swept minima (the free steps), so its quantiles are

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import gpytorch
+import pytest
 import torch
 
 from ccgp_torch.gp import freeze
@@ -67,6 +68,7 @@ def test_zero_prior_mean_refuses_states_far_from_the_data(tmp_path):
     assert g["constant"] >= c > g["zero"] == 0.0
 
 
+@pytest.mark.slow
 def test_a_low_noise_floor_fits_millimetre_noise_in_any_units():
     """Millimetre residuals (noise variance 1e-6) sit at GPyTorch's default floor of 1e-4; with
     `noise_floor` below it they get their own noise back, in metres and in millimetres alike,

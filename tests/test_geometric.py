@@ -84,6 +84,7 @@ def corner_edges(world: World) -> tuple[np.ndarray, np.ndarray]:
     return np.array(a), np.array(b)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("variance", ["predictive", "latent"])
 def test_certified_with_a_geometric_mean_never_accepts_a_bad_edge(fitted, world, variance):
     model, geometric, _ = fitted

@@ -133,6 +133,7 @@ def _inflated(svgp) -> GPPredictor:
     )
 
 
+@pytest.mark.slow
 def test_certified_is_sound_on_sparse_models(sgpr, svgp):
     inflated = _inflated(svgp)
     assert inflated.std_lipschitz > 1.0
@@ -200,6 +201,7 @@ def test_cli_trains_plans_and_describes_a_sparse_model(model, tiny_run, tmp_path
     assert "certified validator" in proc.stdout
 
 
+@pytest.mark.slow
 def test_a_sparse_planning_model_frozen_from_the_exact_checkpoint(tiny_run, tiny_configs):
     """`inducing: m` plans with an SGPR of the exact GP's data and hyperparameters on m
     pivoted-Cholesky pivots: with every input it is the exact GP; with too few it is refused."""

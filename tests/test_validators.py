@@ -36,6 +36,7 @@ def predictor() -> GPPredictor:
     return freeze(model)
 
 
+@pytest.mark.slow
 def test_dense_agrees_with_brute_force(predictor):
     rng = np.random.default_rng(1)
     a = rng.uniform(0, 6, (150, 2))
@@ -90,6 +91,7 @@ def models() -> list[GPPredictor]:
     return out
 
 
+@pytest.mark.slow
 def test_certified_never_accepts_an_edge_that_brute_force_rejects(models):
     for i, predictor in enumerate(models):
         a, b = random_edges(150, seed=i)
@@ -97,6 +99,7 @@ def test_certified_never_accepts_an_edge_that_brute_force_rejects(models):
         assert_certified_sound(CertifiedValidator(predictor, delta=0.05), a, b, count=1001)
 
 
+@pytest.mark.slow
 def test_certified_through_the_variance_bound_is_sound_and_decides_alike(models, monkeypatch):
     """With a 40-pair subset as the exact GPs' variance bound (predict_bounded_numpy), the
     certified validator stays sound against brute force, accepts every clearly valid edge, and
@@ -107,7 +110,7 @@ def test_certified_through_the_variance_bound_is_sound_and_decides_alike(models,
     monkeypatch.setattr(bounds_module, "VARIANCE_BOUND_RANK", 40)
     monkeypatch.setattr(bounds_module, "VARIANCE_BOUND_SUBSETS_ABOVE", 80)
     for i, predictor in enumerate(models):
-        predictor._subset = None
+        predictor.bounds._subsets = None
         a, b = random_edges(150, seed=i)
         bounded = CertifiedValidator(predictor, delta=0.05)
         assert bounded.bounded
@@ -117,7 +120,7 @@ def test_certified_through_the_variance_bound_is_sound_and_decides_alike(models,
         far = np.abs(truth - bounded.c) > 1e-3
         np.testing.assert_array_equal(verdict[far], exact.check_edges(a, b)[far])
         assert 0 < bounded.stats.exact_variances < bounded.stats.evaluations
-        predictor._subset = None
+        predictor.bounds._subsets = None
 
 
 def narrow_dip_predictor() -> GPPredictor:
