@@ -3,6 +3,8 @@ subprocess, robots with overrides, and brute-force truths."""
 
 from __future__ import annotations
 
+import contextlib
+import io
 import json
 import os
 import re
@@ -36,6 +38,22 @@ def write_yaml(path: Path, data: dict) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(yaml.safe_dump(data))
     return path
+
+
+def run_main(*args: str) -> subprocess.CompletedProcess:
+    """`ccgp ARGS` in this process (the CLI's `main`), its output and exit code as a
+    CompletedProcess: for tests of messages and exit codes, which need not pay a subprocess's
+    seconds of imports (run_cli is for what only a real process shows: tracebacks, leaks,
+    signals)."""
+    from ccgp_torch.cli import main
+
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            code = main(list(args))
+        except SystemExit as exc:  # argparse's usage errors
+            code = exc.code if isinstance(exc.code, int) else 1
+    return subprocess.CompletedProcess(args, code, out.getvalue(), err.getvalue())
 
 
 def run_cli(*args: str, cwd: Path = REPO) -> subprocess.CompletedProcess:

@@ -15,7 +15,7 @@ from ccgp_torch.config import PlanConfig, VerifyConfig
 from ccgp_torch.errors import NoSolutionError, VerificationError
 from ccgp_torch.planning import budget
 from ccgp_torch.planning.ompl import PlanResult
-from tests.helpers import run_cli
+from tests.helpers import run_main
 
 
 @dataclass
@@ -135,7 +135,7 @@ def test_plan_with_a_risk_budget_end_to_end(tiny_run, tmp_path):
     the allocation rounds, the verification, and the allocated delta."""
     c, model = tiny_run["configs"], tiny_run["dirs"]["model"]
     out = tmp_path / "plan"
-    proc = run_cli(
+    proc = run_main(
         "plan", str(c["plan"]), "--checkpoint", str(model), "--out", str(out),
         "--risk", "0.3", "--set", "verify.trials=300", "--set", "trials=50",
     )  # fmt: skip

@@ -14,7 +14,7 @@ from ccgp_torch.planning.certified import CertifiedValidator
 from ccgp_torch.planning.ompl import StateIO
 from ccgp_torch.robots.dubins import dubins_curve
 from ccgp_torch.worlds import load_world
-from tests.helpers import dubins_robot, run_cli, write_yaml
+from tests.helpers import dubins_robot, run_main, write_yaml
 
 pytestmark = pytest.mark.slow  # subprocesses of the CLI, pools, Ray
 
@@ -55,9 +55,9 @@ def dubins_run(tiny_configs, tmp_path_factory):
         },
     )
     procs = [
-        run_cli("collect", str(collect), "--out", str(out / "data")),
-        run_cli("train", str(train), "--data", str(out / "data"), "--out", str(out / "model")),
-        run_cli("plan", str(plan), "--checkpoint", str(out / "model"), "--out", str(out / "plan")),
+        run_main("collect", str(collect), "--out", str(out / "data")),
+        run_main("train", str(train), "--data", str(out / "data"), "--out", str(out / "model")),
+        run_main("plan", str(plan), "--checkpoint", str(out / "model"), "--out", str(out / "plan")),
     ]
     return out, procs
 

@@ -11,7 +11,7 @@ import pytest
 from ccgp_torch.data import read_dataset
 from ccgp_torch.errors import CheckpointError, DataError
 from ccgp_torch.gp import load_checkpoint
-from tests.helpers import PicklePayload, rrd_entities, run_cli, write_yaml
+from tests.helpers import PicklePayload, rrd_entities, run_main, write_yaml
 
 pytestmark = pytest.mark.slow  # subprocesses of the CLI, pools, Ray
 
@@ -27,43 +27,43 @@ def assert_clean_error(proc, code: int, *needles: str) -> None:
 def test_unknown_and_out_of_range_fields_name_file_and_field(tiny_run, tmp_path):
     cfg = tiny_run["configs"]["plan"]
     ckpt, out = str(tiny_run["dirs"]["model"]), str(tmp_path / "p")
-    proc = run_cli("plan", str(cfg), "--checkpoint", ckpt, "--out", out, "--set", "deltaa=0.1")
+    proc = run_main("plan", str(cfg), "--checkpoint", ckpt, "--out", out, "--set", "deltaa=0.1")
     assert_clean_error(proc, 2, str(cfg), "field 'deltaa'", "unknown field")
-    proc = run_cli("plan", str(cfg), "--checkpoint", ckpt, "--out", out, "--delta", "0.7")
+    proc = run_main("plan", str(cfg), "--checkpoint", ckpt, "--out", out, "--delta", "0.7")
     assert_clean_error(proc, 2, "--delta 0.7: ", "less than 0.5")
-    proc = run_cli("plan", str(cfg), "--checkpoint", ckpt, "--out", out, "--set", "validator.tl=1")
+    proc = run_main("plan", str(cfg), "--checkpoint", ckpt, "--out", out, "--set", "validator.tl=1")
     assert_clean_error(proc, 2, "field 'validator.tl'", "unknown field")
-    proc = run_cli("plan", str(cfg), "--checkpoint", ckpt, "--out", out, "--set", "nokey")
+    proc = run_main("plan", str(cfg), "--checkpoint", ckpt, "--out", out, "--set", "nokey")
     assert_clean_error(proc, 2, "key=value")
 
 
 def test_bad_collect_config_and_missing_world(tiny_configs, tmp_path):
     bad = write_yaml(tmp_path / "c.yaml", {"world": "nowhere.yaml", "samples": 0})
-    proc = run_cli("collect", str(bad), "--out", str(tmp_path / "d"))
+    proc = run_main("collect", str(bad), "--out", str(tmp_path / "d"))
     assert_clean_error(proc, 2, "field 'samples'", "greater than 0")
     bad = write_yaml(tmp_path / "c2.yaml", {"world": "nowhere.yaml"})
-    proc = run_cli("collect", str(bad), "--out", str(tmp_path / "d"))
+    proc = run_main("collect", str(bad), "--out", str(tmp_path / "d"))
     assert_clean_error(proc, 2, "nowhere.yaml", "file not found")
 
 
 def test_a_bad_flag_value_names_the_flag_exits_2_and_speaks_of_this_robot(tiny_run, tmp_path):
     cfg, ckpt = str(tiny_run["configs"]["plan"]), str(tiny_run["dirs"]["model"])
     plan = ("plan", cfg, "--checkpoint", ckpt, "--out", str(tmp_path))
-    proc = run_cli(*plan, "--start", "3", "3")
+    proc = run_main(*plan, "--start", "3", "3")
     assert_clean_error(proc, 2, "--start 3 3: ", "chance constraint")
-    proc = run_cli(*plan, "--goal", "9", "1")
+    proc = run_main(*plan, "--goal", "9", "1")
     assert_clean_error(proc, 2, "--goal 9 1: ", "outside the world bounds")
     assert "joint" not in proc.stderr
-    proc = run_cli(*plan, "--start", "1")
+    proc = run_main(*plan, "--start", "1")
     assert_clean_error(proc, 2, "--start 1: 1 value, but this linear robot's states have 2")
-    proc = run_cli(*plan, "--planner", "RTT")
+    proc = run_main(*plan, "--planner", "RTT")
     assert_clean_error(proc, 2, "--planner RTT: unknown OMPL planner 'RTT'", "RRTstar")
 
 
 def test_a_failed_plan_says_so_in_every_output(tiny_run, tmp_path):
     cfg, ckpt = str(tiny_run["configs"]["plan"]), str(tiny_run["dirs"]["model"])
     out = tmp_path / "failed"
-    proc = run_cli("plan", cfg, "--checkpoint", ckpt, "--out", str(out), "--set", "edges=2")
+    proc = run_main("plan", cfg, "--checkpoint", ckpt, "--out", str(out), "--set", "edges=2")
     assert proc.returncode == 3 and proc.stderr.startswith("error: "), proc.stderr
     assert "Error:" not in proc.stderr and "or 2 edge checks" in proc.stderr
     for name in ("path.json", "metrics.json"):
@@ -82,7 +82,7 @@ def test_checkpoint_from_another_world_is_refused(tiny_run, tmp_path):
         {"world": "../worlds/tiny.yaml", "start": [1, 1], "goal": [5, 5]},
     )
     assert other != world
-    proc = run_cli(
+    proc = run_main(
         "plan",
         str(cfg),
         "--checkpoint",
@@ -99,14 +99,14 @@ def test_checkpoint_of_another_robot_and_world_names_both_sides_of_both(tiny_run
     meta = json.loads((ckpt / "meta.json").read_text())
     (ckpt / "meta.json").write_text(json.dumps({**meta, "robot": "dubins"}))
     cfg = str(tiny_run["configs"]["plan"])
-    proc = run_cli("plan", cfg, "--checkpoint", str(ckpt), "--out", str(tmp_path / "p"))
+    proc = run_main("plan", cfg, "--checkpoint", str(ckpt), "--out", str(tmp_path / "p"))
     assert_clean_error(proc, 1, "meta.json", "the dubins robot", "the linear robot")
     write_yaml(tmp_path / "worlds" / "other.yaml", {"bounds": [[0, 6], [0, 6]]})
     other = write_yaml(
         tmp_path / "stages" / "plan.yaml",
         {"world": "../worlds/other.yaml", "start": [1, 1], "goal": [5, 5]},
     )
-    proc = run_cli("plan", str(other), "--checkpoint", str(ckpt), "--out", str(tmp_path / "p"))
+    proc = run_main("plan", str(other), "--checkpoint", str(ckpt), "--out", str(tmp_path / "p"))
     trained_in = meta["world"]
     assert_clean_error(proc, 1, "the dubins robot", trained_in, "other.yaml", "world hash")
 

@@ -15,7 +15,7 @@ from ccgp_torch.data import read_dataset
 from ccgp_torch.gp import load_checkpoint
 from ccgp_torch.polylines import densify
 from ccgp_torch.worlds import load_world
-from tests.helpers import assert_strict_json, rrd_print, run_cli
+from tests.helpers import assert_strict_json, rrd_print, run_cli, run_main
 
 pytestmark = pytest.mark.slow  # subprocesses of the CLI, pools, Ray
 
@@ -111,10 +111,10 @@ def test_collection_is_bit_identical_for_a_seed(tiny_run, tmp_path):
 
 
 def test_info_describes_datasets_and_checkpoints(tiny_run, tmp_path):
-    proc = run_cli("info", str(tiny_run["dirs"]["data"]))
+    proc = run_main("info", str(tiny_run["dirs"]["data"]))
     assert proc.returncode == 0 and "rows: 400 in 3 shard(s)" in proc.stdout, proc.stderr
-    proc = run_cli("info", str(tiny_run["dirs"]["model"]))
+    proc = run_main("info", str(tiny_run["dirs"]["model"]))
     assert proc.returncode == 0 and "exact GP, kernel rbf" in proc.stdout, proc.stderr
     assert "held-out: RMSE" in proc.stdout
-    proc = run_cli("info", str(tmp_path))
+    proc = run_main("info", str(tmp_path))
     assert proc.returncode == 1 and "neither a ccgp_torch dataset nor a checkpoint" in proc.stderr

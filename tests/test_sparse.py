@@ -166,11 +166,11 @@ def test_more_inducing_points_than_data_is_a_config_error(data):
 @pytest.mark.slow
 @pytest.mark.parametrize("model", ["sgpr", "svgp"])
 def test_cli_trains_plans_and_describes_a_sparse_model(model, tiny_run, tmp_path):
-    from tests.helpers import run_cli
+    from tests.helpers import run_main
 
     c, data = tiny_run["configs"], tiny_run["dirs"]["data"]
     extra = ["--set", "iterations=200", "--set", "batch_size=128"] if model == "svgp" else []
-    proc = run_cli(
+    proc = run_main(
         "train",
         str(c["train"]),
         "--data",
@@ -185,9 +185,9 @@ def test_cli_trains_plans_and_describes_a_sparse_model(model, tiny_run, tmp_path
     )
     assert proc.returncode == 0, proc.stderr
     assert re.search(rf"train: {model} GP on 3\d\d pairs", proc.stdout)  # whole rollouts held out
-    info = run_cli("info", str(tmp_path / "m"))
+    info = run_main("info", str(tmp_path / "m"))
     assert f"{model} GP" in info.stdout and "50 inducing points" in info.stdout
-    proc = run_cli(
+    proc = run_main(
         "plan",
         str(c["plan"]),
         "--checkpoint",

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import yaml
 
-from tests.helpers import REPO, assert_strict_json, linear_robot, run_cli, write_yaml
+from tests.helpers import REPO, assert_strict_json, linear_robot, run_main, write_yaml
 
 pytestmark = pytest.mark.slow  # subprocesses of the CLI, pools, Ray
 
@@ -53,7 +53,7 @@ def experiment(tiny_configs, tmp_path_factory):
         },
     )
     out = tmp_path_factory.mktemp("experiment")
-    proc = run_cli("evaluate", str(cfg), "--out", str(out / "a"), "--quick", "--workers", "1")
+    proc = run_main("evaluate", str(cfg), "--out", str(out / "a"), "--quick", "--workers", "1")
     return cfg, out, proc
 
 
@@ -94,7 +94,7 @@ def test_quick_experiment_writes_results_and_report(experiment):
 
 def test_report_writes_an_ompl_log(experiment):
     _, out, _ = experiment
-    proc = run_cli("report", str(out / "a"), "--ompl-log")
+    proc = run_main("report", str(out / "a"), "--ompl-log")
     assert proc.returncode == 0, proc.stderr
     log = (out / "a" / "ompl" / "main.log").read_text()
     assert log.startswith("ccgp_torch version 0\nExperiment main\n") and "CCGP-MP (δ = 0.1)" in log
@@ -105,7 +105,7 @@ def test_resume_keeps_finished_pairs(experiment):
     cfg, out, _ = experiment
     cell = out / "a" / "main" / "cells" / "pair-00000.json"
     before = cell.stat().st_mtime_ns
-    proc = run_cli("evaluate", str(cfg), "--out", str(out / "a"), "--quick")
+    proc = run_main("evaluate", str(cfg), "--out", str(out / "a"), "--quick")
     assert proc.returncode == 0, proc.stderr
     assert cell.stat().st_mtime_ns == before
 
@@ -122,7 +122,7 @@ def test_resume_redoes_what_another_config_made(experiment, tmp_path):
     changed["setups"] = [{"name": "main", "train_set": ["iterations=10"]}]
     other = write_yaml(cfg.parent / "experiment_changed.yaml", changed)
     data_meta = (tmp_path / "b" / "main" / "data" / "meta.json").read_text()
-    proc = run_cli("evaluate", str(other), "--out", str(tmp_path / "b"), "--quick")
+    proc = run_main("evaluate", str(other), "--out", str(tmp_path / "b"), "--quick")
     assert proc.returncode == 0, proc.stderr
     rows = json.loads((tmp_path / "b" / "results.json").read_text())
     assert {r["delta"] for r in rows} == {0.2, None}  # not the cached delta 0.1
@@ -135,7 +135,7 @@ def test_numbers_do_not_depend_on_worker_count(experiment):
     cfg, out, _ = experiment
     # Same data and model, so only the sweep itself reruns, on two workers.
     _share_model(out / "a", out / "b")
-    proc = run_cli("evaluate", str(cfg), "--out", str(out / "b"), "--quick", "--workers", "2")
+    proc = run_main("evaluate", str(cfg), "--out", str(out / "b"), "--quick", "--workers", "2")
     assert proc.returncode == 0, proc.stderr
     assert _outcomes(out / "a") == _outcomes(out / "b")
 
@@ -150,7 +150,7 @@ def test_ray_backend_gives_the_pool_numbers(experiment):
     pytest.importorskip("ray")
     cfg, out, _ = experiment
     _share_model(out / "a", out / "ray")
-    proc = run_cli(
+    proc = run_main(
         "evaluate",
         str(cfg),
         "--out",
@@ -289,7 +289,7 @@ def test_arm_experiment_samples_configurations_and_compares_kernels(tmp_path):
             "quick": {"pairs": 1, "trials": 5, "deltas": [0.05]},
         },
     )
-    proc = run_cli(
+    proc = run_main(
         "evaluate", str(cfg), "--out", str(tmp_path / "out"), "--quick", "--workers", "1"
     )
     assert proc.returncode == 0, proc.stderr
