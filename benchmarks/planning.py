@@ -14,7 +14,7 @@ path is executed `--trials` times by the noisy robot and its controller. Prints 
 time, edges checked, planning time per edge ("edge ms", as the paper's Table I counts it), the
 solved rate beside the paper's Table I, and the executions' median success. A validator
 "certified@M" plans with an SGPR frozen from the world's exact GP on M pivoted-Cholesky
-inducing points (`inducing: M` in a plan config; here without plan_execute's held-out NLL
+inducing points (`inducing: M` in a plan config; here without gp.loading's held-out NLL
 check).
 """
 

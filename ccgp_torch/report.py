@@ -298,7 +298,7 @@ def write_report(directory: Path, title: str = "Experiment") -> Path:
             "## Path risk",
             "",
             "A budgeted planner plans to the path's collision budget Δ (risk allocation on the "
-            "model's bound, ccgp_torch/budget.py). Failure = 1 − success of a path's "
+            "model's bound, ccgp_torch/planning/budget.py). Failure = 1 − success of a path's "
             "executions. A path fails the test of failure ≤ Δ when its failures reject it at "
             "the 5 % level (one-sided binomial). The bound holds on a path when its failures do "
             "not reject failure ≤ risk_bound at 5 %. The second table compares paths at equal "

@@ -10,7 +10,7 @@ from typing import TypedDict
 import numpy as np
 
 from ccgp_torch.planning.records import LevelKind, SweepRow
-from ccgp_torch.planning.risk import exceeds_budget
+from ccgp_torch.planning.risk import ObservedRisk
 from ccgp_torch.report_tables import (
     Line,
     cell,
@@ -67,8 +67,9 @@ class PairedLine(TypedDict):
     other_median_failure: float
 
 
-def _failures(row: SweepRow) -> int:
-    return row["trials"] - row["successes"]
+def _observed(row: SweepRow) -> ObservedRisk:
+    """What a row's executions show of its path's risk."""
+    return ObservedRisk(row["trials"] - row["successes"], row["trials"])
 
 
 def _executed(row: SweepRow) -> bool:
@@ -96,19 +97,15 @@ def risk_summary(rows: list[SweepRow]) -> list[RiskLine]:
             "mean_failure": float(np.mean(failure)),
             "median_failure": median(failure),
             "bound_holds": float(
-                np.mean(
-                    [not exceeds_budget(_failures(r), r["trials"], r["risk_bound"]) for r in paths]
-                )
+                np.mean([not _observed(r).exceeds(r["risk_bound"]) for r in paths])
             ),
             "median_bound_ratio": median(
-                [r["risk_bound"] / (1 - r["success_rate"]) for r in paths if _failures(r)]
+                [r["risk_bound"] / (1 - r["success_rate"]) for r in paths if _observed(r).failures]
             ),
             "median_length": median([r["length"] for r in paths]),
         }
         if line["risk"] is not None:
-            line["fail_test"] = float(
-                np.mean([exceeds_budget(_failures(r), r["trials"], line["risk"]) for r in paths])
-            )
+            line["fail_test"] = float(np.mean([_observed(r).exceeds(line["risk"]) for r in paths]))
             line["median_allocated_delta"] = median([r["allocated_delta"] for r in paths])
         out.append(line)
     return sorted(out, key=sort_key)

@@ -112,7 +112,7 @@ class PairTask:
 
 def run_pair(task: PairTask) -> list[SweepRow]:
     """All planners and deltas for one start/goal pair of one setup (runs in its own process),
-    each cell through plan_execute with the plan config ExperimentConfig.plan_config gives."""
+    each cell through planning.workflow with the plan config ExperimentConfig.plan_config gives."""
     from ccgp_torch.gp.loading import load_predictor
     from ccgp_torch.planning.workflow import lqg_mp_and_execute, plan_and_execute
 

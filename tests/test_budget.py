@@ -51,16 +51,7 @@ class FakeProblem:
 
 def _plan(problem: FakeProblem, **fields) -> budget.Allocation:
     config = PlanConfig(world="w.yaml", start=(0.0, 0.0), goal=(1.0, 1.0), **fields)
-    settings = budget.BudgetSettings(
-        risk=config.risk,
-        rounds=config.risk_rounds,
-        tightness=config.risk_tightness,
-        verify=config.verify,
-        seed=config.seed,
-        lowest_delta=0.0,
-        planner=config.planner,
-        planner_budget=config.budget,
-    )
+    settings = budget.BudgetSettings.of(config, lowest_delta=0.0)
     steps = budget.Steps(problem.plan, problem.path_bound, problem.execute)
     return budget.plan_to_risk(settings, steps)
 

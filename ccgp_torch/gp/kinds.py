@@ -207,7 +207,7 @@ def freeze(
             planning: the same hyperparameters and data, the inducing points picked by the
             greedy pivoted Cholesky of the training kernel matrix (each pivot the input the
             chosen ones explain least; Harbrecht et al., linear_operator's pivoted_cholesky).
-            A prediction then costs O(m^2) instead of O(n^2); plan_execute checks the loss.
+            A prediction then costs O(m^2) instead of O(n^2); gp.loading checks the loss.
 
     Raises:
         ConfigError: `inducing` for a model that is not an exact GP.

@@ -26,7 +26,7 @@ from typing import Generic, TypeVar
 
 import numpy as np
 
-from ccgp_torch.config import VerifyConfig
+from ccgp_torch.config import PlanConfig, VerifyConfig
 from ccgp_torch.errors import CcgpError, NoSolutionError, PlanningError, VerificationError
 from ccgp_torch.planning.ompl import PlanResult
 from ccgp_torch.planning.risk import ObservedRisk, PathRiskBound
@@ -63,6 +63,21 @@ class BudgetSettings:
     lowest_delta: float
     planner: str
     planner_budget: str
+
+    @classmethod
+    def of(cls, config: PlanConfig, lowest_delta: float) -> BudgetSettings:
+        """A plan config's budget settings; `lowest_delta` is the model's (min_delta)."""
+        assert config.risk is not None, "a plan config without a path budget"
+        return cls(
+            risk=config.risk,
+            rounds=config.risk_rounds,
+            tightness=config.risk_tightness,
+            verify=config.verify,
+            seed=config.seed,
+            lowest_delta=lowest_delta,
+            planner=config.planner,
+            planner_budget=config.budget,
+        )
 
 
 @dataclass(frozen=True)

@@ -169,16 +169,7 @@ def plan_and_execute(
     if config.risk is None:
         result, validator = plan_once(config, predictor, world, robot, progress)
         return finish(config, predictor, world, robot, result, validator)
-    settings = BudgetSettings(
-        risk=config.risk,
-        rounds=config.risk_rounds,
-        tightness=config.risk_tightness,
-        verify=config.verify,
-        seed=config.seed,
-        lowest_delta=predictor.min_delta,
-        planner=config.planner,
-        planner_budget=config.budget,
-    )
+    settings = BudgetSettings.of(config, predictor.min_delta)
 
     def plan_at(delta: float) -> tuple[PlanResult, Validator]:
         return plan_once(
