@@ -62,7 +62,7 @@ def _type_name(annotation: Any) -> str:
 
 def reference_markdown() -> str:
     """The config reference (docs/config.md), generated from the models' fields and descriptions."""
-    sections = [
+    sections: list[tuple[str, type[BaseModel]]] = [
         ("World YAML (`configs/worlds/`)", WorldConfig),
         ("Random obstacles (`random:` in a world)", RandomObstacles),
         ("Mesh obstacle (`{type: mesh, ...}` in `obstacles:`)", MeshSpec),

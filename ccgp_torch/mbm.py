@@ -84,11 +84,18 @@ def fetch(cache: Path | None = None, index: str = INDEX) -> Path:
         staging = Path(scratch) / "unpacked"
         staging.mkdir()
         with tarfile.open(fileobj=io.BytesIO(payload), mode="r:gz") as sdist:
+
+            def member(name: str) -> bytes:
+                file = sdist.extractfile(name)
+                if file is None:
+                    raise ConfigError(f"{url}: {name} is not a file in the source distribution")
+                return file.read()
+
             for name in KEPT:
-                (staging / name).write_bytes(sdist.extractfile(RESOURCES + name).read())
-            licence = sdist.extractfile(f"vamp_planner-{VERSION}/LICENSE.txt").read()
+                (staging / name).write_bytes(member(RESOURCES + name))
+            licence = member(f"vamp_planner-{VERSION}/LICENSE.txt")
             (staging / "LICENSE.txt").write_bytes(licence)
-            problems = sdist.extractfile(RESOURCES + "problems.tar.bz2").read()
+            problems = member(RESOURCES + "problems.tar.bz2")
         with tarfile.open(fileobj=io.BytesIO(problems), mode="r:bz2") as archive:
             archive.extractall(staging, filter="data")  # -> staging/problems/<family>_panda
         if target.exists():

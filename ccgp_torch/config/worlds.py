@@ -86,7 +86,8 @@ def _unit_quaternion(value: Quaternion) -> Quaternion:
         raise ValueError(
             f"an orientation is a unit quaternion (x, y, z, w); {value} has norm {norm:.3g}"
         )
-    return tuple(c / norm for c in value)
+    x, y, z, w = value
+    return (x / norm, y / norm, z / norm, w / norm)
 
 
 class Box3Spec(Frozen):

@@ -35,7 +35,11 @@ class FeatureMap:
     """x (..., D) -> (..., F), torch or numpy; `name` and `kinematics` go into the checkpoint."""
 
     name = "identity"
-    kinematics: Kinematics | None = None  # the fk map's arm
+
+    @property
+    def kinematics(self) -> Kinematics | None:
+        """The arm the fk map is of (None for the others)."""
+        return None
 
     def __call__(self, x: Any) -> Any:
         return x

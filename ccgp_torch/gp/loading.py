@@ -83,7 +83,7 @@ def frozen_predictor(
     calibration = read_calibration(checkpoint)  # the held-out pairs
     x, d = calibration.inputs.to(predictor.alpha), calibration.targets.to(predictor.alpha)
     cached = None
-    if calibration.mean is not None:
+    if calibration.mean is not None and calibration.latent_variance is not None:
         cached = (calibration.mean.to(x), calibration.latent_variance.to(x))
     if inducing is None:
         predictor.calibrate(x, d, cached, meta.calibration_bins)

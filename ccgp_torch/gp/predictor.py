@@ -69,6 +69,11 @@ def gaussian_nll(mean: torch.Tensor, var: torch.Tensor, d: torch.Tensor) -> floa
     return float((0.5 * torch.log(2 * math.pi * var) + (d - mean).square() / (2 * var)).mean())
 
 
+# GPPredictor.numpy_state: 1 / lengthscale, scaled centres and their squared norms, alpha,
+# the variance's factor F and the SVGP's extra factor G (None for the others).
+NumpyState = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]
+
+
 class GPPredictor(nn.Module):
     """Mean and variance of d for batches of states, from a fitted RBF GP (exact or sparse).
 
@@ -143,7 +148,7 @@ class GPPredictor(nn.Module):
         self.calibration: ConformalCalibration | None = None  # see calibrate
         self.label: str | None = None  # the event its data labels (collect's `label`)
         self.negative_variances = 0  # count of clamped variances, reported by the stages
-        self._numpy: tuple[np.ndarray | None, ...] | None = None
+        self._numpy: NumpyState | None = None
         self.bounds = VarianceBounds(self)  # cheaper upper bounds of the variance
 
     @staticmethod
@@ -370,20 +375,21 @@ class GPPredictor(nn.Module):
         sq = xs.square().sum(-1, keepdim=True) + self.train_sq - 2.0 * xs @ self.train_scaled.T
         return self.outputscale * torch.exp(-0.5 * sq.clamp_min(0.0))
 
-    def numpy_state(self) -> tuple[np.ndarray | None, ...]:
+    def numpy_state(self) -> NumpyState:
         """The buffers as numpy arrays (cached: the checkpoint makes them constant)."""
         if self._numpy is None:
-            self._numpy = tuple(
-                None if t is None else t.detach().cpu().numpy()
+            inv_ls, train, train_sq, alpha, factor = (
+                t.detach().cpu().numpy()
                 for t in (
                     self.inv_lengthscale,
                     self.train_scaled,
                     self.train_sq,
                     self.alpha,
                     self.chol_inv_t,
-                    self.var_extra,
                 )
             )
+            extra = None if self.var_extra is None else self.var_extra.detach().cpu().numpy()
+            self._numpy = (inv_ls, train, train_sq, alpha, factor, extra)
         return self._numpy
 
     def numpy_mean_and_kernel(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

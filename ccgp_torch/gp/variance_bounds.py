@@ -38,7 +38,9 @@ class Posterior(Protocol):
     train_scaled: torch.Tensor
     train_sq: torch.Tensor
 
-    def numpy_state(self) -> tuple[np.ndarray | None, ...]: ...
+    def numpy_state(
+        self,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]: ...
 
     def numpy_mean_and_kernel(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]: ...
 

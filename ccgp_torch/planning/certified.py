@@ -154,12 +154,12 @@ class CertifiedValidator(EdgeValidator):
         else:  # r^2 <= (s_xy |d xy|)^2 + (s_theta |d theta|)^2 per unit of arc length
             speed = math.hypot(float(scales[:2].max()), float(scales[2]) * turn_rate)
         geometric = self.certificate.geometric
-        gamma = length * geometric.lipschitz if geometric else 0.0
+        rate = length * geometric.lipschitz if geometric else 0.0
         if self.walk is not None and isinstance(interpolate, DubinsSegments):
-            valid, counts = self.walk.curve(interpolate, length * speed, gamma)
+            valid, counts = self.walk.curve(interpolate, length * speed, rate)
             self._tally(counts)
             return valid
-        rho, gamma = np.array([length * speed]), np.array([gamma])
+        rho, gamma = np.array([length * speed]), np.array([rate])
         return bool(self._decide_batch(lambda ids, t: interpolate(t), rho, gamma)[0])
 
     def _decide_edges(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:

@@ -250,8 +250,8 @@ class EdgeValidator(Validator):
         self.stats.evaluations += len(x)
         if self.use_numpy:
             return self.predictor.predict_numpy(x)
-        x = torch.as_tensor(x, dtype=self.predictor.alpha.dtype, device=self.device)
-        mean, var = self.predictor.predict(x)
+        states = torch.as_tensor(x, dtype=self.predictor.alpha.dtype, device=self.device)
+        mean, var = self.predictor.predict(states)
         return mean.cpu().numpy(), var.cpu().numpy()
 
     def g(self, x: np.ndarray) -> np.ndarray:

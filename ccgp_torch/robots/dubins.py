@@ -235,7 +235,9 @@ class DubinsRobot(PlanarRobot):
         ahead = torch.arange(min(width, self.search_window), device=references.device)
         speed = torch.full((num,), self.speed, **kw)
 
-        def step(active: torch.Tensor) -> tuple[torch.Tensor, ...]:
+        def advance(
+            active: torch.Tensor,
+        ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
             nonlocal x, mean, cov, target
             # Search a window of poses ahead of the target (a step covers about one pose).
             window = torch.minimum(target[:, None] + ahead, last[:, None])  # (R, K)
@@ -259,7 +261,7 @@ class DubinsRobot(PlanarRobot):
         def at_goal(estimate: torch.Tensor) -> torch.Tensor:
             return (estimate[:, :2] - goal).norm(dim=-1) < self.goal_tolerance
 
-        return track_loop(steps, step, last, at_goal)
+        return track_loop(steps, advance, last, at_goal)
 
 
 def dubins_curve(start: np.ndarray, goal: np.ndarray, turning_radius: float, spacing: float):

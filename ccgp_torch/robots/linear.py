@@ -98,7 +98,9 @@ class LinearRobot(PlanarRobot):
         target = torch.zeros(num, dtype=torch.long, device=waypoints.device)
         ahead = torch.arange(width, device=waypoints.device)
 
-        def step(active: torch.Tensor) -> tuple[torch.Tensor, ...]:
+        def advance(
+            active: torch.Tensor,
+        ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
             nonlocal x, x_hat, target, cov
             # Target: the waypoint after the nearest one at or ahead of the current target.
             dist = (waypoints - x_hat[:, None]).norm(dim=-1)  # (R, W)
@@ -118,7 +120,7 @@ class LinearRobot(PlanarRobot):
         def at_goal(estimate: torch.Tensor) -> torch.Tensor:
             return (estimate - goal).norm(dim=-1) < self.goal_tolerance
 
-        return track_loop(steps, step, last, at_goal)
+        return track_loop(steps, advance, last, at_goal)
 
     def _noise(self, num: int, generator: torch.Generator, kw: dict) -> torch.Tensor:
         return torch.randn(num, self.state_dim, generator=generator, **kw)

@@ -209,5 +209,5 @@ def log_arm_plan(
         rec.set_time("waypoint", sequence=k)
         rec.log("plan/arm", rr.LineStrips3D([links], colors=colors[k], radii=0.03))
     for i, tip in enumerate(trial_tips or []):
-        color = [40, 170, 60] if trial_success[i] else [220, 40, 40]
+        color = [40, 170, 60] if trial_success is not None and trial_success[i] else [220, 40, 40]
         rec.log(f"eval/trials/{i}", rr.LineStrips3D([tip], colors=color, radii=0.004), static=True)

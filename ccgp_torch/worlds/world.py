@@ -155,9 +155,11 @@ class World:
     def disc_geometry(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float]:
         """What `disc_distance` reads: box centres and half sizes, circle centres and radii,
         the robot's radius (float64, contiguous)."""
-        arrays = (self.box_centers, self.box_half_sizes, self.circle_centers, self.circle_radii)
-        as64 = tuple(np.ascontiguousarray(a, dtype=np.float64) for a in arrays)
-        return (*as64, float(self.robot_radius))
+        boxes, half, circles, radii = (
+            np.ascontiguousarray(a, dtype=np.float64)
+            for a in (self.box_centers, self.box_half_sizes, self.circle_centers, self.circle_radii)
+        )
+        return boxes, half, circles, radii, float(self.robot_radius)
 
     def segment_distance(self, start: torch.Tensor, end: torch.Tensor) -> torch.Tensor:
         """The minimum of `signed_distance` over each straight segment (the swept robot disc).
