@@ -323,6 +323,7 @@ def run_plan(
         outcome = plan_and_execute(config, predictor, world, robot, progress=True)
     path_json = outcome.path_record()
     result, validator, trials = outcome.result, outcome.validator, outcome.trials
+    assert validator is not None  # an OMPL plan's (only LQG-MP's outcome has none)
     metrics = {
         **{k: v for k, v in path_json.items() if k != "states"},
         "waypoints": len(result.states),

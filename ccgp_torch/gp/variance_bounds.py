@@ -104,6 +104,7 @@ class VarianceBounds:
         mean, k, xs = p.numpy_mean_and_kernel(x)
         if self.kind == "directions":
             factor = self.factor()
+            assert factor is not None  # every model with the directions bound has one
             var = p.numpy_variance(k, factor[:, :VARIANCE_BOUND_DIRECTIONS])
             return mean, var, lambda rows: p.numpy_variance(k[rows], factor)
         if self.kind != "subsets":

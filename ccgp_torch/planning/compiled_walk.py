@@ -101,11 +101,13 @@ class CompiledWalk:
             anchors = anchors.T
         elif walk.bounded:  # the factor's first directions (predict_bounded_numpy)
             factor, width = predictor.bounds.factor(), VARIANCE_BOUND_DIRECTIONS
+            assert factor is not None  # supports() admits exact GPs and SGPR only
             bound, head, tail = DIRECTIONS, factor[:, :width], factor[:, width:]
         else:  # V_lat = s^2 - ||k F||^2, exact GP and SGPR alike
             bound, head, tail = NO_BOUND, chol_inv_t, empty
         geometric = predictor.geometric
-        self.disc = geometric.world.disc_geometry() if geometric else _NO_WORLD
+        world = None if geometric is None else geometric.world
+        self.disc = world.disc_geometry() if isinstance(world, World) else _NO_WORLD
         arrays = (inv_ls, centres.T, centres_sq, alpha, head, tail, anchors, anchors_sq)
         self.model = tuple(np.ascontiguousarray(x, dtype=np.float64) for x in arrays) + (
             np.ascontiguousarray(subsets, dtype=np.int64),

@@ -106,9 +106,10 @@ class CCGPMotionValidator(ob.MotionValidator):
 
     def checkMotion(self, s1: ob.State, s2: ob.State) -> bool:  # noqa: N802 (OMPL's name)
         self.calls += 1
-        if not self.io.dubins:
+        radius = self.io.turning_radius
+        if radius is None:  # straight edges in R^n
             return self.validator.check_edge(self.io.get(s1), self.io.get(s2))
-        curve, length = ompl_curve(self.space, s1, s2, self.io.turning_radius)
+        curve, length = ompl_curve(self.space, s1, s2, radius)
         # OMPL checks the bounds at states only; a Dubins curve can leave them in between.
         count = max(2, math.ceil(length / BOUNDS_SPACING) + 1)
         if isinstance(curve, DubinsSegments):
@@ -118,7 +119,7 @@ class CCGPMotionValidator(ob.MotionValidator):
             xy = curve(np.linspace(0.0, 1.0, count))[:, :2]
             if np.any(xy < self.bounds[:, 0]) or np.any(xy > self.bounds[:, 1]):
                 return False
-        return self.validator.check_curve(curve, length, turn_rate=1.0 / self.io.turning_radius)
+        return self.validator.check_curve(curve, length, turn_rate=1.0 / radius)
 
 
 def _state_checker(validator: Validator, io: StateIO):
@@ -167,7 +168,8 @@ def _budget(
             spent = round(min(seconds, seconds - left), 1)
             if spent > bar.n:
                 bar.update(spent - bar.n)
-        return left <= 0 or (max_edges is not None and motions.calls >= max_edges)
+        counted = motions.calls if motions is not None else 0
+        return left <= 0 or (max_edges is not None and counted >= max_edges)
 
     return ob.PlannerTerminationCondition(done)
 

@@ -16,7 +16,11 @@ from ccgp_torch.robots.linear import LinearRobot
 from ccgp_torch.robots.rollout import Rollout
 
 Robot = LinearRobot | DubinsRobot | ArmRobot
-ROBOTS = {"linear": LinearRobot, "dubins": DubinsRobot, "arm": ArmRobot}
+ROBOTS: dict[str, type[LinearRobot] | type[DubinsRobot] | type[ArmRobot]] = {
+    "linear": LinearRobot,
+    "dubins": DubinsRobot,
+    "arm": ArmRobot,
+}
 
 
 def make_robot(config: LinearRobotConfig | DubinsRobotConfig | ArmRobotConfig) -> Robot:

@@ -18,7 +18,7 @@ import scipy.linalg
 import torch
 
 from ccgp_torch.config import LinearRobotConfig
-from ccgp_torch.devices import options_of
+from ccgp_torch.devices import TensorOptions, options_of
 from ccgp_torch.polylines import densify, random_lines
 from ccgp_torch.robots.planar import PlanarRobot
 from ccgp_torch.robots.rollout import Rollout, track_loop
@@ -122,7 +122,7 @@ class LinearRobot(PlanarRobot):
 
         return track_loop(steps, advance, last, at_goal)
 
-    def _noise(self, num: int, generator: torch.Generator, kw: dict) -> torch.Tensor:
+    def _noise(self, num: int, generator: torch.Generator, kw: TensorOptions) -> torch.Tensor:
         return torch.randn(num, self.state_dim, generator=generator, **kw)
 
     def reference_path(self, states: np.ndarray, spacing: float) -> np.ndarray:
