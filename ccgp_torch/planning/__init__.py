@@ -1,12 +1,15 @@
 """Planning: validators, OMPL, the path's risk, execution, the path budget and the workflow.
 
-The modules import one way, each only those listed before it (tests/test_layers.py checks):
+The modules import one way, each only those listed before it (tests/test_layers.py checks the
+package's layers; within it the order is):
 
-- `validators`, `compiled_walk`: the chance constraint on states, edges and curves
-  (`build_validator` looks one up by its config's kind in `VALIDATORS`); the compiled walk is
-  handed a frozen `WalkParameters` and returns what it spent.
+- `compiled_walk`, `validators`, `certified`, `registry`: the chance constraint on states,
+  edges and curves; `registry.build_validator` looks one up by its config's kind in
+  `VALIDATORS`; the compiled walk is handed a frozen `WalkParameters` and returns what it
+  spent.
 - `ompl`: state spaces, planners by name, the motion validator, path extraction.
-- `risk`: the model's bound on a path's risk, and `ObservedRisk` (what executions show).
+- `risk`, `records`: the model's bound on a path's risk and `ObservedRisk` (what executions
+  show); the JSON records plans leave (path.json, a sweep's rows) and the sweep's `Level`.
 - `execution`: executing a path many times with the noisy robot.
 - `lqg_mp`: the LQG-MP baseline.
 - `budget`: planning to a path budget, an algorithm over the callables it is handed.
