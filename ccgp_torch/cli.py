@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from ccgp_torch.config import (
+    ArmRobotConfig,
     CollectConfig,
     ExperimentConfig,
     PlanConfig,
@@ -339,6 +340,7 @@ def _plan(args: argparse.Namespace) -> None:
     outcome, result = s.outcome, s.outcome.result
     config, validator = outcome.config, outcome.validator
     min_g, c = outcome.min_g, outcome.threshold_c
+    assert min_g is not None  # a plan with a path (run_plan raises otherwise)
     print(
         f"plan: {config.planner} solved in {result.planning_time_s:.2f} s, length "
         f"{result.length:.2f} {s.robot.length_unit}, {len(result.states)} waypoints, min g "
@@ -346,8 +348,8 @@ def _plan(args: argparse.Namespace) -> None:
         f"{config.delta}, {outcome.quantile} quantile, {config.validator.kind} validator), "
         f"{validator.stats.edges if validator else 0} edges checked -> {s.out}"
     )
-    if outcome.trials is not None:
-        e, observed = outcome.trials, outcome.observed
+    e, observed = outcome.trials, outcome.observed
+    if e is not None and observed is not None:
         print(
             f"execute: {observed.trials} trials of the path with the noisy robot, "
             f"{100 * e.success_rate:.0f} % succeeded, {100 * e.collision_rate:.0f} % "
@@ -383,10 +385,11 @@ def _with_request(cfg: PlanConfig, request: Path) -> PlanConfig:
     """The plan config with the start and goal of a MoveIt MotionPlanRequest (an arm's)."""
     if cfg.robot.kind != "arm":
         raise ConfigError(f"--request {request}: MoveIt requests are for arms", "request")
-    from ccgp_torch.robots import make_robot
+    from ccgp_torch.robots import ArmRobot
     from ccgp_torch.worlds.moveit import motion_plan_request
 
-    joints = make_robot(cfg.robot).chain.get_joint_parameter_names()
+    assert isinstance(cfg.robot, ArmRobotConfig)
+    joints = ArmRobot.from_config(cfg.robot).chain.get_joint_parameter_names()
     start, goal = motion_plan_request(request, joints)
     return replace_fields(cfg, f"--request {request}", start=tuple(start), goal=tuple(goal))
 

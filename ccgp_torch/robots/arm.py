@@ -459,6 +459,8 @@ class ArmRobot:
         max_steps: int | None = None,
     ) -> Rollout:
         """Roll out R noisy arms along joint-space waypoint paths (LinearRobot.track)."""
+        if self.joints is None:
+            raise TypeError("this arm has kinematics and geometry only; it cannot be rolled out")
         return self.joints.track(waypoints, lengths, generator, max_steps)
 
 
