@@ -20,7 +20,7 @@ from pathlib import Path
 from typing import Any
 
 import torch
-from pydantic import BaseModel, ConfigDict, ValidationError
+from pydantic import BaseModel, ConfigDict
 from safetensors import SafetensorError
 from safetensors.torch import safe_open, save
 
@@ -30,6 +30,7 @@ from ccgp_torch.files import (
     atomic_write_json,
     read_meta_json,
     read_safetensors,
+    validate_meta,
 )
 from ccgp_torch.robots.arm import Kinematics
 
@@ -193,12 +194,7 @@ def _read_manifest(directory: Path) -> DatasetMeta:
     values = read_meta_json(
         directory, DataError, DATASET_FORMAT, DATASET_VERSION, "dataset", remedy
     )
-    try:
-        return DatasetMeta.model_validate(values)
-    except ValidationError as exc:
-        err = exc.errors()[0]
-        field = ".".join(str(p) for p in err["loc"]) or "(top level)"
-        raise DataError(f"{directory / MANIFEST}: field '{field}': {err['msg']}") from None
+    return validate_meta(DatasetMeta, values, directory / MANIFEST, DataError)
 
 
 def _read_shard(path: Path, rows: int) -> tuple[torch.Tensor | None, ...]:

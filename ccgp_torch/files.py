@@ -1,4 +1,5 @@
-"""Atomic file writes: a reader never sees a half-written dataset, checkpoint or report."""
+"""Atomic file writes (a reader never sees a half-written dataset, checkpoint or report) and
+the checked reads of the meta.json and safetensors files they write."""
 
 from __future__ import annotations
 
@@ -7,9 +8,13 @@ import math
 import os
 import tempfile
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
+
+from pydantic import BaseModel, ValidationError
 
 from ccgp_torch.errors import CcgpError
+
+Schema = TypeVar("Schema", bound=BaseModel)
 
 
 def atomic_write_bytes(path: Path | str, data: bytes) -> None:
@@ -87,6 +92,20 @@ def read_meta_json(
             f"ccgp_torch reads version {version}: {remedy}"
         )
     return meta
+
+
+def validate_meta(
+    schema: type[Schema], values: dict[str, Any], path: Path, error: type[CcgpError]
+) -> Schema:
+    """`values` (a meta.json's) validated by `schema`, or `error` naming the file, the first
+    bad field and, where there was one, the value found."""
+    try:
+        return schema.model_validate(values)
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        field = ".".join(str(p) for p in err["loc"]) or "(top level)"
+        got = f" (got {err['input']!r})" if err["type"] != "missing" and err["loc"] else ""
+        raise error(f"{path}: field '{field}': {err['msg']}{got}") from None
 
 
 def read_safetensors(path: Path, error: type[CcgpError], what: str) -> dict[str, Any]:

@@ -63,7 +63,7 @@ def _validation_error(path: Path | str, data: Any, exc: ValidationError) -> Conf
         field = _as_written(data, err["loc"])
         msg = err["msg"]
         if err["type"] == "extra_forbidden":
-            msg = "unknown field (check its spelling; see the config reference in README.md)"
+            msg = "unknown field (check its spelling; see the config reference, docs/config.md)"
         elif "input" in err and err["type"] != "missing" and err["loc"]:
             msg = f"{msg} (got {err['input']!r})"
         lines.append(f"  field '{field}': {msg}")

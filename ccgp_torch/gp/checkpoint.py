@@ -22,7 +22,7 @@ from typing import Any, Literal
 
 import gpytorch
 import torch
-from pydantic import BaseModel, ConfigDict, ValidationError, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, field_validator, model_validator
 from safetensors.torch import save
 
 import ccgp_torch
@@ -32,6 +32,7 @@ from ccgp_torch.files import (
     atomic_write_json,
     read_meta_json,
     read_safetensors,
+    validate_meta,
 )
 from ccgp_torch.gp.features import FeatureMap, feature_map
 from ccgp_torch.gp.kinds import KINDS, kind_of
@@ -186,7 +187,7 @@ def save_checkpoint(
         "library_versions": {"torch": torch.__version__, "gpytorch": gpytorch.__version__},
         **fields,
     }
-    meta = _validate(values, directory / META)
+    meta = validate_meta(CheckpointMeta, values, directory / META, CheckpointError)
     atomic_write_bytes(directory / WEIGHTS, save(tensors))
     atomic_write_json(directory / META, meta.model_dump(mode="json", exclude_unset=True))
     return meta
@@ -208,17 +209,6 @@ def _unique_state(model: GPModel) -> dict[str, torch.Tensor]:
     return {k: v.detach().contiguous() for k, v in model.state_dict().items() if k not in aliases}
 
 
-def _validate(values: dict[str, Any], path: Path) -> CheckpointMeta:
-    """CheckpointMeta of `values`, or a CheckpointError naming the file and the field."""
-    try:
-        return CheckpointMeta.model_validate(values)
-    except ValidationError as exc:
-        err = exc.errors()[0]
-        field = ".".join(str(p) for p in err["loc"]) or "(top level)"
-        got = f" (got {err['input']!r})" if err["type"] != "missing" and err["loc"] else ""
-        raise CheckpointError(f"{path}: field '{field}': {err['msg']}{got}") from None
-
-
 def read_checkpoint_meta(directory: Path | str) -> CheckpointMeta:
     """Read and validate meta.json of a checkpoint directory."""
     directory = Path(directory)
@@ -230,7 +220,7 @@ def read_checkpoint_meta(directory: Path | str) -> CheckpointMeta:
         "checkpoint",
         "retrain with `ccgp train`",
     )
-    return _validate(values, directory / META)
+    return validate_meta(CheckpointMeta, values, directory / META, CheckpointError)
 
 
 def load_checkpoint(

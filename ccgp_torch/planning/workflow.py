@@ -121,9 +121,10 @@ class PlanOutcome:
             record["risk"] = self.config.risk
         if self.bound is not None:
             record["risk_bound"] = self.bound.bound
-        if self.observed is not None:
-            record["risk_mc"] = self.observed.rate
-            record["risk_mc_upper"] = self.observed.upper
+        observed = self.observed
+        if observed is not None:
+            record["risk_mc"] = observed.rate
+            record["risk_mc_upper"] = observed.upper
         if self.allocation:
             record["allocation"] = [vars(r) for r in self.allocation]
         if self.verification:
