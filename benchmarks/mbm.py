@@ -14,7 +14,8 @@ of the spherized Panda with self-collision (the SRDF's pairs) under the 7-DoF ar
 noise (configs/collect/panda.yaml; with `--focus`, that share of its lines from or to the
 problem's start or goal, where executions begin and hover), fit the exact FK-kernel GP of
 configs/train/panda_fk.yaml (geometric mean, conformal quantiles), plan CCGP-MP
-(configs/plan/panda.yaml: RRT, certified validator, per-state delta, range 0.5 rad) and the
+(configs/plan/panda.yaml: RRTConnect, certified validator, per-state delta, range 0.5 rad;
+`--planner RRT` for the paper's planner) and the
 baseline RRTConnect with the plain collision check and OMPL's default range, and execute each
 path `--trials` times with the noisy arm and its tracker. Per family: solve rate, median
 planning time, median path length (rad) and median execution success of the solved paths.
@@ -131,7 +132,7 @@ def solve(problem, args, out: Path) -> list[dict[str, Any]]:
     settings = {**common, "start": tuple(start), "goal": tuple(goal), "delta": args.delta}
     settings |= {"time": args.time, "trials": args.trials, "robot": robot}
     for name, planner, validator, risk, step in (
-        ("CCGP-MP", args.planner, plan.validator, args.risk, plan.range),
+        ("CCGP-MP", args.planner or plan.planner, plan.validator, args.risk, plan.range),
         ("RRTConnect", "RRTConnect", GeometricValidatorConfig(), None, None),  # OMPL's range
     ):
         update = {"planner": planner, "validator": validator, "risk": risk, "range": step}
@@ -198,7 +199,7 @@ def main() -> None:
     parser.add_argument("--trials", type=int, default=100)
     parser.add_argument("--out", type=Path, default=REPO / "runs" / "mbm")
     parser.add_argument("--cache", type=Path, default=None)
-    parser.add_argument("--planner", default="RRT", help="CCGP-MP's planner (the paper: RRT)")
+    parser.add_argument("--planner", help="CCGP-MP's planner (default: panda.yaml's RRTConnect)")
     parser.add_argument("--risk", type=float, help="CCGP-MP's path budget (default: per state)")
     parser.add_argument("--motion-noise", type=float, help="rad^2 a step (default: arm7's)")
     parser.add_argument("--observation-noise", type=float, help="rad^2 (default: arm7's)")

@@ -2,7 +2,7 @@
 
     python benchmarks/shared_machine.py [--repeats 3]
 
-The planar 3-link arm of the README (configs/collect/arm3.yaml, configs/train/arm3_fk.yaml, an
+The planar 3-link arm of the arm tutorial (configs/collect/arm3.yaml, configs/train/arm3_fk.yaml, an
 exact FK-kernel GP on 1600 pairs) plans configs/plan/arm3.yaml (RRT, certified validator, the
 same OMPL seed, hence the same tree) with the plan config's `threads: 1` and with
 `threads: null` (torch's default: one thread per core). "Busy" runs a second Python process

@@ -67,19 +67,22 @@ def collect_rollouts(
         minimum for every pair (NaN where the step starts in collision), else None.
     """
     generator = torch.Generator().manual_seed(seed)
-    inputs, distances, rollouts, swept, total = [], [], [], [], 0
-    while total < rows:
-        *paths, stride = robot.training_paths(
+    inputs: list[torch.Tensor] = []
+    distances: list[torch.Tensor] = []
+    rollouts: list[torch.Tensor] = []
+    swept: list[torch.Tensor] = []
+    while sum(len(x) for x in inputs) < rows:
+        waypoints, lengths, stride = robot.training_paths(
             world, robots_per_batch, line_margin, waypoint_spacing, generator, focus, focus_fraction
         )
-        rollout = robot.track(*paths, generator)
+        rollout = robot.track(waypoints, lengths, generator)
         states = rollout.estimates if label_state == "estimate" else rollout.true_states
         mask = rollout.active & (torch.arange(len(rollout.active)) % stride == 0)[:, None]
         # A robot that has lost its path ends its rollout there: later pairs would label their
         # waypoint with the distance of a state metres away from it.
         lost = robot.off_map(world, rollout.true_states, line_margin)
         mask &= torch.cumsum(lost.int(), 0) == 0
-        start = paths[0][None, :, 0]  # each robot starts at its path's first waypoint
+        start = waypoints[None, :, 0]  # each robot starts at its path's first waypoint
         if label != "state" or record_swept:
             previous = torch.cat([start, states[:-1]])
             # Only steps that start free: an execution's first collision happens in a step
@@ -109,7 +112,6 @@ def collect_rollouts(
             order = torch.argsort(rollouts[-1], stable=True)
             for kept in (inputs, distances, rollouts, *([swept] if swept else [])):
                 kept[-1] = kept[-1][order]
-        total += int(mask.sum())
     steps = torch.cat(swept)[:rows] if record_swept else None
     return torch.cat(inputs)[:rows], torch.cat(distances)[:rows], torch.cat(rollouts)[:rows], steps
 

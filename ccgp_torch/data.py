@@ -197,7 +197,9 @@ def _read_manifest(directory: Path) -> DatasetMeta:
     return validate_meta(DatasetMeta, values, directory / MANIFEST, DataError)
 
 
-def _read_shard(path: Path, rows: int) -> tuple[torch.Tensor | None, ...]:
+def _read_shard(
+    path: Path, rows: int
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor | None, torch.Tensor | None]:
     """A shard's inputs, distances, rollouts and swept minima (the last two may be None)."""
     tensors = read_safetensors(path, DataError, "a shard listed in meta.json; rerun collect")
     x, y, r = tensors.get("inputs"), tensors.get("distances"), tensors.get("rollouts")
@@ -219,7 +221,10 @@ def read_dataset(directory: Path | str) -> Dataset:
     """Read and validate a dataset directory written by `ccgp collect`."""
     directory = Path(directory)
     meta = _read_manifest(directory)
-    xs, ys, rs, ss = [], [], [], []
+    xs: list[torch.Tensor] = []
+    ys: list[torch.Tensor] = []
+    rs: list[torch.Tensor | None] = []
+    ss: list[torch.Tensor | None] = []
     for entry in meta.shards:
         name = Path(entry.file).name  # never follow paths out of the dataset directory
         x, y, r, swept = _read_shard(directory / name, entry.rows)
@@ -231,9 +236,21 @@ def read_dataset(directory: Path | str) -> Dataset:
         raise DataError(f"{directory}: the dataset has no rows")
     if len({x.shape[1] for x in xs}) != 1:
         raise DataError(f"{directory}: shards disagree on the state dimension")
-    rollouts = None
-    if all(r is not None for r in rs):  # shard i's rollout j -> one id over the dataset
-        offsets = torch.cumsum(torch.tensor([0] + [int(r.max()) + 1 for r in rs[:-1]]), 0)
-        rollouts = torch.cat([r + o for r, o in zip(rs, offsets, strict=True)])
-    swept = torch.cat(ss).to(torch.float64) if all(s is not None for s in ss) else None
-    return Dataset(torch.cat(xs), torch.cat(ys), meta, rollouts, swept)
+    swept_parts = _all_or_none(ss)
+    swept = None if swept_parts is None else torch.cat(swept_parts).to(torch.float64)
+    return Dataset(torch.cat(xs), torch.cat(ys), meta, _rollout_ids(rs), swept)
+
+
+def _all_or_none(parts: list[torch.Tensor | None]) -> list[torch.Tensor] | None:
+    """The shards' optional tensors when every shard has one."""
+    present = [p for p in parts if p is not None]
+    return present if len(present) == len(parts) else None
+
+
+def _rollout_ids(parts: list[torch.Tensor | None]) -> torch.Tensor | None:
+    """Shard i's rollout j -> one id over the dataset (None when a shard has no ids)."""
+    rs = _all_or_none(parts)
+    if rs is None:
+        return None
+    offsets = torch.cumsum(torch.tensor([0] + [int(r.max()) + 1 for r in rs[:-1]]), 0)
+    return torch.cat([r + o for r, o in zip(rs, offsets, strict=True)])

@@ -22,41 +22,47 @@ def describe(path: Path) -> str:
     """A few lines describing a dataset or checkpoint; raises the loaders' errors if invalid."""
     kind = _format_of(path)
     if kind == DATASET_FORMAT:
-        data = read_dataset(path)
-        m, d = data.meta, data.distances
-        return "\n".join(
-            [
-                f"{path}: ccgp_torch dataset (format version {m.format_version})",
-                f"  rows: {len(data)} in {len(m.shards)} shard(s), "
-                f"state dim {data.inputs.shape[1]}",
-                f"  robot: {m.robot}, label_state: {m.label_state}, label: {m.label}, "
-                f"seed: {m.seed}",
-                f"  signed distance: min {float(d.min()):.3f} m, max {float(d.max()):.3f} m, "
-                f"{100 * float((d < 0).double().mean()):.1f} % negative",
-                f"  world hash: {m.world_hash}",
-            ]
-        )
+        return _describe_dataset(path)
     if kind == CHECKPOINT_FORMAT:
-        _, m = load_checkpoint(path)
-        hp, metrics = m.hyperparameters, m.metrics
-        lines = [
-            f"{path}: ccgp_torch checkpoint (format version {m.format_version}, "
-            f"ccgp_torch {m.package_version})",
-            f"  model: {m.model} GP, kernel {m.kernel}, feature map {m.feature_map}, "
-            f"{m.num_train} training points"
-            + (f", {m.num_inducing} inducing points" if m.num_inducing else "")
-            + f", input dim {m.input_dim}, {m.dtype}",
-            f"  hyperparameters: lengthscale {[round(v, 4) for v in hp.lengthscale]}, "
-            f"outputscale {hp.outputscale:.4g}, noise {hp.noise:.4g}, mean {hp.mean:.4g}",
-            f"  robot: {m.robot}, world hash: {m.world_hash}",
-        ]
-        if "holdout_rmse" in metrics:
-            lines.append(
-                f"  held-out: RMSE {metrics['holdout_rmse']:.4f} m, "
-                f"NLL {metrics['holdout_nll']:.4f} ({metrics['holdout_rows']} pairs)"
-            )
-        return "\n".join(lines)
+        return _describe_checkpoint(path)
     raise CcgpError(
         f"{path}: neither a ccgp_torch dataset nor a checkpoint (no meta.json with a known "
         "'format' field)"
     )
+
+
+def _describe_dataset(path: Path) -> str:
+    data = read_dataset(path)
+    m, d = data.meta, data.distances
+    return "\n".join(
+        [
+            f"{path}: ccgp_torch dataset (format version {m.format_version})",
+            f"  rows: {len(data)} in {len(m.shards)} shard(s), state dim {data.inputs.shape[1]}",
+            f"  robot: {m.robot}, label_state: {m.label_state}, label: {m.label}, seed: {m.seed}",
+            f"  signed distance: min {float(d.min()):.3f} m, max {float(d.max()):.3f} m, "
+            f"{100 * float((d < 0).double().mean()):.1f} % negative",
+            f"  world hash: {m.world_hash}",
+        ]
+    )
+
+
+def _describe_checkpoint(path: Path) -> str:
+    _, m = load_checkpoint(path)
+    hp, metrics = m.hyperparameters, m.metrics
+    lines = [
+        f"{path}: ccgp_torch checkpoint (format version {m.format_version}, "
+        f"ccgp_torch {m.package_version})",
+        f"  model: {m.model} GP, kernel {m.kernel}, feature map {m.feature_map}, "
+        f"{m.num_train} training points"
+        + (f", {m.num_inducing} inducing points" if m.num_inducing else "")
+        + f", input dim {m.input_dim}, {m.dtype}",
+        f"  hyperparameters: lengthscale {[round(v, 4) for v in hp.lengthscale]}, "
+        f"outputscale {hp.outputscale:.4g}, noise {hp.noise:.4g}, mean {hp.mean:.4g}",
+        f"  robot: {m.robot}, world hash: {m.world_hash}",
+    ]
+    if "holdout_rmse" in metrics:
+        lines.append(
+            f"  held-out: RMSE {metrics['holdout_rmse']:.4f} m, "
+            f"NLL {metrics['holdout_nll']:.4f} ({metrics['holdout_rows']} pairs)"
+        )
+    return "\n".join(lines)

@@ -119,13 +119,12 @@ def _map_ray(
     os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
     started_here = not ray.is_initialized()
     if started_here:
-        local = {"num_cpus": max(1, workers)} if address is None else {}
         ray.init(
             address=address,
+            num_cpus=max(1, workers) if address is None else None,  # a cluster has its own
             include_dashboard=False,
             log_to_driver=False,
             configure_logging=False,
-            **local,
         )
     try:
         remote = ray.remote(num_cpus=1)(fn)

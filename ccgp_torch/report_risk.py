@@ -21,6 +21,8 @@ from ccgp_torch.report_tables import (
     sort_key,
 )
 
+ByPair = dict[int, SweepRow]  # a group's solved paths by pair
+
 
 class RiskLine(Line, total=False):
     """A line of the path-risk table: the observed failure, the bound's coverage and (for a
@@ -89,7 +91,7 @@ def risk_summary(rows: list[SweepRow]) -> list[RiskLine]:
         if not paths:
             continue
         failure = [1 - r["success_rate"] for r in paths]
-        line = {
+        line: RiskLine = {
             "setup": setup,
             "planner": planner,
             **level_fields(level),
@@ -104,8 +106,9 @@ def risk_summary(rows: list[SweepRow]) -> list[RiskLine]:
             ),
             "median_length": median([r["length"] for r in paths]),
         }
-        if line["risk"] is not None:
-            line["fail_test"] = float(np.mean([_observed(r).exceeds(line["risk"]) for r in paths]))
+        budget = line.get("risk")
+        if budget is not None:
+            line["fail_test"] = float(np.mean([_observed(r).exceeds(budget) for r in paths]))
             line["median_allocated_delta"] = median([r["allocated_delta"] for r in paths])
         out.append(line)
     return sorted(out, key=sort_key)
@@ -129,52 +132,73 @@ def matched_lengths(rows: list[SweepRow]) -> list[MatchedLine]:
     between the swept deltas); per delta-free planner (e.g. LQG-MP) with mean failure f (the
     average P(fail) a budget bounds), the budgeted median length at Δ = f (interpolated between
     the budgets). Ratios are budgeted / other."""
-    levels: dict[tuple, dict[float | None, dict[int, dict]]] = defaultdict(dict)
+    by_level: dict[tuple[str, str, LevelKind], dict[float, ByPair]] = defaultdict(dict)
+    free: dict[tuple[str, str], ByPair] = {}  # the delta-free planners
+    order: dict[tuple[str, str, LevelKind | None], None] = {}  # the groups as first seen
     for (setup, planner, level), group in groups(rows).items():
         solved = {r["pair"]: r for r in group if _executed(r)}
-        kind = None if level is None else level.kind
-        levels[(setup, planner, kind)][None if level is None else level.value] = solved
-
-    def median_of(by_pair: dict[int, dict], pairs: set[int], key: str) -> float:
-        return median([by_pair[p][key] if key == "length" else 1 - by_pair[p]["success_rate"]
-                        for p in pairs])  # fmt: skip
-
+        if level is None:
+            free[(setup, planner)] = solved
+        else:
+            by_level[(setup, planner, level.kind)][level.value] = solved
+        order[(setup, planner, None if level is None else level.kind)] = None
     out: list[MatchedLine] = []
-    for (setup, name, kind), budgets in levels.items():
+    for (setup, name, kind), budgets in by_level.items():
         if kind is not LevelKind.RISK:
             continue
-        risks = sorted(budgets)
-        for (other_setup, other, other_kind), theirs in levels.items():
+        for other_setup, other, other_kind in order:
             if other_setup != setup or other_kind is LevelKind.RISK:
                 continue
-            if other_kind is LevelKind.DELTA:
-                deltas = sorted(theirs)
-                for risk in risks:
-                    common = set(budgets[risk]).intersection(*(theirs[d] for d in deltas))
-                    failure = [median_of(theirs[d], common, "failure") for d in deltas]
-                    delta = _interpolate(risk, failure, deltas) if common else None
-                    if delta is None:
-                        continue
-                    length = _interpolate(
-                        delta, deltas, [median_of(theirs[d], common, "length") for d in deltas]
-                    )
-                    mine = median_of(budgets[risk], common, "length")
-                    out.append(_match(setup, name, risk, other, delta, len(common), mine, length))
+            if other_kind is None:
+                out += _match_free(setup, name, budgets, other, free[(setup, other)])
             else:
-                common = set(theirs[None]).intersection(*(budgets[r] for r in risks))
-                if not common:
-                    continue
-                failure = float(np.mean([1 - theirs[None][p]["success_rate"] for p in common]))
-                lengths = [median_of(budgets[r], common, "length") for r in risks]
-                length = _interpolate(failure, risks, lengths)
-                if length is not None:
-                    theirs_length = median_of(theirs[None], common, "length")
-                    out.append(
-                        _match(
-                            setup, name, failure, other, None, len(common), length, theirs_length
-                        )
-                    )
+                theirs = by_level[(setup, other, other_kind)]
+                out += _match_deltas(setup, name, budgets, other, theirs)
     return out
+
+
+def _median_failure(by_pair: ByPair, pairs: set[int]) -> float:
+    return median([1 - by_pair[p]["success_rate"] for p in pairs])
+
+
+def _median_length(by_pair: ByPair, pairs: set[int]) -> float:
+    return median([by_pair[p]["length"] for p in pairs])
+
+
+def _match_deltas(
+    setup: str, name: str, budgets: dict[float, ByPair], other: str, theirs: dict[float, ByPair]
+) -> list[MatchedLine]:
+    """Per budget Δ: the per-state planner's δ* whose median failure is Δ, and its median length
+    there, on the pairs every group solved."""
+    out = []
+    deltas = sorted(theirs)
+    for risk in sorted(budgets):
+        common = set(budgets[risk]).intersection(*(theirs[d] for d in deltas))
+        failure = [_median_failure(theirs[d], common) for d in deltas]
+        delta = _interpolate(risk, failure, deltas) if common else None
+        if delta is None:
+            continue
+        length = _interpolate(delta, deltas, [_median_length(theirs[d], common) for d in deltas])
+        if length is not None:
+            mine = _median_length(budgets[risk], common)
+            out.append(_match(setup, name, risk, other, delta, len(common), mine, length))
+    return out
+
+
+def _match_free(
+    setup: str, name: str, budgets: dict[float, ByPair], other: str, theirs: ByPair
+) -> list[MatchedLine]:
+    """A delta-free planner with mean failure f against the budgeted median length at Δ = f."""
+    risks = sorted(budgets)
+    common = set(theirs).intersection(*(budgets[r] for r in risks))
+    if not common:
+        return []
+    failure = float(np.mean([1 - theirs[p]["success_rate"] for p in common]))
+    length = _interpolate(failure, risks, [_median_length(budgets[r], common) for r in risks])
+    if length is None:
+        return []
+    theirs_length = _median_length(theirs, common)
+    return [_match(setup, name, failure, other, None, len(common), length, theirs_length)]
 
 
 def _match(
@@ -270,12 +294,12 @@ def risk_tables(lines: list[RiskLine], matched: list[MatchedLine], paired: list[
             "failure: mean, median |",
             "|---|---|---|---|---|---|---|---|---|---|",
         ]
-        for m in paired:
+        for p in paired:
             out.append(
-                f"| {m['setup']} | {m['budgeted']} | {m['risk']:g} | {m['other']} | "
-                f"{m['pairs']} | {m['budgeted_length']:.2f} | {m['other_length']:.2f} | "
-                f"{m['length_ratio']:.3f} | {100 * m['budgeted_failure']:.2f} %, "
-                f"{100 * m['budgeted_median_failure']:.2f} % | {100 * m['other_failure']:.2f} %, "
-                f"{100 * m['other_median_failure']:.2f} % |"
+                f"| {p['setup']} | {p['budgeted']} | {p['risk']:g} | {p['other']} | "
+                f"{p['pairs']} | {p['budgeted_length']:.2f} | {p['other_length']:.2f} | "
+                f"{p['length_ratio']:.3f} | {100 * p['budgeted_failure']:.2f} %, "
+                f"{100 * p['budgeted_median_failure']:.2f} % | {100 * p['other_failure']:.2f} %, "
+                f"{100 * p['other_median_failure']:.2f} % |"
             )
     return "\n".join(out)

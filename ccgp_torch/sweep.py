@@ -58,8 +58,9 @@ def sample_pairs(
         position = rng.uniform(lo, hi) if mean is None else rng.normal(mean[:dims], std)
         if robot.state_dim == dims:
             return position
-        given = mean is not None and len(mean) == robot.state_dim
-        return np.r_[position, mean[-1] if given else rng.uniform(-np.pi, np.pi)]
+        if mean is not None and len(mean) == robot.state_dim:
+            return np.r_[position, mean[-1]]
+        return np.r_[position, rng.uniform(-np.pi, np.pi)]
 
     pairs: list[tuple[list[float], list[float]]] = []
     for _ in range(MAX_DRAWS_PER_PAIR * count):
@@ -120,8 +121,9 @@ def run_pair(task: PairTask) -> list[SweepRow]:
     world = load_world(task.world)
     robot = make_robot(config.robot)
     predictors: dict[tuple[str, str], GPPredictor] = {}  # by (variance, device)
-    rows = []
+    rows: list[SweepRow] = []
     for spec in config.planners:
+        levels: list[tuple[float | None, float | None]]
         if spec.uses_delta:
             levels = [(d, None) for d in size.deltas]
         elif spec.budgeted:
@@ -136,7 +138,7 @@ def run_pair(task: PairTask) -> list[SweepRow]:
             if key not in predictors:
                 predictors[key] = load_predictor(task.checkpoint, plan, world, robot)
             predictor = predictors[key]
-            row = {
+            row: SweepRow = {
                 "setup": task.setup,
                 "pair": task.index,
                 "planner": spec.name,

@@ -21,13 +21,13 @@ def test_a_cars_tree_is_drawn_along_its_dubins_curves():
     robot = dubins_robot()
     vertices = np.array([[1.0, 1.0, 0.0], [2.0, 2.0, np.pi / 2], [1.0, 3.0, np.pi]])
     edges = np.array([[0, 1], [1, 2]])
-    lines = tree_polylines(vertices, edges, robot, arm=False)
+    lines = tree_polylines(vertices, edges, robot)
     for line, (i, j) in zip(lines, edges, strict=True):
         np.testing.assert_allclose(line[0], vertices[i, :2], atol=1e-9)
         np.testing.assert_allclose(line[-1], vertices[j, :2], atol=1e-9)
         chord = np.linalg.norm(vertices[j, :2] - vertices[i, :2])
         assert np.linalg.norm(np.diff(line, axis=0), axis=1).sum() > 1.04 * chord  # it turns
-    straight = tree_polylines(vertices[:, :2], edges, linear_robot(), arm=False)
+    straight = tree_polylines(vertices[:, :2], edges, linear_robot())
     assert [len(line) for line in straight] == [2, 2]
 
 
@@ -41,7 +41,7 @@ def test_legend_is_below_the_map_and_failed_executions_on_top():
     assert 0 < trials.success.sum() < 30
     xs = np.linspace(0, 6, 8)
     field = GField(xs, xs, np.ones((8, 8)))
-    tree = tree_polylines(plan.tree_vertices, plan.tree_edges, robot, arm=False)
+    tree = tree_polylines(plan.tree_vertices, plan.tree_edges, robot)
     fig = plan_figure(world, field, 1.0, tree, plan.states, start, goal, "t", trials)
     ax = fig.axes[0]
     fig.canvas.draw()

@@ -163,13 +163,13 @@ def save_checkpoint(
         tensors["train_targets"] = model.train_targets.detach().contiguous()
         num_train = len(tensors["train_targets"])
     if calibration is not None:
-        values = (calibration.inputs, calibration.targets)
-        values += (calibration.mean, calibration.latent_variance)
-        named = zip(CALIBRATION + PREDICTION, values, strict=True)
+        c = calibration
+        parts = (c.inputs, c.targets, c.mean, c.latent_variance)
+        named = zip(CALIBRATION + PREDICTION, parts, strict=True)
         tensors.update({k: v for k, v in named if v is not None})
     tensors = {k: v.detach().cpu().contiguous() for k, v in tensors.items()}
-    states = tensors["train_inputs"] if kind.keeps_data else tensors[kind.inducing_key]
     inducing = tensors[kind.inducing_key] if kind.inducing_key else None
+    states = tensors["train_inputs"] if kind.keeps_data or inducing is None else inducing
     values = {
         "format": CHECKPOINT_FORMAT,
         "format_version": CHECKPOINT_VERSION,
@@ -247,12 +247,12 @@ def load_checkpoint(
     except KeyError as exc:
         raise CheckpointError(f"{path}: tensor {exc} missing") from None
     states = train_x if kind.keeps_data else inducing
-    if (
-        states.ndim != 2
-        or states.shape[-1] != meta.input_dim
-        or (kind.keeps_data and len(train_y) != len(train_x))
-        or (inducing is not None and (inducing.ndim != 2 or inducing.shape[-1] != meta.input_dim))
-    ):
+    mismatched = states is None or states.ndim != 2 or states.shape[-1] != meta.input_dim
+    if train_x is not None and train_y is not None:
+        mismatched |= len(train_y) != len(train_x)
+    if inducing is not None:
+        mismatched |= inducing.ndim != 2 or inducing.shape[-1] != meta.input_dim
+    if mismatched or states is None:
         raise CheckpointError(f"{path}: tensor shapes do not match meta.json 'input_dim'")
     # The FK kernel has one lengthscale.
     model = kind.rebuild(train_x, train_y, inducing, meta.kernel == "rbf", meta.prior_mean)

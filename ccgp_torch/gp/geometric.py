@@ -14,29 +14,27 @@ arm, R_j the reach of its geometry beyond joint j).
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 import torch
 
 from ccgp_torch.errors import CheckpointError
-from ccgp_torch.robots.arm import Kinematics
+from ccgp_torch.robots.arm import ArmRobot, Kinematics
+from ccgp_torch.robots.planar import PlanarRobot
 from ccgp_torch.worlds import Scene, World
-
-if TYPE_CHECKING:
-    from ccgp_torch.robots import Robot
 
 
 class GeometricMean:
     """x (..., D) -> (...) d_geom(x), torch or numpy (the robot's clearance in the world)."""
 
-    def __init__(self, robot: Robot, world: World | Scene) -> None:
+    def __init__(self, robot: PlanarRobot | ArmRobot, world: World | Scene) -> None:
         self.robot, self.world = robot, world
 
     def __call__(self, x: Any) -> Any:
         if isinstance(x, torch.Tensor):  # arms' fcl distances are computed on the CPU
             return self.robot.clearance(self.world, x.cpu()).to(x)
-        if isinstance(self.world, World):  # a planar disc: the world's numpy closed forms
+        if isinstance(self.robot, PlanarRobot):  # a planar disc: the world's numpy closed forms
             return self.robot.clearance(self.world, np.asarray(x))
         return self.robot.clearance(self.world, torch.as_tensor(x)).numpy()
 
@@ -51,12 +49,9 @@ class GeometricMean:
         return float(self.robot.clearance_lipschitz)
 
 
-def geometry_of(robot_kind: str | None, kinematics: Kinematics | None) -> Robot:
+def geometry_of(robot_kind: str | None, kinematics: Kinematics | None) -> PlanarRobot | ArmRobot:
     """The robot's geometry as a dataset's or checkpoint's metadata records it: a planar disc
     (its radius is the world's), or the arm of `kinematics`."""
-    from ccgp_torch.robots.arm import ArmRobot
-    from ccgp_torch.robots.planar import PlanarRobot
-
     if robot_kind != "arm":
         return PlanarRobot()
     if kinematics is None:

@@ -29,6 +29,7 @@ import numpy as np
 from ccgp_torch.config import PlanConfig, VerifyConfig
 from ccgp_torch.errors import CcgpError, NoSolutionError, PlanningError, VerificationError
 from ccgp_torch.planning.ompl import PlanResult
+from ccgp_torch.planning.records import AllocationRecord, VerificationRecord
 from ccgp_torch.planning.risk import ObservedRisk, PathRiskBound
 from ccgp_torch.seeds import verification_seed
 
@@ -91,6 +92,16 @@ class AllocationRound:
     risk_bound: float | None
     planning_time_s: float
 
+    def record(self) -> AllocationRecord:
+        """This round as path.json and a sweep's row hold it."""
+        return AllocationRecord(
+            delta=self.delta,
+            solved=self.solved,
+            length=self.length,
+            risk_bound=self.risk_bound,
+            planning_time_s=self.planning_time_s,
+        )
+
 
 @dataclass(frozen=True)
 class Verification:
@@ -104,6 +115,18 @@ class Verification:
     risk_mc_upper: float
     confidence: float
     passed: bool
+
+    def record(self) -> VerificationRecord:
+        """This verification as path.json and a sweep's row hold it."""
+        return VerificationRecord(
+            delta=self.delta,
+            trials=self.trials,
+            failures=self.failures,
+            risk_mc=self.risk_mc,
+            risk_mc_upper=self.risk_mc_upper,
+            confidence=self.confidence,
+            passed=self.passed,
+        )
 
 
 @dataclass(frozen=True)

@@ -14,6 +14,7 @@ import numpy as np
 import torch
 
 from ccgp_torch.config import WAYPOINT_SPACING
+from ccgp_torch.planning.records import ExecutionSummary
 from ccgp_torch.robots import Robot
 from ccgp_torch.worlds import Scene, World
 
@@ -59,7 +60,8 @@ class TrialResults:
     def median_min_distance(self) -> float:
         return float(np.median(self.min_distance))
 
-    def summary(self) -> dict[str, float]:
+    def summary(self) -> ExecutionSummary:
+        """Counts and rates of the executions (a sweep row's columns)."""
         return {
             "trials": len(self.success),
             "successes": int(self.success.sum()),

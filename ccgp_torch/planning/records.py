@@ -69,7 +69,20 @@ class CalibrationRecord(TypedDict):
     hits: list[int]
 
 
-class SweepRow(RiskRecord, total=False):
+class ExecutionSummary(TypedDict, total=False):
+    """A path's executions in brief (execution.TrialResults.summary)."""
+
+    trials: int
+    successes: int
+    collisions: int
+    success_rate: float
+    collision_rate: float
+    reached_rate: float
+    median_min_distance: float
+    median_steps: float
+
+
+class SweepRow(RiskRecord, ExecutionSummary, total=False):
     """One cell of a sweep: its setup, pair and planner at a level (delta, or a budget's
     risk), what planning gave (or the error), and the executions' summary."""
 
@@ -88,14 +101,6 @@ class SweepRow(RiskRecord, total=False):
     allocated_delta: float
     edges: int
     edge_time_ms: float
-    trials: int
-    successes: int
-    collisions: int
-    success_rate: float
-    collision_rate: float
-    reached_rate: float
-    median_min_distance: float
-    median_steps: float
     min_distances: list[float]
     calibration: CalibrationRecord
 

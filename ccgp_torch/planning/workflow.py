@@ -34,6 +34,8 @@ from ccgp_torch.planning.risk import ObservedRisk, PathRiskBound, path_risk_boun
 from ccgp_torch.planning.validators import DenseValidator, Validator
 from ccgp_torch.polylines import path_length
 from ccgp_torch.robots import Robot
+from ccgp_torch.robots.linear import LinearRobot
+from ccgp_torch.robots.planar import plane
 from ccgp_torch.seeds import bound_seed, execution_seed
 from ccgp_torch.worlds import Scene, World
 
@@ -126,9 +128,9 @@ class PlanOutcome:
             record["risk_mc"] = observed.rate
             record["risk_mc_upper"] = observed.upper
         if self.allocation:
-            record["allocation"] = [vars(r) for r in self.allocation]
+            record["allocation"] = [r.record() for r in self.allocation]
         if self.verification:
-            record["verification"] = [vars(v) for v in self.verification]
+            record["verification"] = [v.record() for v in self.verification]
         return record
 
     def row(self) -> SweepRow:
@@ -145,9 +147,8 @@ class PlanOutcome:
         if self.config.risk is not None:
             row["allocated_delta"] = self.config.delta
         if self.validator is not None:
-            row.update(
-                edges=self.validator.stats.edges, edge_time_ms=self.validator.stats.edge_time_ms
-            )
+            row["edges"] = self.validator.stats.edges
+            row["edge_time_ms"] = self.validator.stats.edge_time_ms
         if self.trials is not None:
             row.update(self.trials.summary())
         return row
@@ -234,12 +235,18 @@ def plan_once(
 
 
 def lqg_mp_and_execute(
-    config: PlanConfig, candidates: int, predictor: GPPredictor, world: World, robot: Robot
+    config: PlanConfig,
+    candidates: int,
+    predictor: GPPredictor,
+    world: World | Scene,
+    robot: Robot,
 ) -> PlanOutcome:
     """LQG-MP's path (`candidates` paths planned with config.planner and a plain collision
-    check, config.time seconds each), then its executions."""
+    check, config.time seconds each), then its executions. The linear point robot only."""
+    if not isinstance(robot, LinearRobot):
+        raise ConfigError("LQG-MP plans for the linear point robot only (robot.kind: linear)")
     lqg = plan_lqg_mp(
-        world,
+        plane(world),
         robot,
         np.asarray(config.start),
         np.asarray(config.goal),

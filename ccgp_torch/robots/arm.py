@@ -13,6 +13,7 @@ its GJK is accurate to about 1e-4 m on cylinders, far below the data's noise).
 from __future__ import annotations
 
 from functools import cached_property
+from typing import Any
 
 import fcl
 import numpy as np
@@ -100,7 +101,7 @@ class ArmRobot:
         held_joints: dict[str, float] | None = None,
         self_collision: bool = False,
         disabled_pairs: list[tuple[str, str]] | None = None,
-        **joint_settings: float,
+        **joint_settings: Any,  # LinearRobotConfig's fields, validated there
     ) -> None:
         import pytorch_kinematics as pk
 
@@ -423,6 +424,8 @@ class ArmRobot:
     def swept_clearance(self, world: World | Scene, start: torch.Tensor, end: torch.Tensor):
         """(..., J) twice -> (...) minimum clearance over configurations along each straight
         joint-space motion, at most `check_spacing` apart (sampled: not a proof between them)."""
+        if self.check_spacing is None:
+            raise TypeError("this arm has kinematics and geometry only; it checks no motions")
         step = float((end - start).abs().max()) if start.numel() else 0.0
         count = max(2, int(np.ceil(step / self.check_spacing)) + 1)
         t = torch.linspace(0.0, 1.0, count, dtype=start.dtype)[:, None, None]

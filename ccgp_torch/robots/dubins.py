@@ -29,7 +29,7 @@ from ccgp_torch.polylines import anchor_ends
 from ccgp_torch.robots.dubins_path import ompl_curve
 from ccgp_torch.robots.planar import PlanarRobot
 from ccgp_torch.robots.rollout import Rollout, track_loop
-from ccgp_torch.worlds import World
+from ccgp_torch.worlds import Scene, World
 
 
 def wrap_angle(a: torch.Tensor) -> torch.Tensor:
@@ -82,7 +82,7 @@ class DubinsRobot(PlanarRobot):
 
     def training_paths(
         self,
-        world: World,
+        world: World | Scene,
         count: int,
         margin: float,
         spacing: float,
@@ -97,7 +97,7 @@ class DubinsRobot(PlanarRobot):
         The car moves v dt (2.5 cm) a step, so the stride keeps one pair per `spacing` of path:
         a dataset then covers whole curves rather than their first metre.
         """
-        b = torch.as_tensor(world.bounds, dtype=torch.float64)
+        b = torch.as_tensor(self.state_bounds(world), dtype=torch.float64)
         lo, hi = b[:, 0] - margin, b[:, 1] + margin
         u = torch.rand(count, 2, 3, generator=generator, dtype=torch.float64)
         ends = torch.cat([lo + (hi - lo) * u[..., :2], (2 * u[..., 2:] - 1) * math.pi], -1)

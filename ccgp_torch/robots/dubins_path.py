@@ -2,7 +2,7 @@
 
 OMPL's DubinsStateSpace plans and interpolates the curves, but its Python bindings expose a
 path's length only (not its word and segment lengths), and interpolating one pose per call
-from Python dominated the Dubins car's curve check (README, Benchmarks). This is the same
+from Python dominated the Dubins car's curve check (docs/benchmarks.md). This is the same
 construction as OMPL's (Shkel & Lumelsky's six words, the shortest kept, OMPL's
 DubinsStateSpace.cpp formulas), written by hand because no maintained library exposes the
 segments; `DubinsSegments.matches` checks a path against OMPL's own interpolation, and callers

@@ -22,7 +22,7 @@ from ccgp_torch.devices import TensorOptions, options_of
 from ccgp_torch.polylines import densify, random_lines
 from ccgp_torch.robots.planar import PlanarRobot
 from ccgp_torch.robots.rollout import Rollout, track_loop
-from ccgp_torch.worlds import World
+from ccgp_torch.worlds import Scene, World
 
 
 @dataclass(frozen=True)
@@ -131,7 +131,7 @@ class LinearRobot(PlanarRobot):
 
     def training_paths(
         self,
-        world: World,
+        world: World | Scene,
         count: int,
         margin: float,
         spacing: float,

@@ -6,6 +6,7 @@ import numpy as np
 import torch
 
 from ccgp_torch.worlds import Scene, World
+from ccgp_torch.worlds.world import Points
 
 
 def plane(world: World | Scene) -> World:
@@ -46,8 +47,9 @@ class PlanarRobot:
         xy = states[..., :2]
         return ((xy < bounds[:, 0] - reach) | (xy > bounds[:, 1] + reach)).any(-1)
 
-    def clearance(self, world: World | Scene, states: torch.Tensor) -> torch.Tensor:
-        """(..., D) states -> (...) signed distance of the robot disc at their positions."""
+    def clearance(self, world: World | Scene, states: Points) -> Points:
+        """(..., D) states -> (...) signed distance of the robot disc at their positions
+        (torch, or numpy: World.signed_distance's fast path)."""
         return plane(world).signed_distance(states[..., :2])
 
     def swept_clearance(

@@ -13,7 +13,6 @@ import re
 import xml.etree.ElementTree as ElementTree
 from collections.abc import Iterator
 from contextlib import contextmanager
-from importlib import resources
 from pathlib import Path
 
 import fcl
@@ -23,7 +22,7 @@ from scipy.spatial.transform import Rotation
 from ccgp_torch.errors import ConfigError
 
 log = logging.getLogger(__name__)
-URDF_DIR = resources.files("ccgp_torch") / "robots" / "urdf"
+URDF_DIR = Path(__file__).parent / "urdf"  # the shipped URDFs and meshes (package data)
 XML_DECLARATION = re.compile(r"^\s*<\?xml[^>]*\?>")
 
 
@@ -34,7 +33,7 @@ def _robot_file(name: str | Path, field: str, suffix: str) -> str:
         return path.read_text()
     if shipped.is_file():
         return shipped.read_text()
-    names = sorted(str(p.relative_to(URDF_DIR)) for p in Path(str(URDF_DIR)).rglob(f"*{suffix}"))
+    names = sorted(str(p.relative_to(URDF_DIR)) for p in URDF_DIR.rglob(f"*{suffix}"))
     raise ConfigError(
         f"field '{field}': {str(name)!r} is neither a file nor a shipped one ({', '.join(names)})"
     )
@@ -196,10 +195,20 @@ def read_srdf(srdf: str | Path) -> ElementTree.Element:
         raise ConfigError(f"field 'robot.srdf': {srdf}: {exc}") from None
 
 
+def _attribute(element: ElementTree.Element, name: str) -> str:
+    value = element.get(name)
+    if value is None:
+        raise ConfigError(f"field 'robot.srdf': a <{element.tag}> element without '{name}'")
+    return value
+
+
 def srdf_disabled_pairs(srdf: ElementTree.Element) -> list[tuple[str, str]]:
     """The link pairs an SRDF's `disable_collisions` lists (sorted within each pair)."""
-    pairs = srdf.iter("disable_collisions")
-    return sorted({tuple(sorted((e.get("link1"), e.get("link2")))) for e in pairs})
+    pairs: set[tuple[str, str]] = set()
+    for e in srdf.iter("disable_collisions"):
+        a, b = sorted((_attribute(e, "link1"), _attribute(e, "link2")))
+        pairs.add((a, b))
+    return sorted(pairs)
 
 
 def srdf_chain(srdf: ElementTree.Element, group: str) -> tuple[str, str]:
@@ -207,8 +216,10 @@ def srdf_chain(srdf: ElementTree.Element, group: str) -> tuple[str, str]:
     for element in srdf.iter("group"):
         chain = element.find("chain")
         if element.get("name") == group and chain is not None:
-            return chain.get("base_link"), chain.get("tip_link")
-    groups = sorted(e.get("name") for e in srdf.iter("group") if e.find("chain") is not None)
+            return _attribute(chain, "base_link"), _attribute(chain, "tip_link")
+    groups = sorted(
+        _attribute(e, "name") for e in srdf.iter("group") if e.find("chain") is not None
+    )
     raise ConfigError(f"field 'robot.group': no chain group {group!r} in the SRDF ({groups})")
 
 

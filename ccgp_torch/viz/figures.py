@@ -19,7 +19,10 @@ from ccgp_torch.viz.colors import G_CMAP, g_norm  # noqa: E402
 from ccgp_torch.viz.rerun_log import GField  # noqa: E402
 from ccgp_torch.worlds import Scene, World  # noqa: E402
 
-TREE_STYLE = {"colors": "steelblue", "linewidths": 0.4, "alpha": 0.6, "zorder": 1}
+
+def _tree_lines(segments: list[np.ndarray]) -> LineCollection:
+    """The planner's tree, thin and under everything else."""
+    return LineCollection(segments, colors="steelblue", linewidths=0.4, alpha=0.6, zorder=1)
 
 
 def _executions(ax, tracks: list[np.ndarray], success: np.ndarray, dims=(0, 1)) -> list:
@@ -83,10 +86,10 @@ def plan_figure(
     for center, radius in zip(world.circle_centers, world.circle_radii, strict=True):
         ax.add_patch(Circle(center, radius, color="0.25"))
     if len(world.edges):  # mesh cross-sections: their outlines
-        ax.add_collection(LineCollection(world.edges, colors="0.25", linewidths=1.2))
+        ax.add_collection(LineCollection(list(world.edges), colors="0.25", linewidths=1.2))
     handles = []
     if tree:
-        ax.add_collection(LineCollection(tree, **TREE_STYLE))
+        ax.add_collection(_tree_lines(tree))
         handles.append(Line2D([], [], color="steelblue", lw=1, label="planner tree"))
     if len(path):
         style = "--" if approximate else "-"
@@ -150,7 +153,7 @@ def arm_plan_figure(
         for center, radius in zip(scene.sphere_centers, scene.sphere_radii, strict=True):
             ax.add_patch(Circle(center[[a, b]], radius, color="0.3", alpha=0.7))
         if tree:
-            ax.add_collection(LineCollection([t[:, [a, b]] for t in tree], **TREE_STYLE))
+            ax.add_collection(_tree_lines([t[:, [a, b]] for t in tree]))
             handles.append(Line2D([], [], color="steelblue", lw=1, label="tree (tip positions)"))
         poses = np.linspace(0, len(frames) - 1, min(6, len(frames))).round().astype(int)
         for shade, k in zip(np.linspace(0.3, 0.8, len(poses)), poses, strict=True):
@@ -163,13 +166,12 @@ def arm_plan_figure(
                 handles.append(Line2D([], [], color=color, lw=3, label=f"arm at {name}"))
         if len(frames) >= 2:
             tips = frames[:, -1][:, [a, b]]
-            segments = LineCollection(np.stack([tips[:-1], tips[1:]], 1), cmap=G_CMAP, norm=norm)
+            pairs = list(np.stack([tips[:-1], tips[1:]], 1))
+            segments = LineCollection(pairs, cmap=G_CMAP, norm=norm, linewidths=2.0, zorder=2)
             segments.set_array(np.minimum(path_g[:-1], path_g[1:]))
-            segments.set_linewidth(2.0)
-            segments.set_zorder(2)
             ax.add_collection(segments)
             handles.append(Line2D([], [], color="goldenrod", lw=2, label="tip path (colour: g)"))
-        if trial_tips:
+        if trial_tips and trial_success is not None:
             handles += _executions(ax, trial_tips, trial_success, (a, b))
         pad = 0.1 * extent.max()
         ax.set(

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import io
 from collections.abc import Mapping
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
@@ -33,14 +33,15 @@ def _pyplot() -> Any:
 
 def box_figure(
     rows: list[SweepRow],
-    key: str = "success_rate",
+    key: Literal["success_rate", "length"] = "success_rate",
     scale: float = 100.0,
     ylabel: str = "executions without collision (%)",
 ) -> bytes:
     """Box plots of a per-path value (success rate by default) over the solved pairs: a panel
     per level (delta, or a budgeted planner's risk), a box per (setup,) planner (PNG)."""
     plt = _pyplot()
-    levels = sorted({row_level(r) for r in rows} - {None}) or [None]
+    found = {level for r in rows if (level := row_level(r)) is not None}
+    levels: list[Level | None] = [*sorted(found)] or [None]
     setups = list(dict.fromkeys(r.get("setup", "main") for r in rows))
     planners = list(dict.fromkeys(r["planner"] for r in rows))
     boxes = [(s, p) for s in setups for p in planners]
@@ -122,7 +123,7 @@ def risk_figure(rows: list[SweepRow]) -> bytes:
         means = [np.mean([1 - r["success_rate"] for r in mine if r["risk"] == x]) for x in levels]
         left.plot(levels, means, "o-", lw=1.5, label=f"{planner}: mean")
     if budgeted:
-        top = max(r["risk"] for r in budgeted)
+        top = max(risk for r in budgeted if (risk := r.get("risk")) is not None)
         left.plot([0, top], [0, top], "k--", lw=1, label="y = Δ")
     left.set_xlabel("path budget Δ")
     left.set_ylabel("observed path failure (1 − success)")

@@ -13,6 +13,7 @@ import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TypeVar
 
 import numba
 import numpy as np
@@ -32,6 +33,8 @@ from ccgp_torch.files import display_path
 from ccgp_torch.worlds.mesh import cross_section, ring_edges
 from ccgp_torch.worlds.polygons import polygon_sdf, polygon_segment_distance
 from ccgp_torch.worlds.scene import Scene
+
+Points = TypeVar("Points", torch.Tensor, np.ndarray)  # torch, or numpy for the planner's fast path
 
 
 @dataclass(frozen=True)
@@ -121,7 +124,7 @@ class World:
         blob = json.dumps(payload, sort_keys=True).encode()
         return hashlib.sha256(blob).hexdigest()
 
-    def signed_distance(self, points: torch.Tensor) -> torch.Tensor:
+    def signed_distance(self, points: Points) -> Points:
         """Signed distance of the robot disc centred at each point to the nearest obstacle.
 
         Box SDF: with q = |p - c| - h, d = ||max(q, 0)|| + min(max(q_x, q_y), 0): exact outside

@@ -11,7 +11,7 @@ delta: 0.05
 planner: RRTConnect
 # Step size (rad). OMPL's default, a fifth of the joint box's diagonal (2.7 rad), sends long edges
 # into the shelves that fail whole: at 3 mrad four bookshelf problems used up 30 s with it
-# (README, MotionBenchMaker).
+# (docs/results.md, section 11).
 range: 0.5
 time: 30.0
 goal_threshold: 0.05
