@@ -345,7 +345,7 @@ def _plan(args: argparse.Namespace) -> None:
         f"plan: {config.planner} solved in {result.planning_time_s:.2f} s, length "
         f"{result.length:.2f} {s.robot.length_unit}, {len(result.states)} waypoints, min g "
         f"along the path {min_g:.3f} {'>=' if min_g >= c else '<'} c {c:.3f} (delta "
-        f"{config.delta}, {outcome.quantile} quantile, {config.validator.kind} validator), "
+        f"{config.delta:.4g}, {outcome.quantile} quantile, {config.validator.kind} validator), "
         f"{validator.stats.edges if validator else 0} edges checked -> {s.out}"
     )
     e, observed = outcome.trials, outcome.observed
@@ -401,7 +401,8 @@ def _risk_line(outcome: PlanOutcome) -> str:
     line = f"risk: the model bounds the path's collision probability by {100 * bound:.2f} %"
     budget = outcome.config.risk
     if budget is None:
-        return line + " (Boole over the tracker's steps; set --risk to plan to a budget)"
+        hint = "--risk plans to a budget: docs/tutorials/budgets.md"
+        return f"{line} (Boole over the tracker's steps; {hint})"
     line += (
         f", budget {100 * budget:g} %, after {len(outcome.allocation)} planning round(s) "
         f"(per-state delta {outcome.config.delta:.4g})"

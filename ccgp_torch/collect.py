@@ -24,7 +24,7 @@ from pathlib import Path
 import torch
 
 from ccgp_torch.data import DatasetMeta, shard_is_complete, shard_name, write_manifest, write_shard
-from ccgp_torch.parallel import Backend, map_tasks
+from ccgp_torch.parallel import Backend, intra_op_threads, map_tasks
 from ccgp_torch.robots import Robot
 from ccgp_torch.seeds import task_seeds
 from ccgp_torch.worlds import Scene, World
@@ -117,10 +117,18 @@ def collect_rollouts(
 
 
 def _collect_shard(
-    path: Path, fingerprint: str, rows: int, seed: int, robot: Robot, world: World | Scene, opts
+    path: Path,
+    fingerprint: str,
+    rows: int,
+    seed: int,
+    robot: Robot,
+    world: World | Scene,
+    opts,
+    threads: int | None,
 ) -> int:
     if not shard_is_complete(path, fingerprint, rows):
-        x, d, ids, swept = collect_rollouts(robot, world, rows, seed, **opts)
+        with intra_op_threads(threads):
+            x, d, ids, swept = collect_rollouts(robot, world, rows, seed, **opts)
         write_shard(path, x, d, fingerprint, ids, swept)
     return rows
 
@@ -142,6 +150,7 @@ def collect_dataset(
     robots_per_batch: int,
     shard_size: int,
     workers: int,
+    threads: int | None = 1,
     pair_order: str = "time",
     meta: DatasetMeta,
     backend: Backend = "pool",
@@ -170,7 +179,7 @@ def collect_dataset(
         "pair_order": pair_order,
     }
     tasks = [
-        (out / shard_name(i), fingerprint, n, s, robot, world, opts)
+        (out / shard_name(i), fingerprint, n, s, robot, world, opts, threads)
         for i, (n, s) in enumerate(zip(rows, task_seeds(seed, count), strict=True))
     ]
     map_tasks(_collect_shard, tasks, workers, "collect shards", backend=backend, address=address)

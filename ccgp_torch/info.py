@@ -7,7 +7,7 @@ from pathlib import Path
 
 from ccgp_torch.data import DATASET_FORMAT, read_dataset
 from ccgp_torch.errors import CcgpError
-from ccgp_torch.gp.checkpoint import CHECKPOINT_FORMAT, load_checkpoint
+from ccgp_torch.gp.checkpoint import CHECKPOINT_FORMAT, CheckpointMeta, load_checkpoint
 
 
 def _format_of(path: Path) -> str | None:
@@ -16,6 +16,23 @@ def _format_of(path: Path) -> str | None:
     except (OSError, ValueError):
         return None
     return meta.get("format") if isinstance(meta, dict) else None
+
+
+PRIOR_MEANS = {
+    "constant": "constant (learned)",
+    "zero": "zero",
+    "geometric": "geometric (the map's clearance)",
+}
+
+
+def _calibration(meta: CheckpointMeta) -> str:
+    """How the chance constraint's quantile is set: conformal (from how many held-out pairs,
+    in how many bins) or the Gaussian's."""
+    if meta.calibration != "conformal":
+        return "none (Gaussian quantiles)"
+    held = meta.metrics.get("holdout_rows")
+    bins = f", {meta.calibration_bins} bins of E[d]" if meta.calibration_bins > 1 else ""
+    return f"conformal ({held} held-out pairs{bins})" if held else f"conformal{bins}"
 
 
 def describe(path: Path) -> str:
@@ -56,8 +73,11 @@ def _describe_checkpoint(path: Path) -> str:
         f"{m.num_train} training points"
         + (f", {m.num_inducing} inducing points" if m.num_inducing else "")
         + f", input dim {m.input_dim}, {m.dtype}",
+        f"  prior mean: {PRIOR_MEANS[m.prior_mean]}, label: {m.label or 'not recorded'}, "
+        f"calibration: {_calibration(m)}",
         f"  hyperparameters: lengthscale {[round(v, 4) for v in hp.lengthscale]}, "
-        f"outputscale {hp.outputscale:.4g}, noise {hp.noise:.4g}, mean {hp.mean:.4g}",
+        f"outputscale {hp.outputscale:.4g}, noise {hp.noise:.4g}"
+        + (f", constant mean {hp.mean:.4g}" if m.prior_mean == "constant" else ""),
         f"  robot: {m.robot}, world hash: {m.world_hash}",
     ]
     if "holdout_rmse" in metrics:

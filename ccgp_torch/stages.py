@@ -96,7 +96,7 @@ def run_collect(
         label_state=config.label_state,
         label=config.label,
         seed=config.seed,
-        config=config.model_dump(mode="json", exclude={"world", "workers"} | unset),
+        config=config.model_dump(mode="json", exclude={"world", "workers", "threads"} | unset),
     )
     t0 = time.perf_counter()
     rows = collect_dataset(
@@ -116,6 +116,7 @@ def run_collect(
         pair_order=config.pair_order,
         shard_size=config.shard_size,
         workers=config.workers,
+        threads=config.threads,
         meta=meta,
         backend=backend,
         address=address,
@@ -230,7 +231,13 @@ def _features(config: TrainConfig, data: Dataset, data_dir: Path, dim: int) -> F
 
 
 def run_train(config: TrainConfig, data_dir: Path, out: Path) -> TrainSummary:
-    """Fit the configured GP to the dataset, report held-out RMSE/NLL, save the checkpoint."""
+    """Fit the configured GP to the dataset, report held-out RMSE/NLL, save the checkpoint
+    (on config.threads torch and BLAS threads)."""
+    with intra_op_threads(config.threads):
+        return _train(config, data_dir, out)
+
+
+def _train(config: TrainConfig, data_dir: Path, out: Path) -> TrainSummary:
     data = read_dataset(data_dir)
     world = load_world(config.world)
     _check_world(data, data_dir, world, config)
@@ -268,6 +275,7 @@ def run_train(config: TrainConfig, data_dir: Path, out: Path) -> TrainSummary:
         num_train=len(data) - held,
         calibration=calibration,
         robot=data.meta.robot,
+        **({"robot_config": data.meta.config["robot"]} if "robot" in data.meta.config else {}),
         kernel=config.kernel,
         feature_map=features.name,
         **({"kinematics": features.kinematics} if features.kinematics else {}),

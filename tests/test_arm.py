@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 import torch
 
-from ccgp_torch.config import ArmRobotConfig, SceneConfig, validate_config
+from ccgp_torch.config import ArmRobotConfig, SceneConfig, robot_differences, validate_config
 from ccgp_torch.errors import ConfigError, PlanningError
 from ccgp_torch.gp.features import ForwardKinematicsFeatures
 from ccgp_torch.gp.fk_kernel import ControlPoints, ForwardKinematicsKernel
@@ -399,3 +399,29 @@ def test_arm_collection_is_bit_identical_across_runs_and_workers(tmp_path):
         run_collect(config, tmp_path / name)
         digests.append([p.read_bytes() for p in sorted((tmp_path / name).glob("shard-*"))])
     assert len(digests[0]) == 3 and digests[0] == digests[1] == digests[2]
+
+
+def test_an_arm_model_applies_to_the_same_urdf_wherever_it_is_read_from():
+    """A checkpoint records the path its data's URDF was read from; a plan may name the same
+    file elsewhere. Another file, joint noise or self-collision setting is another robot."""
+    shipped = ArmRobotConfig(urdf="arm_7dof.urdf")
+    copied = ArmRobotConfig(urdf="/elsewhere/arm_7dof.urdf", max_steps=10)
+    assert robot_differences(shipped, copied) == []
+    other = ArmRobotConfig(urdf="planar_arm_3.urdf", motion_noise=2e-3, self_collision=True)
+    assert robot_differences(shipped, other) == [
+        ("urdf", "arm_7dof.urdf", "planar_arm_3.urdf"),
+        ("self_collision", False, True),
+        ("motion_noise", 1e-3, 2e-3),
+    ]
+
+
+@pytest.mark.parametrize(
+    "text", ["not xml at all", '<robot name="x"><joint name="j" type="fixed"/></robot>']
+)
+def test_a_file_that_is_no_urdf_is_named_in_one_line(tmp_path, text):
+    path = tmp_path / "broken.urdf"
+    path.write_text(text)
+    with pytest.raises(ConfigError) as caught:
+        make_robot(ArmRobotConfig(urdf=str(path)))
+    message = str(caught.value)
+    assert message.startswith(f"field 'robot.urdf': {path}: not a URDF (") and "\n" not in message

@@ -86,6 +86,10 @@ def test_no_path_within_the_budget_is_a_no_solution_error():
     assert isinstance(a.failure, NoSolutionError)
     assert "field 'risk'" in str(a.failure) and "4 rounds" in str(a.failure)
     assert not a.result.solved and a.failure.exit_code == 3
+    # The calibrated default bounds loosely: the error names the option and the config using it.
+    assert "risk_model: gaussian" in str(a.failure) and "ccgp_risk.yaml" in str(a.failure)
+    a = _plan(FakeProblem(bound=lambda d: 10 * d + 0.08), risk=0.05, risk_model="gaussian")
+    assert "risk_model" not in str(a.failure)
 
 
 def test_a_failed_verification_tightens_the_target_and_replans():

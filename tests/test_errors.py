@@ -111,6 +111,27 @@ def test_checkpoint_of_another_robot_and_world_names_both_sides_of_both(tiny_run
     assert_clean_error(proc, 1, "the dubins robot", trained_in, "other.yaml", "world hash")
 
 
+def test_a_robot_with_other_noise_or_controller_is_refused_naming_both_values(tiny_run, tmp_path):
+    cfg, ckpt = str(tiny_run["configs"]["plan"]), str(tiny_run["dirs"]["model"])
+    trained = json.loads((tiny_run["dirs"]["model"] / "meta.json").read_text())["robot_config"]
+    plan = ("plan", cfg, "--checkpoint", ckpt, "--out", str(tmp_path / "p"), "--set", "trials=0")
+    noise = 2 * trained["motion_noise"]
+    proc = run_main(*plan, "--set", f"robot.motion_noise={noise}")
+    assert_clean_error(
+        proc,
+        1,
+        "meta.json",
+        f"field 'robot.motion_noise': it was trained with {trained['motion_noise']!r}, "
+        f"the plan config has {noise!r}",
+    )
+    assert proc.stderr.count("\n") == 1  # one line
+    proc = run_main(*plan, "--set", "robot.control_limit=0.3", "--set", "robot.state_weight=1")
+    assert_clean_error(proc, 1, "field 'robot.control_limit'", "field 'robot.state_weight'")
+    # How an execution ends does not change what its steps meet: the model still applies.
+    proc = run_main(*plan, "--set", "robot.max_steps=99", "--set", "robot.goal_tolerance=0.4")
+    assert proc.returncode == 0, proc.stderr
+
+
 def test_corrupt_datasets_raise_data_error(tiny_run, tmp_path):
     data = tmp_path / "data"
     shutil.copytree(tiny_run["dirs"]["data"], data)

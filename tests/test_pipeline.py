@@ -116,5 +116,9 @@ def test_info_describes_datasets_and_checkpoints(tiny_run, tmp_path):
     proc = run_main("info", str(tiny_run["dirs"]["model"]))
     assert proc.returncode == 0 and "exact GP, kernel rbf" in proc.stdout, proc.stderr
     assert "held-out: RMSE" in proc.stdout
+    meta = json.loads((tiny_run["dirs"]["model"] / "meta.json").read_text())
+    assert f"label: {meta['label']}, calibration: " in proc.stdout
+    mean = "prior mean: constant (learned)" if meta["prior_mean"] == "constant" else "geometric"
+    assert mean in proc.stdout and ("constant mean" in proc.stdout) == ("learned" in mean)
     proc = run_main("info", str(tmp_path))
     assert proc.returncode == 1 and "neither a ccgp_torch dataset nor a checkpoint" in proc.stderr

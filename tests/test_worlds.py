@@ -116,6 +116,22 @@ def test_world_yaml_loads_and_bad_files_raise_config_error(tmp_path):
         load_world(tmp_path / "broken.yaml")
 
 
+@pytest.mark.parametrize(
+    "obstacle, words",
+    [
+        ({"type": "box", "center": [5.5, 3.0], "size": [1.5, 1.0]}, "box spans x [4.75, 6.25]"),
+        ({"type": "circle", "center": [1.0, -0.3], "radius": 0.5}, "circle spans x [0.5, 1.5]"),
+    ],
+)
+def test_an_obstacle_past_the_bounds_is_refused_naming_file_and_spans(tmp_path, obstacle, words):
+    world = {**TINY_WORLD, "obstacles": [*TINY_WORLD["obstacles"], obstacle]}
+    with pytest.raises(ConfigError) as caught:
+        load_world(write_yaml(tmp_path / "past.yaml", world))
+    message = str(caught.value)
+    assert "past.yaml: field 'bounds': a " + words in message
+    assert "past the bounds x [0, 6], y [0, 6]" in message
+
+
 def test_segment_distance_is_the_minimum_along_the_segment():
     g = torch.Generator().manual_seed(0)
     a = torch.rand(500, 2, generator=g, dtype=torch.float64) * 10

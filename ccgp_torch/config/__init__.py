@@ -51,6 +51,7 @@ from ccgp_torch.config.robots import (
     DubinsRobotConfig,
     LinearRobotConfig,
     RobotConfig,
+    robot_differences,
 )
 from ccgp_torch.config.stages import (
     CollectConfig,
@@ -79,6 +80,7 @@ __all__ = [
     "GOAL_THRESHOLD",
     "WAYPOINT_SPACING",
     "default",
+    "robot_differences",
     "ArmRobotConfig",
     "Box3Spec",
     "BoxSpec",

@@ -118,3 +118,25 @@ if TYPE_CHECKING:  # what the tagged union validates to
     RobotConfig = LinearRobotConfig | DubinsRobotConfig | ArmRobotConfig
 else:
     RobotConfig = kind_union("linear", LinearRobotConfig, DubinsRobotConfig, ArmRobotConfig)
+
+
+# How an execution ends, not what its steps meet: a model trained with other values still holds.
+EXECUTION_ONLY = frozenset({"goal_tolerance", "max_steps"})
+
+
+def robot_differences(
+    trained: RobotConfig, planned: RobotConfig
+) -> list[tuple[str, object, object]]:
+    """(field, trained value, planned value) for every setting a model's distances depend on
+    (noise, controller, geometry; not EXECUTION_ONLY) that differs between the robot a model
+    was trained for and a plan's. A URDF or SRDF is compared by file name, since a dataset
+    records the path it was read from."""
+    values = []
+    for config in (trained, planned):
+        fields = config.model_dump(exclude=set(EXECUTION_ONLY))
+        for name in ("urdf", "srdf"):
+            if fields.get(name):
+                fields[name] = Path(fields[name]).name
+        values.append(fields)
+    was, now = values
+    return [(name, was[name], now.get(name)) for name in was if was[name] != now.get(name)]

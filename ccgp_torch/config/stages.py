@@ -23,7 +23,20 @@ class StageConfig(Frozen):
     _resolve_world = field_validator("world")(_resolve_path)
 
 
-class CollectConfig(StageConfig):
+class StageThreads(Frozen):
+    """The threads of a stage that computes (collect, train; a plan's are PlannerSettings')."""
+
+    threads: int | None = Field(
+        1,
+        ge=1,
+        description="torch and BLAS threads of the stage (each collection worker's). One keeps a "
+        "stage's time on a shared machine near its idle time, where more spin-wait for cores "
+        "another process holds, and its floats the same on every machine "
+        "(benchmarks/shared_machine.py); null = torch's default.",
+    )
+
+
+class CollectConfig(StageConfig, StageThreads):
     robot: RobotConfig = Field(LinearRobotConfig(), description="The noisy robot (linear, dubins).")
     samples: int = Field(2000, gt=0, description="State-distance pairs to collect.")
     label_state: Literal["estimate", "true"] = Field(
@@ -86,7 +99,7 @@ class CollectConfig(StageConfig):
         return "true" if v is True else v
 
 
-class TrainConfig(StageConfig):
+class TrainConfig(StageConfig, StageThreads):
     model: Literal["exact", "sgpr", "svgp"] = Field(
         "exact",
         description="GP model: exact, SGPR (sparse, full batch) or SVGP (sparse, minibatches).",

@@ -26,6 +26,7 @@ from pydantic import BaseModel, ConfigDict, field_validator, model_validator
 from safetensors.torch import save
 
 import ccgp_torch
+from ccgp_torch.config import RobotConfig
 from ccgp_torch.errors import CheckpointError
 from ccgp_torch.files import (
     atomic_write_bytes,
@@ -99,6 +100,7 @@ class CheckpointMeta(_Schema):
     hyperparameters: Hyperparameters
     library_versions: dict[str, str]
     robot: str | None = None
+    robot_config: RobotConfig | None = None  # the robot its data was collected with (newer)
     world_hash: str | None = None
     world: str | None = None  # the world file it was trained for (newer checkpoints)
     data_hash: str | None = None

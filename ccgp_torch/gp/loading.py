@@ -7,7 +7,7 @@ from pathlib import Path
 
 import torch
 
-from ccgp_torch.config import PlanConfig
+from ccgp_torch.config import PlanConfig, robot_differences
 from ccgp_torch.devices import resolve_device
 from ccgp_torch.errors import CheckpointError, ConfigError
 from ccgp_torch.gp.checkpoint import CheckpointMeta, load_checkpoint, read_calibration
@@ -39,6 +39,11 @@ def load_predictor(
             f"field 'state_dim': its states have {meta.state_dim} values, this "
             f"{config.robot.kind} robot's have {robot.state_dim}"
         )
+    elif meta.robot_config is not None:
+        problems += [
+            f"field 'robot.{name}': it was trained with {was!r}, the plan config has {now!r}"
+            for name, was, now in robot_differences(meta.robot_config, config.robot)
+        ]
     mismatch = world_mismatch(meta.world_hash, meta.world, world, config.world)
     if mismatch:
         problems.append(f"field 'world_hash': {mismatch}")

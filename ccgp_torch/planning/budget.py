@@ -35,6 +35,11 @@ from ccgp_torch.seeds import verification_seed
 
 MAX_DELTA = 0.49  # a per-state delta below 1/2 (c(delta) > 0)
 VERIFY_LOOKS = 4  # batches of a verification, each a chance to stop early
+LOOSE_HINT = (
+    ", or bound with the GP's Gaussian per-step probabilities backed by a required "
+    "verification (risk_model: gaussian, verify.required: true; configs/plan/ccgp_risk.yaml): "
+    "the calibrated ones bound loosely"
+)
 
 V = TypeVar("V")  # the planner's validator, passed through untouched
 
@@ -64,6 +69,7 @@ class BudgetSettings:
     lowest_delta: float
     planner: str
     planner_budget: str
+    risk_model: str = "calibrated"  # for the errors' hint
 
     @classmethod
     def of(cls, config: PlanConfig, lowest_delta: float) -> BudgetSettings:
@@ -78,6 +84,7 @@ class BudgetSettings:
             lowest_delta=lowest_delta,
             planner=config.planner,
             planner_budget=config.budget,
+            risk_model=config.risk_model,
         )
 
 
@@ -183,6 +190,7 @@ def plan_to_risk(settings: BudgetSettings, steps: Steps[V]) -> Allocation[V]:
             f"field 'risk': no path with a risk bound within {target:g} after {len(rounds)} "
             f"rounds of {settings.planner} ({settings.planner_budget} each; per-state deltas "
             f"{', '.join(f'{r.delta:.3g}' for r in rounds)}); raise risk, risk_rounds or time"
+            + (LOOSE_HINT if settings.risk_model == "calibrated" else "")
         )
     elif verify is not None and verify.required and not checks[-1].passed:
         failure = VerificationError(

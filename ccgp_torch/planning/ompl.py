@@ -130,18 +130,18 @@ def _state_checker(validator: Validator, io: StateIO):
 
 
 def _seed_ompl(seed: int) -> None:
-    """Reseed OMPL's process-wide seed generator for one plan (see ccgp_torch.seeds).
+    """Reseed OMPL's process-wide seed generator for one plan (see ccgp_torch.seeds), quietly.
 
     OMPL gives each sampler a seed from one generator when the sampler is made. Every OMPL
     object of a plan is made after this call, so a plan depends on its own seed alone, whatever
     ran before it in the process (tests/test_planning.py checks it). OMPL logs an error when
     it is reseeded after sampling started, as it assumes one seed per process; that message is
-    silenced here because the reseed is deliberate.
+    silenced because the reseed is deliberate, and OMPL's console stays silent for the plan: its
+    "Error: ..." and "Warning: ..." lines would stand beside ours, which say every outcome a
+    user acts on (no solution, an approximate path, a start or goal refused).
     """
-    level = ou.getLogLevel()
     ou.setLogLevel(ou.LOG_NONE)
     ou.RNG.setSeed(ompl_seed(seed))
-    ou.setLogLevel(level)
 
 
 def _planner_data(si: ob.SpaceInformation, planner: ob.Planner, io: StateIO):
@@ -256,7 +256,6 @@ def plan_path(
     io = StateIO(3 if dubins else len(bounds), turning_radius)
     _check_problem(validator, bounds, start, goal, planner, max_edges, bounds_name)
     threaded = planner in THREADED_TERMINATION
-    ou.setLogLevel(ou.LOG_WARN)
     _seed_ompl(seed)
     space = ob.DubinsStateSpace(turning_radius) if dubins else ob.RealVectorStateSpace(len(bounds))
     ompl_bounds = ob.RealVectorBounds(len(bounds))

@@ -46,8 +46,18 @@ def strip_declaration(text: str) -> str:
 
 
 def read_urdf(urdf: str | Path) -> str:
-    """The text of a URDF (a path or a shipped name), without its XML declaration."""
-    return strip_declaration(_robot_file(urdf, "robot.urdf", ".urdf"))
+    """The text of a URDF (a path or a shipped name), without its XML declaration.
+
+    Raises:
+        ConfigError: naming the file, when it is not XML or not a URDF.
+    """
+    text = strip_declaration(_robot_file(urdf, "robot.urdf", ".urdf"))
+    try:
+        parse_urdf(text)
+    except Exception as exc:  # lxml's syntax errors, urdf_parser_py's for XML that is no URDF
+        reason = " ".join(str(exc).split())  # one line
+        raise ConfigError(f"field 'robot.urdf': {urdf}: not a URDF ({reason})") from None
+    return text
 
 
 @contextmanager

@@ -12,6 +12,7 @@ import numpy as np  # noqa: E402
 from matplotlib.collections import LineCollection  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
 from matplotlib.patches import Circle, Polygon, Rectangle  # noqa: E402
+from matplotlib.patheffects import withStroke  # noqa: E402
 from scipy.spatial import ConvexHull  # noqa: E402
 
 from ccgp_torch.planning.execution import TrialResults  # noqa: E402
@@ -25,9 +26,24 @@ def _tree_lines(segments: list[np.ndarray]) -> LineCollection:
     return LineCollection(segments, colors="steelblue", linewidths=0.4, alpha=0.6, zorder=1)
 
 
-def _executions(ax, tracks: list[np.ndarray], success: np.ndarray, dims=(0, 1)) -> list:
-    """Executed trajectories above the path (green: success, red: collision or not reached);
-    the failures on top, so no success hides one. Returns legend handles."""
+def cut_at_collisions(
+    tracks: np.ndarray, steps: np.ndarray, first_collision: np.ndarray
+) -> tuple[list[np.ndarray], np.ndarray]:
+    """Executions (N, T + 1, P) as they are drawn: each up to its last step or, if it collided,
+    to the end of the step it first collided in (a step k moves from point k to k + 1); and
+    (C, P) those first-collision points."""
+    ends = np.where(first_collision >= 0, first_collision + 1, steps)
+    cut = [t[: n + 1] for t, n in zip(tracks, ends, strict=True)]
+    hit = first_collision >= 0
+    return cut, tracks[hit, ends[hit]].reshape(-1, tracks.shape[-1])
+
+
+def _executions(
+    ax, tracks: list[np.ndarray], success: np.ndarray, hits: np.ndarray, dims=(0, 1)
+) -> list:
+    """Executed trajectories (green: success, red: failed, cut at the first collision) with
+    a cross where each first collided; the failures above the successes, so no success hides
+    one. Returns legend handles."""
     handles = []
     for ok, color, alpha, lw, z in ((True, "green", 0.3, 0.6, 3), (False, "red", 0.8, 0.9, 4)):
         picked = [t[:, list(dims)] for t, s in zip(tracks, success, strict=True) if s == ok]
@@ -35,6 +51,10 @@ def _executions(ax, tracks: list[np.ndarray], success: np.ndarray, dims=(0, 1)) 
             ax.add_collection(LineCollection(picked, colors=color, alpha=alpha, lw=lw, zorder=z))
             word = "succeeded" if ok else "failed (collided or stopped short)"
             handles.append(Line2D([], [], color=color, lw=1.5, label=f"{len(picked)} {word}"))
+    if len(hits):
+        marks = ax.plot(hits[:, dims[0]], hits[:, dims[1]], "x", color="darkred", ms=6, mew=1.5)
+        marks[0].set(zorder=5, label="first collision")
+        handles.append(marks[0])
     return handles
 
 
@@ -94,19 +114,50 @@ def plan_figure(
     if len(path):
         style = "--" if approximate else "-"
         label = "closest path (not solved)" if approximate else "planned path"
-        ax.plot(*path.T, style, color="navy", lw=1.4, alpha=0.9, zorder=2, label=label)
-        handles.append(ax.lines[-1])
+        line = ax.plot(*path.T, style, color="navy", lw=1.6, zorder=6, label=label)[0]
+        line.set_path_effects([withStroke(linewidth=3.5, foreground="white")])  # over the runs
+        handles.append(line)
     if trials is not None:
-        tracks = [t[: n + 1] for t, n in zip(trials.trajectories, trials.steps, strict=True)]
-        handles += _executions(ax, tracks, trials.success)
-    handles.append(ax.plot(*start, "o", color="blue", ms=8, zorder=5, label="start")[0])
-    handles.append(ax.plot(*goal, "*", color="orange", mec="k", ms=14, zorder=5, label="goal")[0])
+        tracks, hits = cut_at_collisions(trials.trajectories, trials.steps, trials.first_collision)
+        handles += _executions(ax, tracks, trials.success, hits)
+    handles.append(ax.plot(*start, "o", color="blue", ms=8, zorder=7, label="start")[0])
+    handles.append(ax.plot(*goal, "*", color="orange", mec="k", ms=14, zorder=7, label="goal")[0])
     _legend_below(ax, handles)
     fig.colorbar(image, ax=ax, label="g(x) = E[d] / sqrt(2 V[d])  (black: g = c)", shrink=0.8)
     ax.set(
         xlim=(x0, x1), ylim=(y0, y1), aspect="equal", title=title, xlabel="x (m)", ylabel="y (m)"
     )
     return fig
+
+
+def _arm_poses(ax, frames: np.ndarray, ends: np.ndarray | None, dims: tuple[int, int]) -> list:
+    """The arm at a few configurations along the path (light to dark blue), and at its start
+    and goal; returns legend handles."""
+    a, b = dims
+    handles = []
+    poses = np.linspace(0, len(frames) - 1, min(6, len(frames))).round().astype(int)
+    for shade, k in zip(np.linspace(0.3, 0.8, len(poses)), poses, strict=True):
+        ax.plot(frames[k, :, a], frames[k, :, b], "-o", color=plt.cm.Blues(shade), lw=2, ms=2)
+    if len(poses):
+        handles.append(Line2D([], [], color=plt.cm.Blues(0.55), lw=2, label="arm along path"))
+    if ends is not None:
+        for links, color, name in ((ends[0], "tab:cyan", "start"), (ends[1], "navy", "goal")):
+            ax.plot(links[:, a], links[:, b], "-o", color=color, lw=3, ms=3, zorder=5)
+            handles.append(Line2D([], [], color=color, lw=3, label=f"arm at {name}"))
+    return handles
+
+
+def _legend_under_views(fig: plt.Figure, axes: np.ndarray, handles: list) -> None:
+    """One legend for every view, below them; two views stand apart enough for the side
+    view's axis label."""
+    if len(axes) == 1:
+        _legend_below(axes[0], handles)
+        return
+    fig.subplots_adjust(wspace=0.3)
+    fig.canvas.draw()  # the axes' final boxes (equal aspect)
+    bottom = min(ax.get_position().y0 for ax in axes) - 0.06
+    fig.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.45, bottom), ncol=4,
+               fontsize=8, frameon=False)  # fmt: skip
 
 
 def arm_plan_figure(
@@ -117,8 +168,8 @@ def arm_plan_figure(
     title: str,
     tree: list[np.ndarray] | None = None,
     ends: np.ndarray | None = None,
-    trial_tips: list[np.ndarray] | None = None,
-    trial_success: np.ndarray | None = None,
+    trial_tips: np.ndarray | None = None,
+    trials: TrialResults | None = None,
 ) -> plt.Figure:
     """An arm's plan from above (x-y) and, for an arm that leaves the
     plane, from the side (x-z): the obstacles, the arm at its start and goal and at a few
@@ -129,6 +180,7 @@ def arm_plan_figure(
     Args:
         frames: (K, F, 3) link-frame origins along the densified path; path_g: (K,) g there.
         tree: (P, 3) tip polylines; ends: (2, F, 3) the link frames at the start and the goal.
+        trial_tips: (N, T + 1, 3) the tip along each of the `trials`' executions.
     """
     shown = np.concatenate([f for f in (frames, ends) if f is not None and len(f)])
     planar = np.ptp(shown[..., 2]) < 1e-6
@@ -144,9 +196,12 @@ def arm_plan_figure(
             [[np.abs(shown).max()] * 3],
         ]
     ).max(0)
+    runs = None
+    if trial_tips is not None and trials is not None:
+        runs = cut_at_collisions(trial_tips, trials.steps, trials.first_collision)
     segments = None
     for ax, ((a, b), label) in zip(axes, views, strict=True):
-        handles = []
+        handles = []  # the same in every view
         for points in hulls:
             flat = points[:, [a, b]]
             ax.add_patch(Polygon(flat[ConvexHull(flat).vertices], color="0.3", alpha=0.7))
@@ -155,24 +210,17 @@ def arm_plan_figure(
         if tree:
             ax.add_collection(_tree_lines([t[:, [a, b]] for t in tree]))
             handles.append(Line2D([], [], color="steelblue", lw=1, label="tree (tip positions)"))
-        poses = np.linspace(0, len(frames) - 1, min(6, len(frames))).round().astype(int)
-        for shade, k in zip(np.linspace(0.3, 0.8, len(poses)), poses, strict=True):
-            ax.plot(frames[k, :, a], frames[k, :, b], "-o", color=plt.cm.Blues(shade), lw=2, ms=2)
-        if len(poses):
-            handles.append(Line2D([], [], color=plt.cm.Blues(0.55), lw=2, label="arm along path"))
-        if ends is not None:
-            for links, color, name in ((ends[0], "tab:cyan", "start"), (ends[1], "navy", "goal")):
-                ax.plot(links[:, a], links[:, b], "-o", color=color, lw=3, ms=3, zorder=5)
-                handles.append(Line2D([], [], color=color, lw=3, label=f"arm at {name}"))
+        handles += _arm_poses(ax, frames, ends, (a, b))
         if len(frames) >= 2:
             tips = frames[:, -1][:, [a, b]]
             pairs = list(np.stack([tips[:-1], tips[1:]], 1))
-            segments = LineCollection(pairs, cmap=G_CMAP, norm=norm, linewidths=2.0, zorder=2)
+            segments = LineCollection(pairs, cmap=G_CMAP, norm=norm, linewidths=2.0, zorder=6)
+            segments.set_path_effects([withStroke(linewidth=3.5, foreground="white")])
             segments.set_array(np.minimum(path_g[:-1], path_g[1:]))
             ax.add_collection(segments)
             handles.append(Line2D([], [], color="goldenrod", lw=2, label="tip path (colour: g)"))
-        if trial_tips and trial_success is not None:
-            handles += _executions(ax, trial_tips, trial_success, (a, b))
+        if runs is not None and trials is not None:
+            handles += _executions(ax, runs[0], trials.success, runs[1], (a, b))
         pad = 0.1 * extent.max()
         ax.set(
             aspect="equal",
@@ -181,7 +229,7 @@ def arm_plan_figure(
             xlabel="x (m)",
             ylabel=f"{label} (m)",
         )
-        _legend_below(ax, handles)
+    _legend_under_views(fig, axes, handles)
     if segments is not None:
         bar = fig.colorbar(segments, ax=axes, label="g along the tip's path (black: c)", shrink=0.8)
         bar.ax.axhline(c, color="k")

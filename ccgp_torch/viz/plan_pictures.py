@@ -59,6 +59,25 @@ def tree_polylines(vertices: np.ndarray, edges: np.ndarray, robot: Robot) -> lis
     return list(vertices[edges][..., :2])
 
 
+def plan_title(outcome: PlanOutcome) -> str:
+    """The picture's title: planner and validator, the per-state delta or the path budget with
+    the model's bound, how the executions went, and a failed plan said so."""
+    config, result, trials, bound = outcome.config, outcome.result, outcome.trials, outcome.bound
+    title = f"{config.planner} + CCGP ({config.validator.kind}), "
+    if config.risk is None:
+        title += f"delta = {config.delta:.3g}"
+    else:
+        title += f"path budget {100 * config.risk:g} %"
+        title += f", model bound {100 * bound.bound:.2f} %" if bound is not None else ""
+        title += f" (per-state delta {config.delta:.3g})"
+    if trials:
+        title += f"\n{100 * trials.success_rate:.0f} % of {config.trials} executions succeeded"
+    if not result.solved:
+        shown = "the tree and the closest path (dashed)" if result.approximate else "the tree"
+        title += f"\nno solution within {config.budget}: {shown}"
+    return title
+
+
 def write_plan_pictures(
     outcome: PlanOutcome,
     world: World | Scene,
@@ -70,13 +89,8 @@ def write_plan_pictures(
     """Write out/plan.rrd (or stream it to a viewer) and out/plan.png: the world, the tree, the
     path (dashed when it is an approximate one), start and goal, and the executions; a failed
     plan says so in the title."""
-    config, result, trials = outcome.config, outcome.result, outcome.trials
-    title = f"{config.planner} + CCGP ({config.validator.kind}), delta = {config.delta}"
-    if trials:
-        title += f"\n{100 * trials.success_rate:.0f} % of {config.trials} executions succeeded"
-    if not result.solved:
-        shown = "the tree and the closest path (dashed)" if result.approximate else "the tree"
-        title += f"\nno solution within {config.budget}: {shown}"
+    result = outcome.result
+    title = plan_title(outcome)
     tree = tree_polylines(result.tree_vertices, result.tree_edges, robot)
     rec = open_recording("ccgp_plan", out / "plan.rrd", spawn=spawn, connect=connect)
     png = io.BytesIO()
@@ -98,13 +112,13 @@ def _arm_pictures(
     dense, dense_g, c = outcome.reference, outcome.reference_g, outcome.threshold_c
     ends = robot.joint_positions(np.stack([start, goal]))  # (2, F, 3)
     frames = robot.joint_positions(dense) if len(dense) else np.zeros((0, *ends.shape[1:]))
-    tips = success = None
+    tip_tracks = tips = success = None
     if trials:  # one batched FK of every trial, then each cut at its last step
         tip_tracks = robot.joint_positions(trials.trajectories)[..., -1, :]  # (N, T + 1, 3)
         tips = [t[: n + 1] for t, n in zip(tip_tracks, trials.steps, strict=True)]
         success = trials.success
     log_arm_plan(rec, scene, frames, dense_g, c, tree, ends, tips, success)
-    return arm_plan_figure(scene, frames, dense_g, c, title, tree, ends, tips, success)
+    return arm_plan_figure(scene, frames, dense_g, c, title, tree, ends, tip_tracks, trials)
 
 
 def _planar_pictures(

@@ -29,6 +29,7 @@ from ccgp_torch.config import (
     load_world_config,
 )
 from ccgp_torch.devices import options_of
+from ccgp_torch.errors import ConfigError
 from ccgp_torch.files import display_path
 from ccgp_torch.worlds.mesh import cross_section, ring_edges
 from ccgp_torch.worlds.polygons import polygon_sdf, polygon_segment_distance
@@ -94,6 +95,26 @@ class World:
                 + [np.full(len(e), i, dtype=np.int64) for i, e in enumerate(meshes)]
             ),
         )
+
+    def obstacle_past_bounds(self) -> str | None:
+        """The first obstacle that reaches past the bounds, in words (None if none does):
+        the planner's state space is the bounds, so an obstacle there is a mistake."""
+        c, h, r = self.box_centers, self.box_half_sizes, self.circle_radii[:, None]
+        spans = [("box", lo, hi) for lo, hi in zip(c - h, c + h, strict=True)]
+        c = self.circle_centers
+        spans += [("circle", lo, hi) for lo, hi in zip(c - r, c + r, strict=True)]
+        for body in range(self.num_bodies):
+            points = self.edges[self.edge_groups == body].reshape(-1, 2)
+            spans.append(("mesh body", points.min(0), points.max(0)))
+        lo_bound, hi_bound = self.bounds[:, 0], self.bounds[:, 1]
+        for kind, lo, hi in spans:
+            if np.any(lo < lo_bound - 1e-9) or np.any(hi > hi_bound + 1e-9):
+                return (
+                    f"a {kind} spans x [{lo[0]:g}, {hi[0]:g}], y [{lo[1]:g}, {hi[1]:g}], past "
+                    f"the bounds x [{lo_bound[0]:g}, {hi_bound[0]:g}], y [{lo_bound[1]:g}, "
+                    f"{hi_bound[1]:g}]"
+                )
+        return None
 
     @property
     def num_bodies(self) -> int:
@@ -264,7 +285,15 @@ def load_world(path: Path | str) -> World | Scene:
         return Scene.from_moveit(config)
     if isinstance(config, SceneConfig):
         return Scene.from_config(config)
-    return World.from_config(config)
+    world = World.from_config(config)
+    problem = world.obstacle_past_bounds()
+    if problem:
+        raise ConfigError(
+            f"{display_path(Path(path))}: field 'bounds': {problem}; the planner's states lie "
+            "within the bounds, so widen them or move the obstacle",
+            "bounds",
+        )
+    return world
 
 
 def world_mismatch(
