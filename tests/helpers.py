@@ -108,12 +108,16 @@ def brute_min_g(predictor: GPPredictor, a, b, count: int = 10_001) -> np.ndarray
     return torch.stack(mins).min(0).values.numpy()
 
 
-def assert_certified_sound(validator, a, b, count: int, min_clear: int = 20) -> np.ndarray:
+def assert_certified_sound(
+    validator, a, b, count: int, min_clear: int = 20, truth: np.ndarray | None = None
+) -> np.ndarray:
     """The certified validator's verdicts on edges a -> b against a brute force of `count`
-    points per edge: no false accept, nothing undecided, and every clearly valid edge (margin
-    1e-3) accepted, at least `min_clear` of them. Returns the verdicts."""
+    points per edge (or its result `truth`, computed once for several validators): no false
+    accept, nothing undecided, and every clearly valid edge (margin 1e-3) accepted, at least
+    `min_clear` of them. Returns the verdicts."""
     verdict = validator.check_edges(a, b)
-    truth = brute_min_g(validator.predictor, a, b, count=count)
+    if truth is None:
+        truth = brute_min_g(validator.predictor, a, b, count=count)
     assert not np.any(verdict & (truth < validator.c - 1e-6)), "false accept"
     assert validator.stats.undecided == 0
     clear = truth >= validator.c + 1e-3

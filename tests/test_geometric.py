@@ -92,10 +92,11 @@ def test_certified_with_a_geometric_mean_never_accepts_a_bad_edge(fitted, world,
     a1, b1 = random_edges(150, seed=2)
     a2, b2 = corner_edges(world)
     a, b = np.concatenate([a1, a2]), np.concatenate([b1, b2])
+    truth = brute_min_g(predictor, a, b, count=2001)  # g does not depend on delta
     for delta in (0.01, 0.2):
         validator = CertifiedValidator(predictor, delta=delta)
         assert validator.walk is not None  # compiled, d_geom and the Newton radius included
-        verdict = assert_certified_sound(validator, a, b, count=2001)
+        verdict = assert_certified_sound(validator, a, b, count=2001, truth=truth)
         reference = CertifiedValidator(predictor, delta=delta, compiled=False)
         np.testing.assert_array_equal(reference.check_edges(a, b), verdict)
         assert reference.stats.evaluations == validator.stats.evaluations

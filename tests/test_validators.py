@@ -91,16 +91,25 @@ def models() -> list[GPPredictor]:
     return out
 
 
+@pytest.fixture(scope="module")
+def truths(models) -> list[np.ndarray]:
+    """Each model's brute-force min g (1001 points an edge) on its 150 random edges."""
+    return [brute_min_g(p, *random_edges(150, seed=i), count=1001) for i, p in enumerate(models)]
+
+
 @pytest.mark.slow
-def test_certified_never_accepts_an_edge_that_brute_force_rejects(models):
+def test_certified_never_accepts_an_edge_that_brute_force_rejects(models, truths):
     for i, predictor in enumerate(models):
         a, b = random_edges(150, seed=i)
         # Sound, and not trivially conservative: it accepts every clearly valid edge.
-        assert_certified_sound(CertifiedValidator(predictor, delta=0.05), a, b, count=1001)
+        validator = CertifiedValidator(predictor, delta=0.05)
+        assert_certified_sound(validator, a, b, count=1001, truth=truths[i])
 
 
 @pytest.mark.slow
-def test_certified_through_the_variance_bound_is_sound_and_decides_alike(models, monkeypatch):
+def test_certified_through_the_variance_bound_is_sound_and_decides_alike(
+    models, truths, monkeypatch
+):
     """With a 40-pair subset as the exact GPs' variance bound (predict_bounded_numpy), the
     certified validator stays sound against brute force, accepts every clearly valid edge, and
     decides as the exact-variance walk does wherever that one is not near c; the exact variance
@@ -114,10 +123,9 @@ def test_certified_through_the_variance_bound_is_sound_and_decides_alike(models,
         a, b = random_edges(150, seed=i)
         bounded = CertifiedValidator(predictor, delta=0.05)
         assert bounded.bounded
-        verdict = assert_certified_sound(bounded, a, b, count=1001)
+        verdict = assert_certified_sound(bounded, a, b, count=1001, truth=truths[i])
         exact = CertifiedValidator(predictor, delta=0.05, variance_bound=False)
-        truth = brute_min_g(predictor, a, b, count=1001)
-        far = np.abs(truth - bounded.c) > 1e-3
+        far = np.abs(truths[i] - bounded.c) > 1e-3
         np.testing.assert_array_equal(verdict[far], exact.check_edges(a, b)[far])
         assert 0 < bounded.stats.exact_variances < bounded.stats.evaluations
         predictor.bounds._subsets = None

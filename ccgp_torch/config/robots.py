@@ -124,19 +124,21 @@ else:
 EXECUTION_ONLY = frozenset({"goal_tolerance", "max_steps"})
 
 
+def _model_settings(config: RobotConfig) -> dict[str, object]:
+    """The settings a model's distances depend on; a URDF or SRDF by file name, since a
+    dataset records the path it was read from."""
+    fields = config.model_dump(exclude=set(EXECUTION_ONLY))
+    for name in ("urdf", "srdf"):
+        if fields.get(name):
+            fields[name] = Path(fields[name]).name
+    return fields
+
+
 def robot_differences(
     trained: RobotConfig, planned: RobotConfig
 ) -> list[tuple[str, object, object]]:
     """(field, trained value, planned value) for every setting a model's distances depend on
     (noise, controller, geometry; not EXECUTION_ONLY) that differs between the robot a model
-    was trained for and a plan's. A URDF or SRDF is compared by file name, since a dataset
-    records the path it was read from."""
-    values = []
-    for config in (trained, planned):
-        fields = config.model_dump(exclude=set(EXECUTION_ONLY))
-        for name in ("urdf", "srdf"):
-            if fields.get(name):
-                fields[name] = Path(fields[name]).name
-        values.append(fields)
-    was, now = values
+    was trained for and a plan's robot of the same kind."""
+    was, now = _model_settings(trained), _model_settings(planned)
     return [(name, was[name], now.get(name)) for name in was if was[name] != now.get(name)]
