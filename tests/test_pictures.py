@@ -10,10 +10,10 @@ import numpy as np
 from matplotlib.collections import LineCollection
 
 from ccgp_torch.config import SceneConfig, WorldConfig
-from ccgp_torch.planning.execution import execute_path
+from ccgp_torch.planning.execution import cut_at_collisions, execute_path
 from ccgp_torch.planning.ompl import plan_path
 from ccgp_torch.planning.validators import GeometricValidator
-from ccgp_torch.viz.figures import arm_plan_figure, cut_at_collisions, plan_figure
+from ccgp_torch.viz.figures import arm_plan_figure, plan_figure
 from ccgp_torch.viz.plan_pictures import plan_title, tree_polylines
 from ccgp_torch.viz.rerun_log import GField
 from ccgp_torch.worlds import Scene, World

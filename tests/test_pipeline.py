@@ -92,6 +92,9 @@ def test_recording_holds_the_scene_tree_and_path(tiny_run):
     }
     assert expected <= entities, printed
     assert re.search(r"/plan/path - data columns: \[[^\]]*LineStrips2D:colors", printed)
+    executions = json.loads((tiny_run["dirs"]["plan"] / "metrics.json").read_text())["execution"]
+    assert "/eval/trials/0" in entities
+    assert ("/eval/collisions" in entities) == (executions["collision_rate"] > 0)
 
 
 def test_run_directories_hold_their_resolved_configs(tiny_run):

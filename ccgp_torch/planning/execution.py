@@ -74,6 +74,18 @@ class TrialResults:
         }
 
 
+def cut_at_collisions(
+    tracks: np.ndarray, steps: np.ndarray, first_collision: np.ndarray
+) -> tuple[list[np.ndarray], np.ndarray]:
+    """Executions (N, T + 1, P) as they are drawn: each up to its last step or, if it collided,
+    to the end of the step it first collided in (a step k moves from point k to k + 1); and
+    (C, P) those first-collision points."""
+    ends = np.where(first_collision >= 0, first_collision + 1, steps)
+    cut = [t[: n + 1] for t, n in zip(tracks, ends, strict=True)]
+    hit = first_collision >= 0
+    return cut, tracks[hit, ends[hit]].reshape(-1, tracks.shape[-1])
+
+
 def execute_path(
     robot: Robot,
     world: World | Scene,

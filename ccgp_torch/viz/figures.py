@@ -15,7 +15,7 @@ from matplotlib.patches import Circle, Polygon, Rectangle  # noqa: E402
 from matplotlib.patheffects import withStroke  # noqa: E402
 from scipy.spatial import ConvexHull  # noqa: E402
 
-from ccgp_torch.planning.execution import TrialResults  # noqa: E402
+from ccgp_torch.planning.execution import TrialResults, cut_at_collisions  # noqa: E402
 from ccgp_torch.viz.colors import G_CMAP, g_norm  # noqa: E402
 from ccgp_torch.viz.rerun_log import GField  # noqa: E402
 from ccgp_torch.worlds import Scene, World  # noqa: E402
@@ -24,18 +24,6 @@ from ccgp_torch.worlds import Scene, World  # noqa: E402
 def _tree_lines(segments: list[np.ndarray]) -> LineCollection:
     """The planner's tree, thin and under everything else."""
     return LineCollection(segments, colors="steelblue", linewidths=0.4, alpha=0.6, zorder=1)
-
-
-def cut_at_collisions(
-    tracks: np.ndarray, steps: np.ndarray, first_collision: np.ndarray
-) -> tuple[list[np.ndarray], np.ndarray]:
-    """Executions (N, T + 1, P) as they are drawn: each up to its last step or, if it collided,
-    to the end of the step it first collided in (a step k moves from point k to k + 1); and
-    (C, P) those first-collision points."""
-    ends = np.where(first_collision >= 0, first_collision + 1, steps)
-    cut = [t[: n + 1] for t, n in zip(tracks, ends, strict=True)]
-    hit = first_collision >= 0
-    return cut, tracks[hit, ends[hit]].reshape(-1, tracks.shape[-1])
 
 
 def _executions(

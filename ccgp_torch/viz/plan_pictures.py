@@ -132,5 +132,6 @@ def _planar_pictures(
     path = dense[:, :2]  # pictures are in the plane (a car's heading dropped)
     log_plan(rec, world, field, c, tree, path, dense_g, start, goal)
     if trials:
-        log_trials(rec, trials.trajectories[..., :2], trials.steps, trials.success)
+        positions = trials.trajectories[..., :2]
+        log_trials(rec, positions, trials.steps, trials.success, trials.first_collision)
     return plan_figure(world, field, c, tree, path, start, goal, title, trials, result.approximate)

@@ -14,6 +14,7 @@ import numpy as np
 import rerun as rr
 from scipy.spatial.transform import Rotation
 
+from ccgp_torch.planning.execution import cut_at_collisions
 from ccgp_torch.viz.colors import g_colors, g_norm
 from ccgp_torch.worlds import Scene, World
 
@@ -104,21 +105,28 @@ def log_plan(
 
 
 def log_trials(
-    rec: rr.RecordingStream, trajectories: np.ndarray, steps: np.ndarray, success: np.ndarray
+    rec: rr.RecordingStream,
+    trajectories: np.ndarray,
+    steps: np.ndarray,
+    success: np.ndarray,
+    first_collision: np.ndarray,
 ) -> None:
-    """Executions: `eval/trials/<i>` whole trajectories (green: success, red: failure), and
-    the robots' positions on the `step` timeline at `eval/robots`.
+    """Executions: `eval/trials/<i>` trajectories (green: success, red: failure, up to where
+    it first collided), `eval/collisions` those first collisions, and the robots' positions on
+    the `step` timeline at `eval/robots`.
 
     Args:
-        trajectories: (N, T + 1, 2) true states; steps: (N,) steps taken; success: (N,) bool.
+        trajectories: (N, T + 1, 2) true states; steps: (N,) steps taken; success: (N,) bool;
+        first_collision: (N,) the step each first collided in, -1 if none.
     """
     colors = np.where(success[:, None], [[40, 170, 60]], [[220, 40, 40]]).astype(np.uint8)
-    for i, (track, n) in enumerate(zip(trajectories, steps, strict=True)):
+    tracks, hits = cut_at_collisions(trajectories, steps, first_collision)
+    for i, track in enumerate(tracks):
         rec.log(
-            f"eval/trials/{i}",
-            rr.LineStrips2D([track[: n + 1]], colors=colors[i], radii=0.01),
-            static=True,
+            f"eval/trials/{i}", rr.LineStrips2D([track], colors=colors[i], radii=0.01), static=True
         )
+    if len(hits):
+        rec.log("eval/collisions", rr.Points2D(hits, colors=[140, 0, 0], radii=0.06), static=True)
     for t in range(trajectories.shape[1]):
         rec.set_time("step", sequence=t)
         rec.log("eval/robots", rr.Points2D(trajectories[:, t], colors=colors, radii=0.05))
