@@ -28,6 +28,7 @@ from ccgp_torch.config import (
     TrainConfig,
     dump_config,
     load_config,
+    robot_differences,
 )
 from ccgp_torch.data import read_dataset
 from ccgp_torch.errors import ConfigError, PlanningError
@@ -191,6 +192,14 @@ def prepare_setups(config: ExperimentConfig, out: Path) -> list[tuple[str, Path,
                 f"{config.collect}: field 'robot.kind' is {collect_cfg.robot.kind!r}, but the "
                 f"experiment's robot is {config.robot.kind!r}; collect with the executing robot"
             )
+        differences = robot_differences(collect_cfg.robot, config.robot)
+        if differences:  # its models would be refused by every plan (gp/loading.py)
+            raise ConfigError(
+                f"{config.collect} (setup {setup.name!r}): "
+                + "; ".join(f"field 'robot.{n}' is {a!r}, the experiment's robot has {b!r}"
+                            for n, a, b in differences)
+                + "; collect with the executing robot"
+            )  # fmt: skip
         root = out / setup.name
         if not _made_by(root / "data", collect_cfg):  # collection resumes its finished shards
             run_collect(collect_cfg, root / "data")

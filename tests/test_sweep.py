@@ -226,6 +226,25 @@ def test_gaussian_pairs_keep_clear_and_in_bounds_or_fail_clearly(tiny_configs):
         sample_pairs(robot, world, 1, PairSampling(min_separation=100.0), seed=0)
 
 
+def test_a_setup_collecting_with_another_robot_is_refused_before_it_collects(
+    tiny_configs, tmp_path
+):
+    cfg = write_yaml(
+        tiny_configs["root"] / "stages" / "noisier.yaml",
+        {
+            "world": "../worlds/tiny.yaml",
+            "collect": "collect.yaml",
+            "train": "train.yaml",
+            "planners": PLANNERS[:1],
+            "setups": [{"name": "noisier", "collect_set": ["robot.motion_noise=0.3"]}],
+        },
+    )
+    proc = run_main("evaluate", str(cfg), "--out", str(tmp_path / "e"), "--quick")
+    assert proc.returncode == 2, proc.stderr
+    assert "setup 'noisier'" in proc.stderr and "field 'robot.motion_noise' is 0.3" in proc.stderr
+    assert not (tmp_path / "e" / "noisier" / "data").exists()
+
+
 def test_setups_override_the_stage_configs(tiny_configs):
     from ccgp_torch.config import CollectConfig, load_config
 
@@ -238,7 +257,13 @@ def test_setups_override_the_stage_configs(tiny_configs):
 )
 def test_shipped_experiments_and_their_stage_configs_validate(path):
     """Every shipped experiment, with each setup's world and overrides, loads (no stale field)."""
-    from ccgp_torch.config import CollectConfig, ExperimentConfig, TrainConfig, load_config
+    from ccgp_torch.config import (
+        CollectConfig,
+        ExperimentConfig,
+        TrainConfig,
+        load_config,
+        robot_differences,
+    )
     from ccgp_torch.worlds import load_world
 
     config = load_config(ExperimentConfig, path)
@@ -247,7 +272,7 @@ def test_shipped_experiments_and_their_stage_configs_validate(path):
         world = setup.world or config.world
         load_world(world)
         collect = load_config(CollectConfig, config.collect, [f"world={world}", *setup.collect_set])
-        assert collect.robot.kind == config.robot.kind
+        assert robot_differences(collect.robot, config.robot) == []  # its models plan
         load_config(TrainConfig, config.train, [f"world={world}", *setup.train_set])
 
 
