@@ -3,10 +3,11 @@
 Every robot answers the same questions, so that collection, planning and execution never ask
 which robot it is: its traits `state_words`, `length_unit`, `world_type` (the World or Scene
 it moves in), `world_words`, `bounds_name`; `state_dim`, `turning_radius` (None: straight
-edges in R^n),
-`state_bounds(world)`, `off_map(world, states, margin)`, `clearance(world, states)`,
-`swept_clearance(world, a, b)`,
-`reference_path(states, spacing)`, `training_paths(...)`, `track(...)` and `kinematics`.
+edges in R^n), `state_bounds(world)`, `off_map(world, states, margin)`,
+`clearance(world, states)`, `swept_clearance(world, a, b)`, `reference_path(states, spacing)`,
+`training_paths(...)`, `track(...)` and `kinematics`. `make_robot` builds one from its config
+(an isinstance chain, so that each `from_config` is type-checked with its own config); `ROBOTS`
+maps a config's kind to the class, for its traits.
 """
 
 from ccgp_torch.config import ArmRobotConfig, DubinsRobotConfig, LinearRobotConfig
