@@ -338,6 +338,12 @@ def _plan(args: argparse.Namespace) -> None:
         cfg = _with_request(cfg, args.request)
     s = run_plan(cfg, args.checkpoint, args.out, spawn=args.spawn, connect=args.connect)
     outcome, result = s.outcome, s.outcome.result
+    for d in outcome.robot_differences():
+        print(
+            f"warning: the model was trained with robot.{d['field']} = {d['trained']!r}, the "
+            f"plan's robot has {d['planned']!r} (other_robot: warn; path.json records it)",
+            file=sys.stderr,
+        )
     config, validator = outcome.config, outcome.validator
     min_g, c = outcome.min_g, outcome.threshold_c
     assert min_g is not None  # a plan with a path (run_plan raises otherwise)

@@ -124,12 +124,21 @@ def test_a_robot_with_other_noise_or_controller_is_refused_naming_both_values(ti
         f"field 'robot.motion_noise': it was trained with {trained['motion_noise']!r}, "
         f"the plan config has {noise!r}",
     )
-    assert proc.stderr.count("\n") == 1  # one line
+    assert proc.stderr.count("\n") == 1 and "other_robot: warn" in proc.stderr  # one line
     proc = run_main(*plan, "--set", "robot.control_limit=0.3", "--set", "robot.state_weight=1")
     assert_clean_error(proc, 1, "field 'robot.control_limit'", "field 'robot.state_weight'")
     # How an execution ends does not change what its steps meet: the model still applies.
     proc = run_main(*plan, "--set", "robot.max_steps=99", "--set", "robot.goal_tolerance=0.4")
     assert proc.returncode == 0, proc.stderr
+    assert "robot_differences" not in json.loads((tmp_path / "p" / "path.json").read_text())
+    # To study a misspecified model: plan anyway, warn, and record it.
+    proc = run_main(*plan, "--set", f"robot.motion_noise={noise}", "--set", "other_robot=warn")
+    assert proc.returncode == 0, proc.stderr
+    assert "warning: the model was trained with robot.motion_noise" in proc.stderr
+    record = json.loads((tmp_path / "p" / "path.json").read_text())["robot_differences"]
+    assert record == [
+        {"field": "motion_noise", "trained": trained["motion_noise"], "planned": noise}
+    ]
 
 
 def test_corrupt_datasets_raise_data_error(tiny_run, tmp_path):

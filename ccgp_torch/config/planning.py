@@ -179,6 +179,12 @@ class PlanConfig(PlannerSettings, StageConfig):
     robot: RobotConfig = Field(
         LinearRobotConfig(), description="The robot that executes the path in the trials."
     )
+    other_robot: Literal["refuse", "warn"] = Field(
+        "refuse",
+        description="A checkpoint trained for this kind of robot with other noise, controller "
+        "or geometry: refuse it (its distances are another robot's), or plan with it, warn "
+        "and record the differences in path.json (to study a misspecified model).",
+    )
     waypoint_spacing: float = Field(
         WAYPOINT_SPACING,
         gt=0,

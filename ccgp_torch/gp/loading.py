@@ -39,7 +39,7 @@ def load_predictor(
             f"field 'state_dim': its states have {meta.state_dim} values, this "
             f"{config.robot.kind} robot's have {robot.state_dim}"
         )
-    elif meta.robot_config is not None:
+    elif meta.robot_config is not None and config.other_robot == "refuse":
         problems += [
             f"field 'robot.{name}': it was trained with {was!r}, the plan config has {now!r}"
             for name, was, now in robot_differences(meta.robot_config, config.robot)
@@ -50,7 +50,9 @@ def load_predictor(
     if problems:
         raise CheckpointError(
             f"{checkpoint}/meta.json: trained for another problem: {'; '.join(problems)}. "
-            "Train a model for this robot and world (or plan with the config it was trained for)"
+            "Train a model for this robot and world (or plan with the config it was trained for"
+            + ("; other_robot: warn plans with it anyway" if "'robot." in problems[0] else "")
+            + ")"
         )
     predictive = config.variance == "predictive"
     return frozen_predictor(checkpoint, model, meta, world, robot, predictive, config.inducing)
@@ -76,6 +78,7 @@ def frozen_predictor(
     geometric = GeometricMean(robot, world) if meta.prior_mean == "geometric" else None
     predictor = freeze(model, include_noise, meta.features(), geometric, inducing)
     predictor.label = meta.label
+    predictor.trained_robot = meta.robot_config
     if meta.calibration != "conformal":
         if inducing is not None:
             raise ConfigError(

@@ -23,6 +23,7 @@ import torch
 from torch import nn
 
 from ccgp_torch.chance import collision_probability, threshold
+from ccgp_torch.config import RobotConfig
 from ccgp_torch.gp.certificate import LipschitzCertificate
 from ccgp_torch.gp.conformal import ConformalCalibration
 from ccgp_torch.gp.features import FeatureMap
@@ -147,6 +148,7 @@ class GPPredictor(nn.Module):
         self.geometric = geometric
         self.calibration: ConformalCalibration | None = None  # see calibrate
         self.label: str | None = None  # the event its data labels (collect's `label`)
+        self.trained_robot: RobotConfig | None = None  # the robot its data came from
         self.negative_variances = 0  # count of clamped variances, reported by the stages
         self._numpy: NumpyState | None = None
         self.bounds = VarianceBounds(self)  # cheaper upper bounds of the variance

@@ -43,6 +43,14 @@ class RiskRecord(TypedDict, total=False):
     verification: list[VerificationRecord]
 
 
+class RobotDifference(TypedDict):
+    """A setting of the executing robot that differs from the model's (other_robot: warn)."""
+
+    field: str
+    trained: object
+    planned: object
+
+
 class PathRecord(RiskRecord, total=False):
     """path.json: the path and what the model says of it."""
 
@@ -57,6 +65,7 @@ class PathRecord(RiskRecord, total=False):
     min_g: float | None
     planning_time_s: float
     length: float
+    robot_differences: list[RobotDifference]
 
 
 class CalibrationRecord(TypedDict):

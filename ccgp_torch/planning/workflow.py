@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ccgp_torch.config import PlanConfig
+from ccgp_torch.config import PlanConfig, robot_differences
 from ccgp_torch.errors import CcgpError, ConfigError
 from ccgp_torch.gp.predictor import GPPredictor
 from ccgp_torch.planning.budget import (
@@ -28,7 +28,7 @@ from ccgp_torch.planning.budget import (
 from ccgp_torch.planning.execution import TrialResults, execute_path
 from ccgp_torch.planning.lqg_mp import plan_lqg_mp
 from ccgp_torch.planning.ompl import PlanResult, plan_path
-from ccgp_torch.planning.records import PathRecord, RiskRecord, SweepRow
+from ccgp_torch.planning.records import PathRecord, RiskRecord, RobotDifference, SweepRow
 from ccgp_torch.planning.registry import build_validator
 from ccgp_torch.planning.risk import ObservedRisk, PathRiskBound, path_risk_bound
 from ccgp_torch.planning.validators import DenseValidator, Validator
@@ -94,6 +94,17 @@ class PlanOutcome:
     def min_g(self) -> float | None:
         return float(self.reference_g.min()) if len(self.reference_g) else None
 
+    def robot_differences(self) -> list[RobotDifference]:
+        """The executing robot's settings that differ from those the model was trained for
+        (a plan with `other_robot: warn`; load_predictor refuses them otherwise)."""
+        trained, planned = self.reporter.predictor.trained_robot, self.config.robot
+        if trained is None or trained.kind != planned.kind:
+            return []
+        return [
+            RobotDifference(field=name, trained=was, planned=now)
+            for name, was, now in robot_differences(trained, planned)
+        ]
+
     def path_record(self) -> PathRecord:
         """path.json: the path and what the model says of it."""
         config, result = self.config, self.result
@@ -111,6 +122,9 @@ class PlanOutcome:
             "length": result.length,
             **self.risk_record(),
         }
+        differences = self.robot_differences()
+        if differences:
+            record["robot_differences"] = differences
         return record
 
     def risk_record(self) -> RiskRecord:
