@@ -22,7 +22,7 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, replace
-from typing import Generic, TypeVar
+from typing import Generic, Literal, TypeVar
 
 import numpy as np
 
@@ -69,7 +69,7 @@ class BudgetSettings:
     lowest_delta: float
     planner: str
     planner_budget: str
-    risk_model: str = "calibrated"  # for the errors' hint
+    risk_model: Literal["calibrated", "gaussian"] = "calibrated"  # for the errors' hint
 
     @classmethod
     def of(cls, config: PlanConfig, lowest_delta: float) -> BudgetSettings:
