@@ -5,7 +5,7 @@ against planners and executions whose answers are known in closed form, and `ccg
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from types import SimpleNamespace
 
 import numpy as np
@@ -15,6 +15,7 @@ from ccgp_torch.config import PlanConfig, VerifyConfig
 from ccgp_torch.errors import NoSolutionError, VerificationError
 from ccgp_torch.planning import budget
 from ccgp_torch.planning.ompl import PlanResult
+from ccgp_torch.planning.records import AllocationRecord, VerificationRecord
 from tests.helpers import run_main
 
 
@@ -169,3 +170,11 @@ def test_verify_without_a_budget_is_a_config_error():
 
     with pytest.raises(ValidationError, match="verify needs a path budget"):
         PlanConfig(world="w.yaml", start=(0.0, 0.0), goal=(1.0, 1.0), verify=VerifyConfig())
+
+
+@pytest.mark.parametrize(
+    "kind, record",
+    [(budget.AllocationRound, AllocationRecord), (budget.Verification, VerificationRecord)],
+)
+def test_a_rounds_record_has_exactly_the_typed_records_keys(kind, record):
+    assert [f.name for f in fields(kind)] == list(record.__annotations__)

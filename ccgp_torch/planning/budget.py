@@ -21,8 +21,8 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, replace
-from typing import Generic, Literal, TypeVar
+from dataclasses import asdict, dataclass, replace
+from typing import Generic, Literal, TypeVar, cast
 
 import numpy as np
 
@@ -100,14 +100,9 @@ class AllocationRound:
     planning_time_s: float
 
     def record(self) -> AllocationRecord:
-        """This round as path.json and a sweep's row hold it."""
-        return AllocationRecord(
-            delta=self.delta,
-            solved=self.solved,
-            length=self.length,
-            risk_bound=self.risk_bound,
-            planning_time_s=self.planning_time_s,
-        )
+        """This round as path.json and a sweep's row hold it (the record's keys are these
+        fields: tests/test_budget.py)."""
+        return cast(AllocationRecord, asdict(self))
 
 
 @dataclass(frozen=True)
@@ -124,16 +119,8 @@ class Verification:
     passed: bool
 
     def record(self) -> VerificationRecord:
-        """This verification as path.json and a sweep's row hold it."""
-        return VerificationRecord(
-            delta=self.delta,
-            trials=self.trials,
-            failures=self.failures,
-            risk_mc=self.risk_mc,
-            risk_mc_upper=self.risk_mc_upper,
-            confidence=self.confidence,
-            passed=self.passed,
-        )
+        """This verification as path.json and a sweep's row hold it (the same keys)."""
+        return cast(VerificationRecord, asdict(self))
 
 
 @dataclass(frozen=True)
