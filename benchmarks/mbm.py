@@ -7,7 +7,7 @@
                              [--observation-noise 1e-4] [--label swept_noise]
                              [--pair-order rollouts]
                              [--focus 0.5] [--calibration-bins 3] [--noise-floor 1e-9]
-                             [--out runs/mbm]
+                             [--out runs/mbm] [--replan]
 
 Per problem (its MoveIt scene and request): collect `--samples` (state, swept distance) pairs
 of the spherized Panda with self-collision (the SRDF's pairs) under the 7-DoF arm's joint
@@ -19,7 +19,8 @@ configs/train/panda_fk.yaml (geometric mean, conformal quantiles), plan CCGP-MP
 baseline RRTConnect with the plain collision check and OMPL's default range, and execute each
 path `--trials` times with the noisy arm and its tracker. Per family: solve rate, median
 planning time, median path length (rad) and median execution success of the solved paths.
-Problems already finished in `--out` are read back, not redone.
+Problems already finished in `--out` are read back, not redone; `--replan` plans and executes
+them again with the models fitted there (for a planner's timings after a change).
 """
 
 from __future__ import annotations
@@ -111,20 +112,25 @@ def fit_problem(
 
 
 def solve(problem, args, out: Path) -> list[dict[str, Any]]:
-    """Collect, fit, plan both planners and execute one problem; its row per planner."""
+    """Collect, fit, plan both planners and execute one problem; its row per planner. With
+    `--replan` a model fitted before is kept (and its collect + fit time)."""
     noise = {"motion_noise": args.motion_noise, "observation_noise": args.observation_noise}
-    collect, robot, model_s = fit_problem(
-        problem,
-        out,
-        args.samples,
-        noise,
-        given(label=args.label, pair_order=args.pair_order),
-        args.focus,
-        given(calibration_bins=args.calibration_bins, noise_floor=args.noise_floor),
-    )
+    earlier = out / "rows.json"
+    if args.replan and earlier.exists():
+        robot, model_s = noisy_panda(noise), json.loads(earlier.read_text())[0]["model_s"]
+    else:
+        _, robot, model_s = fit_problem(
+            problem,
+            out,
+            args.samples,
+            noise,
+            given(label=args.label, pair_order=args.pair_order),
+            args.focus,
+            given(calibration_bins=args.calibration_bins, noise_floor=args.noise_floor),
+        )
     world = out / "world.yaml"
     common = {"world": world, "seed": problem.index}
-    arm = make_robot(collect.robot)
+    arm = make_robot(robot)
     start, goal = motion_plan_request(problem.request, arm.chain.get_joint_parameter_names())
     scene = load_world_for("arm", world)
     rows = []
@@ -221,6 +227,9 @@ def main() -> None:
     parser.add_argument(
         "--noise-floor", type=float, help="train's noise_floor, m^2 (default: the config's)"
     )
+    parser.add_argument(
+        "--replan", action="store_true", help="plan and execute again with the models in --out"
+    )
     args = parser.parse_args()
     cache = args.cache or cache_dir()
     rows, began = [], time.perf_counter()
@@ -228,7 +237,7 @@ def main() -> None:
         for problem in problems(family, args.problems, cache):
             out = args.out / family / f"{problem.index:04d}"
             done = out / "rows.json"
-            done = json.loads(done.read_text()) if done.exists() else None
+            done = json.loads(done.read_text()) if done.exists() and not args.replan else None
             rows += done or solve(problem, args, out)
             for r in rows[-2:]:
                 outcome = r.get("error") or f"success {r.get('success_rate')}"

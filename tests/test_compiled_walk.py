@@ -154,13 +154,13 @@ def test_compiled_dubins_curves_decide_as_the_numpy_walk_and_are_sound():
 
 
 def test_the_compiled_exponential_is_within_an_ulp_of_numpy():
-    """The kernel row's exponential (_scaled_exp, written out to vectorise) against np.exp,
+    """The kernel row's exponential (scaled_exp, written out to vectorise) against np.exp,
     across the range a kernel row spans and its ends."""
-    from ccgp_torch.planning.compiled_walk import _scaled_exp
+    from ccgp_torch.planning.compiled_h import scaled_exp
 
     rng = np.random.default_rng(0)
     x = np.concatenate([rng.uniform(0, 1500, 100_000), rng.uniform(0, 2, 100_000), [0, 1416]])
     out = x.copy()
-    _scaled_exp(out, -0.5, 0.7, np.empty(len(x), dtype=np.int64))
+    scaled_exp(out, -0.5, 0.7, np.empty(len(x), dtype=np.int64))
     truth = 0.7 * np.exp(np.maximum(-0.5 * x, -708.0))
     assert np.max(np.abs(out - truth) / truth) <= 2.5 * np.finfo(float).eps

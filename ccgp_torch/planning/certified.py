@@ -6,7 +6,6 @@ from __future__ import annotations
 import math
 import warnings
 from collections.abc import Callable
-from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -18,9 +17,6 @@ from ccgp_torch.gp.predictor import GPPredictor
 from ccgp_torch.planning import compiled_walk
 from ccgp_torch.planning.validators import EdgeValidator, Interpolation
 from ccgp_torch.robots.dubins_path import DubinsSegments
-
-if TYPE_CHECKING:
-    pass
 
 
 class CertifiedValidator(EdgeValidator):
@@ -79,8 +75,9 @@ class CertifiedValidator(EdgeValidator):
     accepted when the certified intervals cover [0, 1], and rejected as undecided (counted in
     stats.undecided, never accepted) when it would exceed max_evaluations. Straight edges and
     Dubins curves walk compiled (compiled_walk.py: the same points and decisions, 2-7x less
-    time) where it covers the model; `compiled=False` keeps the numpy walk, the reference it is
-    tested against, and `variance_bound=False` computes the exact variance everywhere.
+    time; on an arm of spheres fewer points, by a local rate of its clearance) where it covers
+    the model; `compiled=False` keeps the numpy walk, the reference it is tested against, and
+    `variance_bound=False` computes the exact variance everywhere.
     """
 
     name = "certified"
@@ -124,7 +121,11 @@ class CertifiedValidator(EdgeValidator):
     def h(self, x: np.ndarray) -> np.ndarray:
         """(m, D) -> (m,) h = E[d] - sqrt(2) c sqrt(V[d]); with the variance bound (class
         docstring) a lower bound of it where that is >= 0, and an upper bound where that is
-        < 0: the sign is always h's own."""
+        < 0: the sign is always h's own. Compiled where self.walk covers the model."""
+        if self.walk is not None:
+            h, counts = self.walk.h(x)
+            self._tally(counts)
+            return h
         scale = math.sqrt(2.0) * self.c
         if not self.bounded:
             mean, var = self._predict(x)

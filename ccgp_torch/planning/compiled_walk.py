@@ -6,11 +6,22 @@ brute force). The reference spends most of its time in numpy's per-call overhead
 takes two or three rounds of some 40 small array operations, about 1 us apiece, around a GP
 prediction of a handful of points. Compiled, an edge costs what its arithmetic costs.
 
-It covers the models the CPU predicts in numpy with the identity or SE(2) feature map and a
-constant prior mean or the planar disc's geometric one in a world of boxes and circles: exact
-GPs (through the subsets variance bound above 512 pairs) and SGPR, whose variance has one
-factor, V_lat = s^2 - ||k(x, C) W||^2 (VarianceBounds.factor). Other models (an SVGP,
-the arms, meshes) walk in numpy.
+Two sound refinements go further than the reference, with a geometric prior mean: a point's h
+may be bounded from d_geom and the GP part of its neighbours, without the GP (`_h_new`, where
+that loses little: on the planar disc's models it seldom does, and the walk evaluates what the
+reference does), and an arm of spheres certifies with its clearance's local rate
+(compiled_arm.py) where that is larger than the global one. There the walk decides every edge
+the reference decides clearly the same way, with fewer points (tests/test_compiled_arm.py).
+
+It covers exact GPs (through the subsets variance bound above 512 pairs) and SGPR, whose
+variance has one factor, V_lat = s^2 - ||k(x, C) W||^2 (VarianceBounds.factor), with
+- the identity or SE(2) feature map and a constant prior mean or the planar disc's geometric
+  one in a world of boxes and circles, or
+- an arm's fk feature map (its link-frame origins, from robots/fk.py's compiled chain) and a
+  constant prior mean or the geometric one of an arm made of spheres in a Scene (the
+  MotionBenchMaker Panda: arm_collision.sphere_clearance), one FK a point for both.
+Other models (an SVGP, arms of boxes and cylinders, meshes) walk in numpy. `h` evaluates h at
+states (the validator's state checks) by the same code.
 """
 
 from __future__ import annotations
@@ -21,33 +32,64 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from ccgp_torch.gp.features import FeatureMap, SE2Features
-from ccgp_torch.gp.predictor import VARIANCE_FLOOR, GPPredictor
+from ccgp_torch.gp.features import FeatureMap, ForwardKinematicsFeatures, SE2Features
+from ccgp_torch.gp.predictor import GPPredictor
 from ccgp_torch.gp.variance_bounds import VARIANCE_BOUND_DIRECTIONS
+from ccgp_torch.planning.compiled_arm import arm_arrays, curvature, made_of_spheres
+from ccgp_torch.planning.compiled_h import (
+    DIRECTIONS,
+    DISC,
+    FK,
+    IDENTITY,
+    NO_BOUND,
+    NO_PRIOR,
+    SE2,
+    SPHERES,
+    SUBSETS,
+    gp_h,
+    h_states,
+    inputs,
+)
+from ccgp_torch.robots.arm import ArmRobot
 from ccgp_torch.robots.dubins_path import DubinsSegments, dubins_poses
 from ccgp_torch.robots.planar import PlanarRobot
-from ccgp_torch.worlds.world import World, disc_distance
+from ccgp_torch.worlds import Scene
+from ccgp_torch.worlds.world import World
 
-NO_BOUND, DIRECTIONS, SUBSETS = 0, 1, 2
 STRAIGHT_EDGE, DUBINS_CURVE = 0, 1
-FEATURES = {FeatureMap: 0, SE2Features: 1}  # identity, (x, y, cos theta, sin theta)
+FEATURES = {FeatureMap: IDENTITY, SE2Features: SE2, ForwardKinematicsFeatures: FK}
+GP_LOSS_SHARE = 0.1  # largest share of a point's h bound its GP part's Lipschitz loss may take
 _NO_WORLD = (np.zeros((0, 2)), np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0), 0.0)
 
 
 def supports(predictor: GPPredictor) -> bool:
     """Whether the compiled walk covers this model (module docstring)."""
-    geometric = predictor.geometric
-    planar_disc = geometric is not None and isinstance(geometric.robot, PlanarRobot)
     return (
-        (geometric is None or planar_disc and _disc_world(geometric.world))
+        _prior_kind(predictor) is not None
         and type(predictor.feature_map) in FEATURES
         and predictor.kind in ("exact", "sgpr")  # one variance factor (an SVGP's has two)
     )
 
 
-def _disc_world(world) -> bool:
-    """Whether `disc_distance` is the world's signed distance (boxes and circles only)."""
-    return isinstance(world, World) and not world.num_bodies
+def _prior_kind(predictor: GPPredictor) -> int | None:
+    """NO_PRIOR, DISC or SPHERES (module docstring), None for a prior mean the walk does not
+    compute: the disc's in a world with polygon bodies, an arm's of other shapes, or an arm's
+    whose chain is not the fk feature map's (one FK serves both)."""
+    geometric, features = predictor.geometric, predictor.feature_map
+    if geometric is None:
+        return NO_PRIOR
+    robot, world = geometric.robot, geometric.world
+    if isinstance(robot, PlanarRobot):
+        planar = (
+            isinstance(world, World)
+            and not world.num_bodies
+            and type(features) is not ForwardKinematicsFeatures
+        )
+        return DISC if planar else None
+    same_chain = not isinstance(features, ForwardKinematicsFeatures) or (
+        features.kinematics == robot.kinematics
+    )
+    return SPHERES if same_chain and made_of_spheres(robot, world) else None
 
 
 @dataclass(frozen=True)
@@ -92,6 +134,7 @@ class CompiledWalk:
 
     def __init__(self, predictor: GPPredictor, walk: WalkParameters) -> None:
         inv_ls, centres, centres_sq, alpha, chol_inv_t, _ = predictor.numpy_state()
+        inv_ls = np.broadcast_to(inv_ls, centres.shape[1:])  # one lengthscale or one a feature
         empty = np.zeros((1, 1))
         anchors, anchors_sq, subsets = empty, np.zeros(1), np.zeros((1, 1), dtype=np.int64)
         factors = np.zeros((1, 1, 1))
@@ -108,6 +151,12 @@ class CompiledWalk:
         geometric = predictor.geometric
         world = None if geometric is None else geometric.world
         self.disc = world.disc_geometry() if isinstance(world, World) else _NO_WORLD
+        features = predictor.feature_map
+        fk_arm = features.arm if isinstance(features, ForwardKinematicsFeatures) else None
+        robot = None if geometric is None else geometric.robot
+        spheres = _prior_kind(predictor) == SPHERES and isinstance(robot, ArmRobot)
+        scene = world if spheres and isinstance(world, Scene) else None
+        self.arm = arm_arrays(fk_arm, robot if isinstance(robot, ArmRobot) else None, scene)
         arrays = (inv_ls, centres.T, centres_sq, alpha, head, tail, anchors, anchors_sq)
         self.model = tuple(np.ascontiguousarray(x, dtype=np.float64) for x in arrays) + (
             np.ascontiguousarray(subsets, dtype=np.int64),
@@ -129,7 +178,7 @@ class CompiledWalk:
             [
                 bound,
                 FEATURES[type(predictor.feature_map)],
-                geometric is not None,
+                _prior_kind(predictor),
                 walk.max_fill,
                 walk.max_evaluations,
                 walk.newton_steps,
@@ -161,9 +210,16 @@ class CompiledWalk:
         valid = np.empty(len(params), dtype=np.bool_)
         counts = np.zeros(4, dtype=np.int64)
         rho, gamma = np.asarray(rho, dtype=np.float64), np.asarray(gamma, dtype=np.float64)
-        _walk(curve, params, rho, gamma, self.model, self.disc, self.scalars, self.options,
-              valid, counts)  # fmt: skip
+        _walk(curve, params, rho, gamma, self.model, self.disc, self.arm, self.scalars,
+              self.options, valid, counts)  # fmt: skip
         return valid, WalkCounts(*(int(n) for n in counts))
+
+    def h(self, states: np.ndarray) -> tuple[np.ndarray, WalkCounts]:
+        """(m, D) states -> (m,) h with its sign (CertifiedValidator.h), compiled."""
+        counts = np.zeros(4, dtype=np.int64)
+        states = np.ascontiguousarray(states, dtype=np.float64)
+        h = h_states(states, self.options, self.disc, self.arm, self.model, self.scalars, counts)
+        return h, WalkCounts(*(int(n) for n in counts))
 
 
 @numba.njit(cache=True)
@@ -180,137 +236,14 @@ def _states(curve, params, t):
     return out
 
 
-@numba.njit(cache=True)
-def _scaled_features(states, feature_map, inv_ls):
-    """(m, D) states -> (m, F) features times 1 / lengthscale (gp/features.py's maps)."""
-    if feature_map == 1:  # SE(2): (x, y, cos theta, sin theta)
-        out = np.empty((len(states), 4))
-        for i in range(len(states)):
-            out[i, 0], out[i, 1] = states[i, 0], states[i, 1]
-            out[i, 2], out[i, 3] = math.cos(states[i, 2]), math.sin(states[i, 2])
-    else:
-        out = states.copy()
-    for i in range(len(out)):
-        for j in range(out.shape[1]):
-            out[i, j] *= inv_ls[j]
-    return out
-
-
-@numba.njit(cache=True)
-def _sum_squares(v):
-    total = 0.0
-    for x in v:
-        total += x * x
-    return total
-
-
 @numba.njit(cache=True, error_model="numpy")
-def _h(xs, prior, model, scalars, bound, counts):
-    """(m, F) scaled features, (m,) prior means -> (m,) h, as CertifiedValidator.h computes
-    it: with a variance bound, a lower bound of h where it is >= 0 and h's sign where < 0.
-    `model`: CompiledWalk.model without the lengthscales."""
-    centres_t, centres_sq, alpha, head, tail, anchors_t, anchors_sq, subsets, factors = model
-    mean0, s2, noise, scale = scalars[0], scalars[1], scalars[2], scalars[3]
-    m, n = len(xs), len(centres_sq)
-    k = np.zeros((m, n))
-    bits = np.empty(n, dtype=np.int64)
-    for i in range(m):
-        row = k[i]
-        for f in range(xs.shape[1]):
-            for j in range(n):
-                row[j] += (xs[i, f] - centres_t[f, j]) ** 2
-        _scaled_exp(row, -0.5, s2, bits)
-    mean = mean0 + prior + np.dot(k, alpha)
-    h = np.empty(m)
-    counts[0] += m
-    if bound == SUBSETS:
-        var = _subsets_variance(xs, k, anchors_t, anchors_sq, subsets, factors, s2 + noise)
-    else:
-        v = np.dot(k, head)
-        var = np.empty(m)
-        for i in range(m):
-            var[i] = s2 + noise - _sum_squares(v[i])
-    for i in range(m):
-        if var[i] < VARIANCE_FLOOR:
-            counts[3] += 1
-            var[i] = VARIANCE_FLOOR
-        h[i] = mean[i] - scale * math.sqrt(var[i])
-    # V >= the noise: where even that leaves h >= 0 the sign needs the exact variance, computed
-    # for all such points at once (one pass over the factor, which is n x n for an exact GP).
-    if bound == NO_BOUND:
-        return h
-    unsure = np.nonzero((h < 0) & (mean - scale * math.sqrt(noise) >= 0))[0]
-    if len(unsure):
-        counts[1] += len(unsure)
-        rest = np.dot(k[unsure], tail)  # subsets: the full factor; else the left-out directions
-        for j in range(len(unsure)):
-            i = unsure[j]
-            exact = s2 + noise - _sum_squares(rest[j])
-            if bound == DIRECTIONS:
-                exact -= _sum_squares(v[i])
-            if exact < VARIANCE_FLOOR:
-                counts[3] += 1
-                exact = VARIANCE_FLOOR
-            h[i] = mean[i] - scale * math.sqrt(exact)
-    return h
-
-
-# exp(x) = 2^k exp(r), x = k ln 2 + r with |r| <= ln(2) / 2: Taylor's series to degree 13
-# (remainder below 5e-18) and 2^k from its bits. Written out because numba calls libm's
-# scalar exp per element (PyPI's llvmlite has no vector math library), which made the
-# kernel row the walk's largest cost; this form vectorises and is within 1 ulp of np.exp
-# (tests/test_compiled_walk.py).
-_LOG2E, _LN2_HI, _LN2_LO = 1.4426950408889634, 6.93147180369123816490e-01, 1.9082149292705877e-10
-_TAYLOR = tuple(1.0 / math.factorial(i) for i in range(14))
-
-
-@numba.njit(cache=True, fastmath={"contract"})
-def _scaled_exp(x, a, b, bits):
-    """x <- b exp(a x) in place where a x <= 0 (below -708 it gives b exp(-708)); `bits`:
-    (len(x),) int64 scratch."""
-    for j in range(len(x)):
-        xj = max(a * x[j], -708.0)
-        k = math.floor(xj * _LOG2E + 0.5)
-        r = (xj - k * _LN2_HI) - k * _LN2_LO
-        p = _TAYLOR[13]
-        for c in range(12, -1, -1):
-            p = p * r + _TAYLOR[c]
-        x[j] = p
-        bits[j] = (np.int64(k) + 1023) << 52
-    scale = bits.view(np.float64)
-    for j in range(len(x)):
-        x[j] *= b * scale[j]
-
-
-@numba.njit(cache=True)
-def _subsets_variance(xs, k, anchors_t, anchors_sq, subsets, factors, prior):
-    """The variance given only the subset of pairs of each point's nearest anchor
-    (VarianceBounds.predict_numpy): one product per anchor for its points."""
-    nearest = np.argmin(anchors_sq - 2.0 * np.dot(xs, anchors_t), axis=1)
-    order = np.argsort(nearest)
-    var = np.empty(len(xs))
-    start = 0
-    while start < len(order):
-        anchor, stop = nearest[order[start]], start
-        while stop < len(order) and nearest[order[stop]] == anchor:
-            stop += 1
-        rows, subset = order[start:stop], subsets[anchor]
-        ks = np.empty((len(rows), len(subset)))
-        for r in range(len(rows)):
-            for c in range(len(subset)):
-                ks[r, c] = k[rows[r], subset[c]]
-        v = np.dot(ks, factors[anchor])
-        for r in range(len(rows)):
-            var[rows[r]] = prior - _sum_squares(v[r])
-        start = stop
-    return var
-
-
-@numba.njit(cache=True, error_model="numpy")
-def _reach(h, rho, gamma, scalars, newton_steps):
+def _reach(h, rate, rho, gamma, bend, scalars, newton_steps):
     """Half-width in t certified by each point (CertifiedValidator._reach): the largest tau
     with L d_k(rho tau) + gamma tau <= h + tol, d_k(r) = s sqrt(2 (1 - exp(-r^2 / 2))); in
-    closed form without a geometric mean (gamma = 0), else Newton's method from below."""
+    closed form without a geometric mean (gamma = 0), else Newton's method from below. Where
+    a point has an arm's local rate A = rate[i] > 0 (compiled_arm.py, B = bend), also the
+    tau with (A + L s rho) tau + B tau^2 / 2 <= h + tol (d_k(r) <= s r), in closed form; the
+    larger of the two (each certifies its interval)."""
     s2, lipschitz, tol, shrink = scalars[1], scalars[4], scalars[5], scalars[6]
     out = np.empty(len(h))
     s = math.sqrt(s2)
@@ -328,6 +261,9 @@ def _reach(h, rho, gamma, scalars, newton_steps):
                 slope = s2 * r * math.exp(-0.5 * r * r) / k if k > 0 else s
                 excess = lipschitz * k + gamma * tau - budget
                 tau -= excess / (lipschitz * slope * rho + gamma)
+            if rate[i] > 0:  # the root of B tau^2 / 2 + a tau = budget, stably
+                a = rate[i] + lipschitz * s * rho
+                tau = max(tau, 2.0 * budget / (a + math.sqrt(a * a + 2.0 * bend * budget)))
             out[i] = shrink * tau
         elif u >= 1.0:
             out[i] = np.inf
@@ -337,20 +273,23 @@ def _reach(h, rho, gamma, scalars, newton_steps):
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _walk(curve, params, rho, gamma, model, world, scalars, options, valid, counts):
+def _walk(curve, params, rho, gamma, model, disc, arm, scalars, options, valid, counts):
     """Decide curve e (params[e], scaled length rho[e], geometric rate gamma[e]) into
     valid[e]; counts += (evaluations, exact variances, undecided curves, clamped variances).
-    `model`, `world`, `scalars`, `options`: CompiledWalk's."""
-    bound, feature_map, geometric = options[0], options[1], options[2]
+    `model`, `disc`, `arm`, `scalars`, `options`: CompiledWalk's."""
     max_fill, max_evaluations, newton_steps = options[3], options[4], options[5]
     for e in range(len(params)):
+        bend = 0.0
+        if options[2] == SPHERES and curve == STRAIGHT_EDGE:
+            bend = curvature(params[e, len(params[e]) // 2 :], arm[3][1], arm[3][4])
         t = np.array([0.0, 1.0])
-        h = _h_along(curve, params[e], t, feature_map, geometric, world, model, scalars, bound,
-                     counts)  # fmt: skip
+        known_t, known_r = np.zeros(0), np.zeros(0)
+        h, rate, known_t, known_r = _h_new(curve, params[e], t, rho[e], known_t, known_r,
+                                            options, disc, arm, model, scalars, counts)  # fmt: skip
         ok = h.min() >= 0
         spent = 2
         while ok:
-            reach = _reach(h, rho[e], gamma[e], scalars, newton_steps)
+            reach = _reach(h, rate, rho[e], gamma[e], bend, scalars, newton_steps)
             left, right = t[:-1] + reach[:-1], t[1:] - reach[1:]
             gaps = np.zeros(len(t) - 1, dtype=np.int64)
             for i in range(len(gaps)):
@@ -377,22 +316,55 @@ def _walk(curve, params, rho, gamma, model, world, scalars, options, valid, coun
                         merged_t[at] = left[i] + (j + 0.5) * (right[i] - left[i]) / gaps[i]
                         is_new[at] = True
                         at += 1
-            new_h = _h_along(curve, params[e], merged_t[is_new], feature_map, geometric, world,
-                             model, scalars, bound, counts)  # fmt: skip
+            new_t = merged_t[is_new]
+            new_h, new_rate, known_t, known_r = _h_new(curve, params[e], new_t, rho[e], known_t,
+                                                        known_r, options, disc, arm, model,
+                                                        scalars, counts)  # fmt: skip
             if new_h.min() < 0:
                 ok = False
                 break
-            merged_h = np.empty(len(merged_t))
-            merged_h[~is_new] = h
-            merged_h[is_new] = new_h
-            t, h = merged_t, merged_h
+            merged_h, merged_rate = np.empty(len(merged_t)), np.empty(len(merged_t))
+            merged_h[~is_new], merged_rate[~is_new] = h, rate
+            merged_h[is_new], merged_rate[is_new] = new_h, new_rate
+            t, h, rate = merged_t, merged_h, merged_rate
         valid[e] = ok
 
 
-@numba.njit(cache=True)
-def _h_along(curve, params, t, features, geometric, world, model, scalars, bound, counts):
-    """h at fractions t of one curve: its states, their features, the geometric prior mean."""
+@numba.njit(cache=True, error_model="numpy")
+def _h_new(curve, params, t, rho, known_t, known_r, options, disc, arm, model, scalars, counts):
+    """h at fractions t of one curve for the walk, their arm's local rates (0 where there is
+    none: compiled_arm.py), and the points whose GP part is known.
+
+    With a geometric prior mean, h = d_geom + r with r = E[r] - sqrt(2) c sqrt(V), and r alone
+    obeys |r(t) - r(t')| <= L d_k(rho |t - t'|) (CertifiedValidator's argument without the
+    d_geom term). So a point whose d_geom is computed gets the lower bound
+    d_geom(t) + max_j (r_j - L d_k(rho |t - t_j|)) from the points t_j where the GP was
+    evaluated (r_j = h_j - d_geom_j, itself a lower bound of r(t_j)), and the GP only where
+    that bound is negative (a rejection needs h's own sign) or gives away more than
+    GP_LOSS_SHARE of itself (a smaller radius would cost more points than the GP). Returns
+    h (lower bounds where >= 0, h's sign where < 0), the rates and the known points with
+    this call's."""
     states = _states(curve, params, t)
-    prior = disc_distance(states[:, :2], *world) if geometric else np.zeros(len(t))
-    xs = _scaled_features(states, features, model[0])
-    return _h(xs, prior, model[1:], scalars, bound, counts)
+    step = params[len(params) // 2 :] if curve == STRAIGHT_EDGE else np.zeros(0)
+    xs, prior, rate = inputs(states, options, disc, arm, model[0], step)
+    h = np.empty(len(t))
+    exact = np.ones(len(t), dtype=np.bool_)
+    if options[2] != NO_PRIOR:
+        lipschitz, s = scalars[4], math.sqrt(scalars[1])
+        for i in range(len(t)):
+            best, given = -np.inf, 0.0
+            for j in range(len(known_t)):
+                r = rho * abs(t[i] - known_t[j])
+                loss = lipschitz * s * math.sqrt(2.0 * -math.expm1(-0.5 * r * r))
+                if known_r[j] - loss > best:
+                    best, given = known_r[j] - loss, loss
+            bound = prior[i] + best
+            if bound >= 0 and given <= GP_LOSS_SHARE * bound:
+                h[i], exact[i] = bound, False
+    rows = np.nonzero(exact)[0]
+    counts[0] += len(t) - len(rows)
+    if len(rows):
+        h[rows] = gp_h(xs[rows], prior[rows], model[1:], scalars, options[0], counts)
+    known_t = np.concatenate((known_t, t[rows]))
+    known_r = np.concatenate((known_r, h[rows] - prior[rows]))
+    return h, rate, known_t, known_r

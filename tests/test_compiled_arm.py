@@ -1,0 +1,119 @@
+"""The compiled walk on an arm made of spheres (the MotionBenchMaker Panda, fk features, the
+geometric prior mean): its local rate bound against dense clearances, its verdicts against
+brute force and against the numpy walk."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from ccgp_torch.config import ArmRobotConfig, SceneConfig, validate_config
+from ccgp_torch.gp import GPPredictor
+from ccgp_torch.gp.features import ForwardKinematicsFeatures
+from ccgp_torch.gp.geometric import GeometricMean
+from ccgp_torch.planning.certified import CertifiedValidator
+from ccgp_torch.planning.compiled_arm import arm_arrays, curvature, local_rate
+from ccgp_torch.robots import make_robot
+from ccgp_torch.robots.arm import ArmRobot
+from ccgp_torch.worlds.scene import Scene
+from tests.helpers import assert_certified_sound, brute_min_g
+
+
+@pytest.fixture(scope="module")
+def panda() -> ArmRobot:
+    files = {"urdf": "panda/panda_spherized.urdf", "srdf": "panda/panda.srdf"}  # shipped
+    return make_robot(ArmRobotConfig(**files, group="panda_arm", self_collision=True))
+
+
+@pytest.fixture(scope="module")
+def scene() -> Scene:
+    """A shelf board, a post and a ball in front of the arm."""
+    obstacles = [
+        {"type": "box", "center": [0.55, 0.0, 0.45], "size": [0.3, 0.8, 0.04]},
+        {"type": "box", "center": [-0.4, -0.4, 0.5], "size": [0.1, 0.1, 1.0]},
+        {"type": "sphere", "center": [0.4, 0.35, 0.7], "radius": 0.1},
+    ]
+    config = validate_config(SceneConfig, {"kind": "scene", "obstacles": obstacles}, "t", None)
+    return Scene.from_config(config)
+
+
+def motions(arm: ArmRobot, count: int, length: float, seed: int):
+    """Straight motions a -> b within the joint limits, up to `length` rad long."""
+    rng = np.random.default_rng(seed)
+    low, high = arm.state_bounds(None).T
+    a = rng.uniform(low, high, (count, arm.state_dim))
+    step = rng.normal(size=a.shape)
+    step *= rng.uniform(0.05, length, (count, 1)) / np.linalg.norm(step, axis=1, keepdims=True)
+    return a, np.clip(a + step, low, high)
+
+
+def test_the_local_rate_bounds_the_clearance_along_motions(panda, scene):
+    """d(t) >= d(t_i) - A tau - B tau^2 / 2 for tau = |t - t_i| (compiled_arm.py), against
+    the clearance at 401 points of each motion; A never above the global rate, often well
+    below it, and the bound not loose by more than a few times where the clearance changes
+    fastest."""
+    chain, _, _, rates = arm_arrays(None, panda, scene)
+    a, b = motions(panda, 120, 1.5, seed=0)
+    t = np.linspace(0.0, 1.0, 401)
+    worst, ratio = 0.0, []
+    for start, end in zip(a, b, strict=True):
+        step = end - start
+        q = start + t[:, None] * step
+        d = panda.clearance(scene, torch.as_tensor(q)).numpy()
+        rate = local_rate(panda.transforms(q), step, chain[2], *rates[:4])
+        bend = curvature(step, rates[1], rates[4])
+        gamma = float(panda.clearance_rate(step))
+        assert np.all(rate <= gamma + 1e-12)
+        ratio.append(np.median(rate) / gamma)
+        for i in range(0, len(t), 20):
+            tau = np.abs(t - t[i])
+            allowed = rate[i] * tau + 0.5 * bend * tau**2
+            assert np.all(d >= d[i] - allowed - 1e-12)
+            moved = tau > 0
+            worst = max(worst, float(np.max((d[i] - d[moved]) / allowed[moved])))
+    assert np.median(ratio) < 0.8  # the local rate pays
+    assert worst > 0.25  # the bound is not vacuous
+
+
+@pytest.fixture(scope="module")
+def predictor(panda, scene) -> GPPredictor:
+    """An exact GP of a smooth residual on the Panda's fk features, with the geometric mean
+    of the spherized arm in the scene."""
+    features = ForwardKinematicsFeatures(panda.kinematics)
+    rng = np.random.default_rng(1)
+    low, high = panda.state_bounds(None).T
+    x = torch.as_tensor(rng.uniform(low, high, (300, panda.state_dim)))
+    y = 0.01 * torch.sin(x.sum(-1)) - 0.005
+    model = GPPredictor.exact(features(x), y, torch.tensor([0.6]), 1e-4, 1e-5, 0.0)
+    model.feature_map = features
+    model.geometric = GeometricMean(features.arm, scene)
+    return model
+
+
+@pytest.fixture(scope="module")
+def edges(predictor):
+    """150 motions up to 0.6 rad and g's minimum over 1001 points of each (brute force)."""
+    a, b = motions(predictor.geometric.robot, 150, 0.6, seed=2)
+    return a, b, brute_min_g(predictor, a, b, count=1001)
+
+
+@pytest.mark.parametrize("delta", [0.05, pytest.param(0.3, marks=pytest.mark.slow)])
+def test_the_compiled_arm_walk_is_sound_and_decides_as_the_numpy_walk(predictor, edges, delta):
+    """No false accept against brute force, every clearly valid edge accepted; away from the
+    threshold the same verdicts as the numpy walk (global rate, GP at every point), with
+    fewer g-evaluations."""
+    a, b, truth = edges
+    compiled = CertifiedValidator(predictor, delta=delta)
+    reference = CertifiedValidator(predictor, delta=delta, compiled=False)
+    assert compiled.walk is not None and reference.walk is None
+    verdict = assert_certified_sound(compiled, a, b, count=1001, truth=truth)
+    numpy_verdict = assert_certified_sound(reference, a, b, count=1001, truth=truth)
+    clear = (truth < compiled.c - 1e-6) | (truth >= compiled.c + 1e-3)
+    np.testing.assert_array_equal(verdict[clear], numpy_verdict[clear])
+    assert 0 < verdict.sum() < len(verdict)
+    assert compiled.stats.evaluations < 0.85 * reference.stats.evaluations
+    states = np.concatenate([a[:30], b[:30]])  # the state checks: h's bound and its sign
+    h, h_numpy = compiled.h(states), reference.h(states)
+    np.testing.assert_array_equal(h >= 0, h_numpy >= 0)
+    np.testing.assert_allclose(h[h >= 0], h_numpy[h >= 0], rtol=0, atol=1e-12)
