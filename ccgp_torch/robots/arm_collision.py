@@ -53,7 +53,6 @@ def sphere_clearance(
     centres = np.empty((count, 3))
     balls = np.empty((groups, 3))
     bounds = np.empty(groups * obstacles + len(group_pairs))
-    local = np.empty(3)
     for i in range(n):
         for g in range(groups):
             frame = transforms[i, links[g]]
@@ -64,7 +63,7 @@ def sphere_clearance(
                 d = obstacle_distance(
                     balls[g], o, box_centers, box_half, box_rotations, sphere_centers,
                     sphere_radii, cylinder_centers, cylinder_radii, cylinder_half_lengths,
-                    cylinder_rotations, local,
+                    cylinder_rotations,
                 )  # fmt: skip
                 bounds[g * obstacles + o] = d - ball_radii[g]
         for p in range(len(group_pairs)):
@@ -82,7 +81,7 @@ def sphere_clearance(
                     d = obstacle_distance(
                         centres[k], o, box_centers, box_half, box_rotations, sphere_centers,
                         sphere_radii, cylinder_centers, cylinder_radii, cylinder_half_lengths,
-                        cylinder_rotations, local,
+                        cylinder_rotations,
                     )  # fmt: skip
                     best = min(best, d - radii[k])
             else:

@@ -231,13 +231,12 @@ def scene_distances(
     every state, where numpy's per-call overhead on (P, O, 3) arrays dominated."""
     count = len(box_centers) + len(sphere_centers) + len(cylinder_centers)
     out = np.empty((len(points), count))
-    local = np.empty(3)
     for i in range(len(points)):
         for j in range(count):
             out[i, j] = obstacle_distance(
                 points[i], j, box_centers, box_half, box_rotations, sphere_centers,
                 sphere_radii, cylinder_centers, cylinder_radii, cylinder_half_lengths,
-                cylinder_rotations, local,
+                cylinder_rotations,
             )  # fmt: skip
     return out
 
@@ -245,39 +244,42 @@ def scene_distances(
 @numba.njit(cache=True)
 def obstacle_distance(
     point, j, box_centers, box_half, box_rotations, sphere_centers, sphere_radii,
-    cylinder_centers, cylinder_radii, cylinder_half_lengths, cylinder_rotations, local,
+    cylinder_centers, cylinder_radii, cylinder_half_lengths, cylinder_rotations,
 ):  # fmt: skip
     """The signed distance from a point to obstacle j (boxes, then spheres, then cylinders):
     the point in the obstacle's frame (rotation: frame -> world) and the box's (or the
     cylinder's radial and axial) signed distance from its excess over the half extents.
-    `local` is a (3,) scratch array."""
+    Written in scalars: array views and a scratch vector made it several times slower."""
     nb, ns = len(box_centers), len(sphere_centers)
     if j < nb:
-        _to_frame(point, box_centers[j], box_rotations[j], local)
+        x, y, z = _to_frame(point, box_centers, box_rotations, j)
         return _excess_distance(
-            abs(local[0]) - box_half[j, 0],
-            abs(local[1]) - box_half[j, 1],
-            abs(local[2]) - box_half[j, 2],
+            abs(x) - box_half[j, 0], abs(y) - box_half[j, 1], abs(z) - box_half[j, 2]
         )
     if j < nb + ns:
-        gap = point - sphere_centers[j - nb]
-        return math.sqrt(gap[0] ** 2 + gap[1] ** 2 + gap[2] ** 2) - sphere_radii[j - nb]
+        s = j - nb
+        gap = (
+            (point[0] - sphere_centers[s, 0]) ** 2
+            + (point[1] - sphere_centers[s, 1]) ** 2
+            + (point[2] - sphere_centers[s, 2]) ** 2
+        )
+        return math.sqrt(gap) - sphere_radii[s]
     c = j - nb - ns
-    _to_frame(point, cylinder_centers[c], cylinder_rotations[c], local)
-    radial = math.hypot(local[0], local[1]) - cylinder_radii[c]
-    axial = abs(local[2]) - cylinder_half_lengths[c]
-    return _excess_distance(radial, axial, -np.inf)
+    x, y, z = _to_frame(point, cylinder_centers, cylinder_rotations, c)
+    radial = math.hypot(x, y) - cylinder_radii[c]
+    return _excess_distance(radial, abs(z) - cylinder_half_lengths[c], -np.inf)
 
 
 @numba.njit(cache=True)
-def _to_frame(point, center, rotation, out):
-    """out <- R^T (point - center): a world point in the frame whose axes are R's columns."""
-    for k in range(3):
-        out[k] = (
-            (point[0] - center[0]) * rotation[0, k]
-            + (point[1] - center[1]) * rotation[1, k]
-            + (point[2] - center[2]) * rotation[2, k]
-        )
+def _to_frame(point, centers, rotations, j):
+    """R_j^T (point - c_j): a world point in obstacle j's frame (the axes are R_j's columns)."""
+    x, y, z = point[0] - centers[j, 0], point[1] - centers[j, 1], point[2] - centers[j, 2]
+    r = rotations
+    return (
+        x * r[j, 0, 0] + y * r[j, 1, 0] + z * r[j, 2, 0],
+        x * r[j, 0, 1] + y * r[j, 1, 1] + z * r[j, 2, 1],
+        x * r[j, 0, 2] + y * r[j, 1, 2] + z * r[j, 2, 2],
+    )
 
 
 @numba.njit(cache=True)
