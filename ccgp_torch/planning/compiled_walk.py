@@ -317,17 +317,43 @@ def _walk(curve, params, rho, gamma, model, disc, arm, scalars, options, valid, 
                         is_new[at] = True
                         at += 1
             new_t = merged_t[is_new]
-            new_h, new_rate, known_t, known_r = _h_new(curve, params[e], new_t, rho[e], known_t,
-                                                        known_r, options, disc, arm, model,
-                                                        scalars, counts)  # fmt: skip
-            if new_h.min() < 0:
-                ok = False
+            new_h, new_rate = np.empty(need), np.empty(need)
+            # An arm's points cost their geometry each, so they go coarse to fine in growing
+            # chunks and a rejection stops the round; a planar model's GP batch pays whole.
+            order = _coarse_to_fine(need) if options[2] == SPHERES else np.arange(need)
+            done, chunk = 0, 2 if options[2] == SPHERES else need
+            while done < need and ok:
+                rows = order[done : done + chunk]
+                got_h, got_rate, known_t, known_r = _h_new(curve, params[e], new_t[rows], rho[e],
+                                                           known_t, known_r, options, disc, arm,
+                                                           model, scalars, counts)  # fmt: skip
+                new_h[rows], new_rate[rows] = got_h, got_rate
+                ok = got_h.min() >= 0
+                done, chunk = done + chunk, 2 * chunk
+            if not ok:
                 break
             merged_h, merged_rate = np.empty(len(merged_t)), np.empty(len(merged_t))
             merged_h[~is_new], merged_rate[~is_new] = h, rate
             merged_h[is_new], merged_rate[is_new] = new_h, new_rate
             t, h, rate = merged_t, merged_h, merged_rate
         valid[e] = ok
+
+
+@numba.njit(cache=True)
+def _coarse_to_fine(count):
+    """0 .. count - 1 in bit-reversed order (0, 4, 2, 6, 1, ... of 8): each prefix spreads
+    over the range, so the first points of a round sample all of its gaps."""
+    bits = 0
+    while (1 << bits) < count:
+        bits += 1
+    keys = np.empty(count, dtype=np.int64)
+    for i in range(count):
+        reversed_i, x = 0, i
+        for _ in range(bits):
+            reversed_i = (reversed_i << 1) | (x & 1)
+            x >>= 1
+        keys[i] = reversed_i
+    return np.argsort(keys)
 
 
 @numba.njit(cache=True, error_model="numpy")
