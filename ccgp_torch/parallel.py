@@ -8,13 +8,14 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import sys
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from contextlib import contextmanager
 from typing import Any, Literal
 
 import torch
-from threadpoolctl import threadpool_limits
+from threadpoolctl import ThreadpoolController
 from tqdm.auto import tqdm
 
 from ccgp_torch.errors import ConfigError
@@ -37,6 +38,20 @@ def _one_thread_per_worker() -> Iterator[None]:
             os.environ.pop(name, None)
 
 
+_pools: dict[int, ThreadpoolController] = {}
+
+
+def _thread_pools() -> ThreadpoolController:
+    """The process's BLAS and OpenMP pools, found again only after a module was imported
+    (one may have loaded another BLAS, as scipy does): threadpoolctl's search reads
+    /proc/self/maps, about 2 ms a call, which every plan paid inside its timer."""
+    key = len(sys.modules)
+    if key not in _pools:
+        _pools.clear()
+        _pools[key] = ThreadpoolController()
+    return _pools[key]
+
+
 @contextmanager
 def intra_op_threads(count: int | None) -> Iterator[None]:
     """Run the block with `count` torch and BLAS threads (None: leave them as they are).
@@ -51,7 +66,7 @@ def intra_op_threads(count: int | None) -> Iterator[None]:
     before = torch.get_num_threads()
     torch.set_num_threads(count)
     try:
-        with threadpool_limits(count):
+        with _thread_pools().limit(limits=count):
             yield
     finally:
         torch.set_num_threads(before)

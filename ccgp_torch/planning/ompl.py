@@ -278,11 +278,11 @@ def plan_path(
         algo.setRange(step_range)
     algo.setProblemDefinition(pdef)
     algo.setup()
-    t0 = time.perf_counter()
     bar = _time_bar(planner, time_limit) if progress and not threaded else None
     with intra_op_threads(threads):
+        t0 = time.perf_counter()
         algo.solve(_budget(float(time_limit), max_edges, motion_validator, bar))
-    elapsed = time.perf_counter() - t0
+        elapsed = time.perf_counter() - t0
     if bar is not None:
         bar.close()
     solved = pdef.hasExactSolution()
