@@ -117,29 +117,26 @@ def local_rate(frames, step, axes, moved, joints, carrier, offsets):
     lies beyond (carrier frame index >= moved[j]; joint j turns state coordinate
     joints[j]); `axes`: each frame's joint axis in its own frame, which the joint's rotation
     leaves in place."""
-    m, count = frames.shape[0], len(carrier)
+    m, count, joints_count = frames.shape[0], len(carrier), len(moved)
     out = np.zeros(m)
-    centre = np.empty(3)
+    axis, origin = np.empty((joints_count, 3)), np.empty((joints_count, 3))
     for i in range(m):
+        for j in range(joints_count):  # each joint's axis and origin in the world, once
+            joint, a = frames[i, moved[j]], axes[moved[j]]
+            for r in range(3):
+                axis[j, r] = joint[r, 0] * a[0] + joint[r, 1] * a[1] + joint[r, 2] * a[2]
+                origin[j, r] = joint[r, 3]
         for s in range(count):
             pose, p = frames[i, carrier[s]], offsets[s]
-            for r in range(3):
-                centre[r] = pose[r, 0] * p[0] + pose[r, 1] * p[1] + pose[r, 2] * p[2] + pose[r, 3]
+            c0 = pose[0, 0] * p[0] + pose[0, 1] * p[1] + pose[0, 2] * p[2] + pose[0, 3]
+            c1 = pose[1, 0] * p[0] + pose[1, 1] * p[1] + pose[1, 2] * p[2] + pose[1, 3]
+            c2 = pose[2, 0] * p[0] + pose[2, 1] * p[1] + pose[2, 2] * p[2] + pose[2, 3]
             rate = 0.0
-            for j in range(len(moved)):
-                f = moved[j]
-                if carrier[s] < f:
-                    continue
-                joint, a = frames[i, f], axes[f]
-                w0 = joint[0, 0] * a[0] + joint[0, 1] * a[1] + joint[0, 2] * a[2]
-                w1 = joint[1, 0] * a[0] + joint[1, 1] * a[1] + joint[1, 2] * a[2]
-                w2 = joint[2, 0] * a[0] + joint[2, 1] * a[1] + joint[2, 2] * a[2]
-                d0, d1, d2 = (
-                    centre[0] - joint[0, 3],
-                    centre[1] - joint[1, 3],
-                    centre[2] - joint[2, 3],
-                )
-                along = d0 * w0 + d1 * w1 + d2 * w2
+            for j in range(joints_count):
+                if carrier[s] < moved[j]:
+                    break  # joints in chain order: the later ones do not move this centre
+                d0, d1, d2 = c0 - origin[j, 0], c1 - origin[j, 1], c2 - origin[j, 2]
+                along = d0 * axis[j, 0] + d1 * axis[j, 1] + d2 * axis[j, 2]
                 off = d0 * d0 + d1 * d1 + d2 * d2 - along * along
                 rate += abs(step[joints[j]]) * math.sqrt(max(off, 0.0))
             out[i] = max(out[i], rate)

@@ -284,8 +284,19 @@ def _walk(curve, params, rho, gamma, model, disc, arm, scalars, options, valid, 
             bend = curvature(params[e, len(params[e]) // 2 :], arm[3][1], arm[3][4])
         t = np.array([0.0, 1.0])
         known_t, known_r = np.zeros(0), np.zeros(0)
-        h, rate, known_t, known_r = _h_new(curve, params[e], t, rho[e], known_t, known_r,
-                                            options, disc, arm, model, scalars, counts)  # fmt: skip
+        if options[2] == SPHERES:  # an arm's far end is bounded from its near end's GP part
+            h, rate = np.full(2, -np.inf), np.zeros(2)
+            for i in range(2):
+                got_h, got_rate, known_t, known_r = _h_new(curve, params[e], t[i : i + 1], rho[e],
+                                                           known_t, known_r, options, disc, arm,
+                                                           model, scalars, counts)  # fmt: skip
+                h[i], rate[i] = got_h[0], got_rate[0]
+                if got_h[0] < 0:
+                    break
+        else:
+            h, rate, known_t, known_r = _h_new(curve, params[e], t, rho[e], known_t,
+                                                known_r, options, disc, arm, model, scalars,
+                                                counts)  # fmt: skip
         ok = h.min() >= 0
         spent = 2
         while ok:
