@@ -170,7 +170,7 @@ class CertifiedValidator(EdgeValidator):
         geometric = self.certificate.geometric
         gamma = geometric.rate(step) if geometric else np.zeros(len(step))
         if self.walk is not None:
-            valid, counts = self.walk.edges(a, step, rho, gamma)
+            valid, counts = self.walk.edges(a, b, rho, gamma)
             self._tally(counts)
             return valid
         return self._decide_batch(lambda ids, t: a[ids] + t[:, None] * step[ids], rho, gamma)

@@ -24,9 +24,9 @@ NO_PRIOR, DISC, SPHERES = 0, 1, 2  # geometric prior means: none, planar disc, a
 
 @numba.njit(cache=True)
 def h_states(states, options, disc, arm, model, scalars, counts):
-    """h at (m, D) states (gp_h of their inputs)."""
+    """h at (m, D) states (gp_h of their inputs), and their geometric prior means."""
     xs, prior, _ = inputs(states, options, disc, arm, model[0], np.zeros(0))
-    return gp_h(xs, prior, model[1:], scalars, options[0], counts)
+    return gp_h(xs, prior, model[1:], scalars, options[0], counts), prior
 
 
 @numba.njit(cache=True)

@@ -57,6 +57,7 @@ from ccgp_torch.worlds import Scene
 from ccgp_torch.worlds.world import World
 
 STRAIGHT_EDGE, DUBINS_CURVE = 0, 1
+KNOWN_STATES = 100_000  # GP parts kept for edges that start at a state seen before
 FEATURES = {FeatureMap: IDENTITY, SE2Features: SE2, ForwardKinematicsFeatures: FK}
 GP_LOSS_SHARE = 0.1  # largest share of a point's h bound its GP part's Lipschitz loss may take
 _NO_WORLD = (np.zeros((0, 2)), np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0), 0.0)
@@ -185,17 +186,18 @@ class CompiledWalk:
             ],
             dtype=np.int64,
         )
+        self._known: dict[bytes, float] = {}  # GP parts by state (_remember)
         # Compile now (or load numba's cache: ~0.2 s), not inside a planner's time budget: the
         # first compilation after an install takes seconds.
-        self._walk(STRAIGHT_EDGE, np.zeros((0, 2)), [], [])
+        self._walk(STRAIGHT_EDGE, np.zeros((0, 3)), [], [])
 
     def edges(
-        self, a: np.ndarray, step: np.ndarray, rho: np.ndarray, gamma: np.ndarray
+        self, a: np.ndarray, b: np.ndarray, rho: np.ndarray, gamma: np.ndarray
     ) -> tuple[np.ndarray, WalkCounts]:
-        """(E,) whether each straight edge a + t step (both (E, D)) is valid; rho and gamma
-        (E,) its scaled length and geometric rate (CertifiedValidator._decide_edges)."""
-        params = np.ascontiguousarray(np.concatenate([a, step], axis=1), dtype=np.float64)
-        return self._walk(STRAIGHT_EDGE, params, rho, gamma)
+        """(E,) whether each straight edge a -> b (both (E, D)) is valid; rho and gamma (E,)
+        its scaled length and geometric rate (CertifiedValidator._decide_edges)."""
+        params = np.concatenate([a, b - a, b], axis=1)
+        return self._walk(STRAIGHT_EDGE, np.ascontiguousarray(params, dtype=np.float64), rho, gamma)
 
     def curve(self, segments: DubinsSegments, rho: float, gamma: float) -> tuple[bool, WalkCounts]:
         """Whether the Dubins curve is valid; rho its scaled length, gamma the geometric
@@ -210,29 +212,50 @@ class CompiledWalk:
         valid = np.empty(len(params), dtype=np.bool_)
         counts = np.zeros(4, dtype=np.int64)
         rho, gamma = np.asarray(rho, dtype=np.float64), np.asarray(gamma, dtype=np.float64)
+        dim = params.shape[1] // 3
+        remember = curve == STRAIGHT_EDGE and self.options[2] == SPHERES
+        ends = np.full((len(params), 2), np.nan)
+        if remember:  # the GP parts known at the edges' starts
+            ends[:, 0] = [self._known.get(a.tobytes(), np.nan) for a in params[:, :dim]]
         _walk(curve, params, rho, gamma, self.model, self.disc, self.arm, self.scalars,
-              self.options, valid, counts)  # fmt: skip
+              self.options, ends, valid, counts)  # fmt: skip
+        if remember:
+            self._remember(np.concatenate([params[:, :dim], params[:, 2 * dim :]]), ends.T.ravel())
         return valid, WalkCounts(*(int(n) for n in counts))
 
     def h(self, states: np.ndarray) -> tuple[np.ndarray, WalkCounts]:
         """(m, D) states -> (m,) h with its sign (CertifiedValidator.h), compiled."""
         counts = np.zeros(4, dtype=np.int64)
         states = np.ascontiguousarray(states, dtype=np.float64)
-        h = h_states(states, self.options, self.disc, self.arm, self.model, self.scalars, counts)
+        h, prior = h_states(states, self.options, self.disc, self.arm, self.model, self.scalars,
+                            counts)  # fmt: skip
+        if self.options[2] == SPHERES:
+            self._remember(states, np.where(h >= 0, h - prior, np.nan))
         return h, WalkCounts(*(int(n) for n in counts))
+
+    def _remember(self, states: np.ndarray, parts: np.ndarray) -> None:
+        """Keep the GP part r = h - d_geom (a lower bound of it: h >= 0 there) of the states
+        where it is known, by their exact bytes, for the edges that start at them (an arm's
+        planner checks a state, then the edge from it; it grows its trees from states it
+        checked edges to). Forgotten past KNOWN_STATES."""
+        if len(self._known) > KNOWN_STATES:
+            self._known.clear()
+        for state, part in zip(states, parts, strict=True):
+            if part == part:  # not NaN
+                self._known[state.tobytes()] = float(part)
 
 
 @numba.njit(cache=True)
 def _states(curve, params, t):
-    """(m,) t in [0, 1] -> (m, D) states along a straight edge (params: a, b - a) or a Dubins
-    curve (params: start pose, radius, turns, lengths)."""
+    """(m,) t in [0, 1] -> (m, D) states along a straight edge (params: a, b - a, b; b itself
+    at t = 1) or a Dubins curve (params: start pose, radius, turns, lengths)."""
     if curve == DUBINS_CURVE:
         return dubins_poses(params[:3], params[3], params[4:7], params[7:10], t)
-    dim = len(params) // 2
+    dim = len(params) // 3
     out = np.empty((len(t), dim))
     for i in range(len(t)):
         for j in range(dim):
-            out[i, j] = params[j] + t[i] * params[dim + j]
+            out[i, j] = params[2 * dim + j] if t[i] == 1.0 else params[j] + t[i] * params[dim + j]
     return out
 
 
@@ -273,17 +296,21 @@ def _reach(h, rate, rho, gamma, bend, scalars, newton_steps):
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _walk(curve, params, rho, gamma, model, disc, arm, scalars, options, valid, counts):
+def _walk(curve, params, rho, gamma, model, disc, arm, scalars, options, ends, valid, counts):
     """Decide curve e (params[e], scaled length rho[e], geometric rate gamma[e]) into
     valid[e]; counts += (evaluations, exact variances, undecided curves, clamped variances).
-    `model`, `disc`, `arm`, `scalars`, `options`: CompiledWalk's."""
+    ends[e]: the GP parts at t = 0 and 1, in where known (NaN: not), out where the GP gave
+    them (with h >= 0). `model`, `disc`, `arm`, `scalars`, `options`: CompiledWalk's."""
     max_fill, max_evaluations, newton_steps = options[3], options[4], options[5]
     for e in range(len(params)):
         bend = 0.0
         if options[2] == SPHERES and curve == STRAIGHT_EDGE:
-            bend = curvature(params[e, len(params[e]) // 2 :], arm[3][1], arm[3][4])
+            dim = len(params[e]) // 3
+            bend = curvature(params[e, dim : 2 * dim], arm[3][1], arm[3][4])
         t = np.array([0.0, 1.0])
         known_t, known_r = np.zeros(0), np.zeros(0)
+        if ends[e, 0] == ends[e, 0]:  # not NaN
+            known_t, known_r = np.zeros(1), ends[e, :1].copy()
         if options[2] == SPHERES:  # an arm's far end is bounded from its near end's GP part
             h, rate = np.full(2, -np.inf), np.zeros(2)
             for i in range(2):
@@ -298,6 +325,9 @@ def _walk(curve, params, rho, gamma, model, disc, arm, scalars, options, valid, 
                                                 known_r, options, disc, arm, model, scalars,
                                                 counts)  # fmt: skip
         ok = h.min() >= 0
+        for j in range(len(known_t)):  # the ends' GP parts, for the edges that start there
+            if known_t[j] == 0.0 or known_t[j] == 1.0:
+                ends[e, int(known_t[j])] = known_r[j] if h[int(known_t[j])] >= 0 else np.nan
         spent = 2
         while ok:
             reach = _reach(h, rate, rho[e], gamma[e], bend, scalars, newton_steps)
@@ -382,7 +412,8 @@ def _h_new(curve, params, t, rho, known_t, known_r, options, disc, arm, model, s
     h (lower bounds where >= 0, h's sign where < 0), the rates and the known points with
     this call's."""
     states = _states(curve, params, t)
-    step = params[len(params) // 2 :] if curve == STRAIGHT_EDGE else np.zeros(0)
+    dim = len(params) // 3
+    step = params[dim : 2 * dim] if curve == STRAIGHT_EDGE else np.zeros(0)
     xs, prior, rate = inputs(states, options, disc, arm, model[0], step)
     h = np.empty(len(t))
     exact = np.ones(len(t), dtype=np.bool_)
