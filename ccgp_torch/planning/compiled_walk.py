@@ -308,26 +308,9 @@ def _walk(curve, params, rho, gamma, model, disc, arm, scalars, options, ends, v
             dim = len(params[e]) // 3
             bend = curvature(params[e, dim : 2 * dim], arm[3][1], arm[3][4])
         t = np.array([0.0, 1.0])
-        known_t, known_r = np.zeros(0), np.zeros(0)
-        if ends[e, 0] == ends[e, 0]:  # not NaN
-            known_t, known_r = np.zeros(1), ends[e, :1].copy()
-        if options[2] == SPHERES:  # an arm's far end is bounded from its near end's GP part
-            h, rate = np.full(2, -np.inf), np.zeros(2)
-            for i in range(2):
-                got_h, got_rate, known_t, known_r = _h_new(curve, params[e], t[i : i + 1], rho[e],
-                                                           known_t, known_r, options, disc, arm,
-                                                           model, scalars, counts)  # fmt: skip
-                h[i], rate[i] = got_h[0], got_rate[0]
-                if got_h[0] < 0:
-                    break
-        else:
-            h, rate, known_t, known_r = _h_new(curve, params[e], t, rho[e], known_t,
-                                                known_r, options, disc, arm, model, scalars,
-                                                counts)  # fmt: skip
+        h, rate, known_t, known_r = _h_ends(curve, params[e], rho[e], options, disc, arm, model,
+                                            scalars, ends[e], counts)  # fmt: skip
         ok = h.min() >= 0
-        for j in range(len(known_t)):  # the ends' GP parts, for the edges that start there
-            if known_t[j] == 0.0 or known_t[j] == 1.0:
-                ends[e, int(known_t[j])] = known_r[j] if h[int(known_t[j])] >= 0 else np.nan
         spent = 2
         while ok:
             reach = _reach(h, rate, rho[e], gamma[e], bend, scalars, newton_steps)
@@ -378,6 +361,34 @@ def _walk(curve, params, rho, gamma, model, disc, arm, scalars, options, ends, v
             merged_h[is_new], merged_rate[is_new] = new_h, new_rate
             t, h, rate = merged_t, merged_h, merged_rate
         valid[e] = ok
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _h_ends(curve, params, rho, options, disc, arm, model, scalars, ends, counts):
+    """h at both ends of a curve (_h_new): the start's GP part from `ends[0]` where known (not
+    NaN), an arm's far end bounded from its near end's; `ends` <- the GP parts the ends got
+    (NaN where h < 0). Returns h, the rates and the known points, as _h_new."""
+    t = np.array([0.0, 1.0])
+    known_t, known_r = np.zeros(0), np.zeros(0)
+    if ends[0] == ends[0]:  # not NaN
+        known_t, known_r = np.zeros(1), ends[:1].copy()
+    if options[2] == SPHERES:
+        h, rate = np.full(2, -np.inf), np.zeros(2)
+        for i in range(2):
+            got_h, got_rate, known_t, known_r = _h_new(curve, params, t[i : i + 1], rho, known_t,
+                                                       known_r, options, disc, arm, model,
+                                                       scalars, counts)  # fmt: skip
+            h[i], rate[i] = got_h[0], got_rate[0]
+            if got_h[0] < 0:
+                break
+    else:
+        h, rate, known_t, known_r = _h_new(curve, params, t, rho, known_t, known_r, options,
+                                            disc, arm, model, scalars, counts)  # fmt: skip
+    for j in range(len(known_t)):
+        if known_t[j] == 0.0 or known_t[j] == 1.0:
+            end = int(known_t[j])
+            ends[end] = known_r[j] if h[end] >= 0 else np.nan
+    return h, rate, known_t, known_r
 
 
 @numba.njit(cache=True)
