@@ -76,16 +76,18 @@ def test_the_local_rate_bounds_the_clearance_along_motions(panda, scene):
     assert worst > 0.25  # the bound is not vacuous
 
 
-@pytest.fixture(scope="module")
-def predictor(panda, scene) -> GPPredictor:
+@pytest.fixture(scope="module", params=[0.6, 20.0], ids=["short", "long"])
+def predictor(panda, scene, request) -> GPPredictor:
     """An exact GP of a smooth residual on the Panda's fk features, with the geometric mean
-    of the spherized arm in the scene."""
+    of the spherized arm in the scene; the long lengthscale (as the MotionBenchMaker models
+    fit) lets the walk bound most points' GP part from their neighbours'."""
     features = ForwardKinematicsFeatures(panda.kinematics)
     rng = np.random.default_rng(1)
     low, high = panda.state_bounds(None).T
     x = torch.as_tensor(rng.uniform(low, high, (300, panda.state_dim)))
     y = 0.01 * torch.sin(x.sum(-1)) - 0.005
-    model = GPPredictor.exact(features(x), y, torch.tensor([0.6]), 1e-4, 1e-5, 0.0)
+    lengthscale = torch.tensor([request.param])
+    model = GPPredictor.exact(features(x), y, lengthscale, 1e-4, 1e-5, 0.0)
     model.feature_map = features
     model.geometric = GeometricMean(features.arm, scene)
     return model
@@ -102,7 +104,7 @@ def edges(predictor):
 def test_the_compiled_arm_walk_is_sound_and_decides_as_the_numpy_walk(predictor, edges, delta):
     """No false accept against brute force, every clearly valid edge accepted; away from the
     threshold the same verdicts as the numpy walk (global rate, GP at every point), with
-    fewer g-evaluations."""
+    fewer g-evaluations; state checks with h's sign and a lower bound of the numpy h."""
     a, b, truth = edges
     compiled = CertifiedValidator(predictor, delta=delta)
     reference = CertifiedValidator(predictor, delta=delta, compiled=False)
@@ -113,7 +115,12 @@ def test_the_compiled_arm_walk_is_sound_and_decides_as_the_numpy_walk(predictor,
     np.testing.assert_array_equal(verdict[clear], numpy_verdict[clear])
     assert 0 < verdict.sum() < len(verdict)
     assert compiled.stats.evaluations < 0.85 * reference.stats.evaluations
-    states = np.concatenate([a[:30], b[:30]])  # the state checks: h's bound and its sign
-    h, h_numpy = compiled.h(states), reference.h(states)
+    # State checks, each beside the state checked before it (as a planner samples near its tree)
+    states = a[:40] + 1e-3
+    h = np.array(
+        [(compiled.h(a[i : i + 1]), compiled.h(states[i : i + 1]))[1][0] for i in range(40)]
+    )
+    h_numpy = reference.h(states)
     np.testing.assert_array_equal(h >= 0, h_numpy >= 0)
-    np.testing.assert_allclose(h[h >= 0], h_numpy[h >= 0], rtol=0, atol=1e-12)
+    assert np.all(h[h >= 0] <= h_numpy[h >= 0] + 1e-12)
+    assert np.any(h[h >= 0] < h_numpy[h >= 0] - 1e-12)  # bounded from the state before

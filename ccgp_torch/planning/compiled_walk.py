@@ -27,6 +27,7 @@ states (the validator's state checks) by the same code.
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass
 
 import numba
@@ -58,6 +59,7 @@ from ccgp_torch.worlds.world import World
 
 STRAIGHT_EDGE, DUBINS_CURVE = 0, 1
 KNOWN_STATES = 100_000  # GP parts kept for edges that start at a state seen before
+RECENT_STATES = 4  # the states a state check bounds its GP part from
 FEATURES = {FeatureMap: IDENTITY, SE2Features: SE2, ForwardKinematicsFeatures: FK}
 GP_LOSS_SHARE = 0.1  # largest share of a point's h bound its GP part's Lipschitz loss may take
 _NO_WORLD = (np.zeros((0, 2)), np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0), 0.0)
@@ -187,6 +189,9 @@ class CompiledWalk:
             dtype=np.int64,
         )
         self._known: dict[bytes, float] = {}  # GP parts by state (_remember)
+        self._recent: deque[tuple[np.ndarray, float]] = deque(maxlen=RECENT_STATES)
+        self.state_scales = predictor.feature_map.state_scales(inv_ls)  # r <= ||dx * scales||_p
+        self.state_norm = predictor.feature_map.state_norm
         # Compile now (or load numba's cache: ~0.2 s), not inside a planner's time budget: the
         # first compilation after an install takes seconds.
         self._walk(STRAIGHT_EDGE, np.zeros((0, 3)), [], [])
@@ -227,10 +232,17 @@ class CompiledWalk:
         """(m, D) states -> (m,) h with its sign (CertifiedValidator.h), compiled."""
         counts = np.zeros(4, dtype=np.int64)
         states = np.ascontiguousarray(states, dtype=np.float64)
-        h, prior = h_states(states, self.options, self.disc, self.arm, self.model, self.scalars,
-                            counts)  # fmt: skip
-        if self.options[2] == SPHERES:
+        if self.options[2] == SPHERES:  # bounded from the states seen last where that pays
+            near = np.array([state for state, _ in self._recent]).reshape(-1, states.shape[1])
+            parts = np.array([part for _, part in self._recent], dtype=np.float64)
+            gaps = (states[:, None] - near[None]) * self.state_scales
+            apart = np.linalg.norm(gaps, ord=self.state_norm, axis=-1).reshape(len(states), -1)
+            h, prior = _h_near(states, apart, parts, self.options, self.disc, self.arm,
+                               self.model, self.scalars, counts)  # fmt: skip
             self._remember(states, np.where(h >= 0, h - prior, np.nan))
+        else:
+            h, _ = h_states(states, self.options, self.disc, self.arm, self.model, self.scalars,
+                            counts)  # fmt: skip
         return h, WalkCounts(*(int(n) for n in counts))
 
     def _remember(self, states: np.ndarray, parts: np.ndarray) -> None:
@@ -243,6 +255,7 @@ class CompiledWalk:
         for state, part in zip(states, parts, strict=True):
             if part == part:  # not NaN
                 self._known[state.tobytes()] = float(part)
+                self._recent.append((state, float(part)))
 
 
 @numba.njit(cache=True)
@@ -391,6 +404,42 @@ def _h_ends(curve, params, rho, options, disc, arm, model, scalars, ends, counts
     return h, rate, known_t, known_r
 
 
+@numba.njit(cache=True, error_model="numpy")
+def _bounded_h(xs, prior, apart, known_r, options, model, scalars, counts):
+    """h at points with features xs and prior means `prior` (m,), each `apart` (m, K) (scaled
+    distance r) from K points whose GP parts known_r are known: d_geom + max_j (r_j -
+    L d_k(apart_ij)) where that bound is >= 0 and gives away at most GP_LOSS_SHARE of itself
+    (_h_new's argument), the GP elsewhere. Returns h and the rows the GP computed."""
+    h = np.empty(len(prior))
+    exact = np.ones(len(prior), dtype=np.bool_)
+    if options[2] != NO_PRIOR:
+        lipschitz, s = scalars[4], math.sqrt(scalars[1])
+        for i in range(len(prior)):
+            best, given = -np.inf, 0.0
+            for j in range(len(known_r)):
+                r = apart[i, j]
+                loss = lipschitz * s * math.sqrt(2.0 * -math.expm1(-0.5 * r * r))
+                if known_r[j] - loss > best:
+                    best, given = known_r[j] - loss, loss
+            bound = prior[i] + best
+            if bound >= 0 and given <= GP_LOSS_SHARE * bound:
+                h[i], exact[i] = bound, False
+    rows = np.nonzero(exact)[0]
+    counts[0] += len(prior) - len(rows)
+    if len(rows):
+        h[rows] = gp_h(xs[rows], prior[rows], model[1:], scalars, options[0], counts)
+    return h, rows
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _h_near(states, apart, known_r, options, disc, arm, model, scalars, counts):
+    """h at (m, D) states, each `apart` (m, K) from K states whose GP parts known_r are known
+    (_bounded_h), and their geometric prior means."""
+    xs, prior, _ = inputs(states, options, disc, arm, model[0], np.zeros(0))
+    h, _ = _bounded_h(xs, prior, apart, known_r, options, model, scalars, counts)
+    return h, prior
+
+
 @numba.njit(cache=True)
 def _coarse_to_fine(count):
     """0 .. count - 1 in bit-reversed order (0, 4, 2, 6, 1, ... of 8): each prefix spreads
@@ -426,24 +475,11 @@ def _h_new(curve, params, t, rho, known_t, known_r, options, disc, arm, model, s
     dim = len(params) // 3
     step = params[dim : 2 * dim] if curve == STRAIGHT_EDGE else np.zeros(0)
     xs, prior, rate = inputs(states, options, disc, arm, model[0], step)
-    h = np.empty(len(t))
-    exact = np.ones(len(t), dtype=np.bool_)
-    if options[2] != NO_PRIOR:
-        lipschitz, s = scalars[4], math.sqrt(scalars[1])
-        for i in range(len(t)):
-            best, given = -np.inf, 0.0
-            for j in range(len(known_t)):
-                r = rho * abs(t[i] - known_t[j])
-                loss = lipschitz * s * math.sqrt(2.0 * -math.expm1(-0.5 * r * r))
-                if known_r[j] - loss > best:
-                    best, given = known_r[j] - loss, loss
-            bound = prior[i] + best
-            if bound >= 0 and given <= GP_LOSS_SHARE * bound:
-                h[i], exact[i] = bound, False
-    rows = np.nonzero(exact)[0]
-    counts[0] += len(t) - len(rows)
-    if len(rows):
-        h[rows] = gp_h(xs[rows], prior[rows], model[1:], scalars, options[0], counts)
+    apart = np.empty((len(t), len(known_t)))
+    for i in range(len(t)):
+        for j in range(len(known_t)):
+            apart[i, j] = rho * abs(t[i] - known_t[j])
+    h, rows = _bounded_h(xs, prior, apart, known_r, options, model, scalars, counts)
     known_t = np.concatenate((known_t, t[rows]))
     known_r = np.concatenate((known_r, h[rows] - prior[rows]))
     return h, rate, known_t, known_r
