@@ -6,12 +6,15 @@ brute force). The reference spends most of its time in numpy's per-call overhead
 takes two or three rounds of some 40 small array operations, about 1 us apiece, around a GP
 prediction of a handful of points. Compiled, an edge costs what its arithmetic costs.
 
-Two sound refinements go further than the reference, with a geometric prior mean: a point's h
-may be bounded from d_geom and the GP part of its neighbours, without the GP (`_h_new`, where
+With a geometric prior mean the walk goes further than the reference, soundly: a point's h may
+be bounded from d_geom and the GP part of its neighbours, without the GP (`_bounded_h`, where
 that loses little: on the planar disc's models it seldom does, and the walk evaluates what the
-reference does), and an arm of spheres certifies with its clearance's local rate
-(compiled_arm.py) where that is larger than the global one. There the walk decides every edge
-the reference decides clearly the same way, with fewer points (tests/test_compiled_arm.py).
+reference does). On an arm of spheres, where every point pays its geometry, more: the
+clearance's local rate (compiled_arm.py) where it is below the global one; an edge's far end
+bounded from its near end; the GP parts of the states it checked remembered for the edges that
+start there and for the next state checks (CompiledWalk._remember); and a round's points in
+coarse-to-fine chunks, so that an edge in collision stops early. There the walk decides every
+edge the reference decides clearly the same way, with fewer points (tests/test_compiled_arm.py).
 
 It covers exact GPs (through the subsets variance bound above 512 pairs) and SGPR, whose
 variance has one factor, V_lat = s^2 - ||k(x, C) W||^2 (VarianceBounds.factor), with
