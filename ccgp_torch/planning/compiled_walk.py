@@ -30,7 +30,6 @@ states (the validator's state checks) by the same code.
 from __future__ import annotations
 
 import math
-from collections import deque
 from dataclasses import dataclass
 
 import numba
@@ -192,9 +191,14 @@ class CompiledWalk:
             dtype=np.int64,
         )
         self._known: dict[bytes, float] = {}  # GP parts by state (_remember)
-        self._recent: deque[tuple[np.ndarray, float]] = deque(maxlen=RECENT_STATES)
-        self.state_scales = predictor.feature_map.state_scales(inv_ls)  # r <= ||dx * scales||_p
+        scales = predictor.feature_map.state_scales(inv_ls)  # r <= ||dx * scales||_p
+        self.state_scales = np.ascontiguousarray(scales, dtype=np.float64)
         self.state_norm = predictor.feature_map.state_norm
+        # The last RECENT_STATES states with a known GP part, a ring (NaN: an empty slot).
+        dim = robot.state_dim if isinstance(robot, ArmRobot) else 0
+        self._recent = np.zeros((RECENT_STATES, dim))
+        self._recent_parts = np.full(RECENT_STATES, np.nan)
+        self._next_recent = 0
         # Compile now (or load numba's cache: ~0.2 s), not inside a planner's time budget: the
         # first compilation after an install takes seconds.
         self._walk(STRAIGHT_EDGE, np.zeros((0, 3)), [], [])
@@ -236,12 +240,9 @@ class CompiledWalk:
         counts = np.zeros(4, dtype=np.int64)
         states = np.ascontiguousarray(states, dtype=np.float64)
         if self.options[2] == SPHERES:  # bounded from the states seen last where that pays
-            near = np.array([state for state, _ in self._recent]).reshape(-1, states.shape[1])
-            parts = np.array([part for _, part in self._recent], dtype=np.float64)
-            gaps = (states[:, None] - near[None]) * self.state_scales
-            apart = np.linalg.norm(gaps, ord=self.state_norm, axis=-1).reshape(len(states), -1)
-            h, prior = _h_near(states, apart, parts, self.options, self.disc, self.arm,
-                               self.model, self.scalars, counts)  # fmt: skip
+            h, prior = _h_near(states, self._recent, self._recent_parts, self.state_scales,
+                               self.state_norm, self.options, self.disc, self.arm, self.model,
+                               self.scalars, counts)  # fmt: skip
             self._remember(states, np.where(h >= 0, h - prior, np.nan))
         else:
             h, _ = h_states(states, self.options, self.disc, self.arm, self.model, self.scalars,
@@ -258,7 +259,9 @@ class CompiledWalk:
         for state, part in zip(states, parts, strict=True):
             if part == part:  # not NaN
                 self._known[state.tobytes()] = float(part)
-                self._recent.append((state, float(part)))
+                slot = self._next_recent % RECENT_STATES
+                self._recent[slot], self._recent_parts[slot] = state, part
+                self._next_recent += 1
 
 
 @numba.njit(cache=True)
@@ -435,11 +438,21 @@ def _bounded_h(xs, prior, apart, known_r, options, model, scalars, counts):
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _h_near(states, apart, known_r, options, disc, arm, model, scalars, counts):
-    """h at (m, D) states, each `apart` (m, K) from K states whose GP parts known_r are known
-    (_bounded_h), and their geometric prior means."""
+def _h_near(states, near, near_r, scales, norm, options, disc, arm, model, scalars, counts):
+    """h at (m, D) states bounded from the (K, D) states `near` whose GP parts near_r are
+    known (NaN: none), r = ||(x - x_j) * scales||_norm apart (_bounded_h), and their
+    geometric prior means."""
     xs, prior, _ = inputs(states, options, disc, arm, model[0], np.zeros(0))
-    h, _ = _bounded_h(xs, prior, apart, known_r, options, model, scalars, counts)
+    known = np.nonzero(near_r == near_r)[0]
+    apart = np.empty((len(states), len(known)))
+    for i in range(len(states)):
+        for k in range(len(known)):
+            total = 0.0
+            for d in range(states.shape[1]):
+                gap = abs(states[i, d] - near[known[k], d]) * scales[d]
+                total = total + gap if norm == 1 else total + gap * gap
+            apart[i, k] = total if norm == 1 else math.sqrt(total)
+    h, _ = _bounded_h(xs, prior, apart, near_r[known], options, model, scalars, counts)
     return h, prior
 
 
