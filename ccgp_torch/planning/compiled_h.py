@@ -20,6 +20,7 @@ from ccgp_torch.worlds.world import disc_distance
 NO_BOUND, DIRECTIONS, SUBSETS = 0, 1, 2  # variance: exact, the factor's first directions, subsets
 IDENTITY, SE2, FK = 0, 1, 2  # feature maps: x, (x, y, cos theta, sin theta), link origins
 NO_PRIOR, DISC, SPHERES = 0, 1, 2  # geometric prior means: none, planar disc, arm of spheres
+GP_LOSS_SHARE = 0.1  # largest share of a point's h bound its GP part's Lipschitz loss may take
 
 
 @numba.njit(cache=True)
@@ -49,6 +50,52 @@ def inputs(states, options, disc, arm, inv_ls, step):
         prior = np.zeros(len(states))
     xs = origins(frames, inv_ls) if features == FK else _scaled_features(states, features, inv_ls)
     return xs, prior, rate
+
+
+@numba.njit(cache=True, error_model="numpy")
+def bounded_h(xs, prior, apart, known_r, options, model, scalars, counts):
+    """h at points with features xs and prior means `prior` (m,), each `apart` (m, K) (scaled
+    distance r) from K points whose GP parts known_r are known: d_geom + max_j (r_j -
+    L d_k(apart_ij)) where that bound is >= 0 and gives away at most GP_LOSS_SHARE of itself
+    (compiled_walk._h_new's argument), the GP elsewhere. Returns h and the rows the GP computed."""
+    h = np.empty(len(prior))
+    exact = np.ones(len(prior), dtype=np.bool_)
+    if options[2] != NO_PRIOR:
+        lipschitz, s = scalars[4], math.sqrt(scalars[1])
+        for i in range(len(prior)):
+            best, given = -np.inf, 0.0
+            for j in range(len(known_r)):
+                r = apart[i, j]
+                loss = lipschitz * s * math.sqrt(2.0 * -math.expm1(-0.5 * r * r))
+                if known_r[j] - loss > best:
+                    best, given = known_r[j] - loss, loss
+            bound = prior[i] + best
+            if bound >= 0 and given <= GP_LOSS_SHARE * bound:
+                h[i], exact[i] = bound, False
+    rows = np.nonzero(exact)[0]
+    counts[0] += len(prior) - len(rows)
+    if len(rows):
+        h[rows] = gp_h(xs[rows], prior[rows], model[1:], scalars, options[0], counts)
+    return h, rows
+
+
+@numba.njit(cache=True, error_model="numpy")
+def h_near(states, near, near_r, scales, norm, options, disc, arm, model, scalars, counts):
+    """h at (m, D) states bounded from the (K, D) states `near` whose GP parts near_r are
+    known (NaN: none), r = ||(x - x_j) * scales||_norm apart (bounded_h), and their
+    geometric prior means."""
+    xs, prior, _ = inputs(states, options, disc, arm, model[0], np.zeros(0))
+    known = np.nonzero(near_r == near_r)[0]
+    apart = np.empty((len(states), len(known)))
+    for i in range(len(states)):
+        for k in range(len(known)):
+            total = 0.0
+            for d in range(states.shape[1]):
+                gap = abs(states[i, d] - near[known[k], d]) * scales[d]
+                total = total + gap if norm == 1 else total + gap * gap
+            apart[i, k] = total if norm == 1 else math.sqrt(total)
+    h, _ = bounded_h(xs, prior, apart, near_r[known], options, model, scalars, counts)
+    return h, prior
 
 
 @numba.njit(cache=True)

@@ -7,9 +7,9 @@ takes two or three rounds of some 40 small array operations, about 1 us apiece, 
 prediction of a handful of points. Compiled, an edge costs what its arithmetic costs.
 
 With a geometric prior mean the walk goes further than the reference, soundly: a point's h may
-be bounded from d_geom and the GP part of its neighbours, without the GP (`_bounded_h`, where
-that loses little: on the planar disc's models it seldom does, and the walk evaluates what the
-reference does). On an arm of spheres, where every point pays its geometry, more: the
+be bounded from d_geom and the GP part of its neighbours, without the GP (compiled_h.bounded_h,
+where that loses little: on the planar disc's models it seldom does, and the walk evaluates
+what the reference does). On an arm of spheres, where every point pays its geometry, more: the
 clearance's local rate (compiled_arm.py) where it is below the global one; an edge's far end
 bounded from its near end; the GP parts of the states it checked remembered for the edges that
 start there and for the next state checks (CompiledWalk._remember); and a round's points in
@@ -49,7 +49,8 @@ from ccgp_torch.planning.compiled_h import (
     SE2,
     SPHERES,
     SUBSETS,
-    gp_h,
+    bounded_h,
+    h_near,
     h_states,
     inputs,
 )
@@ -63,7 +64,6 @@ STRAIGHT_EDGE, DUBINS_CURVE = 0, 1
 KNOWN_STATES = 100_000  # GP parts kept for edges that start at a state seen before
 RECENT_STATES = 4  # the states a state check bounds its GP part from
 FEATURES = {FeatureMap: IDENTITY, SE2Features: SE2, ForwardKinematicsFeatures: FK}
-GP_LOSS_SHARE = 0.1  # largest share of a point's h bound its GP part's Lipschitz loss may take
 _NO_WORLD = (np.zeros((0, 2)), np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0), 0.0)
 
 
@@ -240,7 +240,7 @@ class CompiledWalk:
         counts = np.zeros(4, dtype=np.int64)
         states = np.ascontiguousarray(states, dtype=np.float64)
         if self.options[2] == SPHERES:  # bounded from the states seen last where that pays
-            h, prior = _h_near(states, self._recent, self._recent_parts, self.state_scales,
+            h, prior = h_near(states, self._recent, self._recent_parts, self.state_scales,
                                self.state_norm, self.options, self.disc, self.arm, self.model,
                                self.scalars, counts)  # fmt: skip
             self._remember(states, np.where(h >= 0, h - prior, np.nan))
@@ -410,52 +410,6 @@ def _h_ends(curve, params, rho, options, disc, arm, model, scalars, ends, counts
     return h, rate, known_t, known_r
 
 
-@numba.njit(cache=True, error_model="numpy")
-def _bounded_h(xs, prior, apart, known_r, options, model, scalars, counts):
-    """h at points with features xs and prior means `prior` (m,), each `apart` (m, K) (scaled
-    distance r) from K points whose GP parts known_r are known: d_geom + max_j (r_j -
-    L d_k(apart_ij)) where that bound is >= 0 and gives away at most GP_LOSS_SHARE of itself
-    (_h_new's argument), the GP elsewhere. Returns h and the rows the GP computed."""
-    h = np.empty(len(prior))
-    exact = np.ones(len(prior), dtype=np.bool_)
-    if options[2] != NO_PRIOR:
-        lipschitz, s = scalars[4], math.sqrt(scalars[1])
-        for i in range(len(prior)):
-            best, given = -np.inf, 0.0
-            for j in range(len(known_r)):
-                r = apart[i, j]
-                loss = lipschitz * s * math.sqrt(2.0 * -math.expm1(-0.5 * r * r))
-                if known_r[j] - loss > best:
-                    best, given = known_r[j] - loss, loss
-            bound = prior[i] + best
-            if bound >= 0 and given <= GP_LOSS_SHARE * bound:
-                h[i], exact[i] = bound, False
-    rows = np.nonzero(exact)[0]
-    counts[0] += len(prior) - len(rows)
-    if len(rows):
-        h[rows] = gp_h(xs[rows], prior[rows], model[1:], scalars, options[0], counts)
-    return h, rows
-
-
-@numba.njit(cache=True, error_model="numpy")
-def _h_near(states, near, near_r, scales, norm, options, disc, arm, model, scalars, counts):
-    """h at (m, D) states bounded from the (K, D) states `near` whose GP parts near_r are
-    known (NaN: none), r = ||(x - x_j) * scales||_norm apart (_bounded_h), and their
-    geometric prior means."""
-    xs, prior, _ = inputs(states, options, disc, arm, model[0], np.zeros(0))
-    known = np.nonzero(near_r == near_r)[0]
-    apart = np.empty((len(states), len(known)))
-    for i in range(len(states)):
-        for k in range(len(known)):
-            total = 0.0
-            for d in range(states.shape[1]):
-                gap = abs(states[i, d] - near[known[k], d]) * scales[d]
-                total = total + gap if norm == 1 else total + gap * gap
-            apart[i, k] = total if norm == 1 else math.sqrt(total)
-    h, _ = _bounded_h(xs, prior, apart, near_r[known], options, model, scalars, counts)
-    return h, prior
-
-
 @numba.njit(cache=True)
 def _coarse_to_fine(count):
     """0 .. count - 1 in bit-reversed order (0, 4, 2, 6, 1, ... of 8): each prefix spreads
@@ -495,7 +449,7 @@ def _h_new(curve, params, t, rho, known_t, known_r, options, disc, arm, model, s
     for i in range(len(t)):
         for j in range(len(known_t)):
             apart[i, j] = rho * abs(t[i] - known_t[j])
-    h, rows = _bounded_h(xs, prior, apart, known_r, options, model, scalars, counts)
+    h, rows = bounded_h(xs, prior, apart, known_r, options, model, scalars, counts)
     known_t = np.concatenate((known_t, t[rows]))
     known_r = np.concatenate((known_r, h[rows] - prior[rows]))
     return h, rate, known_t, known_r
