@@ -253,7 +253,8 @@ class CompiledWalk:
         """Keep the GP part r = h - d_geom (a lower bound of it: h >= 0 there) of the states
         where it is known, by their exact bytes, for the edges that start at them (an arm's
         planner checks a state, then the edge from it; it grows its trees from states it
-        checked edges to). Forgotten past KNOWN_STATES."""
+        checked edges to), and the last RECENT_STATES of them for the next state checks.
+        Forgotten past KNOWN_STATES."""
         if len(self._known) > KNOWN_STATES:
             self._known.clear()
         for state, part in zip(states, parts, strict=True):
