@@ -25,9 +25,9 @@ GP_LOSS_SHARE = 0.1  # largest share of a point's h bound its GP part's Lipschit
 
 @numba.njit(cache=True)
 def h_states(states, options, disc, arm, model, scalars, counts):
-    """h at (m, D) states (gp_h of their inputs), and their geometric prior means."""
+    """h at (m, D) states (gp_h of their inputs)."""
     xs, prior, _ = inputs(states, options, disc, arm, model[0], np.zeros(0))
-    return gp_h(xs, prior, model[1:], scalars, options[0], counts), prior
+    return gp_h(xs, prior, model[1:], scalars, options[0], counts)
 
 
 @numba.njit(cache=True)
@@ -55,9 +55,16 @@ def inputs(states, options, disc, arm, inv_ls, step):
 @numba.njit(cache=True, error_model="numpy")
 def bounded_h(xs, prior, apart, known_r, options, model, scalars, counts):
     """h at points with features xs and prior means `prior` (m,), each `apart` (m, K) (scaled
-    distance r) from K points whose GP parts known_r are known: d_geom + max_j (r_j -
-    L d_k(apart_ij)) where that bound is >= 0 and gives away at most GP_LOSS_SHARE of itself
-    (compiled_walk._h_new's argument), the GP elsewhere. Returns h and the rows the GP computed."""
+    distance r) from K points whose GP parts known_r are known; returns h and the rows the GP
+    computed.
+
+    With a geometric prior mean, h = d_geom + r with r = E[r] - sqrt(2) c sqrt(V), and r alone
+    obeys |r(x) - r(x')| <= L d_k(r(x, x')) (CertifiedValidator's argument without the d_geom
+    term). So a point whose d_geom is computed gets the lower bound
+    d_geom + max_j (r_j - L d_k(apart_ij)) from the known r_j (each itself a lower bound of r
+    there: h - d_geom where h >= 0), and the GP only where that bound is negative (a rejection
+    needs h's own sign) or gives away more than GP_LOSS_SHARE of itself (a smaller radius
+    would cost more points than the GP)."""
     h = np.empty(len(prior))
     exact = np.ones(len(prior), dtype=np.bool_)
     if options[2] != NO_PRIOR:

@@ -158,10 +158,11 @@ class CompiledWalk:
         self.disc = world.disc_geometry() if isinstance(world, World) else _NO_WORLD
         features = predictor.feature_map
         fk_arm = features.arm if isinstance(features, ForwardKinematicsFeatures) else None
-        robot = None if geometric is None else geometric.robot
-        spheres = _prior_kind(predictor) == SPHERES and isinstance(robot, ArmRobot)
-        scene = world if spheres and isinstance(world, Scene) else None
-        self.arm = arm_arrays(fk_arm, robot if isinstance(robot, ArmRobot) else None, scene)
+        robot = geometric.robot if geometric is not None else None
+        arm = robot if isinstance(robot, ArmRobot) else None
+        prior_kind = _prior_kind(predictor)
+        scene = world if prior_kind == SPHERES and isinstance(world, Scene) else None
+        self.arm = arm_arrays(fk_arm, arm, scene)
         arrays = (inv_ls, centres.T, centres_sq, alpha, head, tail, anchors, anchors_sq)
         self.model = tuple(np.ascontiguousarray(x, dtype=np.float64) for x in arrays) + (
             np.ascontiguousarray(subsets, dtype=np.int64),
@@ -183,7 +184,7 @@ class CompiledWalk:
             [
                 bound,
                 FEATURES[type(predictor.feature_map)],
-                _prior_kind(predictor),
+                prior_kind,
                 walk.max_fill,
                 walk.max_evaluations,
                 walk.newton_steps,
@@ -195,7 +196,7 @@ class CompiledWalk:
         self.state_scales = np.ascontiguousarray(scales, dtype=np.float64)
         self.state_norm = predictor.feature_map.state_norm
         # The last RECENT_STATES states with a known GP part, a ring (NaN: an empty slot).
-        dim = robot.state_dim if isinstance(robot, ArmRobot) else 0
+        dim = arm.state_dim if arm is not None else 0
         self._recent = np.zeros((RECENT_STATES, dim))
         self._recent_parts = np.full(RECENT_STATES, np.nan)
         self._next_recent = 0
@@ -245,8 +246,8 @@ class CompiledWalk:
                                self.scalars, counts)  # fmt: skip
             self._remember(states, np.where(h >= 0, h - prior, np.nan))
         else:
-            h, _ = h_states(states, self.options, self.disc, self.arm, self.model, self.scalars,
-                            counts)  # fmt: skip
+            h = h_states(states, self.options, self.disc, self.arm, self.model, self.scalars,
+                         counts)  # fmt: skip
         return h, WalkCounts(*(int(n) for n in counts))
 
     def _remember(self, states: np.ndarray, parts: np.ndarray) -> None:
@@ -431,17 +432,12 @@ def _coarse_to_fine(count):
 @numba.njit(cache=True, error_model="numpy")
 def _h_new(curve, params, t, rho, known_t, known_r, options, disc, arm, model, scalars, counts):
     """h at fractions t of one curve for the walk, their arm's local rates (0 where there is
-    none: compiled_arm.py), and the points whose GP part is known.
+    none: compiled_arm.py), and the points whose GP part is known (with this call's).
 
-    With a geometric prior mean, h = d_geom + r with r = E[r] - sqrt(2) c sqrt(V), and r alone
-    obeys |r(t) - r(t')| <= L d_k(rho |t - t'|) (CertifiedValidator's argument without the
-    d_geom term). So a point whose d_geom is computed gets the lower bound
-    d_geom(t) + max_j (r_j - L d_k(rho |t - t_j|)) from the points t_j where the GP was
-    evaluated (r_j = h_j - d_geom_j, itself a lower bound of r(t_j)), and the GP only where
-    that bound is negative (a rejection needs h's own sign) or gives away more than
-    GP_LOSS_SHARE of itself (a smaller radius would cost more points than the GP). Returns
-    h (lower bounds where >= 0, h's sign where < 0), the rates and the known points with
-    this call's."""
+    A point is bounded from the known points t_j (compiled_h.bounded_h), rho |t - t_j| apart in
+    the kernel metric's scaled distance (the edge's scaled length rho bounds it), and gets the
+    GP where that bound does not pay. Returns h (lower bounds where >= 0, h's sign where < 0),
+    the rates and the known points."""
     states = _states(curve, params, t)
     dim = len(params) // 3
     step = params[dim : 2 * dim] if curve == STRAIGHT_EDGE else np.zeros(0)

@@ -249,7 +249,8 @@ def obstacle_distance(
     """The signed distance from a point to obstacle j (boxes, then spheres, then cylinders):
     the point in the obstacle's frame (rotation: frame -> world) and the box's (or the
     cylinder's radial and axial) signed distance from its excess over the half extents.
-    Written in scalars: array views and a scratch vector made it several times slower."""
+    Written in scalars: with array views and a scratch vector the sphere clearance's bound
+    phase took 1.4x as long."""
     nb, ns = len(box_centers), len(sphere_centers)
     if j < nb:
         x, y, z = _to_frame(point, box_centers, box_rotations, j)
