@@ -11,7 +11,7 @@ import fcl
 import numba
 import numpy as np
 
-from ccgp_torch.worlds.scene import obstacle_distance
+from ccgp_torch.worlds.scene import distances_into, obstacle_distance
 
 
 def distance_request() -> fcl.DistanceRequest:
@@ -43,37 +43,42 @@ def sphere_clearance(
 
     Exact, and pruned by each link's bounding ball: a (link, obstacle) or (link, link) bound
     (the ball centre's distance minus the ball radii; the distance is 1-Lipschitz, and a
-    ball holds all its link's spheres) is at most every sphere term it covers, so the
-    bounds are visited in increasing order and the visit stops at the first one not below
-    the least term found. Compiled: per edge the planner asks for 2-100 configurations of 59
-    spheres, 690 self pairs and a few obstacles, where numpy's per-call overhead dominated."""
+    ball holds all its link's spheres) is at most every sphere term it covers, so after the
+    least bound's terms only the bounds below the least term found are visited. (Visiting
+    them in sorted order, which stops sooner, spent more on the sort than it saved: 1.7x
+    the time.) Compiled: per edge the planner asks for 2-100 configurations of 59 spheres,
+    690 self pairs and a few obstacles, where numpy's per-call overhead dominated."""
     n, count = transforms.shape[0], len(offsets)
     groups, obstacles = len(links), len(box_centers) + len(sphere_centers) + len(cylinder_centers)
     out = np.empty(n)
     centres = np.empty((count, 3))
     balls = np.empty((groups, 3))
     bounds = np.empty(groups * obstacles + len(group_pairs))
+    ball_bounds = bounds[: groups * obstacles].reshape(groups, obstacles)
     for i in range(n):
         for g in range(groups):
             frame = transforms[i, links[g]]
             _place(frame, ball_offsets[g], balls[g])
             for m in range(start[g], start[g + 1]):
                 _place(frame, offsets[members[m]], centres[members[m]])
+        distances_into(
+            balls, box_centers, box_half, box_rotations, sphere_centers, sphere_radii,
+            cylinder_centers, cylinder_radii, cylinder_half_lengths, cylinder_rotations,
+            ball_bounds,
+        )  # fmt: skip
+        for g in range(groups):
             for o in range(obstacles):
-                d = obstacle_distance(
-                    balls[g], o, box_centers, box_half, box_rotations, sphere_centers,
-                    sphere_radii, cylinder_centers, cylinder_radii, cylinder_half_lengths,
-                    cylinder_rotations,
-                )  # fmt: skip
-                bounds[g * obstacles + o] = d - ball_radii[g]
+                ball_bounds[g, o] -= ball_radii[g]
         for p in range(len(group_pairs)):
             a, b = group_pairs[p, 0], group_pairs[p, 1]
             gap = _norm(balls[a], balls[b]) - ball_radii[a] - ball_radii[b]
             bounds[groups * obstacles + p] = gap
+        least = np.argmin(bounds)
         best = np.inf
-        for index in np.argsort(bounds):
-            if bounds[index] >= best:
-                break
+        for visit in range(len(bounds) + 1):
+            index = least if visit == 0 else visit - 1
+            if (visit and index == least) or bounds[index] >= best:
+                continue
             if index < groups * obstacles:
                 g, o = index // obstacles, index % obstacles
                 for m in range(start[g], start[g + 1]):
@@ -93,7 +98,7 @@ def sphere_clearance(
     return out
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _place(frame, offset, out):
     """out <- the world position of a point at `offset` in a link with (4, 4) pose `frame`."""
     for r in range(3):
@@ -103,6 +108,6 @@ def _place(frame, offset, out):
         )  # fmt: skip
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _norm(a, b):
     return math.sqrt((a[0] - b[0]) ** 2 + (a[1] - b[1]) ** 2 + (a[2] - b[2]) ** 2)

@@ -226,52 +226,86 @@ def scene_distances(
     points, box_centers, box_half, box_rotations, sphere_centers, sphere_radii,
     cylinder_centers, cylinder_radii, cylinder_half_lengths, cylinder_rotations,
 ):  # fmt: skip
-    """(P, 3) points -> (P, O) Scene.signed_distance (`obstacle_distance` for each pair).
-    Compiled: the arms' geometric mean and clearance evaluate it for every collision sphere of
-    every state, where numpy's per-call overhead on (P, O, 3) arrays dominated."""
+    """(P, 3) points -> (P, O) Scene.signed_distance (`distances_into`). Compiled: the arms'
+    geometric mean and clearance evaluate it for every collision sphere of every state, where
+    numpy's per-call overhead on (P, O, 3) arrays dominated."""
     count = len(box_centers) + len(sphere_centers) + len(cylinder_centers)
     out = np.empty((len(points), count))
-    for i in range(len(points)):
-        for j in range(count):
-            out[i, j] = obstacle_distance(
-                points[i], j, box_centers, box_half, box_rotations, sphere_centers,
-                sphere_radii, cylinder_centers, cylinder_radii, cylinder_half_lengths,
-                cylinder_rotations,
-            )  # fmt: skip
+    distances_into(
+        points, box_centers, box_half, box_rotations, sphere_centers, sphere_radii,
+        cylinder_centers, cylinder_radii, cylinder_half_lengths, cylinder_rotations, out,
+    )  # fmt: skip
     return out
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
+def distances_into(
+    points, box_centers, box_half, box_rotations, sphere_centers, sphere_radii,
+    cylinder_centers, cylinder_radii, cylinder_half_lengths, cylinder_rotations, out,
+):  # fmt: skip
+    """out (P, O) <- the signed distance of each point to each obstacle (boxes, then spheres,
+    then cylinders), the points in the inner loop: one obstacle's numbers stay in registers
+    and the loop vectorises (point by point, with a branch on the kind, the arm's sphere
+    clearance spent 3.5x as long on its bounds). The same formulas as `obstacle_distance`."""
+    nb, ns = len(box_centers), len(sphere_centers)
+    for j in range(nb):
+        for i in range(len(points)):
+            out[i, j] = _box_distance(points[i], j, box_centers, box_half, box_rotations)
+    for j in range(ns):
+        for i in range(len(points)):
+            out[i, nb + j] = _sphere_distance(points[i], j, sphere_centers, sphere_radii)
+    for j in range(len(cylinder_centers)):
+        for i in range(len(points)):
+            out[i, nb + ns + j] = _cylinder_distance(
+                points[i], j, cylinder_centers, cylinder_radii, cylinder_half_lengths,
+                cylinder_rotations,
+            )  # fmt: skip
+
+
+@numba.njit(cache=True, inline="always")
 def obstacle_distance(
     point, j, box_centers, box_half, box_rotations, sphere_centers, sphere_radii,
     cylinder_centers, cylinder_radii, cylinder_half_lengths, cylinder_rotations,
 ):  # fmt: skip
-    """The signed distance from a point to obstacle j (boxes, then spheres, then cylinders):
-    the point in the obstacle's frame (rotation: frame -> world) and the box's (or the
-    cylinder's radial and axial) signed distance from its excess over the half extents.
-    Written in scalars: with array views and a scratch vector the sphere clearance's bound
-    phase took 1.4x as long."""
+    """The signed distance from a point to obstacle j (boxes, then spheres, then cylinders).
+    Written in scalars and inlined: with array views and a scratch vector, or as a call, the
+    sphere clearance took 1.2-1.4x as long."""
     nb, ns = len(box_centers), len(sphere_centers)
     if j < nb:
-        x, y, z = _to_frame(point, box_centers, box_rotations, j)
-        return _excess_distance(
-            abs(x) - box_half[j, 0], abs(y) - box_half[j, 1], abs(z) - box_half[j, 2]
-        )
+        return _box_distance(point, j, box_centers, box_half, box_rotations)
     if j < nb + ns:
-        s = j - nb
-        gap = (
-            (point[0] - sphere_centers[s, 0]) ** 2
-            + (point[1] - sphere_centers[s, 1]) ** 2
-            + (point[2] - sphere_centers[s, 2]) ** 2
-        )
-        return math.sqrt(gap) - sphere_radii[s]
-    c = j - nb - ns
-    x, y, z = _to_frame(point, cylinder_centers, cylinder_rotations, c)
-    radial = math.hypot(x, y) - cylinder_radii[c]
-    return _excess_distance(radial, abs(z) - cylinder_half_lengths[c], -np.inf)
+        return _sphere_distance(point, j - nb, sphere_centers, sphere_radii)
+    return _cylinder_distance(
+        point, j - nb - ns, cylinder_centers, cylinder_radii, cylinder_half_lengths,
+        cylinder_rotations,
+    )  # fmt: skip
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
+def _box_distance(point, j, centers, half, rotations):
+    """Box j's signed distance from the point's excess over its half extents in its frame."""
+    x, y, z = _to_frame(point, centers, rotations, j)
+    return _excess_distance(abs(x) - half[j, 0], abs(y) - half[j, 1], abs(z) - half[j, 2])
+
+
+@numba.njit(cache=True, inline="always")
+def _sphere_distance(point, j, centers, radii):
+    gap = (
+        (point[0] - centers[j, 0]) ** 2
+        + (point[1] - centers[j, 1]) ** 2
+        + (point[2] - centers[j, 2]) ** 2
+    )
+    return math.sqrt(gap) - radii[j]
+
+
+@numba.njit(cache=True, inline="always")
+def _cylinder_distance(point, j, centers, radii, half_lengths, rotations):
+    """Cylinder j's signed distance from the point's radial and axial excesses."""
+    x, y, z = _to_frame(point, centers, rotations, j)
+    return _excess_distance(math.hypot(x, y) - radii[j], abs(z) - half_lengths[j], -np.inf)
+
+
+@numba.njit(cache=True, inline="always")
 def _to_frame(point, centers, rotations, j):
     """R_j^T (point - c_j): a world point in obstacle j's frame (the axes are R_j's columns)."""
     x, y, z = point[0] - centers[j, 0], point[1] - centers[j, 1], point[2] - centers[j, 2]
@@ -283,7 +317,7 @@ def _to_frame(point, centers, rotations, j):
     )
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _excess_distance(qx, qy, qz):
     """A box's signed distance from the point's excesses over its half extents."""
     outside = math.sqrt(max(qx, 0.0) ** 2 + max(qy, 0.0) ** 2 + max(qz, 0.0) ** 2)
