@@ -123,8 +123,8 @@ class CertifiedValidator(EdgeValidator):
         docstring) a lower bound of it where that is >= 0, and an upper bound where that is
         < 0: the sign is always h's own. Compiled where self.walk covers the model."""
         if self.walk is not None:
-            h, counts = self.walk.h(x)
-            self._tally(counts)
+            h = self.walk.h(x)
+            self._tally()
             return h
         scale = math.sqrt(2.0) * self.c
         if not self.bounded:
@@ -157,31 +157,33 @@ class CertifiedValidator(EdgeValidator):
         geometric = self.certificate.geometric
         rate = length * geometric.lipschitz if geometric else 0.0
         if self.walk is not None and isinstance(interpolate, DubinsSegments):
-            valid, counts = self.walk.curve(interpolate, length * speed, rate)
-            self._tally(counts)
+            valid = self.walk.curve(interpolate, length * speed, rate)
+            self._tally()
             return valid
         rho, gamma = np.array([length * speed]), np.array([rate])
         return bool(self._decide_batch(lambda ids, t: interpolate(t), rho, gamma)[0])
 
     def _decide_edges(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """All straight edges refined together (compiled where self.walk covers the model)."""
+        if self.walk is not None:
+            valid = self.walk.edges(a, b)
+            self._tally()
+            return valid
         step = b - a
         rho = self.certificate.scaled_length(step)  # exact, ARD
         geometric = self.certificate.geometric
         gamma = geometric.rate(step) if geometric else np.zeros(len(step))
-        if self.walk is not None:
-            valid, counts = self.walk.edges(a, b, rho, gamma)
-            self._tally(counts)
-            return valid
         return self._decide_batch(lambda ids, t: a[ids] + t[:, None] * step[ids], rho, gamma)
 
-    def _tally(self, counts: compiled_walk.WalkCounts) -> None:
-        """Add what a compiled walk spent to the counters (its own and the predictor's)."""
-        self.stats.evaluations += counts.evaluations
-        self.stats.exact_variances += counts.exact_variances
-        self.stats.undecided += counts.undecided
-        if counts.clamped_variances:
-            self.predictor.negative_variances += counts.clamped_variances
+    def _tally(self) -> None:
+        """Add what the compiled walk spent to the counters (its own and the predictor's)."""
+        assert self.walk is not None
+        evaluations, exact_variances, undecided, clamped = self.walk.take_counts()
+        self.stats.evaluations += evaluations
+        self.stats.exact_variances += exact_variances
+        self.stats.undecided += undecided
+        if clamped:
+            self.predictor.negative_variances += clamped
             warnings.warn("GP variance below 1e-12 clamped (round-off)", stacklevel=3)
 
     def _reach(self, h: np.ndarray, rho: np.ndarray, gamma: np.ndarray) -> np.ndarray:

@@ -122,15 +122,19 @@ def local_rate(frames, step, axes, moved, joints, carrier, offsets):
     axis, origin = np.empty((joints_count, 3)), np.empty((joints_count, 3))
     for i in range(m):
         for j in range(joints_count):  # each joint's axis and origin in the world, once
-            joint, a = frames[i, moved[j]], axes[moved[j]]
+            f = moved[j]
             for r in range(3):
-                axis[j, r] = joint[r, 0] * a[0] + joint[r, 1] * a[1] + joint[r, 2] * a[2]
-                origin[j, r] = joint[r, 3]
-        for s in range(count):
-            pose, p = frames[i, carrier[s]], offsets[s]
-            c0 = pose[0, 0] * p[0] + pose[0, 1] * p[1] + pose[0, 2] * p[2] + pose[0, 3]
-            c1 = pose[1, 0] * p[0] + pose[1, 1] * p[1] + pose[1, 2] * p[2] + pose[1, 3]
-            c2 = pose[2, 0] * p[0] + pose[2, 1] * p[1] + pose[2, 2] * p[2] + pose[2, 3]
+                axis[j, r] = (
+                    frames[i, f, r, 0] * axes[f, 0] + frames[i, f, r, 1] * axes[f, 1]
+                    + frames[i, f, r, 2] * axes[f, 2]
+                )  # fmt: skip
+                origin[j, r] = frames[i, f, r, 3]
+        for s in range(count):  # indices, not views (each view costs a reference count)
+            f, p0, p1, p2 = carrier[s], offsets[s, 0], offsets[s, 1], offsets[s, 2]
+            c0 = frames[i, f, 0, 0] * p0 + frames[i, f, 0, 1] * p1 + frames[i, f, 0, 2] * p2
+            c1 = frames[i, f, 1, 0] * p0 + frames[i, f, 1, 1] * p1 + frames[i, f, 1, 2] * p2
+            c2 = frames[i, f, 2, 0] * p0 + frames[i, f, 2, 1] * p1 + frames[i, f, 2, 2] * p2
+            c0, c1, c2 = c0 + frames[i, f, 0, 3], c1 + frames[i, f, 1, 3], c2 + frames[i, f, 2, 3]
             rate = 0.0
             for j in range(joints_count):
                 if carrier[s] < moved[j]:

@@ -12,7 +12,7 @@ where that loses little: on the planar disc's models it seldom does, and the wal
 what the reference does). On an arm of spheres, where every point pays its geometry, more: the
 clearance's local rate (compiled_arm.py) where it is below the global one; an edge's far end
 bounded from its near end; the GP parts of the states it checked remembered for the edges that
-start there and for the next state checks (CompiledWalk._remember); and a round's points in
+start there and for the next state checks (compiled_known.py); and a round's points in
 coarse-to-fine chunks, so that an edge in collision stops early. There the walk decides every
 edge the reference decides clearly the same way, with fewer points (tests/test_compiled_arm.py).
 
@@ -54,6 +54,7 @@ from ccgp_torch.planning.compiled_h import (
     h_states,
     inputs,
 )
+from ccgp_torch.planning.compiled_known import KnownStates, known_part, remember
 from ccgp_torch.robots.arm import ArmRobot
 from ccgp_torch.robots.dubins_path import DubinsSegments, dubins_poses
 from ccgp_torch.robots.planar import PlanarRobot
@@ -61,8 +62,6 @@ from ccgp_torch.worlds import Scene
 from ccgp_torch.worlds.world import World
 
 STRAIGHT_EDGE, DUBINS_CURVE = 0, 1
-KNOWN_STATES = 100_000  # GP parts kept for edges that start at a state seen before
-RECENT_STATES = 4  # the states a state check bounds its GP part from
 FEATURES = {FeatureMap: IDENTITY, SE2Features: SE2, ForwardKinematicsFeatures: FK}
 _NO_WORLD = (np.zeros((0, 2)), np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0), 0.0)
 
@@ -122,20 +121,10 @@ class WalkParameters:
     bounded: bool
 
 
-@dataclass
-class WalkCounts:
-    """What one call of the walk spent: g-evaluations, exact variances the bound left, edges
-    left undecided, and variances clamped at VARIANCE_FLOOR."""
-
-    evaluations: int = 0
-    exact_variances: int = 0
-    undecided: int = 0
-    clamped_variances: int = 0
-
-
 class CompiledWalk:
     """The walk for one model and one set of WalkParameters: `edges` for straight edges,
-    `curve` for a Dubins curve; each returns its decisions with the WalkCounts it spent."""
+    `curve` for a Dubins curve, `h` at states; what they spend adds up in `counts`
+    (take_counts)."""
 
     def __init__(self, predictor: GPPredictor, walk: WalkParameters) -> None:
         inv_ls, centres, centres_sq, alpha, chol_inv_t, _ = predictor.numpy_state()
@@ -191,79 +180,101 @@ class CompiledWalk:
             ],
             dtype=np.int64,
         )
-        self._known: dict[bytes, float] = {}  # GP parts by state (_remember)
         scales = predictor.feature_map.state_scales(inv_ls)  # r <= ||dx * scales||_p
         self.state_scales = np.ascontiguousarray(scales, dtype=np.float64)
         self.state_norm = predictor.feature_map.state_norm
-        # The last RECENT_STATES states with a known GP part, a ring (NaN: an empty slot).
-        dim = arm.state_dim if arm is not None else 0
-        self._recent = np.zeros((RECENT_STATES, dim))
-        self._recent_parts = np.full(RECENT_STATES, np.nan)
-        self._next_recent = 0
+        # gamma = sum_j reach_j |step_j| (an arm's clearance_rate; the disc's: its step's length)
+        self.rate_reach = np.ascontiguousarray(
+            arm.geometry_reach if arm is not None else np.zeros(0), dtype=np.float64
+        )
+        dim = len(self.state_scales)
+        self.known = KnownStates(dim, enabled=prior_kind == SPHERES)
+        self.counts = np.zeros(4, dtype=np.int64)  # take_counts' numbers, summed until taken
         # Compile now (or load numba's cache: ~0.2 s), not inside a planner's time budget: the
         # first compilation after an install takes seconds.
-        self._walk(STRAIGHT_EDGE, np.zeros((0, 3)), [], [])
+        self.edges(np.zeros((0, dim)), np.zeros((0, dim)))
+        self.take_counts()
 
-    def edges(
-        self, a: np.ndarray, b: np.ndarray, rho: np.ndarray, gamma: np.ndarray
-    ) -> tuple[np.ndarray, WalkCounts]:
-        """(E,) whether each straight edge a -> b (both (E, D)) is valid; rho and gamma (E,)
-        its scaled length and geometric rate (CertifiedValidator._decide_edges)."""
-        params = np.concatenate([a, b - a, b], axis=1)
-        return self._walk(STRAIGHT_EDGE, np.ascontiguousarray(params, dtype=np.float64), rho, gamma)
+    def edges(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """(E,) whether each straight edge a -> b (both (E, D)) is valid; everything per edge
+        (its scaled length and geometric rate, the GP parts remembered at its ends) compiled:
+        the array work around a call had cost as much as a short edge's walk."""
+        valid = np.empty(len(a), dtype=np.bool_)
+        a, b = np.ascontiguousarray(a, dtype=np.float64), np.ascontiguousarray(b, dtype=np.float64)
+        _edges(a, b, self.state_scales, self.state_norm, self.rate_reach, self.known.memory,
+               self.model, self.disc, self.arm, self.scalars, self.options, valid,
+               self.counts)  # fmt: skip
+        return valid
 
-    def curve(self, segments: DubinsSegments, rho: float, gamma: float) -> tuple[bool, WalkCounts]:
+    def curve(self, segments: DubinsSegments, rho: float, gamma: float) -> bool:
         """Whether the Dubins curve is valid; rho its scaled length, gamma the geometric
         mean's Lipschitz bound along it (CertifiedValidator)."""
         params = np.concatenate(
             [segments.start, [segments.radius], segments.turns, segments.lengths]
-        )
-        valid, counts = self._walk(DUBINS_CURVE, params[None].astype(np.float64), [rho], [gamma])
-        return bool(valid[0]), counts
+        )[None]
+        valid, ends = np.empty(1, dtype=np.bool_), np.full((1, 2), np.nan)
+        _walk(DUBINS_CURVE, params.astype(np.float64), np.array([rho]), np.array([gamma]),
+              self.model, self.disc, self.arm, self.scalars, self.options, ends, valid,
+              self.counts)  # fmt: skip
+        return bool(valid[0])
 
-    def _walk(self, curve: int, params: np.ndarray, rho, gamma) -> tuple[np.ndarray, WalkCounts]:
-        valid = np.empty(len(params), dtype=np.bool_)
-        counts = np.zeros(4, dtype=np.int64)
-        rho, gamma = np.asarray(rho, dtype=np.float64), np.asarray(gamma, dtype=np.float64)
-        dim = params.shape[1] // 3
-        remember = curve == STRAIGHT_EDGE and self.options[2] == SPHERES
-        ends = np.full((len(params), 2), np.nan)
-        if remember:  # the GP parts known at the edges' starts
-            ends[:, 0] = [self._known.get(a.tobytes(), np.nan) for a in params[:, :dim]]
-        _walk(curve, params, rho, gamma, self.model, self.disc, self.arm, self.scalars,
-              self.options, ends, valid, counts)  # fmt: skip
-        if remember:
-            self._remember(np.concatenate([params[:, :dim], params[:, 2 * dim :]]), ends.T.ravel())
-        return valid, WalkCounts(*(int(n) for n in counts))
-
-    def h(self, states: np.ndarray) -> tuple[np.ndarray, WalkCounts]:
+    def h(self, states: np.ndarray) -> np.ndarray:
         """(m, D) states -> (m,) h with its sign (CertifiedValidator.h), compiled."""
-        counts = np.zeros(4, dtype=np.int64)
         states = np.ascontiguousarray(states, dtype=np.float64)
-        if self.options[2] == SPHERES:  # bounded from the states seen last where that pays
-            h, prior = h_near(states, self._recent, self._recent_parts, self.state_scales,
-                               self.state_norm, self.options, self.disc, self.arm, self.model,
-                               self.scalars, counts)  # fmt: skip
-            self._remember(states, np.where(h >= 0, h - prior, np.nan))
-        else:
-            h = h_states(states, self.options, self.disc, self.arm, self.model, self.scalars,
-                         counts)  # fmt: skip
-        return h, WalkCounts(*(int(n) for n in counts))
+        return _h(states, self.state_scales, self.state_norm, self.known.memory, self.options,
+                  self.disc, self.arm, self.model, self.scalars, self.counts)  # fmt: skip
 
-    def _remember(self, states: np.ndarray, parts: np.ndarray) -> None:
-        """Keep the GP part r = h - d_geom (a lower bound of it: h >= 0 there) of the states
-        where it is known, by their exact bytes, for the edges that start at them (an arm's
-        planner checks a state, then the edge from it; it grows its trees from states it
-        checked edges to), and the last RECENT_STATES of them for the next state checks.
-        Forgotten past KNOWN_STATES."""
-        if len(self._known) > KNOWN_STATES:
-            self._known.clear()
-        for state, part in zip(states, parts, strict=True):
-            if part == part:  # not NaN
-                self._known[state.tobytes()] = float(part)
-                slot = self._next_recent % RECENT_STATES
-                self._recent[slot], self._recent_parts[slot] = state, part
-                self._next_recent += 1
+    def take_counts(self) -> tuple[int, int, int, int]:
+        """What the walk spent since the last call: g-evaluations, exact variances the bound
+        left, edges left undecided, and variances clamped at VARIANCE_FLOOR."""
+        evaluations, exact_variances, undecided, clamped = self.counts.tolist()
+        self.counts[:] = 0
+        return evaluations, exact_variances, undecided, clamped
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _edges(a, b, scales, norm, reach, memory, model, disc, arm, scalars, options, valid, counts):
+    """Decide the straight edges a[e] -> b[e] into valid[e] (CompiledWalk.edges): each one's
+    scaled length rho = ||step * scales||_norm (LipschitzCertificate.scaled_length) and
+    geometric rate gamma (GeometricMean.rate: sum_j reach_j |step_j| for an arm, the
+    position's step length for the disc); on an arm of spheres the GP parts known at the
+    starts (compiled_known.py), and those the ends got remembered."""
+    count, dim = a.shape
+    params, rho, gamma = np.empty((count, 3 * dim)), np.zeros(count), np.zeros(count)
+    ends = np.full((count, 2), np.nan)
+    spheres = options[2] == SPHERES
+    for e in range(count):
+        for d in range(dim):
+            step = b[e, d] - a[e, d]
+            params[e, d], params[e, dim + d], params[e, 2 * dim + d] = a[e, d], step, b[e, d]
+            rho[e] += abs(step) * scales[d] if norm == 1 else (step * scales[d]) ** 2
+            if spheres:
+                gamma[e] += reach[d] * abs(step)
+        rho[e] = rho[e] if norm == 1 else math.sqrt(rho[e])
+        if options[2] == DISC:
+            gamma[e] = math.hypot(params[e, dim], params[e, dim + 1])
+        if spheres:
+            ends[e, 0] = known_part(memory, a[e])
+    _walk(STRAIGHT_EDGE, params, rho, gamma, model, disc, arm, scalars, options, ends, valid,
+          counts)  # fmt: skip
+    if spheres:  # the starts, then the ends
+        for e in range(count):
+            remember(memory, a[e], ends[e, 0])
+        for e in range(count):
+            remember(memory, b[e], ends[e, 1])
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _h(states, scales, norm, memory, options, disc, arm, model, scalars, counts):
+    """h at (m, D) states (CompiledWalk.h): on an arm of spheres bounded from the states
+    remembered last where that pays (compiled_h.h_near), and their GP parts remembered."""
+    if options[2] != SPHERES:
+        return h_states(states, options, disc, arm, model, scalars, counts)
+    h, prior = h_near(states, memory[2], memory[3], scales, norm, options, disc, arm, model,
+                      scalars, counts)  # fmt: skip
+    for i in range(len(states)):
+        remember(memory, states[i], h[i] - prior[i] if h[i] >= 0 else np.nan)
+    return h
 
 
 @numba.njit(cache=True)

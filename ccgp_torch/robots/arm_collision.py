@@ -57,10 +57,9 @@ def sphere_clearance(
     ball_bounds = bounds[: groups * obstacles].reshape(groups, obstacles)
     for i in range(n):
         for g in range(groups):
-            frame = transforms[i, links[g]]
-            _place(frame, ball_offsets[g], balls[g])
+            _place(transforms, i, links[g], ball_offsets, g, balls, g)
             for m in range(start[g], start[g + 1]):
-                _place(frame, offsets[members[m]], centres[members[m]])
+                _place(transforms, i, links[g], offsets, members[m], centres, members[m])
         distances_into(
             balls, box_centers, box_half, box_rotations, sphere_centers, sphere_radii,
             cylinder_centers, cylinder_radii, cylinder_half_lengths, cylinder_rotations,
@@ -71,7 +70,7 @@ def sphere_clearance(
                 ball_bounds[g, o] -= ball_radii[g]
         for p in range(len(group_pairs)):
             a, b = group_pairs[p, 0], group_pairs[p, 1]
-            gap = _norm(balls[a], balls[b]) - ball_radii[a] - ball_radii[b]
+            gap = _norm(balls, a, b) - ball_radii[a] - ball_radii[b]
             bounds[groups * obstacles + p] = gap
         least = np.argmin(bounds)
         best = np.inf
@@ -84,7 +83,7 @@ def sphere_clearance(
                 for m in range(start[g], start[g + 1]):
                     k = members[m]
                     d = obstacle_distance(
-                        centres[k], o, box_centers, box_half, box_rotations, sphere_centers,
+                        centres, k, o, box_centers, box_half, box_rotations, sphere_centers,
                         sphere_radii, cylinder_centers, cylinder_radii, cylinder_half_lengths,
                         cylinder_rotations,
                     )  # fmt: skip
@@ -93,21 +92,28 @@ def sphere_clearance(
                 p = index - groups * obstacles
                 for q in range(pair_start[p], pair_start[p + 1]):
                     a, b = pairs[q, 0], pairs[q, 1]
-                    best = min(best, _norm(centres[a], centres[b]) - radii[a] - radii[b])
+                    best = min(best, _norm(centres, a, b) - radii[a] - radii[b])
         out[i] = best
     return out
 
 
 @numba.njit(cache=True, inline="always")
-def _place(frame, offset, out):
-    """out <- the world position of a point at `offset` in a link with (4, 4) pose `frame`."""
+def _place(frames, i, frame, offsets, k, out, row):
+    """out[row] <- the world position of offsets[k] in frame `frame` of configuration i.
+    Indices, not views, throughout the clearance: each view costs an atomic reference count
+    (a tenth of the walk's time went to them)."""
     for r in range(3):
-        out[r] = (
-            frame[r, 0] * offset[0] + frame[r, 1] * offset[1] + frame[r, 2] * offset[2]
-            + frame[r, 3]
+        out[row, r] = (
+            frames[i, frame, r, 0] * offsets[k, 0] + frames[i, frame, r, 1] * offsets[k, 1]
+            + frames[i, frame, r, 2] * offsets[k, 2] + frames[i, frame, r, 3]
         )  # fmt: skip
 
 
 @numba.njit(cache=True, inline="always")
-def _norm(a, b):
-    return math.sqrt((a[0] - b[0]) ** 2 + (a[1] - b[1]) ** 2 + (a[2] - b[2]) ** 2)
+def _norm(points, a, b):
+    """The distance between points[a] and points[b]."""
+    return math.sqrt(
+        (points[a, 0] - points[b, 0]) ** 2
+        + (points[a, 1] - points[b, 1]) ** 2
+        + (points[a, 2] - points[b, 2]) ** 2
+    )

@@ -51,7 +51,9 @@ class CompiledChain:
 
 @numba.njit(cache=True)
 def _forward_kinematics(q, joint, types, axes, offsets, parents, order):
-    """world[f] = world[parent f] @ offset[f] @ motion(q[joint f] about axis[f])."""
+    """world[f] = world[parent f] @ offset[f] @ motion(q[joint f] about axis[f]). Indices,
+    not views, in the loops: each view costs an atomic reference count, and there are a
+    dozen a frame."""
     n, frames = q.shape[0], len(joint)
     out = np.empty((n, frames, 4, 4))
     motion = np.empty((4, 4))
@@ -59,21 +61,32 @@ def _forward_kinematics(q, joint, types, axes, offsets, parents, order):
     for i in range(n):
         for f in order:
             value = q[i, joint[f]] if joint[f] >= 0 else 0.0
-            _joint_motion(types[f], value, axes[f], motion)
-            _multiply(offsets[f], motion, local)
-            if parents[f] < 0:
-                out[i, f] = local
-            else:
-                _multiply(out[i, parents[f]], local, out[i, f])
+            _joint_motion(types[f], value, axes[f, 0], axes[f, 1], axes[f, 2], motion)
+            for r in range(4):  # local <- offset[f] @ motion (numba's @ calls BLAS: slower)
+                for c in range(4):
+                    local[r, c] = (
+                        offsets[f, r, 0] * motion[0, c] + offsets[f, r, 1] * motion[1, c]
+                        + offsets[f, r, 2] * motion[2, c] + offsets[f, r, 3] * motion[3, c]
+                    )  # fmt: skip
+            parent = parents[f]
+            for r in range(4):  # out[i, f] <- out[i, parent] @ local
+                for c in range(4):
+                    if parent < 0:
+                        out[i, f, r, c] = local[r, c]
+                    else:
+                        out[i, f, r, c] = (
+                            out[i, parent, r, 0] * local[0, c] + out[i, parent, r, 1] * local[1, c]
+                            + out[i, parent, r, 2] * local[2, c]
+                            + out[i, parent, r, 3] * local[3, c]
+                        )  # fmt: skip
     return out
 
 
-@numba.njit(cache=True)
-def _joint_motion(kind, value, axis, out):
-    """out <- a joint's (4, 4) motion: Rodrigues' rotation by `value` about `axis` for a
-    revolute joint, a translation by `value` along it for a prismatic one, else the identity
-    (written in place: an allocation per frame was a fifth of the FK's time)."""
-    x, y, z = axis[0], axis[1], axis[2]
+@numba.njit(cache=True, inline="always")
+def _joint_motion(kind, value, x, y, z, out):
+    """out <- a joint's (4, 4) motion: Rodrigues' rotation by `value` about the axis (x, y, z)
+    for a revolute joint, a translation by `value` along it for a prismatic one, else the
+    identity (written in place: an allocation per frame was a fifth of the FK's time)."""
     out[:] = 0.0
     out[0, 0] = out[1, 1] = out[2, 2] = out[3, 3] = 1.0
     if kind == REVOLUTE:
@@ -84,13 +97,3 @@ def _joint_motion(kind, value, axis, out):
         out[2, 0], out[2, 1], out[2, 2] = t * x * z - s * y, t * y * z + s * x, t * z * z + c
     elif kind == PRISMATIC:
         out[0, 3], out[1, 3], out[2, 3] = x * value, y * value, z * value
-
-
-@numba.njit(cache=True)
-def _multiply(a, b, out):
-    """out <- a @ b for 4x4 transforms (numba's @ calls BLAS, slower at this size)."""
-    for r in range(4):
-        for c in range(4):
-            out[r, c] = (
-                a[r, 0] * b[0, c] + a[r, 1] * b[1, c] + a[r, 2] * b[2, c] + a[r, 3] * b[3, c]
-            )

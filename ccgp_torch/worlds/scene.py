@@ -250,65 +250,70 @@ def distances_into(
     nb, ns = len(box_centers), len(sphere_centers)
     for j in range(nb):
         for i in range(len(points)):
-            out[i, j] = _box_distance(points[i], j, box_centers, box_half, box_rotations)
+            out[i, j] = _box_distance(points, i, j, box_centers, box_half, box_rotations)
     for j in range(ns):
         for i in range(len(points)):
-            out[i, nb + j] = _sphere_distance(points[i], j, sphere_centers, sphere_radii)
+            out[i, nb + j] = _sphere_distance(points, i, j, sphere_centers, sphere_radii)
     for j in range(len(cylinder_centers)):
         for i in range(len(points)):
             out[i, nb + ns + j] = _cylinder_distance(
-                points[i], j, cylinder_centers, cylinder_radii, cylinder_half_lengths,
+                points, i, j, cylinder_centers, cylinder_radii, cylinder_half_lengths,
                 cylinder_rotations,
             )  # fmt: skip
 
 
 @numba.njit(cache=True, inline="always")
 def obstacle_distance(
-    point, j, box_centers, box_half, box_rotations, sphere_centers, sphere_radii,
+    points, i, j, box_centers, box_half, box_rotations, sphere_centers, sphere_radii,
     cylinder_centers, cylinder_radii, cylinder_half_lengths, cylinder_rotations,
 ):  # fmt: skip
-    """The signed distance from a point to obstacle j (boxes, then spheres, then cylinders).
+    """The signed distance from points[i] to obstacle j (boxes, then spheres, then cylinders).
     Written in scalars and inlined: with array views and a scratch vector, or as a call, the
     sphere clearance took 1.2-1.4x as long."""
     nb, ns = len(box_centers), len(sphere_centers)
     if j < nb:
-        return _box_distance(point, j, box_centers, box_half, box_rotations)
+        return _box_distance(points, i, j, box_centers, box_half, box_rotations)
     if j < nb + ns:
-        return _sphere_distance(point, j - nb, sphere_centers, sphere_radii)
+        return _sphere_distance(points, i, j - nb, sphere_centers, sphere_radii)
     return _cylinder_distance(
-        point, j - nb - ns, cylinder_centers, cylinder_radii, cylinder_half_lengths,
+        points, i, j - nb - ns, cylinder_centers, cylinder_radii, cylinder_half_lengths,
         cylinder_rotations,
     )  # fmt: skip
 
 
 @numba.njit(cache=True, inline="always")
-def _box_distance(point, j, centers, half, rotations):
-    """Box j's signed distance from the point's excess over its half extents in its frame."""
-    x, y, z = _to_frame(point, centers, rotations, j)
+def _box_distance(points, i, j, centers, half, rotations):
+    """Box j's signed distance from points[i]'s excess over its half extents in its frame."""
+    x, y, z = _to_frame(points, i, centers, rotations, j)
     return _excess_distance(abs(x) - half[j, 0], abs(y) - half[j, 1], abs(z) - half[j, 2])
 
 
 @numba.njit(cache=True, inline="always")
-def _sphere_distance(point, j, centers, radii):
+def _sphere_distance(points, i, j, centers, radii):
     gap = (
-        (point[0] - centers[j, 0]) ** 2
-        + (point[1] - centers[j, 1]) ** 2
-        + (point[2] - centers[j, 2]) ** 2
+        (points[i, 0] - centers[j, 0]) ** 2
+        + (points[i, 1] - centers[j, 1]) ** 2
+        + (points[i, 2] - centers[j, 2]) ** 2
     )
     return math.sqrt(gap) - radii[j]
 
 
 @numba.njit(cache=True, inline="always")
-def _cylinder_distance(point, j, centers, radii, half_lengths, rotations):
-    """Cylinder j's signed distance from the point's radial and axial excesses."""
-    x, y, z = _to_frame(point, centers, rotations, j)
+def _cylinder_distance(points, i, j, centers, radii, half_lengths, rotations):
+    """Cylinder j's signed distance from points[i]'s radial and axial excesses."""
+    x, y, z = _to_frame(points, i, centers, rotations, j)
     return _excess_distance(math.hypot(x, y) - radii[j], abs(z) - half_lengths[j], -np.inf)
 
 
 @numba.njit(cache=True, inline="always")
-def _to_frame(point, centers, rotations, j):
-    """R_j^T (point - c_j): a world point in obstacle j's frame (the axes are R_j's columns)."""
-    x, y, z = point[0] - centers[j, 0], point[1] - centers[j, 1], point[2] - centers[j, 2]
+def _to_frame(points, i, centers, rotations, j):
+    """R_j^T (points[i] - c_j): a world point in obstacle j's frame (the axes are R_j's
+    columns). Indices, not views: a view costs an atomic reference count."""
+    x, y, z = (
+        points[i, 0] - centers[j, 0],
+        points[i, 1] - centers[j, 1],
+        points[i, 2] - centers[j, 2],
+    )
     r = rotations
     return (
         x * r[j, 0, 0] + y * r[j, 1, 0] + z * r[j, 2, 0],
