@@ -39,7 +39,7 @@ class KnownStates:
         parts[:], recent_parts[:], counters[:] = np.nan, np.nan, 0
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def _slot(x, slots):
     """The state's first slot: FNV-1a over its coordinates' bits (slots: a power of two)."""
     key = np.uint64(14695981039346656037)
@@ -49,7 +49,7 @@ def _slot(x, slots):
     return np.int64(key & np.uint64(slots - 1))  # (uint64 + int64 is a float in numba)
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def _find(states, parts, x):
     """The slot that holds the state x, or the empty one where it would go (linear probing)."""
     slot = _slot(x, len(parts))

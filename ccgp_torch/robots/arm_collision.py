@@ -97,7 +97,7 @@ def sphere_clearance(
     return out
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def _place(frames, i, frame, offsets, k, out, row):
     """out[row] <- the world position of offsets[k] in frame `frame` of configuration i.
     Indices, not views, throughout the clearance: each view costs an atomic reference count
@@ -109,7 +109,7 @@ def _place(frames, i, frame, offsets, k, out, row):
         )  # fmt: skip
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def _norm(points, a, b):
     """The distance between points[a] and points[b]."""
     return math.sqrt(

@@ -82,7 +82,7 @@ def _forward_kinematics(q, joint, types, axes, offsets, parents, order):
     return out
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def _joint_motion(kind, value, x, y, z, out):
     """out <- a joint's (4, 4) motion: Rodrigues' rotation by `value` about the axis (x, y, z)
     for a revolute joint, a translation by `value` along it for a prismatic one, else the

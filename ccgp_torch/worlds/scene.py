@@ -238,7 +238,7 @@ def scene_distances(
     return out
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def distances_into(
     points, box_centers, box_half, box_rotations, sphere_centers, sphere_radii,
     cylinder_centers, cylinder_radii, cylinder_half_lengths, cylinder_rotations, out,
@@ -262,14 +262,14 @@ def distances_into(
             )  # fmt: skip
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def obstacle_distance(
     points, i, j, box_centers, box_half, box_rotations, sphere_centers, sphere_radii,
     cylinder_centers, cylinder_radii, cylinder_half_lengths, cylinder_rotations,
 ):  # fmt: skip
     """The signed distance from points[i] to obstacle j (boxes, then spheres, then cylinders).
-    Written in scalars and inlined: with array views and a scratch vector, or as a call, the
-    sphere clearance took 1.2-1.4x as long."""
+    Written in scalars and indices: array views cost an atomic reference count each (numba's
+    inline="always" adds them too, where LLVM's own inlining does not)."""
     nb, ns = len(box_centers), len(sphere_centers)
     if j < nb:
         return _box_distance(points, i, j, box_centers, box_half, box_rotations)
@@ -281,14 +281,14 @@ def obstacle_distance(
     )  # fmt: skip
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def _box_distance(points, i, j, centers, half, rotations):
     """Box j's signed distance from points[i]'s excess over its half extents in its frame."""
     x, y, z = _to_frame(points, i, centers, rotations, j)
     return _excess_distance(abs(x) - half[j, 0], abs(y) - half[j, 1], abs(z) - half[j, 2])
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def _sphere_distance(points, i, j, centers, radii):
     gap = (
         (points[i, 0] - centers[j, 0]) ** 2
@@ -298,14 +298,14 @@ def _sphere_distance(points, i, j, centers, radii):
     return math.sqrt(gap) - radii[j]
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def _cylinder_distance(points, i, j, centers, radii, half_lengths, rotations):
     """Cylinder j's signed distance from points[i]'s radial and axial excesses."""
     x, y, z = _to_frame(points, i, centers, rotations, j)
     return _excess_distance(math.hypot(x, y) - radii[j], abs(z) - half_lengths[j], -np.inf)
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def _to_frame(points, i, centers, rotations, j):
     """R_j^T (points[i] - c_j): a world point in obstacle j's frame (the axes are R_j's
     columns). Indices, not views: a view costs an atomic reference count."""
@@ -322,7 +322,7 @@ def _to_frame(points, i, centers, rotations, j):
     )
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def _excess_distance(qx, qy, qz):
     """A box's signed distance from the point's excesses over its half extents."""
     outside = math.sqrt(max(qx, 0.0) ** 2 + max(qy, 0.0) ** 2 + max(qz, 0.0) ** 2)
