@@ -11,7 +11,10 @@ from __future__ import annotations
 import importlib
 from typing import TYPE_CHECKING, Any
 
+from ccgp_torch.caches import use_keyed_numba_cache
+
 __version__ = "0.1.0"
+use_keyed_numba_cache()  # before any compiled function is defined (ccgp_torch/caches.py)
 
 # name -> the module that defines it
 _EXPORTS = {

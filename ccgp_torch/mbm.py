@@ -16,7 +16,6 @@ from __future__ import annotations
 import hashlib
 import io
 import json
-import os
 import shutil
 import tarfile
 import tempfile
@@ -24,6 +23,7 @@ import urllib.request
 from dataclasses import dataclass
 from pathlib import Path
 
+from ccgp_torch.caches import cache_root
 from ccgp_torch.errors import ConfigError
 
 PACKAGE, VERSION = "vamp-planner", "0.6.4"
@@ -40,10 +40,6 @@ FAMILIES = (
 )
 RESOURCES = f"vamp_planner-{VERSION}/resources/panda/"
 KEPT = {"panda_spherized.urdf", "panda.srdf"}
-
-
-def cache_root() -> Path:
-    return Path(os.environ.get("CCGP_CACHE", Path.home() / ".cache" / "ccgp_torch"))
 
 
 def cache_dir() -> Path:

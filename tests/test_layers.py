@@ -13,7 +13,7 @@ from tests.helpers import REPO
 PACKAGE = REPO / "ccgp_torch"
 # Lowest first: a module may import its own layer's modules and those of the layers below.
 LAYERS = [
-    {"errors", "files", "seeds", "polylines", "chance", "devices", "parallel"},
+    {"errors", "files", "seeds", "polylines", "chance", "devices", "parallel", "caches"},
     {"config"},
     {"worlds"},
     {"robots"},

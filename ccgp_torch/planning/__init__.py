@@ -3,11 +3,11 @@
 The modules import one way, each only those listed before it (tests/test_layers.py checks the
 package's layers; within it the order is):
 
-- `compiled_arm`, `compiled_h`, `compiled_walk`, `validators`, `certified`, `registry`: the
-  chance constraint on states, edges and curves; `registry.build_validator` looks one up by
-  its config's kind in `VALIDATORS`; the compiled walk (h at points in `compiled_h`, an arm's
-  arrays and local rate in `compiled_arm`) is handed a frozen `WalkParameters` and returns
-  what it spent.
+- `compiled_arm`, `compiled_h`, `compiled_known`, `compiled_walk`, `validators`, `certified`,
+  `registry`: the chance constraint on states, edges and curves; `registry.build_validator`
+  looks one up by its config's kind in `VALIDATORS`; the compiled walk (h at points in
+  `compiled_h`, an arm's arrays and local rate in `compiled_arm`, the GP parts of the states
+  it checked in `compiled_known`) is handed a frozen `WalkParameters` and sums what it spent.
 - `ompl`: state spaces, planners by name, the motion validator, path extraction.
 - `risk`, `records`: the model's bound on a path's risk and `ObservedRisk` (what executions
   show); the JSON records plans leave (path.json, a sweep's rows) and the sweep's `Level`.
