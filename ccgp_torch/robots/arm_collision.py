@@ -55,6 +55,9 @@ def sphere_clearance(
     balls = np.empty((groups, 3))
     bounds = np.empty(groups * obstacles + len(group_pairs))
     ball_bounds = bounds[: groups * obstacles].reshape(groups, obstacles)
+    if not len(bounds):  # no obstacle and no self pair: nothing to collide with
+        out[:] = np.inf
+        return out
     for i in range(n):
         for g in range(groups):
             _place(transforms, i, links[g], ball_offsets, g, balls, g)
