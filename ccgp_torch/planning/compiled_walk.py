@@ -192,8 +192,7 @@ class CompiledWalk:
         self.counts = np.zeros(4, dtype=np.int64)  # take_counts' numbers, summed until taken
         # Compile now (or load numba's cache: ~0.2 s), not inside a planner's time budget: the
         # first compilation after an install takes seconds.
-        self.edges(np.zeros((0, dim)), np.zeros((0, dim)))
-        self.take_counts()
+        self.edges(np.zeros((0, dim)), np.zeros((0, dim)))  # no edges: spends nothing
 
     def edges(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """(E,) whether each straight edge a -> b (both (E, D)) is valid; everything per edge
