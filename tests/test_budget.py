@@ -42,8 +42,10 @@ class FakeProblem:
         return result, None
 
     def path_bound(self, states):
-        delta = float(states[0, 0])
-        return SimpleNamespace(bound=self.bound(delta), p=np.array([0.8 * delta]))
+        return SimpleNamespace(bound=self.bound(float(states[0, 0])))
+
+    def worst(self, states):
+        return 0.8 * float(states[0, 0])
 
     def execute(self, states, trials, seed):
         failures = round(trials * self.optimism * self.bound(float(states[0, 0])))
@@ -53,7 +55,7 @@ class FakeProblem:
 def _plan(problem: FakeProblem, **fields) -> budget.Allocation:
     config = PlanConfig(world="w.yaml", start=(0.0, 0.0), goal=(1.0, 1.0), **fields)
     settings = budget.BudgetSettings.of(config, lowest_delta=0.0)
-    steps = budget.Steps(problem.plan, problem.path_bound, problem.execute)
+    steps = budget.Steps(problem.plan, problem.path_bound, problem.worst, problem.execute)
     return budget.plan_to_risk(settings, steps)
 
 

@@ -10,6 +10,9 @@ from ccgp_torch.config.base import GOAL_THRESHOLD, WAYPOINT_SPACING, Frozen, kin
 from ccgp_torch.config.robots import LinearRobotConfig, RobotConfig
 from ccgp_torch.config.stages import StageConfig
 
+# The path-risk estimators (PlannerSettings.risk_model).
+RiskModel = Literal["calibrated", "gaussian", "monte_carlo"]
+
 
 class DenseValidatorConfig(Frozen):
     kind: Literal["dense"] = Field("dense", description="Validator: g sampled along the edge.")
@@ -137,11 +140,12 @@ class PlannerSettings(Frozen):
         description="With risk: stop reallocating once the bound is in [tightness * risk, "
         "risk] (a bound far below the budget means a needlessly long path).",
     )
-    risk_model: Literal["calibrated", "gaussian"] = Field(
+    risk_model: RiskModel = Field(
         "calibrated",
-        description="The per-step collision probability in the path's risk bound: the "
-        "calibrated (conformal) fraction of held-out scores, or the GP's Gaussian "
-        "Phi(-E[d] / sqrt(V)), tighter where the model is right (docs/results.md 10.1).",
+        description="The path-risk estimator the budget plans to: Boole's bound over the "
+        "tracker's steps with the calibrated (conformal) per-step probabilities, or with the "
+        "GP's Gaussian Phi(-E[d] / sqrt(V)) (tighter where the model is right; docs/results.md "
+        "10.1); or monte_carlo: 1000 executions in the plan's world, their 95 % upper bound.",
     )
     verify: VerifyConfig | None = Field(
         None, description="With risk: verify the path by executions (null = the bound only)."

@@ -22,15 +22,16 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, replace
-from typing import Generic, Literal, TypeVar, cast
+from typing import Generic, TypeVar, cast
 
 import numpy as np
 
 from ccgp_torch.config import PlanConfig, VerifyConfig
+from ccgp_torch.config.planning import RiskModel
 from ccgp_torch.errors import CcgpError, NoSolutionError, PlanningError, VerificationError
 from ccgp_torch.planning.ompl import PlanResult
 from ccgp_torch.planning.records import AllocationRecord, VerificationRecord
-from ccgp_torch.planning.risk import ObservedRisk, PathRiskBound
+from ccgp_torch.planning.risk import ObservedRisk, PathRisk
 from ccgp_torch.seeds import verification_seed
 
 MAX_DELTA = 0.49  # a per-state delta below 1/2 (c(delta) > 0)
@@ -47,12 +48,14 @@ V = TypeVar("V")  # the planner's validator, passed through untouched
 @dataclass(frozen=True)
 class Steps(Generic[V]):
     """What the allocation calls: `plan(delta)` plans once at a per-state delta (raising
-    PlanningError when it cannot start), `bound(states)` is the model's risk bound of a path,
-    `execute(states, count, seed)` gives (count,) success flags of executions in the true
-    world."""
+    PlanningError when it cannot start), `bound(states)` is a path's risk (the estimator's
+    bound), `worst(states)` the largest per-state P(d < 0) the model gives along it (the
+    delta the path uses), `execute(states, count, seed)` gives (count,) success flags of
+    executions in the true world."""
 
     plan: Callable[[float], tuple[PlanResult, V]]
-    bound: Callable[[np.ndarray], PathRiskBound]
+    bound: Callable[[np.ndarray], PathRisk]
+    worst: Callable[[np.ndarray], float]
     execute: Callable[[np.ndarray, int, int], np.ndarray]
 
 
@@ -69,7 +72,7 @@ class BudgetSettings:
     lowest_delta: float
     planner: str
     planner_budget: str
-    risk_model: Literal["calibrated", "gaussian"] = "calibrated"  # for the errors' hint
+    risk_model: RiskModel = "calibrated"  # for the errors' hint
 
     @classmethod
     def of(cls, config: PlanConfig, lowest_delta: float) -> BudgetSettings:
@@ -133,7 +136,7 @@ class Allocation(Generic[V]):
     result: PlanResult
     validator: V
     delta: float
-    bound: PathRiskBound | None
+    bound: PathRisk | None
     rounds: tuple[AllocationRound, ...]
     verification: tuple[Verification, ...]
     failure: CcgpError | None
@@ -144,7 +147,7 @@ class _Candidate(Generic[V]):
     delta: float
     result: PlanResult
     validator: V
-    bound: PathRiskBound
+    bound: PathRisk
 
 
 def plan_to_risk(settings: BudgetSettings, steps: Steps[V]) -> Allocation[V]:
@@ -251,7 +254,7 @@ def _allocate(
             high = min(high, delta)
             # Rescale the delta the path uses (its worst waypoint's probability): a delta
             # above it would accept the same path again.
-            delta = _between(min(delta, float(path_bound.p.max())) * target / bound, low, high)
+            delta = _between(min(delta, steps.worst(result.states)) * target / bound, low, high)
         else:
             low = max(low, delta)
             delta = _between(delta * target / bound, low, high)

@@ -23,6 +23,7 @@ which is where its slack comes from.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 import torch
@@ -34,6 +35,14 @@ from ccgp_torch.robots.dubins import wrap_angle
 
 BOUND_ROLLOUTS = 256  # tracker rollouts behind E[n_k]; the bound's relative noise ~ 1/sqrt(256 K)
 STEP_POINTS = 9  # points of a tracker step's nominal segment that step_probability takes
+
+
+class PathRisk(Protocol):
+    """What the allocation reads of a path's risk: `bound`, the probability it plans to keep
+    under the budget (PathRiskBound: Boole's; ObservedRisk: executions' upper bound)."""
+
+    @property
+    def bound(self) -> float: ...
 
 
 @dataclass(frozen=True)
@@ -85,6 +94,25 @@ def expected_visits(robot: Robot, waypoints: np.ndarray, seed: int, rollouts: in
     return torch.bincount(index, minlength=len(path)).double().numpy() / rollouts
 
 
+def waypoint_probability(
+    predictor: GPPredictor,
+    robot: Robot,
+    states: np.ndarray,
+    waypoint_spacing: float,
+    step_model: str = "calibrated",
+) -> tuple[np.ndarray, np.ndarray]:
+    """The tracker's reference path (K, D) along the path `states` (M, D) and (K,) the
+    model's P(the step towards waypoint k collides): "calibrated" (the conformal fraction,
+    GPPredictor.collision_probability) or "gaussian" (the GP's own Phi(-E[d] / sqrt(V)))."""
+    waypoints = robot.reference_path(np.asarray(states, dtype=np.float64), waypoint_spacing)
+    calibrated = step_model != "gaussian"
+    if predictor.label == "swept_noise":  # its event needs the nominal step's geometry
+        return waypoints, step_probability(predictor, waypoints, calibrated)
+    return waypoints, predictor.collision_probability(
+        *predictor.predict_numpy(waypoints), calibrated
+    )
+
+
 def path_risk_bound(
     predictor: GPPredictor,
     robot: Robot,
@@ -95,15 +123,9 @@ def path_risk_bound(
     step_model: str = "calibrated",
 ) -> PathRiskBound:
     """Boole's bound on the probability that executing the path `states` (M, D) collides, for
-    the tracker following it at `waypoint_spacing` (see the module docstring). `step_model`
-    gives p_k: "calibrated" (the conformal fraction, GPPredictor.collision_probability) or
-    "gaussian" (the GP's own Phi(-E[d] / sqrt(V)))."""
-    waypoints = robot.reference_path(np.asarray(states, dtype=np.float64), waypoint_spacing)
-    calibrated = step_model == "calibrated"
-    if predictor.label == "swept_noise":  # its event needs the nominal step's geometry
-        p = step_probability(predictor, waypoints, calibrated)
-    else:
-        p = predictor.collision_probability(*predictor.predict_numpy(waypoints), calibrated)
+    the tracker following it at `waypoint_spacing` (see the module docstring), with p_k from
+    `waypoint_probability`'s `step_model`."""
+    waypoints, p = waypoint_probability(predictor, robot, states, waypoint_spacing, step_model)
     return PathRiskBound(waypoints, p, expected_visits(robot, waypoints, seed, rollouts))
 
 
@@ -125,6 +147,11 @@ class ObservedRisk:
     @property
     def rate(self) -> float:
         return self.failures / self.trials
+
+    @property
+    def bound(self) -> float:
+        """`upper`, as the allocation reads a path's risk (PathRisk)."""
+        return self.upper
 
     @property
     def upper(self) -> float:

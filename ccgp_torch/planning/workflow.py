@@ -27,10 +27,11 @@ from ccgp_torch.planning.budget import (
 )
 from ccgp_torch.planning.execution import TrialResults, execute_path
 from ccgp_torch.planning.lqg_mp import plan_lqg_mp
+from ccgp_torch.planning.monte_carlo import execution_success, monte_carlo_risk
 from ccgp_torch.planning.ompl import PlanResult, plan_path
 from ccgp_torch.planning.records import PathRecord, RiskRecord, RobotDifference, SweepRow
 from ccgp_torch.planning.registry import build_validator
-from ccgp_torch.planning.risk import ObservedRisk, PathRiskBound, path_risk_bound
+from ccgp_torch.planning.risk import ObservedRisk, PathRisk, path_risk_bound, waypoint_probability
 from ccgp_torch.planning.validators import DenseValidator, Validator
 from ccgp_torch.polylines import path_length
 from ccgp_torch.robots import Robot
@@ -70,7 +71,7 @@ class PlanOutcome:
     reference: np.ndarray
     reference_g: np.ndarray
     reporter: DenseValidator
-    bound: PathRiskBound | None = None
+    bound: PathRisk | None = None
     allocation: tuple[AllocationRound, ...] = ()
     verification: tuple[Verification, ...] = ()
     failure: CcgpError | None = field(default=None, compare=False)
@@ -192,11 +193,17 @@ def plan_and_execute(
             config.model_copy(update={"delta": delta}), predictor, world, robot, progress
         )
 
-    def execute(states: np.ndarray, count: int, seed: int) -> np.ndarray:
-        spacing = config.waypoint_spacing
-        return execute_path(robot, world, states, count, seed, spacing).success
+    def bound(states: np.ndarray) -> PathRisk:
+        return plan_bound(config, predictor, world, robot, states)
 
-    steps = Steps(plan_at, lambda states: plan_bound(config, predictor, robot, states), execute)
+    def worst(states: np.ndarray) -> float:
+        spacing, model = config.waypoint_spacing, config.risk_model
+        return float(waypoint_probability(predictor, robot, states, spacing, model)[1].max())
+
+    def execute(states: np.ndarray, count: int, seed: int) -> np.ndarray:
+        return execution_success(robot, world, states, config.waypoint_spacing, count, seed)
+
+    steps = Steps(plan_at, bound, worst, execute)
     allocation = plan_to_risk(settings, steps)
     return finish(
         config.model_copy(update={"delta": allocation.delta}),
@@ -291,7 +298,7 @@ def finish(
     robot: Robot,
     result: PlanResult,
     validator: Validator | None,
-    bound: PathRiskBound | None = None,
+    bound: PathRisk | None = None,
     allocation: tuple[AllocationRound, ...] = (),
     verification: tuple[Verification, ...] = (),
     failure: CcgpError | None = None,
@@ -315,7 +322,7 @@ def finish(
         reference = robot.reference_path(result.states, REPORT_SPACING)
     reference_g = reporter.g(reference) if len(reference) else np.zeros(0)
     if bound is None and len(result.states):
-        bound = plan_bound(config, predictor, robot, result.states)
+        bound = plan_bound(config, predictor, world, robot, result.states)
     return PlanOutcome(
         config,
         result,
@@ -332,15 +339,17 @@ def finish(
 
 
 def plan_bound(
-    config: PlanConfig, predictor: GPPredictor, robot: Robot, states: np.ndarray
-) -> PathRiskBound:
-    """The model's risk bound of a planned path (risk.path_risk_bound) with the plan's
-    tracker spacing, seed and per-step probabilities (`risk_model`)."""
-    return path_risk_bound(
-        predictor,
-        robot,
-        states,
-        config.waypoint_spacing,
-        bound_seed(config.seed),
-        step_model=config.risk_model,
-    )
+    config: PlanConfig,
+    predictor: GPPredictor,
+    world: World | Scene,
+    robot: Robot,
+    states: np.ndarray,
+) -> PathRisk:
+    """A planned path's risk by the estimator `risk_model` names: executions in the plan's
+    world (monte_carlo.monte_carlo_risk), or Boole's bound with the model's calibrated or
+    Gaussian per-step probabilities (risk.path_risk_bound); the plan's tracker spacing, and
+    its seed's bound seed."""
+    seed, spacing = bound_seed(config.seed), config.waypoint_spacing
+    if config.risk_model == "monte_carlo":
+        return monte_carlo_risk(robot, world, states, spacing, seed)
+    return path_risk_bound(predictor, robot, states, spacing, seed, step_model=config.risk_model)
