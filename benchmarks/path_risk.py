@@ -59,6 +59,8 @@ def main() -> None:
     world, robot = load_world(base.world), make_robot(base.robot)
     predictor = load_predictor(args.model, base, world, robot)
     low, high = robot.state_bounds(world).T
+    if robot.state_dim > len(low):  # the car's heading
+        low, high = np.append(low, -np.pi), np.append(high, np.pi)
     rng = np.random.default_rng(0)
     pairs = [(rng.uniform(low, high), rng.uniform(low, high)) for _ in range(args.pairs)]
     spacing = base.waypoint_spacing

@@ -403,12 +403,24 @@ def _with_request(cfg: PlanConfig, request: Path) -> PlanConfig:
 def _risk_line(outcome: PlanOutcome) -> str:
     """The plan summary's risk line: the model's path bound, and with a budget the allocation
     and the verification."""
-    bound = outcome.bound.bound if outcome.bound is not None else float("nan")
-    line = f"risk: the model bounds the path's collision probability by {100 * bound:.2f} %"
+    from ccgp_torch.planning.risk import ObservedRisk
+
+    risk = outcome.bound
+    bound = risk.bound if risk is not None else float("nan")
+    if isinstance(risk, ObservedRisk):
+        line = (
+            f"risk: {risk.failures} of {risk.trials} executions in the world collide, so the "
+            f"path's collision probability is at most {100 * bound:.2f} % at "
+            f"{100 * risk.confidence:g} %"
+        )
+        how = "risk_model: monte_carlo"
+    else:
+        line = f"risk: the model bounds the path's collision probability by {100 * bound:.2f} %"
+        how = "Boole over the tracker's steps"
     budget = outcome.config.risk
     if budget is None:
         hint = "--risk plans to a budget: docs/tutorials/budgets.md"
-        return f"{line} (Boole over the tracker's steps; {hint})"
+        return f"{line} ({how}; {hint})"
     line += (
         f", budget {100 * budget:g} %, after {len(outcome.allocation)} planning round(s) "
         f"(per-state delta {outcome.config.delta:.4g})"

@@ -41,7 +41,7 @@ class FakeProblem:
         )
         return result, None
 
-    def path_bound(self, states):
+    def path_bound(self, states, target):
         return SimpleNamespace(bound=self.bound(float(states[0, 0])))
 
     def worst(self, states):
@@ -85,12 +85,17 @@ def test_unsolvable_deltas_are_bisected_and_the_shortest_feasible_path_kept():
 
 def test_no_path_within_the_budget_is_a_no_solution_error():
     # never below 0.08
-    a = _plan(FakeProblem(bound=lambda d: 10 * d + 0.08), risk=0.05, risk_rounds=4)
+    a = _plan(
+        FakeProblem(bound=lambda d: 10 * d + 0.08),
+        risk=0.05,
+        risk_rounds=4,
+        risk_model="calibrated",
+    )
     assert isinstance(a.failure, NoSolutionError)
     assert "field 'risk'" in str(a.failure) and "4 rounds" in str(a.failure)
     assert not a.result.solved and a.failure.exit_code == 3
-    # The calibrated default bounds loosely: the error names the option and the config using it.
-    assert "risk_model: gaussian" in str(a.failure) and "ccgp_risk.yaml" in str(a.failure)
+    # The calibrated bound is loose: the error names the estimator by executions.
+    assert "risk_model: monte_carlo" in str(a.failure)
     a = _plan(FakeProblem(bound=lambda d: 10 * d + 0.08), risk=0.05, risk_model="gaussian")
     assert "risk_model" not in str(a.failure)
 

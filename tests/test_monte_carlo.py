@@ -1,6 +1,7 @@
 """The Monte Carlo path risk (ccgp_torch.planning.monte_carlo): its compiled segment test
-against World.segment_distance, its compiled executions against execute_path's in
-distribution, and its bound against the Clopper-Pearson closed form."""
+against World.segment_distance and its screened arm check against ArmRobot.swept_clearance,
+its compiled executions (the disc's, the Panda's) against execute_path's in distribution,
+and its bound against the Clopper-Pearson closed form."""
 
 from __future__ import annotations
 
@@ -9,18 +10,27 @@ import pytest
 import torch
 from scipy.stats import norm
 
-from ccgp_torch.config import WorldConfig
-from ccgp_torch.planning.execution import execute_path
-from ccgp_torch.planning.monte_carlo import (
+from ccgp_torch.config import ArmRobotConfig, SceneConfig, WorldConfig, validate_config
+from ccgp_torch.planning.compiled_arm import arm_arrays
+from ccgp_torch.planning.compiled_executions import (
+    _arm_step_collides,
     _blocks,
     _nearest,
     _segment_collides,
+    dense_reference,
+)
+from ccgp_torch.planning.execution import execute_path
+from ccgp_torch.planning.monte_carlo import (
+    compiled_executions,
     execution_success,
     kalman_gains,
     monte_carlo_risk,
 )
 from ccgp_torch.planning.risk import clopper_pearson_upper
+from ccgp_torch.polylines import densify
+from ccgp_torch.robots import make_robot
 from ccgp_torch.worlds import World
+from ccgp_torch.worlds.scene import Scene
 from tests.helpers import TINY_WORLD, dubins_robot, linear_robot
 
 WORLD = World.from_config(WorldConfig.model_validate(TINY_WORLD))
@@ -93,3 +103,75 @@ def test_other_robots_run_execute_path():
     risk = monte_carlo_risk(robot, WORLD, states, 0.5, seed=5, trials=64)
     trials = execute_path(robot, WORLD, states, 64, seed=5, waypoint_spacing=0.5)
     assert risk.failures == int((~trials.success).sum())
+
+
+def test_with_a_target_a_close_verdict_gets_more_executions():
+    robot = linear_robot()
+    once = monte_carlo_risk(robot, WORLD, PAST_THE_BOX, 0.5, seed=6, trials=200)
+    assert 0.05 < once.rate < 0.9
+    # Clearly within, clearly over: the first batch decides, at the Bonferroni confidence.
+    for target in (0.999, once.rate / 4):
+        risk = monte_carlo_risk(robot, WORLD, PAST_THE_BOX, 0.5, seed=6, target=target, trials=200)
+        assert risk.trials == 200 and risk.failures == once.failures
+        assert risk.confidence == pytest.approx(1 - 0.05 / 4)
+    near = monte_carlo_risk(robot, WORLD, PAST_THE_BOX, 0.5, seed=6, target=once.upper, trials=200)
+    assert near.trials > 200
+
+
+# ------------------------------------------------------------------ an arm made of spheres
+@pytest.fixture(scope="module")
+def shelf():
+    """The shipped spherized Panda with a large motion noise, and a shelf board, a post and
+    a ball in front of it (tests/test_compiled_arm.py's scene)."""
+    files = {"urdf": "panda/panda_spherized.urdf", "srdf": "panda/panda.srdf"}
+    config = ArmRobotConfig(**files, group="panda_arm", self_collision=True, motion_noise=1e-3)
+    obstacles = [
+        {"type": "box", "center": [0.55, 0.0, 0.45], "size": [0.3, 0.8, 0.04]},
+        {"type": "box", "center": [-0.4, -0.4, 0.5], "size": [0.1, 0.1, 1.0]},
+        {"type": "sphere", "center": [0.4, 0.35, 0.7], "radius": 0.1},
+    ]
+    scene = validate_config(SceneConfig, {"kind": "scene", "obstacles": obstacles}, "t", None)
+    return make_robot(config), Scene.from_config(scene)
+
+
+def test_the_screened_arm_check_is_the_sampled_check(shelf):
+    # Motions from configurations near a reference path: the screen (a bound from the dense
+    # reference's clearances) never skips a motion the sampled check finds colliding.
+    arm, scene = shelf
+    rng = np.random.default_rng(2)
+    low, high = arm.state_bounds(None).T
+    arrays = arm_arrays(None, arm, scene)[:3]
+    reach = np.ascontiguousarray(arm.geometry_reach)
+    verdicts = []
+    for _ in range(12):
+        a = rng.uniform(low, high)
+        waypoints = densify(np.array([a, np.clip(a + rng.normal(0, 0.5, 7), low, high)]), 0.1)
+        dense, clearances = dense_reference(waypoints, arrays)
+        for _ in range(20):
+            target = int(rng.integers(len(waypoints)))
+            start = waypoints[target] + rng.normal(0.0, 0.04, 7)
+            end = start + rng.normal(0.0, 0.04, 7)
+            ours = _arm_step_collides(start, end, target, dense, clearances, reach, 0.02, arrays)
+            sampled = arm.swept_clearance(scene, torch.as_tensor(start), torch.as_tensor(end))
+            verdicts.append((ours, bool(sampled < 0)))
+    ours, truth = np.array(verdicts).T
+    assert 0.1 < truth.mean() < 0.9
+    np.testing.assert_array_equal(ours, truth)
+
+
+def test_the_compiled_arm_executions_fail_as_execute_paths_do(shelf):
+    arm, scene = shelf
+    states = np.array(
+        [
+            [-1.88, 1.70, 1.79, -1.59, 1.86, 2.27, 0.92],
+            [-1.37, 1.40, 2.84, -1.47, 1.63, 3.80, 0.73],
+        ]
+    )
+    assert compiled_executions(arm, scene)
+    ours = execution_success(arm, scene, states, 0.1, 2000, seed=1)
+    torch_runs = execute_path(arm, scene, states, 1000, seed=2, waypoint_spacing=0.1)
+    a, b = 1 - ours.mean(), 1 - torch_runs.success_rate
+    pooled = (a + b) / 2
+    z = (a - b) / np.sqrt(pooled * (1 - pooled) * (1 / 2000 + 1 / 1000))
+    assert 0.1 < b < 0.9
+    assert abs(z) < norm.ppf(0.9995)

@@ -11,7 +11,7 @@ from ccgp_torch.config.robots import LinearRobotConfig, RobotConfig
 from ccgp_torch.config.stages import StageConfig
 
 # The path-risk estimators (PlannerSettings.risk_model).
-RiskModel = Literal["calibrated", "gaussian", "monte_carlo"]
+RiskModel = Literal["auto", "calibrated", "gaussian", "monte_carlo"]
 
 
 class DenseValidatorConfig(Frozen):
@@ -141,11 +141,13 @@ class PlannerSettings(Frozen):
         "risk] (a bound far below the budget means a needlessly long path).",
     )
     risk_model: RiskModel = Field(
-        "calibrated",
-        description="The path-risk estimator the budget plans to: Boole's bound over the "
-        "tracker's steps with the calibrated (conformal) per-step probabilities, or with the "
-        "GP's Gaussian Phi(-E[d] / sqrt(V)) (tighter where the model is right; docs/results.md "
-        "10.1); or monte_carlo: 1000 executions in the plan's world, their 95 % upper bound.",
+        "auto",
+        description="The path-risk estimator the budget plans to and the plan reports: "
+        "monte_carlo (executions in the plan's world: 1000, their 95 % upper bound; up to 4000 "
+        "near the budget), or Boole's bound over the tracker's steps with the calibrated "
+        "(conformal) per-step probabilities, or with the GP's Gaussian Phi(-E[d] / sqrt(V)) "
+        "(docs/results.md 10). auto = monte_carlo where executions run compiled (the linear "
+        "robot in a world of boxes and circles), calibrated elsewhere.",
     )
     verify: VerifyConfig | None = Field(
         None, description="With risk: verify the path by executions (null = the bound only)."

@@ -18,7 +18,6 @@ execute a path), so it imports neither the workflow that calls it nor the execut
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, replace
@@ -31,15 +30,14 @@ from ccgp_torch.config.planning import RiskModel
 from ccgp_torch.errors import CcgpError, NoSolutionError, PlanningError, VerificationError
 from ccgp_torch.planning.ompl import PlanResult
 from ccgp_torch.planning.records import AllocationRecord, VerificationRecord
-from ccgp_torch.planning.risk import ObservedRisk, PathRisk
+from ccgp_torch.planning.risk import PathRisk, observe_until
 from ccgp_torch.seeds import verification_seed
 
 MAX_DELTA = 0.49  # a per-state delta below 1/2 (c(delta) > 0)
 VERIFY_LOOKS = 4  # batches of a verification, each a chance to stop early
 LOOSE_HINT = (
-    ", or bound with the GP's Gaussian per-step probabilities backed by a required "
-    "verification (risk_model: gaussian, verify.required: true; configs/plan/ccgp_risk.yaml): "
-    "the calibrated ones bound loosely"
+    ", or estimate the risk by executions (risk_model: monte_carlo): the calibrated bound is "
+    "loose (docs/results.md 10)"
 )
 
 V = TypeVar("V")  # the planner's validator, passed through untouched
@@ -48,13 +46,14 @@ V = TypeVar("V")  # the planner's validator, passed through untouched
 @dataclass(frozen=True)
 class Steps(Generic[V]):
     """What the allocation calls: `plan(delta)` plans once at a per-state delta (raising
-    PlanningError when it cannot start), `bound(states)` is a path's risk (the estimator's
-    bound), `worst(states)` the largest per-state P(d < 0) the model gives along it (the
+    PlanningError when it cannot start), `bound(states, target)` is a path's risk (the
+    estimator's bound; the target it must meet, for an estimator that spends more where the
+    verdict is close), `worst(states)` the largest per-state P(d < 0) the model gives along it (the
     delta the path uses), `execute(states, count, seed)` gives (count,) success flags of
     executions in the true world."""
 
     plan: Callable[[float], tuple[PlanResult, V]]
-    bound: Callable[[np.ndarray], PathRisk]
+    bound: Callable[[np.ndarray, float], PathRisk]
     worst: Callable[[np.ndarray], float]
     execute: Callable[[np.ndarray, int, int], np.ndarray]
 
@@ -72,7 +71,7 @@ class BudgetSettings:
     lowest_delta: float
     planner: str
     planner_budget: str
-    risk_model: RiskModel = "calibrated"  # for the errors' hint
+    risk_model: RiskModel = "calibrated"  # the estimator (auto resolved), for the errors' hint
 
     @classmethod
     def of(cls, config: PlanConfig, lowest_delta: float) -> BudgetSettings:
@@ -238,7 +237,7 @@ def _allocate(
             delta = _between(2 * delta, low, high)
             continue
         last = (result, validator, delta)
-        path_bound = steps.bound(result.states)
+        path_bound = steps.bound(result.states, target)
         bound = path_bound.bound
         rounds.append(AllocationRound(delta, True, result.length, bound, result.planning_time_s))
         if bound <= target and (best is None or result.length < best.result.length):
@@ -280,23 +279,13 @@ def _verify(
     round_: int,
 ) -> Verification:
     """Execute the chosen path up to verify.trials times (their own seeds) against the budget,
-    in VERIFY_LOOKS equal batches: stop at the first look whose upper bound is within the
-    budget, or once no later look could bring it there. Each look's bound is at confidence
-    1 - (1 - confidence) / VERIFY_LOOKS (Bonferroni), so the verdict keeps `confidence` however
-    early it comes."""
-    confidence = 1 - (1 - verify.confidence) / VERIFY_LOOKS
-    batch = math.ceil(verify.trials / VERIFY_LOOKS)
-    success: list[np.ndarray] = []
-    for look in range(VERIFY_LOOKS):
-        count = min(batch, verify.trials - sum(map(len, success)))
-        if count <= 0:
-            break
+    in VERIFY_LOOKS batches (risk.observe_until)."""
+
+    def run(count: int, look: int) -> np.ndarray:
         seed = verification_seed(settings.seed, round_, look)
-        success.append(steps.execute(chosen.result.states, count, seed))
-        observed = ObservedRisk.of(np.concatenate(success), confidence)
-        best_case = ObservedRisk(observed.failures, verify.trials, confidence)
-        if observed.upper <= settings.risk or best_case.upper > settings.risk:
-            break
+        return steps.execute(chosen.result.states, count, seed)
+
+    observed = observe_until(run, verify.trials, VERIFY_LOOKS, settings.risk, verify.confidence)
     return Verification(
         chosen.delta,
         observed.trials,

@@ -11,11 +11,11 @@ one-sided Clopper-Pearson bound at `confidence`. Assumptions, stated once:
   execution counts once however many of its steps collide (no double count, no per-step model).
 The GP takes no part in the number.
 
-The linear robot in a world of boxes and circles runs compiled (`_linear_trials`, a twin of
-LinearRobot.track and World.segment_distance's sign written for one execution at a time, so
-that it stops at the first collision); every other robot and world runs
-execution.execute_path (torch, batched). Both draw their own noise from the seed; their
-failure rates agree in distribution (tests/test_monte_carlo.py).
+The linear robot in a world of boxes and circles and an arm made of spheres in a Scene run
+compiled (compiled_executions.py: one execution at a time, each stopping at its first
+collision); the other robots and worlds run execution.execute_path (torch, batched; the
+Dubins car, a mesh arm). Both draw their own noise from the seed; their failure rates agree
+in distribution (tests/test_monte_carlo.py).
 """
 
 from __future__ import annotations
@@ -23,18 +23,23 @@ from __future__ import annotations
 import math
 from functools import lru_cache
 
-import numba
 import numpy as np
 import torch
 
+from ccgp_torch.planning.compiled_arm import arm_arrays, made_of_spheres
+from ccgp_torch.planning.compiled_executions import tracked_trials
 from ccgp_torch.planning.execution import execute_path
-from ccgp_torch.planning.risk import ObservedRisk
-from ccgp_torch.robots import Robot
+from ccgp_torch.planning.risk import ObservedRisk, observe_until
+from ccgp_torch.robots import ArmRobot, Robot
 from ccgp_torch.robots.linear import LinearRobot
+from ccgp_torch.seeds import derive
 from ccgp_torch.worlds import Scene, World
 
 MONTE_CARLO_TRIALS = 1000  # executions behind an estimate: a 2 % risk is bounded by ~2.8 %
 MONTE_CARLO_CONFIDENCE = 0.95
+MONTE_CARLO_LOOKS = 4  # batches of MONTE_CARLO_TRIALS a path near the allocation's target gets
+_NO_PLANAR = (np.zeros((0, 2)), np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0), 0.0)
+_NO_ARM = arm_arrays(None, None, None)[:3]
 BLOCK = 8  # waypoints per ball of the compiled tracker's nearest-waypoint search
 
 
@@ -44,15 +49,24 @@ def monte_carlo_risk(
     states: np.ndarray,
     waypoint_spacing: float,
     seed: int,
+    target: float | None = None,
     trials: int = MONTE_CARLO_TRIALS,
     confidence: float = MONTE_CARLO_CONFIDENCE,
 ) -> ObservedRisk:
-    """The risk of executing the path `states` (M, D), from `trials` executions (module
-    docstring): its `bound` is their one-sided upper bound at `confidence`; `seed` fixes their
-    noise."""
+    """The risk of executing the path `states` (M, D) from executions (module docstring);
+    `seed` fixes their noise. Without a `target`: `trials` executions, `bound` their upper
+    bound at `confidence`. With one (the allocation's): up to MONTE_CARLO_LOOKS batches of
+    `trials`, until the bound is within the target or cannot get there (risk.observe_until,
+    each look's bound Bonferroni-corrected), so a path near the target gets more executions."""
     states = np.asarray(states, dtype=np.float64)
-    success = execution_success(robot, world, states, waypoint_spacing, trials, seed)
-    return ObservedRisk.of(success, confidence)
+
+    def run(count: int, look: int) -> np.ndarray:
+        look_seed = seed if look == 0 else derive(seed, look)
+        return execution_success(robot, world, states, waypoint_spacing, count, look_seed)
+
+    if target is None:
+        return ObservedRisk.of(run(trials, 0), confidence)
+    return observe_until(run, MONTE_CARLO_LOOKS * trials, MONTE_CARLO_LOOKS, target, confidence)
 
 
 def execution_success(
@@ -64,25 +78,52 @@ def execution_success(
     seed: int,
 ) -> np.ndarray:
     """(trials,) whether each execution of the path `states` (M, D) reached the goal without
-    a collision (execute_path's verdict; compiled where the module docstring says)."""
-    if isinstance(robot, LinearRobot) and isinstance(world, World) and not world.num_bodies:
-        waypoints = robot.reference_path(states, waypoint_spacing)
-        first, reached = _linear_trials(
-            np.ascontiguousarray(waypoints, dtype=np.float64),
-            robot.lqr_gain(),
-            kalman_gains(robot),
-            *world.disc_geometry(),
-            math.sqrt(robot.motion_noise),
-            math.sqrt(robot.observation_noise),
-            math.sqrt(robot.initial_covariance),
-            robot.control_limit,
-            robot.goal_tolerance,
-            robot.max_steps,
-            trials,
-            np.random.default_rng(seed),
-        )
-        return reached & (first < 0)
-    return execute_path(robot, world, states, trials, seed, waypoint_spacing).success
+    a collision (execute_path's verdict; compiled where `compiled_executions` says)."""
+    if not compiled_executions(robot, world):
+        return execute_path(robot, world, states, trials, seed, waypoint_spacing).success
+    waypoints = np.ascontiguousarray(robot.reference_path(states, waypoint_spacing))
+    if isinstance(robot, ArmRobot):  # its joints track as the linear robot does
+        assert robot.joints is not None and robot.check_spacing is not None  # (for mypy)
+        assert isinstance(world, Scene)
+        tracker, planar, spacing = robot.joints, _NO_PLANAR, robot.check_spacing
+        arm, reach = arm_arrays(None, robot, world)[:3], robot.geometry_reach
+    else:
+        assert isinstance(robot, LinearRobot) and isinstance(world, World)  # (for mypy)
+        tracker, planar, spacing = robot, world.disc_geometry(), 0.0
+        arm, reach = _NO_ARM, np.zeros(0)
+    noise = np.array(
+        [
+            math.sqrt(tracker.motion_noise),
+            math.sqrt(tracker.observation_noise),
+            math.sqrt(tracker.initial_covariance),
+            tracker.control_limit,
+            tracker.goal_tolerance,
+        ]
+    )
+    first, reached = tracked_trials(
+        waypoints,
+        tracker.lqr_gain(),
+        kalman_gains(tracker),
+        noise,
+        tracker.max_steps,
+        trials,
+        np.random.default_rng(seed),
+        planar,
+        arm,
+        np.ascontiguousarray(reach, dtype=np.float64),
+        spacing,
+    )
+    return reached & (first < 0)
+
+
+def compiled_executions(robot: Robot, world: World | Scene) -> bool:
+    """Whether the robot's executions in `world` run compiled: the linear robot in a world of
+    boxes and circles, and an arm made of spheres in a Scene (the MotionBenchMaker Panda),
+    thousands in milliseconds to a second where torch takes seconds to minutes."""
+    if isinstance(robot, ArmRobot):
+        checks = robot.joints is not None and robot.check_spacing is not None
+        return checks and made_of_spheres(robot, world)
+    return isinstance(robot, LinearRobot) and isinstance(world, World) and not world.num_bodies
 
 
 @lru_cache(maxsize=16)
@@ -98,166 +139,3 @@ def kalman_gains(robot: LinearRobot) -> np.ndarray:
             break
         gains.append(gain)
     return torch.stack(gains).numpy()
-
-
-@numba.njit(cache=True)
-def _box_gap(ax, ay, bx, by, cx, cy, hx, hy):
-    """The distance between the segment a-b and the box of centre c, half sizes h (0 when they
-    meet): Liang-Barsky clipping tests the crossing; disjoint, the closest pair has an end of
-    the segment or a corner of the box."""
-    dx, dy = bx - ax, by - ay
-    low, high = 0.0, 1.0
-    for start, step, lo, hi in ((ax, dx, cx - hx, cx + hx), (ay, dy, cy - hy, cy + hy)):
-        if step == 0.0:
-            if start < lo or start > hi:
-                low, high = 1.0, 0.0
-        else:
-            s0, s1 = (lo - start) / step, (hi - start) / step
-            low, high = max(low, min(s0, s1)), min(high, max(s0, s1))
-    if low <= high:
-        return 0.0
-    gap = np.inf
-    for px, py in ((ax, ay), (bx, by)):
-        qx, qy = max(abs(px - cx) - hx, 0.0), max(abs(py - cy) - hy, 0.0)
-        gap = min(gap, math.hypot(qx, qy))
-    length2 = dx * dx + dy * dy
-    for sx in (-1.0, 1.0):
-        for sy in (-1.0, 1.0):
-            kx, ky = cx + sx * hx, cy + sy * hy
-            s = 0.0 if length2 == 0.0 else ((kx - ax) * dx + (ky - ay) * dy) / length2
-            s = min(max(s, 0.0), 1.0)
-            gap = min(gap, math.hypot(ax + s * dx - kx, ay + s * dy - ky))
-    return gap
-
-
-@numba.njit(cache=True)
-def _segment_collides(ax, ay, bx, by, boxes, half, circles, radii, radius):
-    """Whether the robot disc collides anywhere on the segment a-b: World.segment_distance < 0
-    (a box's signed distance is below the radius only where the segment comes nearer than it;
-    inside a box its gap is 0)."""
-    # The segment's bounding box grown by the radius: an obstacle outside it is too far.
-    low_x, high_x = min(ax, bx) - radius, max(ax, bx) + radius
-    low_y, high_y = min(ay, by) - radius, max(ay, by) + radius
-    for j in range(len(boxes)):
-        cx, cy, hx, hy = boxes[j, 0], boxes[j, 1], half[j, 0], half[j, 1]
-        if cx + hx < low_x or cx - hx > high_x or cy + hy < low_y or cy - hy > high_y:
-            continue
-        if _box_gap(ax, ay, bx, by, cx, cy, hx, hy) < radius:
-            return True
-    dx, dy = bx - ax, by - ay
-    length2 = dx * dx + dy * dy
-    for j in range(len(circles)):
-        cx, cy, r = circles[j, 0], circles[j, 1], radii[j]
-        if cx + r < low_x or cx - r > high_x or cy + r < low_y or cy - r > high_y:
-            continue
-        s = 0.0 if length2 == 0.0 else ((cx - ax) * dx + (cy - ay) * dy) / length2
-        s = min(max(s, 0.0), 1.0)
-        if math.hypot(ax + s * dx - cx, ay + s * dy - cy) < r + radius:
-            return True
-    return False
-
-
-@numba.njit(cache=True)
-def _blocks(waypoints):
-    """(B, D) centres and (B,) radii of balls around each BLOCK consecutive waypoints (their
-    mean; the farthest of them), for `_nearest` to skip the blocks too far to hold it."""
-    count = (len(waypoints) + BLOCK - 1) // BLOCK
-    centres, spans = np.zeros((count, waypoints.shape[1])), np.zeros(count)
-    for b in range(count):
-        block = waypoints[b * BLOCK : (b + 1) * BLOCK]
-        for d in range(waypoints.shape[1]):
-            centres[b, d] = block[:, d].mean()
-        for k in range(len(block)):
-            spans[b] = max(spans[b], np.sqrt(np.sum((block[k] - centres[b]) ** 2)))
-    return centres, spans
-
-
-@numba.njit(cache=True)
-def _nearest(waypoints, centres, spans, x, target):
-    """The first index k >= target of the waypoint nearest to x (LinearRobot.track's argmin),
-    scanning only the blocks whose ball comes nearer than the best so far."""
-    nearest, best = target, np.inf
-    for b in range(target // BLOCK, len(centres)):
-        reach = 0.0
-        for d in range(len(x)):
-            reach += (centres[b, d] - x[d]) ** 2
-        reach = math.sqrt(reach) - spans[b]
-        if reach > 0.0 and reach * reach > best * (1.0 + 1e-9):
-            continue  # every waypoint of the block is farther than the best
-        for k in range(max(target, b * BLOCK), min((b + 1) * BLOCK, len(waypoints))):
-            gap = 0.0
-            for d in range(len(x)):
-                gap += (waypoints[k, d] - x[d]) ** 2
-            if gap < best:
-                nearest, best = k, gap
-    return nearest
-
-
-@numba.njit(cache=True)
-def _linear_trials(
-    waypoints,
-    lqr,
-    kalman,
-    boxes,
-    half,
-    circles,
-    radii,
-    radius,
-    motion_std,
-    observation_std,
-    initial_std,
-    control_limit,
-    goal_tolerance,
-    max_steps,
-    trials,
-    rng,
-):
-    """(trials,) the first colliding step of each execution (-1: none) and whether it reached
-    the goal: LinearRobot.track's tracker and stopping rule, one execution at a time, each
-    step's segment (from the previous true state; the first from waypoint 0) checked in the
-    plane (its first two coordinates), until the first collision. `rng` is a numpy
-    Generator (its normals in numba are numpy's ziggurat, 7x faster than np.random's)."""
-    last, dim = len(waypoints) - 1, waypoints.shape[1]
-    centres, spans = _blocks(waypoints)
-    first = np.full(trials, -1)
-    reached = np.zeros(trials, dtype=np.bool_)
-    x, x_hat = np.empty(dim), np.empty(dim)
-    u, z, innovation = np.empty(dim), np.empty(dim), np.empty(dim)
-    for trial in range(trials):
-        for d in range(dim):
-            x[d] = waypoints[0, d] + initial_std * rng.standard_normal()
-            x_hat[d] = waypoints[0, d]
-        px, py = waypoints[0, 0], waypoints[0, 1]
-        target = 0
-        for step in range(max_steps):
-            # Target: the waypoint after the nearest one at or ahead of the current target.
-            nearest = _nearest(waypoints, centres, spans, x_hat, target)
-            target = max(target, min(nearest + 1, last))
-            for d in range(dim):
-                u[d] = 0.0
-                for e in range(dim):
-                    u[d] -= lqr[d, e] * (x_hat[e] - waypoints[target, e])
-                u[d] = min(max(u[d], -control_limit), control_limit)
-            for d in range(dim):
-                x[d] += u[d] + motion_std * rng.standard_normal()
-            for d in range(dim):
-                z[d] = x[d] + observation_std * rng.standard_normal()
-            settled = min(step, len(kalman) - 1)  # (an index: a view costs a refcount)
-            for d in range(dim):
-                x_hat[d] += u[d]  # the prior
-                innovation[d] = z[d] - x_hat[d]
-            for d in range(dim):
-                for e in range(dim):
-                    x_hat[d] += kalman[settled, d, e] * innovation[e]
-            if _segment_collides(px, py, x[0], x[1], boxes, half, circles, radii, radius):
-                first[trial] = step
-                break
-            px, py = x[0], x[1]
-            if target == last:
-                gap = 0.0
-                for d in range(dim):
-                    gap += (x_hat[d] - waypoints[last, d]) ** 2
-                if math.sqrt(gap) < goal_tolerance:
-                    reached[trial] = True
-                    break
-    return first, reached

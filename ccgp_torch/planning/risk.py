@@ -22,6 +22,8 @@ which is where its slack comes from.
 
 from __future__ import annotations
 
+import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -160,6 +162,33 @@ class ObservedRisk:
     def exceeds(self, budget: float, level: float = 0.05) -> bool:
         """Whether the failures reject "failure <= budget" (exceeds_budget)."""
         return exceeds_budget(self.failures, self.trials, budget, level)
+
+
+def observe_until(
+    run: Callable[[int, int], np.ndarray],
+    trials: int,
+    looks: int,
+    budget: float,
+    confidence: float = 0.95,
+) -> ObservedRisk:
+    """Up to `trials` executions against `budget`, in `looks` equal batches (`run(count,
+    look)` gives a batch's (count,) success flags): stop at the first look whose upper bound
+    is within the budget, or once no later look could bring it there. Each look's bound is at
+    confidence 1 - (1 - confidence) / looks (Bonferroni), so the verdict keeps `confidence`
+    however early it comes; the result carries that per-look confidence."""
+    per_look = 1 - (1 - confidence) / looks
+    batch = math.ceil(trials / looks)
+    success: list[np.ndarray] = []
+    for look in range(looks):
+        count = min(batch, trials - sum(map(len, success)))
+        if count <= 0:
+            break
+        success.append(run(count, look))
+        observed = ObservedRisk.of(np.concatenate(success), per_look)
+        best_case = ObservedRisk(observed.failures, trials, per_look)
+        if observed.upper <= budget or best_case.upper > budget:
+            break
+    return observed
 
 
 def clopper_pearson_upper(failures: int, trials: int, confidence: float = 0.95) -> float:

@@ -27,7 +27,11 @@ from ccgp_torch.planning.budget import (
 )
 from ccgp_torch.planning.execution import TrialResults, execute_path
 from ccgp_torch.planning.lqg_mp import plan_lqg_mp
-from ccgp_torch.planning.monte_carlo import execution_success, monte_carlo_risk
+from ccgp_torch.planning.monte_carlo import (
+    compiled_executions,
+    execution_success,
+    monte_carlo_risk,
+)
 from ccgp_torch.planning.ompl import PlanResult, plan_path
 from ccgp_torch.planning.records import PathRecord, RiskRecord, RobotDifference, SweepRow
 from ccgp_torch.planning.registry import build_validator
@@ -183,6 +187,7 @@ def plan_and_execute(
         ConfigError: a start or goal with the wrong number of values for the robot.
         PlanningError: an unknown planner, or a start or goal that is invalid.
     """
+    config = config.model_copy(update={"risk_model": risk_estimator(config, robot, world)})
     if config.risk is None:
         result, validator = plan_once(config, predictor, world, robot, progress)
         return finish(config, predictor, world, robot, result, validator)
@@ -193,8 +198,8 @@ def plan_and_execute(
             config.model_copy(update={"delta": delta}), predictor, world, robot, progress
         )
 
-    def bound(states: np.ndarray) -> PathRisk:
-        return plan_bound(config, predictor, world, robot, states)
+    def bound(states: np.ndarray, target: float) -> PathRisk:
+        return plan_bound(config, predictor, world, robot, states, target)
 
     def worst(states: np.ndarray) -> float:
         spacing, model = config.waypoint_spacing, config.risk_model
@@ -344,12 +349,22 @@ def plan_bound(
     world: World | Scene,
     robot: Robot,
     states: np.ndarray,
+    target: float | None = None,
 ) -> PathRisk:
     """A planned path's risk by the estimator `risk_model` names: executions in the plan's
-    world (monte_carlo.monte_carlo_risk), or Boole's bound with the model's calibrated or
-    Gaussian per-step probabilities (risk.path_risk_bound); the plan's tracker spacing, and
-    its seed's bound seed."""
+    world (monte_carlo.monte_carlo_risk; more of them near the allocation's `target`), or
+    Boole's bound with the model's calibrated or Gaussian per-step probabilities
+    (risk.path_risk_bound); the plan's tracker spacing, and its seed's bound seed."""
     seed, spacing = bound_seed(config.seed), config.waypoint_spacing
-    if config.risk_model == "monte_carlo":
-        return monte_carlo_risk(robot, world, states, spacing, seed)
-    return path_risk_bound(predictor, robot, states, spacing, seed, step_model=config.risk_model)
+    model = risk_estimator(config, robot, world)
+    if model == "monte_carlo":
+        return monte_carlo_risk(robot, world, states, spacing, seed, target)
+    return path_risk_bound(predictor, robot, states, spacing, seed, step_model=model)
+
+
+def risk_estimator(config: PlanConfig, robot: Robot, world: World | Scene) -> str:
+    """The estimator `risk_model` names, `auto` resolved: monte_carlo where the robot's
+    executions in the world run compiled, calibrated Boole elsewhere."""
+    if config.risk_model != "auto":
+        return config.risk_model
+    return "monte_carlo" if compiled_executions(robot, world) else "calibrated"

@@ -1,0 +1,252 @@
+"""The compiled executions behind the Monte Carlo path risk (monte_carlo.py): a twin of
+LinearRobot.track (the linear robot, and an arm's joints, which track with it) written for
+one execution at a time, so that each stops at its first collision, and the collision
+checks execute_path makes, for the disc in a world of boxes and circles
+(World.segment_distance's sign) and for an arm made of spheres in a Scene
+(ArmRobot.swept_clearance: configurations at most check_spacing apart on each step's
+straight motion, arm_collision.sphere_clearance).
+
+An arm's configuration is checked only when a bound says it may collide: the clearance changes
+no faster than gamma(dq) = sum_j R_j |dq_j| (ArmRobot.clearance_rate, for every configuration),
+so clearance(q) >= clearance(w) - gamma(q - w) for any configuration w. With w on a dense
+reference near the step's target (SPLIT points a waypoint segment, their clearances computed
+once a call), most configurations of a path that keeps a few centimetres clear need no FK.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from ccgp_torch.robots.arm_collision import sphere_clearance
+from ccgp_torch.robots.fk import _forward_kinematics
+
+BLOCK = 8  # waypoints per ball of the tracker's nearest-waypoint search
+SPLIT = 8  # points of the dense reference an arm's waypoint segment
+
+
+@numba.njit(cache=True)
+def _box_gap(ax, ay, bx, by, cx, cy, hx, hy):
+    """The distance between the segment a-b and the box of centre c, half sizes h (0 when they
+    meet): Liang-Barsky clipping tests the crossing; disjoint, the closest pair has an end of
+    the segment or a corner of the box."""
+    dx, dy = bx - ax, by - ay
+    low, high = 0.0, 1.0
+    for start, step, lo, hi in ((ax, dx, cx - hx, cx + hx), (ay, dy, cy - hy, cy + hy)):
+        if step == 0.0:
+            if start < lo or start > hi:
+                low, high = 1.0, 0.0
+        else:
+            s0, s1 = (lo - start) / step, (hi - start) / step
+            low, high = max(low, min(s0, s1)), min(high, max(s0, s1))
+    if low <= high:
+        return 0.0
+    gap = np.inf
+    for px, py in ((ax, ay), (bx, by)):
+        qx, qy = max(abs(px - cx) - hx, 0.0), max(abs(py - cy) - hy, 0.0)
+        gap = min(gap, math.hypot(qx, qy))
+    length2 = dx * dx + dy * dy
+    for sx in (-1.0, 1.0):
+        for sy in (-1.0, 1.0):
+            kx, ky = cx + sx * hx, cy + sy * hy
+            s = 0.0 if length2 == 0.0 else ((kx - ax) * dx + (ky - ay) * dy) / length2
+            s = min(max(s, 0.0), 1.0)
+            gap = min(gap, math.hypot(ax + s * dx - kx, ay + s * dy - ky))
+    return gap
+
+
+@numba.njit(cache=True)
+def _segment_collides(ax, ay, bx, by, boxes, half, circles, radii, radius):
+    """Whether the robot disc collides anywhere on the segment a-b: World.segment_distance < 0
+    (a box's signed distance is below the radius only where the segment comes nearer than it;
+    inside a box its gap is 0)."""
+    # The segment's bounding box grown by the radius: an obstacle outside it is too far.
+    low_x, high_x = min(ax, bx) - radius, max(ax, bx) + radius
+    low_y, high_y = min(ay, by) - radius, max(ay, by) + radius
+    for j in range(len(boxes)):
+        cx, cy, hx, hy = boxes[j, 0], boxes[j, 1], half[j, 0], half[j, 1]
+        if cx + hx < low_x or cx - hx > high_x or cy + hy < low_y or cy - hy > high_y:
+            continue
+        if _box_gap(ax, ay, bx, by, cx, cy, hx, hy) < radius:
+            return True
+    dx, dy = bx - ax, by - ay
+    length2 = dx * dx + dy * dy
+    for j in range(len(circles)):
+        cx, cy, r = circles[j, 0], circles[j, 1], radii[j]
+        if cx + r < low_x or cx - r > high_x or cy + r < low_y or cy - r > high_y:
+            continue
+        s = 0.0 if length2 == 0.0 else ((cx - ax) * dx + (cy - ay) * dy) / length2
+        s = min(max(s, 0.0), 1.0)
+        if math.hypot(ax + s * dx - cx, ay + s * dy - cy) < r + radius:
+            return True
+    return False
+
+
+@numba.njit(cache=True)
+def _blocks(waypoints):
+    """(B, D) centres and (B,) radii of balls around each BLOCK consecutive waypoints (their
+    mean; the farthest of them), for `_nearest` to skip the blocks too far to hold it."""
+    count = (len(waypoints) + BLOCK - 1) // BLOCK
+    centres, spans = np.zeros((count, waypoints.shape[1])), np.zeros(count)
+    for b in range(count):
+        block = waypoints[b * BLOCK : (b + 1) * BLOCK]
+        for d in range(waypoints.shape[1]):
+            centres[b, d] = block[:, d].mean()
+        for k in range(len(block)):
+            spans[b] = max(spans[b], np.sqrt(np.sum((block[k] - centres[b]) ** 2)))
+    return centres, spans
+
+
+@numba.njit(cache=True)
+def _nearest(waypoints, centres, spans, x, target):
+    """The first index k >= target of the waypoint nearest to x (LinearRobot.track's argmin),
+    scanning only the blocks whose ball comes nearer than the best so far."""
+    nearest, best = target, np.inf
+    for b in range(target // BLOCK, len(centres)):
+        reach = 0.0
+        for d in range(len(x)):
+            reach += (centres[b, d] - x[d]) ** 2
+        reach = math.sqrt(reach) - spans[b]
+        if reach > 0.0 and reach * reach > best * (1.0 + 1e-9):
+            continue  # every waypoint of the block is farther than the best
+        for k in range(max(target, b * BLOCK), min((b + 1) * BLOCK, len(waypoints))):
+            gap = 0.0
+            for d in range(len(x)):
+                gap += (waypoints[k, d] - x[d]) ** 2
+            if gap < best:
+                nearest, best = k, gap
+    return nearest
+
+
+@numba.njit(cache=True)
+def arm_clearances(states, arm):
+    """(m, J) configurations -> (m,) the sphere arm's clearance (`arm`: compiled_arm's
+    arm_arrays, chain, spheres and scene)."""
+    return sphere_clearance(_forward_kinematics(states, *arm[0]), *arm[1], *arm[2])
+
+
+@numba.njit(cache=True)
+def dense_reference(waypoints, arm):
+    """((P, J), (P,)) SPLIT points a waypoint segment of the reference path and the arm's
+    clearance at each: what `_arm_step_collides` bounds the clearance from."""
+    points = np.empty(((len(waypoints) - 1) * SPLIT + 1, waypoints.shape[1]))
+    for k in range(len(waypoints) - 1):
+        for i in range(SPLIT):
+            for j in range(waypoints.shape[1]):
+                step = waypoints[k + 1, j] - waypoints[k, j]
+                points[k * SPLIT + i, j] = waypoints[k, j] + (i / SPLIT) * step
+    for j in range(waypoints.shape[1]):
+        points[-1, j] = waypoints[-1, j]
+    return points, arm_clearances(points, arm)
+
+
+@numba.njit(cache=True)
+def _arm_step_collides(a, b, target, dense, clearances, reach, check_spacing, arm):
+    """Whether the sampled check of the arm's motion a -> b (ArmRobot.swept_clearance < 0)
+    finds a collision: each sampled configuration q is clear if some point w of the dense
+    reference near the step's target has clearance(w) > gamma(q - w) (module docstring);
+    the others get the FK and the clearance, in one batch."""
+    near_low = max(0, (target - 2) * SPLIT)
+    near_high = min(len(dense), (target + 1) * SPLIT + 1)
+    step = 0.0
+    for j in range(len(a)):
+        step = max(step, abs(b[j] - a[j]))
+    count = max(2, int(math.ceil(step / check_spacing)) + 1)
+    states = np.empty((count, len(a)))
+    unsure = 0
+    for i in range(count):
+        t = i / (count - 1)
+        for j in range(len(a)):
+            states[unsure, j] = a[j] + t * (b[j] - a[j])
+        clear = False
+        for p in range(near_low, near_high):
+            rate = 0.0
+            for j in range(len(a)):
+                rate += reach[j] * abs(states[unsure, j] - dense[p, j])
+            if clearances[p] > rate:
+                clear = True
+                break
+        if not clear:
+            unsure += 1
+    return unsure > 0 and arm_clearances(states[:unsure], arm).min() < 0.0
+
+
+@numba.njit(cache=True)
+def tracked_trials(
+    waypoints, lqr, kalman, noise, max_steps, trials, rng, planar, arm, reach, check_spacing
+):
+    """(trials,) the first colliding step of each execution (-1: none) and whether it reached
+    the goal: LinearRobot.track's tracker and stopping rule, one execution at a time, each
+    step's motion (from the previous true state; the first from waypoint 0) checked until the
+    first collision: in the plane (its first two coordinates against `planar`: boxes, half
+    sizes, circles, radii, the disc's radius) when `reach` is empty, else as an arm's (`arm`:
+    compiled_arm.arm_arrays' chain, spheres and scene; `reach` (J,): its geometry_reach).
+
+    Args:
+        noise: (5,) the motion, observation and initial standard deviations, the control
+            limit and the goal tolerance.
+        rng: a numpy Generator (its normals in numba are numpy's ziggurat, 7x faster than
+            np.random's).
+    """
+    motion_std, observation_std, initial_std = noise[0], noise[1], noise[2]
+    control_limit, goal_tolerance = noise[3], noise[4]
+    boxes, half, circles, radii, radius = planar
+    last, dim = len(waypoints) - 1, waypoints.shape[1]
+    is_arm = len(reach) > 0
+    dense, clearances = dense_reference(waypoints, arm) if is_arm else (waypoints, reach)
+    previous = np.empty(dim)
+    centres, spans = _blocks(waypoints)
+    first = np.full(trials, -1)
+    reached = np.zeros(trials, dtype=np.bool_)
+    x, x_hat = np.empty(dim), np.empty(dim)
+    u, z, innovation = np.empty(dim), np.empty(dim), np.empty(dim)
+    for trial in range(trials):
+        for d in range(dim):
+            x[d] = waypoints[0, d] + initial_std * rng.standard_normal()
+            x_hat[d] = waypoints[0, d]
+        for d in range(dim):
+            previous[d] = waypoints[0, d]
+        target = 0
+        for step in range(max_steps):
+            # Target: the waypoint after the nearest one at or ahead of the current target.
+            nearest = _nearest(waypoints, centres, spans, x_hat, target)
+            target = max(target, min(nearest + 1, last))
+            for d in range(dim):
+                u[d] = 0.0
+                for e in range(dim):
+                    u[d] -= lqr[d, e] * (x_hat[e] - waypoints[target, e])
+                u[d] = min(max(u[d], -control_limit), control_limit)
+            for d in range(dim):
+                x[d] += u[d] + motion_std * rng.standard_normal()
+            for d in range(dim):
+                z[d] = x[d] + observation_std * rng.standard_normal()
+            settled = min(step, len(kalman) - 1)  # (an index: a view costs a refcount)
+            for d in range(dim):
+                x_hat[d] += u[d]  # the prior
+                innovation[d] = z[d] - x_hat[d]
+            for d in range(dim):
+                for e in range(dim):
+                    x_hat[d] += kalman[settled, d, e] * innovation[e]
+            if is_arm:
+                collided = _arm_step_collides(
+                    previous, x, target, dense, clearances, reach, check_spacing, arm
+                )
+            else:
+                collided = _segment_collides(
+                    previous[0], previous[1], x[0], x[1], boxes, half, circles, radii, radius
+                )
+            if collided:
+                first[trial] = step
+                break
+            for d in range(dim):
+                previous[d] = x[d]
+            if target == last:
+                gap = 0.0
+                for d in range(dim):
+                    gap += (x_hat[d] - waypoints[last, d]) ** 2
+                if math.sqrt(gap) < goal_tolerance:
+                    reached[trial] = True
+                    break
+    return first, reached
