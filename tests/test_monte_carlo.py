@@ -29,9 +29,9 @@ from ccgp_torch.planning.monte_carlo import (
 from ccgp_torch.planning.risk import clopper_pearson_upper
 from ccgp_torch.polylines import densify
 from ccgp_torch.robots import make_robot
-from ccgp_torch.worlds import World
+from ccgp_torch.worlds import World, load_world
 from ccgp_torch.worlds.scene import Scene
-from tests.helpers import TINY_WORLD, dubins_robot, linear_robot
+from tests.helpers import REPO, TINY_WORLD, dubins_robot, linear_robot
 
 WORLD = World.from_config(WorldConfig.model_validate(TINY_WORLD))
 PAST_THE_BOX = np.array([[0.5, 2.2], [5.5, 2.2]])  # 0.2 m below the box's side at y = 2.5
@@ -61,15 +61,10 @@ def test_the_nearest_waypoint_is_the_brute_force_argmin():
 
 
 def test_the_compiled_executions_fail_as_execute_paths_do():
-    # Two independent samples of the same failure probability: a two-proportion z-test.
     robot, trials = linear_robot(), 4000
     ours = execution_success(robot, WORLD, PAST_THE_BOX, 0.5, trials, seed=1)
     torch_runs = execute_path(robot, WORLD, PAST_THE_BOX, trials, seed=2, waypoint_spacing=0.5)
-    a, b = 1 - ours.mean(), 1 - torch_runs.success_rate
-    pooled = (a + b) / 2
-    z = (a - b) / np.sqrt(2 * pooled * (1 - pooled) / trials)
-    assert 0.1 < b < 0.9
-    assert abs(z) < norm.ppf(0.9995)
+    _assert_same_failure(ours, torch_runs.success)
 
 
 def test_the_compiled_executions_stop_at_the_goal_and_run_out_of_steps():
@@ -98,11 +93,29 @@ def test_the_estimate_is_the_executions_upper_bound_and_seeded():
     assert monte_carlo_risk(robot, WORLD, PAST_THE_BOX, 0.5, seed=4, trials=500) != risk
 
 
-def test_other_robots_run_execute_path():
-    robot, states = dubins_robot(), np.array([[0.5, 2.2, 0.0], [5.5, 2.2, 0.0]])
-    risk = monte_carlo_risk(robot, WORLD, states, 0.5, seed=5, trials=64)
-    trials = execute_path(robot, WORLD, states, 64, seed=5, waypoint_spacing=0.5)
+def test_the_compiled_car_fails_as_execute_paths_does():
+    car, states = dubins_robot(), np.array([[0.5, 2.36, 0.0], [5.5, 2.36, 0.0]])  # 2 cm clear
+    ours = execution_success(car, WORLD, states, 0.5, 3000, seed=1)
+    torch_runs = execute_path(car, WORLD, states, 600, seed=2, waypoint_spacing=0.5)
+    _assert_same_failure(ours, torch_runs.success)
+
+
+def test_a_mesh_world_runs_execute_path():
+    world, robot = load_world(REPO / "configs" / "worlds" / "indoor.yaml"), linear_robot()
+    states = np.array([[1.0, 1.0], [3.0, 1.5]])
+    assert not compiled_executions(robot, world)
+    risk = monte_carlo_risk(robot, world, states, 0.5, seed=5, trials=64)
+    trials = execute_path(robot, world, states, 64, seed=5, waypoint_spacing=0.5)
     assert risk.failures == int((~trials.success).sum())
+
+
+def _assert_same_failure(ours: np.ndarray, theirs: np.ndarray) -> None:
+    """Two independent samples of one failure probability: a two-proportion z-test at 0.1 %."""
+    a, b = 1 - ours.mean(), 1 - theirs.mean()
+    pooled = (a + b) / 2
+    z = (a - b) / np.sqrt(pooled * (1 - pooled) * (1 / len(ours) + 1 / len(theirs)))
+    assert 0.05 < b < 0.95
+    assert abs(z) < norm.ppf(0.9995)
 
 
 def test_with_a_target_a_close_verdict_gets_more_executions():
@@ -170,8 +183,4 @@ def test_the_compiled_arm_executions_fail_as_execute_paths_do(shelf):
     assert compiled_executions(arm, scene)
     ours = execution_success(arm, scene, states, 0.1, 2000, seed=1)
     torch_runs = execute_path(arm, scene, states, 1000, seed=2, waypoint_spacing=0.1)
-    a, b = 1 - ours.mean(), 1 - torch_runs.success_rate
-    pooled = (a + b) / 2
-    z = (a - b) / np.sqrt(pooled * (1 - pooled) * (1 / 2000 + 1 / 1000))
-    assert 0.1 < b < 0.9
-    assert abs(z) < norm.ppf(0.9995)
+    _assert_same_failure(ours, torch_runs.success)

@@ -1,10 +1,10 @@
-"""The compiled executions behind the Monte Carlo path risk (monte_carlo.py): a twin of
-LinearRobot.track (the linear robot, and an arm's joints, which track with it) written for
-one execution at a time, so that each stops at its first collision, and the collision
-checks execute_path makes, for the disc in a world of boxes and circles
-(World.segment_distance's sign) and for an arm made of spheres in a Scene
-(ArmRobot.swept_clearance: configurations at most check_spacing apart on each step's
-straight motion, arm_collision.sphere_clearance).
+"""The compiled executions behind the Monte Carlo path risk (monte_carlo.py): twins of
+LinearRobot.track (the linear robot, and an arm's joints, which track with it) and of
+DubinsRobot.track (its EKF and path-frame LQR) written for one execution at a time, so that
+each stops at its first collision, and the collision checks execute_path makes, for the disc
+in a world of boxes and circles (World.segment_distance's sign) and for an arm made of
+spheres in a Scene (ArmRobot.swept_clearance: configurations at most check_spacing apart on
+each step's straight motion, arm_collision.sphere_clearance).
 
 An arm's configuration is checked only when a bound says it may collide: the clearance changes
 no faster than gamma(dq) = sum_j R_j |dq_j| (ArmRobot.clearance_rate, for every configuration),
@@ -249,4 +249,134 @@ def tracked_trials(
                 if math.sqrt(gap) < goal_tolerance:
                     reached[trial] = True
                     break
+    return first, reached
+
+
+@numba.njit(cache=True)
+def _wrap(a):
+    """An angle to [-pi, pi) (dubins.wrap_angle)."""
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+@numba.njit(cache=True)
+def _motion(x, v, w, gamma, dt, out):
+    """out <- DubinsRobot.motion of the pose x under controls (v, w) and final rotation."""
+    half = w * dt / 2.0
+    chord = v * dt * (math.sin(half) / half if half != 0.0 else 1.0)
+    out[0] = x[0] + chord * math.cos(x[2] + half)
+    out[1] = x[1] + chord * math.sin(x[2] + half)
+    out[2] = _wrap(x[2] + 2.0 * half + gamma * dt)
+
+
+@numba.njit(cache=True)
+def _ekf_step(mean, cov, v, w, z, dt, control_var, observation_var, work):
+    """mean, cov <- DubinsRobot.ekf_step (predict with the commanded controls, update with z),
+    in place; `work`: (6, 3, 3) scratch."""
+    g, jac, prior, s, gain, scratch = work[0], work[1], work[2], work[3], work[4], work[5]
+    u = w * dt / 2.0
+    sinc = math.sin(u) / u if u != 0.0 else 1.0
+    dsinc = -u / 3.0 if abs(u) < 1e-4 else (u * math.cos(u) - math.sin(u)) / (u * u)
+    c, sn, length, half = math.cos(mean[2] + u), math.sin(mean[2] + u), v * dt, dt / 2.0
+    g[:] = 0.0
+    g[0, 0] = g[1, 1] = g[2, 2] = 1.0
+    g[0, 2], g[1, 2] = -length * sn * sinc, length * c * sinc
+    jac[:] = 0.0
+    jac[0, 0], jac[1, 0] = dt * c * sinc, dt * sn * sinc
+    jac[0, 1] = length * (-sn * half * sinc + c * dsinc * half)
+    jac[1, 1] = length * (c * half * sinc + sn * dsinc * half)
+    jac[2, 1] = jac[2, 2] = dt
+    for r in range(3):  # prior = g cov g' + jac M jac'
+        for k in range(3):
+            scratch[r, k] = g[r, 0] * cov[0, k] + g[r, 1] * cov[1, k] + g[r, 2] * cov[2, k]
+    for r in range(3):
+        for k in range(3):
+            prior[r, k] = (
+                scratch[r, 0] * g[k, 0] + scratch[r, 1] * g[k, 1] + scratch[r, 2] * g[k, 2]
+            )
+            for m in range(3):
+                prior[r, k] += jac[r, m] * control_var[m] * jac[k, m]
+            s[r, k] = prior[r, k] + (observation_var[r] if r == k else 0.0)
+    inverse = np.linalg.inv(s)
+    for r in range(3):
+        for k in range(3):
+            gain[r, k] = prior[r, 0] * inverse[0, k] + prior[r, 1] * inverse[1, k]
+            gain[r, k] += prior[r, 2] * inverse[2, k]
+    predicted = np.empty(3)
+    _motion(mean, v, w, 0.0, dt, predicted)
+    innovation = np.empty(3)
+    for r in range(3):
+        innovation[r] = z[r] - predicted[r]
+    innovation[2] = _wrap(innovation[2])
+    for r in range(3):
+        mean[r] = predicted[r]
+        for k in range(3):
+            mean[r] += gain[r, k] * innovation[k]
+    mean[2] = _wrap(mean[2])
+    for r in range(3):  # cov = (I - gain) prior
+        for k in range(3):
+            cov[r, k] = prior[r, k] - (
+                gain[r, 0] * prior[0, k] + gain[r, 1] * prior[1, k] + gain[r, 2] * prior[2, k]
+            )
+
+
+@numba.njit(cache=True)
+def dubins_trials(references, turn, gain, car, control_var, observation_var, trials, rng, planar):
+    """(trials,) the first colliding step of each execution (-1: none) and whether it reached
+    the goal: DubinsRobot.track's EKF and path-frame LQR tracker and stopping rule, one
+    execution at a time, each step's segment in the plane checked against `planar` (boxes,
+    half sizes, circles, radii, the disc's radius) until the first collision.
+
+    Args:
+        references: (W, 3) the dense reference poses; turn: (W,) their reference turn rates.
+        gain: (2,) the LQR gain on the lateral and heading errors.
+        car: (6,) speed, dt, the largest turn rate, the goal tolerance, the step limit and
+            the search window.
+        control_var, observation_var: (3,) the noises' variances.
+    """
+    boxes, half, circles, radii, radius = planar
+    speed, dt, max_turn, goal_tolerance = car[0], car[1], car[2], car[3]
+    steps, window, last = int(car[4]), int(car[5]), len(references) - 1
+    control_std, observation_std = np.sqrt(control_var), np.sqrt(observation_var)
+    first = np.full(trials, -1)
+    reached = np.zeros(trials, dtype=np.bool_)
+    x, mean, moved = np.empty(3), np.empty(3), np.empty(3)
+    z, cov, work = np.empty(3), np.empty((3, 3)), np.empty((6, 3, 3))
+    for trial in range(trials):
+        for d in range(3):
+            x[d] = mean[d] = references[0, d]
+        cov[:] = 0.0
+        target = 0
+        for step in range(steps):
+            nearest, best = target, np.inf
+            for k in range(target, min(target + window, last + 1)):
+                gap = (references[k, 0] - mean[0]) ** 2 + (references[k, 1] - mean[1]) ** 2
+                if gap < best:
+                    nearest, best = k, gap
+            target = nearest
+            dx, dy = mean[0] - references[target, 0], mean[1] - references[target, 1]
+            heading = references[target, 2]
+            lateral = -math.sin(heading) * dx + math.cos(heading) * dy
+            w = turn[target] - gain[0] * lateral - gain[1] * _wrap(mean[2] - heading)
+            w = min(max(w, -max_turn), max_turn)
+            noise_v = control_std[0] * rng.standard_normal()
+            noise_w = control_std[1] * rng.standard_normal()
+            noise_gamma = control_std[2] * rng.standard_normal()
+            _motion(x, speed + noise_v, w + noise_w, noise_gamma, dt, moved)
+            for d in range(3):
+                z[d] = moved[d] + observation_std[d] * rng.standard_normal()
+            _ekf_step(mean, cov, speed, w, z, dt, control_var, observation_var, work)
+            if _segment_collides(
+                x[0], x[1], moved[0], moved[1], boxes, half, circles, radii, radius
+            ):
+                first[trial] = step
+                break
+            for d in range(3):
+                x[d] = moved[d]
+            if (
+                target == last
+                and math.hypot(mean[0] - references[last, 0], mean[1] - references[last, 1])
+                < goal_tolerance
+            ):
+                reached[trial] = True
+                break
     return first, reached

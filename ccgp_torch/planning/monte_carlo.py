@@ -11,11 +11,11 @@ one-sided Clopper-Pearson bound at `confidence`. Assumptions, stated once:
   execution counts once however many of its steps collide (no double count, no per-step model).
 The GP takes no part in the number.
 
-The linear robot in a world of boxes and circles and an arm made of spheres in a Scene run
-compiled (compiled_executions.py: one execution at a time, each stopping at its first
-collision); the other robots and worlds run execution.execute_path (torch, batched; the
-Dubins car, a mesh arm). Both draw their own noise from the seed; their failure rates agree
-in distribution (tests/test_monte_carlo.py).
+The linear robot and the Dubins car in a world of boxes and circles and an arm made of spheres
+in a Scene run compiled (compiled_executions.py: one execution at a time, each stopping at its
+first collision); the other robots and worlds run execution.execute_path (torch, batched: a
+mesh world, an arm with mesh geometry). Both draw their own noise from the seed; their
+failure rates agree in distribution (tests/test_monte_carlo.py).
 """
 
 from __future__ import annotations
@@ -27,10 +27,11 @@ import numpy as np
 import torch
 
 from ccgp_torch.planning.compiled_arm import arm_arrays, made_of_spheres
-from ccgp_torch.planning.compiled_executions import tracked_trials
+from ccgp_torch.planning.compiled_executions import dubins_trials, tracked_trials
 from ccgp_torch.planning.execution import execute_path
 from ccgp_torch.planning.risk import ObservedRisk, observe_until
-from ccgp_torch.robots import ArmRobot, Robot
+from ccgp_torch.robots import ArmRobot, DubinsRobot, Robot
+from ccgp_torch.robots.dubins import wrap_angle
 from ccgp_torch.robots.linear import LinearRobot
 from ccgp_torch.seeds import derive
 from ccgp_torch.worlds import Scene, World
@@ -82,6 +83,9 @@ def execution_success(
     if not compiled_executions(robot, world):
         return execute_path(robot, world, states, trials, seed, waypoint_spacing).success
     waypoints = np.ascontiguousarray(robot.reference_path(states, waypoint_spacing))
+    if isinstance(robot, DubinsRobot):
+        assert isinstance(world, World)  # (for mypy)
+        return _dubins_success(robot, world, waypoints, trials, seed)
     if isinstance(robot, ArmRobot):  # its joints track as the linear robot does
         assert robot.joints is not None and robot.check_spacing is not None  # (for mypy)
         assert isinstance(world, Scene)
@@ -116,14 +120,40 @@ def execution_success(
     return reached & (first < 0)
 
 
+def _dubins_success(
+    car: DubinsRobot, world: World, references: np.ndarray, trials: int, seed: int
+) -> np.ndarray:
+    """execution_success of the Dubins car along its dense reference poses (W, 3)."""
+    step = np.linalg.norm(np.diff(references[:, :2], axis=0), axis=-1).clip(1e-12)
+    heading_change = wrap_angle(torch.as_tensor(np.diff(references[:, 2]))).numpy()
+    turn = np.append(heading_change / step * car.speed, 0.0)  # DubinsRobot.track's
+    width = len(references)
+    steps = min(car.max_steps, int(1.5 * width) + 100)
+    settings = [car.speed, car.dt, car.max_turn_rate, car.goal_tolerance, steps]
+    first, reached = dubins_trials(
+        references,
+        turn,
+        np.ascontiguousarray(car.lqr_gain()[0]),
+        np.array(settings + [min(width, car.search_window)], dtype=np.float64),
+        np.array(car.control_noise, dtype=np.float64),
+        np.array(car.observation_noise, dtype=np.float64),
+        trials,
+        np.random.default_rng(seed),
+        world.disc_geometry(),
+    )
+    return reached & (first < 0)
+
+
 def compiled_executions(robot: Robot, world: World | Scene) -> bool:
-    """Whether the robot's executions in `world` run compiled: the linear robot in a world of
-    boxes and circles, and an arm made of spheres in a Scene (the MotionBenchMaker Panda),
-    thousands in milliseconds to a second where torch takes seconds to minutes."""
+    """Whether the robot's executions in `world` run compiled: the linear robot and the Dubins
+    car in a world of boxes and circles, and an arm made of spheres in a Scene (the
+    MotionBenchMaker Panda), thousands in milliseconds to a second where torch takes seconds
+    to minutes."""
     if isinstance(robot, ArmRobot):
         checks = robot.joints is not None and robot.check_spacing is not None
         return checks and made_of_spheres(robot, world)
-    return isinstance(robot, LinearRobot) and isinstance(world, World) and not world.num_bodies
+    planar = isinstance(robot, LinearRobot | DubinsRobot)
+    return planar and isinstance(world, World) and not world.num_bodies
 
 
 @lru_cache(maxsize=16)
