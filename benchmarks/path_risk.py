@@ -4,6 +4,7 @@
     python benchmarks/path_risk.py [--pairs 20] [--deltas 0.01 0.05 0.1] [--trials 1000]
     python benchmarks/path_risk.py --config configs/plan/dubins_rrt.yaml \
         --model runs/dubins_risk/model --time 5      # any plan config and its checkpoint
+    python benchmarks/path_risk.py --rows runs/mbm_risk   # the rows of a finished benchmark
 
 CCGP-MP (the config's planner and validator) between `--pairs` seeded random start/goal pairs
 of the config's world at each per-state δ; each solved path executed `--trials` times
@@ -17,12 +18,16 @@ observed over paths failing in >= 2 % of executions, and the share of paths with
 whose estimate is <= 1 %; cost = the median time of one estimate (the first path's excluded:
 compilation). The second table splits Boole's slack on paths with >= `--min-failures`
 failures: the per-step factor (the bound over the executions' mean number of colliding steps)
-and the double count (that mean over the observed failure).
+and the double count (that mean over the observed failure). With `--rows DIR`, the criteria
+of the estimate every rows.json under DIR recorded (`risk_bound`, by the run's risk_model,
+against its executions, the rows executed `--trials` times; benchmarks/mbm.py writes them),
+per family and planner.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -51,7 +56,10 @@ def main() -> None:
     parser.add_argument("--trials", type=int, default=1000)
     parser.add_argument("--time", type=float, default=None, help="planner seconds a plan")
     parser.add_argument("--min-failures", type=int, default=5)
+    parser.add_argument("--rows", type=Path, help="report a finished run's rows.json files")
     args = parser.parse_args()
+    if args.rows:
+        return _report_rows(args.rows, args.trials)
     began = time.perf_counter()
     base = load_config(PlanConfig, args.config)
     if args.time is not None:
@@ -116,6 +124,23 @@ def main() -> None:
     print(f"wall time {time.perf_counter() - began:.0f} s")
 
 
+def _report_rows(root: Path, trials: int) -> None:
+    """The criteria of the recorded estimates of the paths executed `trials` times, per family
+    and planner, and over all."""
+    rows = [r for f in sorted(root.rglob("rows.json")) for r in json.loads(f.read_text())]
+    rows = [r for r in rows if r.get("solved") and "risk_bound" in r and r["trials"] == trials]
+    groups: dict[str, list[dict]] = {}
+    for r in rows:
+        path = {"failures": r["trials"] - r["successes"], "estimate": r["risk_bound"]}
+        for key in (f"{r['family']}, {r['planner']}", f"all, {r['planner']}", "all"):
+            groups.setdefault(key, []).append(path)
+    table = []
+    for key, paths in sorted(groups.items(), key=lambda item: item[0].startswith("all")):
+        row = _criteria(paths, ["estimate"], trials)[0]
+        table.append({"group": key} | {k: v for k, v in row.items() if "ms" not in k})
+    print(markdown_table(table, list(table[0])))
+
+
 def _criteria(paths: list[dict], names: list[str], trials: int) -> list[dict]:
     """The issue's three criteria and the cost, per estimator over all paths."""
     rows = []
@@ -135,7 +160,11 @@ def _criteria(paths: list[dict], names: list[str], trials: int) -> list[dict]:
                 "of those, estimate ≤ 1 %": (
                     f"{100 * np.mean([p[name] <= 0.01 for p in clean]):.0f} %" if clean else ""
                 ),
-                "median ms an estimate": float(np.median([p[name + " ms"] for p in paths[1:]])),
+                "median ms an estimate": (
+                    float(np.median([p[name + " ms"] for p in paths[1:]]))
+                    if name + " ms" in paths[0]
+                    else ""
+                ),
             }
         )
     return rows
