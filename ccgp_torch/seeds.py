@@ -16,7 +16,10 @@ the backend. The keys:
         planning (OMPL)               ompl_seed(p)         reseeded before every plan
         execution trials              derive(p, 0)         torch.Generator of the trials
         LQG-MP candidate k            derive(p, 1, k)      its plan's seed p' (-> ompl_seed(p'))
-        risk bound's tracker rollouts derive(p, 2)         torch.Generator (risk.expected_visits)
+        risk bound's tracker rollouts derive(p, 2) = b     torch.Generator (risk.expected_visits),
+                                                           or the Monte Carlo estimate's first
+                                                           look (numpy Generator; look l > 0:
+                                                           derive(b, l))
         verification round v, look l  derive(p, 3, v, l)   torch.Generator of its executions
 """
 

@@ -37,14 +37,16 @@ WORLD = World.from_config(WorldConfig.model_validate(TINY_WORLD))
 PAST_THE_BOX = np.array([[0.5, 2.2], [5.5, 2.2]])  # 0.2 m below the box's side at y = 2.5
 
 
-def test_the_segment_test_is_the_sign_of_the_segment_distance():
+@pytest.mark.parametrize("radius", [0.1, 0.0])  # a point robot (random10's) enters boxes
+def test_the_segment_test_is_the_sign_of_the_segment_distance(radius):
+    world = World.from_config(WorldConfig.model_validate(TINY_WORLD | {"robot_radius": radius}))
     rng = np.random.default_rng(0)
     start = rng.uniform(1.0, 5.0, (4000, 2))  # around both obstacles
     end = start + rng.normal(0.0, 0.6, (4000, 2))
     end[:50] = start[:50]  # points
     end[50:100, 1] = start[50:100, 1]  # horizontal, parallel to the box's sides
-    distance = WORLD.segment_distance(torch.as_tensor(start), torch.as_tensor(end)).numpy()
-    geometry = WORLD.disc_geometry()
+    distance = world.segment_distance(torch.as_tensor(start), torch.as_tensor(end)).numpy()
+    geometry = world.disc_geometry()
     ours = [_segment_collides(*a, *b, *geometry) for a, b in zip(start, end, strict=True)]
     assert 0.1 < (distance < 0).mean() < 0.9 and (abs(distance) < 0.02).sum() > 20
     np.testing.assert_array_equal(ours, distance < 0)

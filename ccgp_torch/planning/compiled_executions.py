@@ -29,9 +29,9 @@ SPLIT = 8  # points of the dense reference an arm's waypoint segment
 
 @numba.njit(cache=True)
 def _box_gap(ax, ay, bx, by, cx, cy, hx, hy):
-    """The distance between the segment a-b and the box of centre c, half sizes h (0 when they
-    meet): Liang-Barsky clipping tests the crossing; disjoint, the closest pair has an end of
-    the segment or a corner of the box."""
+    """The distance between the segment a-b and the box of centre c, half sizes h (-1 when they
+    meet, so that a disc of radius 0 collides there too): Liang-Barsky clipping tests the
+    crossing; disjoint, the closest pair has an end of the segment or a corner of the box."""
     dx, dy = bx - ax, by - ay
     low, high = 0.0, 1.0
     for start, step, lo, hi in ((ax, dx, cx - hx, cx + hx), (ay, dy, cy - hy, cy + hy)):
@@ -42,7 +42,7 @@ def _box_gap(ax, ay, bx, by, cx, cy, hx, hy):
             s0, s1 = (lo - start) / step, (hi - start) / step
             low, high = max(low, min(s0, s1)), min(high, max(s0, s1))
     if low <= high:
-        return 0.0
+        return -1.0
     gap = np.inf
     for px, py in ((ax, ay), (bx, by)):
         qx, qy = max(abs(px - cx) - hx, 0.0), max(abs(py - cy) - hy, 0.0)
@@ -60,8 +60,8 @@ def _box_gap(ax, ay, bx, by, cx, cy, hx, hy):
 @numba.njit(cache=True)
 def _segment_collides(ax, ay, bx, by, boxes, half, circles, radii, radius):
     """Whether the robot disc collides anywhere on the segment a-b: World.segment_distance < 0
-    (a box's signed distance is below the radius only where the segment comes nearer than it;
-    inside a box its gap is 0)."""
+    (a box's signed distance is below the radius only where the segment comes nearer than it,
+    or enters it)."""
     # The segment's bounding box grown by the radius: an obstacle outside it is too far.
     low_x, high_x = min(ax, bx) - radius, max(ax, bx) + radius
     low_y, high_y = min(ay, by) - radius, max(ay, by) + radius
@@ -205,9 +205,7 @@ def tracked_trials(
     for trial in range(trials):
         for d in range(dim):
             x[d] = waypoints[0, d] + initial_std * rng.standard_normal()
-            x_hat[d] = waypoints[0, d]
-        for d in range(dim):
-            previous[d] = waypoints[0, d]
+            x_hat[d] = previous[d] = waypoints[0, d]
         target = 0
         for step in range(max_steps):
             # Target: the waypoint after the nearest one at or ahead of the current target.

@@ -8,7 +8,10 @@ one-sided Clopper-Pearson bound at `confidence`. Assumptions, stated once:
   noise or world differs;
 - executions are independent, so `bound` >= the true failure with probability `confidence`
   (exact binomial; an estimate with a confidence level, not a deterministic bound), and each
-  execution counts once however many of its steps collide (no double count, no per-step model).
+  execution counts once however many of its steps collide (no double count, no per-step model);
+- the allocation estimates several paths and keeps the shortest within the budget, which
+  selects the lucky estimates a little: a required verification (fresh seeds) is the check
+  of the one returned.
 The GP takes no part in the number.
 
 The linear robot and the Dubins car in a world of boxes and circles and an arm made of spheres
@@ -41,7 +44,6 @@ MONTE_CARLO_CONFIDENCE = 0.95
 MONTE_CARLO_LOOKS = 4  # batches of MONTE_CARLO_TRIALS a path near the allocation's target gets
 _NO_PLANAR = (np.zeros((0, 2)), np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0), 0.0)
 _NO_ARM = arm_arrays(None, None, None)[:3]
-BLOCK = 8  # waypoints per ball of the compiled tracker's nearest-waypoint search
 
 
 def monte_carlo_risk(
