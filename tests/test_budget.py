@@ -134,8 +134,8 @@ def test_unrequired_verification_reports_and_returns_the_path():
 
 @pytest.mark.slow
 def test_plan_with_a_risk_budget_end_to_end(tiny_run, tmp_path):
-    """`ccgp plan --risk` on the tiny world: path.json holds the budget, the bound within it,
-    the allocation rounds, the verification, and the allocated delta."""
+    """`ccgp plan --risk` on the tiny world: path.json holds the budget, the estimate within
+    it, the allocation rounds, the verification, and the allocated delta."""
     c, model = tiny_run["configs"], tiny_run["dirs"]["model"]
     out = tmp_path / "plan"
     proc = run_main(
@@ -150,7 +150,8 @@ def test_plan_with_a_risk_budget_end_to_end(tiny_run, tmp_path):
     (check,) = path["verification"]
     assert check["trials"] in (75, 150, 225, 300)  # four looks of 75, stopping when clear
     assert 0 <= check["risk_mc"] <= check["risk_mc_upper"] <= 1
-    assert "risk: the model bounds" in proc.stdout and "budget 30 %" in proc.stdout
+    # The linear robot's default estimator: executions in the world.
+    assert "executions in the world collide" in proc.stdout and "budget 30 %" in proc.stdout
 
 
 def test_verification_stops_at_the_first_look_that_decides():
