@@ -267,9 +267,27 @@ def _motion(x, v, w, gamma, dt, out):
 
 
 @numba.njit(cache=True)
+def _invert(m, out):
+    """out <- the inverse of the (3, 3) matrix m (its adjugate over its determinant)."""
+    out[0, 0] = m[1, 1] * m[2, 2] - m[1, 2] * m[2, 1]
+    out[0, 1] = m[0, 2] * m[2, 1] - m[0, 1] * m[2, 2]
+    out[0, 2] = m[0, 1] * m[1, 2] - m[0, 2] * m[1, 1]
+    out[1, 0] = m[1, 2] * m[2, 0] - m[1, 0] * m[2, 2]
+    out[1, 1] = m[0, 0] * m[2, 2] - m[0, 2] * m[2, 0]
+    out[1, 2] = m[0, 2] * m[1, 0] - m[0, 0] * m[1, 2]
+    out[2, 0] = m[1, 0] * m[2, 1] - m[1, 1] * m[2, 0]
+    out[2, 1] = m[0, 1] * m[2, 0] - m[0, 0] * m[2, 1]
+    out[2, 2] = m[0, 0] * m[1, 1] - m[0, 1] * m[1, 0]
+    det = m[0, 0] * out[0, 0] + m[0, 1] * out[1, 0] + m[0, 2] * out[2, 0]
+    for r in range(3):
+        for k in range(3):
+            out[r, k] /= det
+
+
+@numba.njit(cache=True)
 def _ekf_step(mean, cov, v, w, z, dt, control_var, observation_var, work):
     """mean, cov <- DubinsRobot.ekf_step (predict with the commanded controls, update with z),
-    in place; `work`: (6, 3, 3) scratch."""
+    in place; `work`: (7, 3, 3) scratch (no allocation a step: it is the car's inner loop)."""
     g, jac, prior, s, gain, scratch = work[0], work[1], work[2], work[3], work[4], work[5]
     u = w * dt / 2.0
     sinc = math.sin(u) / u if u != 0.0 else 1.0
@@ -294,21 +312,20 @@ def _ekf_step(mean, cov, v, w, z, dt, control_var, observation_var, work):
             for m in range(3):
                 prior[r, k] += jac[r, m] * control_var[m] * jac[k, m]
             s[r, k] = prior[r, k] + (observation_var[r] if r == k else 0.0)
-    inverse = np.linalg.inv(s)
+    _invert(s, scratch)  # scratch <- s^-1
     for r in range(3):
         for k in range(3):
-            gain[r, k] = prior[r, 0] * inverse[0, k] + prior[r, 1] * inverse[1, k]
-            gain[r, k] += prior[r, 2] * inverse[2, k]
-    predicted = np.empty(3)
-    _motion(mean, v, w, 0.0, dt, predicted)
-    innovation = np.empty(3)
+            gain[r, k] = prior[r, 0] * scratch[0, k] + prior[r, 1] * scratch[1, k]
+            gain[r, k] += prior[r, 2] * scratch[2, k]
+    vector = work[6]  # the prediction in row 0, the innovation in row 1
+    _motion(mean, v, w, 0.0, dt, vector[0])
     for r in range(3):
-        innovation[r] = z[r] - predicted[r]
-    innovation[2] = _wrap(innovation[2])
+        vector[1, r] = z[r] - vector[0, r]
+    vector[1, 2] = _wrap(vector[1, 2])
     for r in range(3):
-        mean[r] = predicted[r]
+        mean[r] = vector[0, r]
         for k in range(3):
-            mean[r] += gain[r, k] * innovation[k]
+            mean[r] += gain[r, k] * vector[1, k]
     mean[2] = _wrap(mean[2])
     for r in range(3):  # cov = (I - gain) prior
         for k in range(3):
@@ -338,7 +355,7 @@ def dubins_trials(references, turn, gain, car, control_var, observation_var, tri
     first = np.full(trials, -1)
     reached = np.zeros(trials, dtype=np.bool_)
     x, mean, moved = np.empty(3), np.empty(3), np.empty(3)
-    z, cov, work = np.empty(3), np.empty((3, 3)), np.empty((6, 3, 3))
+    z, cov, work = np.empty(3), np.empty((3, 3)), np.empty((7, 3, 3))
     for trial in range(trials):
         for d in range(3):
             x[d] = mean[d] = references[0, d]
