@@ -1,5 +1,6 @@
 """A path's collision risk: the model's bound over the steps the tracker takes, and what
-executions show (the observed failure with its one-sided Clopper-Pearson bound).
+executions show (the observed failure with its one-sided Clopper-Pearson bound; in looks
+against a budget, observe_until). monte_carlo.py estimates a path's risk by executions.
 
 The bound (`path_risk_bound`) is Boole's inequality over the execution's steps:
 
