@@ -59,11 +59,10 @@ from ccgp_torch.robots.arm import ArmRobot
 from ccgp_torch.robots.dubins_path import DubinsSegments, dubins_poses
 from ccgp_torch.robots.planar import PlanarRobot
 from ccgp_torch.worlds import Scene
-from ccgp_torch.worlds.world import World
+from ccgp_torch.worlds.world import NO_DISC_GEOMETRY, World
 
 STRAIGHT_EDGE, DUBINS_CURVE = 0, 1
 FEATURES = {FeatureMap: IDENTITY, SE2Features: SE2, ForwardKinematicsFeatures: FK}
-_NO_WORLD = (np.zeros((0, 2)), np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0), 0.0)
 
 
 def supports(predictor: GPPredictor) -> bool:
@@ -144,7 +143,7 @@ class CompiledWalk:
             bound, head, tail = NO_BOUND, chol_inv_t, empty
         geometric = predictor.geometric
         world = None if geometric is None else geometric.world
-        self.disc = world.disc_geometry() if isinstance(world, World) else _NO_WORLD
+        self.disc = world.disc_geometry() if isinstance(world, World) else NO_DISC_GEOMETRY
         features = predictor.feature_map
         fk_arm = features.arm if isinstance(features, ForwardKinematicsFeatures) else None
         robot = geometric.robot if geometric is not None else None
@@ -193,6 +192,9 @@ class CompiledWalk:
         # Compile now (or load numba's cache: ~0.2 s), not inside a planner's time budget: the
         # first compilation after an install takes seconds.
         self.edges(np.zeros((0, dim)), np.zeros((0, dim)))  # no edges: spends nothing
+        self.h(np.zeros((0, dim)))  # the state checks' own function, likewise
+        if self.options[1] == SE2:  # the car's curves call the walk itself (`curve`)
+            self._curves(np.zeros((0, 10)), np.zeros(0), np.zeros(0))
 
     def edges(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """(E,) whether each straight edge a -> b (both (E, D)) is valid; everything per edge
@@ -211,11 +213,15 @@ class CompiledWalk:
         params = np.concatenate(
             [segments.start, [segments.radius], segments.turns, segments.lengths]
         )[None]
-        valid, ends = np.empty(1, dtype=np.bool_), np.full((1, 2), np.nan)
-        _walk(DUBINS_CURVE, params.astype(np.float64), np.array([rho]), np.array([gamma]),
-              self.model, self.disc, self.arm, self.scalars, self.options, ends, valid,
-              self.counts)  # fmt: skip
-        return bool(valid[0])
+        return bool(self._curves(params, np.array([rho]), np.array([gamma]))[0])
+
+    def _curves(self, params: np.ndarray, rho: np.ndarray, gamma: np.ndarray) -> np.ndarray:
+        """(C,) whether each Dubins curve of `params` (C, 10: start, radius, turns, lengths)
+        is valid."""
+        valid, ends = np.empty(len(params), dtype=np.bool_), np.full((len(params), 2), np.nan)
+        _walk(DUBINS_CURVE, params.astype(np.float64), rho, gamma, self.model, self.disc,
+              self.arm, self.scalars, self.options, ends, valid, self.counts)  # fmt: skip
+        return valid
 
     def h(self, states: np.ndarray) -> np.ndarray:
         """(m, D) states -> (m,) h with its sign (CertifiedValidator.h), compiled."""

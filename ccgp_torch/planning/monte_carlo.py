@@ -34,15 +34,14 @@ from ccgp_torch.planning.compiled_executions import dubins_trials, tracked_trial
 from ccgp_torch.planning.execution import execute_path
 from ccgp_torch.planning.risk import ObservedRisk, observe_until
 from ccgp_torch.robots import ArmRobot, DubinsRobot, Robot
-from ccgp_torch.robots.dubins import wrap_angle
 from ccgp_torch.robots.linear import LinearRobot
 from ccgp_torch.seeds import derive
 from ccgp_torch.worlds import Scene, World
+from ccgp_torch.worlds.world import NO_DISC_GEOMETRY
 
 MONTE_CARLO_TRIALS = 1000  # executions behind an estimate: a 2 % risk is bounded by ~2.8 %
 MONTE_CARLO_CONFIDENCE = 0.95
 MONTE_CARLO_LOOKS = 4  # batches of MONTE_CARLO_TRIALS a path near the allocation's target gets
-_NO_PLANAR = (np.zeros((0, 2)), np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0), 0.0)
 _NO_ARM = arm_arrays(None, None, None)[:3]
 
 
@@ -91,7 +90,7 @@ def execution_success(
     if isinstance(robot, ArmRobot):  # its joints track as the linear robot does
         assert robot.joints is not None and robot.check_spacing is not None  # (for mypy)
         assert isinstance(world, Scene)
-        tracker, planar, spacing = robot.joints, _NO_PLANAR, robot.check_spacing
+        tracker, planar, spacing = robot.joints, NO_DISC_GEOMETRY, robot.check_spacing
         arm, reach = arm_arrays(None, robot, world)[:3], robot.geometry_reach
     else:
         assert isinstance(robot, LinearRobot) and isinstance(world, World)  # (for mypy)
@@ -126,15 +125,11 @@ def _dubins_success(
     car: DubinsRobot, world: World, references: np.ndarray, trials: int, seed: int
 ) -> np.ndarray:
     """execution_success of the Dubins car along its dense reference poses (W, 3)."""
-    step = np.linalg.norm(np.diff(references[:, :2], axis=0), axis=-1).clip(1e-12)
-    heading_change = wrap_angle(torch.as_tensor(np.diff(references[:, 2]))).numpy()
-    turn = np.append(heading_change / step * car.speed, 0.0)  # DubinsRobot.track's
     width = len(references)
-    steps = min(car.max_steps, int(1.5 * width) + 100)
-    settings = [car.speed, car.dt, car.max_turn_rate, car.goal_tolerance, steps]
+    settings = [car.speed, car.dt, car.max_turn_rate, car.goal_tolerance, car.step_limit(width)]
     first, reached = dubins_trials(
         references,
-        turn,
+        car.turn_rates(torch.as_tensor(references)).numpy(),
         np.ascontiguousarray(car.lqr_gain()[0]),
         np.array(settings + [min(width, car.search_window)], dtype=np.float64),
         np.array(car.control_noise, dtype=np.float64),

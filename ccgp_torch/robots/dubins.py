@@ -196,6 +196,19 @@ class DubinsRobot(PlanarRobot):
         eye = torch.eye(3, **kw)
         return post, (eye - gain) @ prior
 
+    def step_limit(self, width: int, max_steps: int | None = None) -> int:
+        """The steps a rollout along a reference of `width` poses may take: at speed v the car
+        passes one pose a step, so past 1.5 W + 100 steps it is lost (e.g. circling a goal it
+        overshot) and stops there too, if the step limit has not stopped it before."""
+        return min(max_steps or self.max_steps, int(1.5 * width) + 100)
+
+    def turn_rates(self, references: torch.Tensor) -> torch.Tensor:
+        """(..., W, 3) reference poses -> (..., W) the reference turn rate at each: the
+        heading change to the next pose over the arc length, times v (0 at the last)."""
+        step = (references[..., 1:, :2] - references[..., :-1, :2]).norm(dim=-1).clamp_min(1e-12)
+        turn = wrap_angle(references[..., 1:, 2] - references[..., :-1, 2]) / step * self.speed
+        return torch.cat([turn, torch.zeros_like(turn[..., :1])], -1)
+
     def track(
         self,
         references: torch.Tensor,
@@ -216,16 +229,11 @@ class DubinsRobot(PlanarRobot):
         """
         kw = options_of(references)
         num, width, _ = references.shape
-        # At speed v the car passes one pose a step: past 1.5 W + 100 steps it is lost (e.g.
-        # circling a goal it overshot), so the rollout stops there too.
-        steps = min(max_steps or self.max_steps, int(1.5 * width) + 100)
+        steps = self.step_limit(width, max_steps)
         rows = torch.arange(num, device=references.device)
         last = lengths - 1
         goal = references[rows, last, :2]
-        # The reference turn rate at each pose: heading change over arc length, times v.
-        step = (references[:, 1:, :2] - references[:, :-1, :2]).norm(dim=-1).clamp_min(1e-12)
-        turn = wrap_angle(references[:, 1:, 2] - references[:, :-1, 2]) / step * self.speed
-        turn = torch.cat([turn, torch.zeros(num, 1, **kw)], 1)  # (R, W)
+        turn = self.turn_rates(references)  # (R, W)
         gain = torch.as_tensor(self.lqr_gain()[0], **kw)  # (2,)
         obs_std = torch.tensor(self.observation_noise, **kw).sqrt()
         ctl_std = torch.tensor(self.control_noise, **kw).sqrt()

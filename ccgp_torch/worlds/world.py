@@ -257,6 +257,11 @@ class World:
         return (p - centers).norm(dim=-1) - torch.as_tensor(self.circle_radii, **kw)
 
 
+# What `World.disc_geometry` gives of no world: the arguments a compiled function that also
+# serves other robots takes in its place.
+NO_DISC_GEOMETRY = (np.zeros((0, 2)), np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0), 0.0)
+
+
 @numba.njit(cache=True)
 def disc_distance(points, box_centers, box_half_sizes, circle_centers, circle_radii, radius):
     """(m, 2) disc centres -> (m,) World.signed_distance of boxes and circles. Compiled: the
