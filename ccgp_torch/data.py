@@ -59,6 +59,7 @@ class DatasetMeta(BaseModel):
         kinematics: an arm's geometry (robots/arm.py), for the fk map and the geometric mean.
         self_pairs_hash: sha256 of the arm's self-collision pairs its labels measure.
         world_hash, world: the world's content hash and its file.
+        world_config: a scene's world as resolved (scenes.py: its seed is not the file's).
         label_state, label, seed: collect's settings of the same names.
         config: the collect config as resolved (JSON, less its world and worker count).
         rows, shards: written by `write_manifest` once every shard is on disk.
@@ -78,6 +79,7 @@ class DatasetMeta(BaseModel):
     label: str | None = None
     seed: int | None = None
     config: dict[str, Any] = {}  # the collect config's JSON (a boundary with the file)
+    world_config: dict[str, Any] | None = None  # a scene's world (scenes.py), as JSON
     rows: int | None = None
     shards: tuple[ShardEntry, ...] = ()
 

@@ -7,6 +7,8 @@ the backend. The keys:
 
     collect config seed s
         shard k                       derive(s, k)         its rollouts' torch.Generator
+        scene j (scenes: N)           derive(s, j, 0)      the scene's collect seed (its
+                                                           shards as above)
     train config seed s               torch.Generator(s)   hold-out split, inducing points,
                                                            SVGP minibatches and q(u) start
     experiment seed s
@@ -31,6 +33,7 @@ EXECUTION = 0  # key of the execution trials under a plan seed
 LQG_MP = 1  # key of LQG-MP's candidates under a plan seed
 BOUND = 2  # key of the risk bound's tracker rollouts
 VERIFICATION = 3  # key of the verification executions
+SCENE = 0  # second key of a scene's collect seed (the first is its index)
 
 
 def derive(seed: int, *key: int) -> int:

@@ -17,21 +17,25 @@ from typing import TYPE_CHECKING
 import numpy as np
 import torch
 from pydantic import BaseModel
+from tqdm import tqdm
 
 from ccgp_torch.collect import collect_dataset
-from ccgp_torch.config import CollectConfig, PlanConfig, TrainConfig, dump_config
-from ccgp_torch.data import Dataset, DatasetMeta, holdout_split, read_dataset
+from ccgp_torch.config import CollectConfig, PlanConfig, TrainConfig, WorldConfig, dump_config
+from ccgp_torch.config.loading import load_world_config
+from ccgp_torch.data import DatasetMeta, read_dataset
 from ccgp_torch.devices import resolve_device
-from ccgp_torch.errors import ConfigError, DataError, NoSolutionError
+from ccgp_torch.errors import ConfigError, NoSolutionError
 from ccgp_torch.files import atomic_write_json, atomic_write_text, display_path
 from ccgp_torch.gp import KINDS, FitOptions, freeze, save_checkpoint
 from ccgp_torch.gp.checkpoint import Calibration, Hyperparameters
-from ccgp_torch.gp.features import FeatureMap, feature_map, resolve_feature_map
-from ccgp_torch.gp.geometric import GeometricMean, geometry_of
 from ccgp_torch.gp.predictor import gaussian_nll
 from ccgp_torch.parallel import Backend, intra_op_threads
 from ccgp_torch.robots import ROBOTS, Robot, make_robot
-from ccgp_torch.worlds import Scene, World, load_world, world_mismatch
+from ccgp_torch.scenes import scene_configs, scene_directory, write_scene_index
+from ccgp_torch.seeds import SCENE, derive
+from ccgp_torch.training_rows import training_rows
+from ccgp_torch.worlds import Scene, World, load_world
+from ccgp_torch.worlds.world import bounded_world
 
 if TYPE_CHECKING:
     from ccgp_torch.planning.workflow import PlanOutcome
@@ -69,13 +73,66 @@ class CollectSummary:
 def run_collect(
     config: CollectConfig, out: Path, backend: Backend = "pool", address: str | None = None
 ) -> CollectSummary:
-    """Collect the dataset into `out` (resuming from shards already there); shards run on the
-    local pool (config.workers processes) or on Ray."""
-    world = load_world_for(config.robot.kind, config.world)
+    """Collect the dataset into `out` (resuming from shards already there), or with
+    `config.scenes` one per scene (scenes.py); shards run on the local pool (config.workers
+    processes) or on Ray."""
+    t0 = time.perf_counter()
+    if not config.scenes:
+        world = load_world_for(config.robot.kind, config.world)
+        rows = _collect_world(config, world, display_path(config.world), out, backend, address)
+        directories = [out]
+    else:
+        if config.robot.kind != "linear":
+            raise ConfigError(
+                "field 'scenes': a scene set is for a scene-independent model, which the "
+                f"linear robot has (feature_map: clearances); the {config.robot.kind} robot has "
+                "none yet",
+                "scenes",
+            )
+        world_config = load_world_config(config.world)
+        if not isinstance(world_config, WorldConfig):
+            raise ConfigError(f"{config.world}: field 'scenes' needs a 2D world", "scenes")
+        rows, directories = [], []
+        scenes = scene_configs(world_config, config.scenes, config.world)
+        for index, scene in enumerate(tqdm(scenes, desc="scenes", disable=len(scenes) < 2)):
+            directories.append(out / scene_directory(scene))
+            rows += _collect_world(
+                config.model_copy(update={"seed": derive(config.seed, index, SCENE)}),
+                bounded_world(scene, config.world, f" (its scene {directories[-1].name})"),
+                display_path(config.world),
+                directories[-1],
+                backend,
+                address,
+                world_config=scene.model_dump(mode="json"),
+            )
+        write_scene_index(out, [d.name for d in directories])
+    distances = torch.cat([read_dataset(d).distances for d in directories])
+    summary = CollectSummary(
+        rows=len(distances),
+        shards=len(rows),
+        fraction_negative=float((distances < 0).double().mean()),
+        wall_time_s=time.perf_counter() - t0,
+        out=str(out),
+    )
+    _write_run_files(out, config, asdict(summary))
+    return summary
+
+
+def _collect_world(
+    config: CollectConfig,
+    world: World | Scene,
+    world_file: str,
+    out: Path,
+    backend: Backend,
+    address: str | None,
+    world_config: dict | None = None,
+) -> list[int]:
+    """Collect one dataset in `world` into `out`; its rows per shard."""
     robot = make_robot(config.robot)
-    # record_swept and focus only where set: earlier datasets keep their fingerprints.
+    # record_swept, focus and scenes only where set: earlier datasets keep their fingerprints.
     unset = set() if config.record_swept else {"record_swept"}
     unset |= set() if config.focus else {"focus", "focus_fraction"}
+    unset |= set() if config.scenes else {"scenes"}
     if any(len(state) != robot.state_dim for state in config.focus):
         raise ConfigError(
             f"field 'focus': each state needs {robot.state_dim} values for this "
@@ -92,14 +149,14 @@ def run_collect(
         **({"kinematics": robot.kinematics} if robot.kinematics else {}),
         **({"self_pairs_hash": measured} if len(pairs) else {}),
         world_hash=world.content_hash(),
-        world=display_path(config.world),
+        world=world_file,
+        **({"world_config": world_config} if world_config else {}),
         label_state=config.label_state,
         label=config.label,
         seed=config.seed,
         config=config.model_dump(mode="json", exclude={"world", "workers", "threads"} | unset),
     )
-    t0 = time.perf_counter()
-    rows = collect_dataset(
+    return collect_dataset(
         out,
         robot,
         world,
@@ -121,16 +178,6 @@ def run_collect(
         backend=backend,
         address=address,
     )
-    data = read_dataset(out)
-    summary = CollectSummary(
-        rows=len(data),
-        shards=len(rows),
-        fraction_negative=float((data.distances < 0).double().mean()),
-        wall_time_s=time.perf_counter() - t0,
-        out=str(out),
-    )
-    _write_run_files(out, config, asdict(summary))
-    return summary
 
 
 # --------------------------------------------------------------------------- train
@@ -147,19 +194,6 @@ def fit_options(config: TrainConfig) -> FitOptions:
         seed=config.seed,
         noise_floor=config.noise_floor,
     )
-
-
-def swept_labels(data: Dataset, data_dir: Path) -> torch.Tensor:
-    """(N,) each pair's swept minimum: its label in a swept-labelled dataset, else the column
-    `record_swept` collects (NaN where the step starts in collision)."""
-    if data.meta.label == "swept":
-        return data.distances
-    if data.swept is None:
-        raise DataError(
-            f"{data_dir}: field 'calibration_label' swept needs the steps' swept minima; "
-            "collect with `record_swept: true` (or `label: swept`)"
-        )
-    return data.swept
 
 
 @dataclass(frozen=True)
@@ -190,46 +224,6 @@ class TrainSummary:
     out: str
 
 
-def _check_world(data: Dataset, data_dir: Path, world: World | Scene, config: TrainConfig) -> None:
-    mismatch = world_mismatch(data.meta.world_hash, data.meta.world, world, config.world)
-    if mismatch:
-        raise DataError(
-            f"{data_dir}/meta.json: field 'world_hash': {mismatch}; use the config's world for "
-            "every stage, or recollect / retrain"
-        )
-
-
-def _split(data: Dataset, data_dir: Path, config: TrainConfig) -> tuple[torch.Tensor, int]:
-    """holdout_split of the dataset, refused when it leaves too little to train or calibrate."""
-    n = len(data)
-    perm, held = holdout_split(data, config.holdout_fraction, config.seed, config.train_rows)
-    if n - held < 2:
-        raise DataError(f"{data_dir}: {n} rows leave fewer than 2 to train on; collect more")
-    if held == 0 and config.calibration == "conformal":
-        raise DataError(
-            f"{data_dir}: {n} rows leave none held out to calibrate with; collect more than "
-            "train_rows, or raise holdout_fraction"
-        )
-    return perm, held
-
-
-def _features(config: TrainConfig, data: Dataset, data_dir: Path, dim: int) -> FeatureMap:
-    """The feature map the config asks for, checked against the dataset's robot and states."""
-    robot = data.meta.robot
-    name = resolve_feature_map(config.feature_map, config.kernel, robot)
-    if name == "se2" and dim != 3:
-        raise DataError(
-            f"{data_dir}: field 'feature_map' se2 needs (x, y, theta) states, the dataset's "
-            f"have {dim} dimensions"
-        )
-    if name == "fk" and data.meta.kinematics is None:
-        raise DataError(
-            f"{data_dir}: field 'kernel' fk needs an arm's dataset, this one is the "
-            f"{robot} robot's; use kernel rbf"
-        )
-    return feature_map(name, data.meta.kinematics)
-
-
 def run_train(config: TrainConfig, data_dir: Path, out: Path) -> TrainSummary:
     """Fit the configured GP to the dataset, report held-out RMSE/NLL, save the checkpoint
     (on config.threads torch and BLAS threads)."""
@@ -238,52 +232,46 @@ def run_train(config: TrainConfig, data_dir: Path, out: Path) -> TrainSummary:
 
 
 def _train(config: TrainConfig, data_dir: Path, out: Path) -> TrainSummary:
-    data = read_dataset(data_dir)
-    world = load_world(config.world)
-    _check_world(data, data_dir, world, config)
-    perm, held = _split(data, data_dir, config)
     device = resolve_device(config.device)
-    x = data.inputs[perm].to(device=device, dtype=getattr(torch, config.dtype))
-    y = data.distances[perm].to(x)
-    features = _features(config, data, data_dir, x.shape[-1])
-    geometric = None
-    if config.prior_mean == "geometric":  # the GP fits what the noise adds to the map
-        geometric = GeometricMean(geometry_of(data.meta.robot, data.meta.kinematics), world)
-    targets = y[held:] if geometric is None else y[held:] - geometric(x[held:])
+    rows = training_rows(
+        config, data_dir, {"device": device, "dtype": getattr(torch, config.dtype)}
+    )
+    held, y = rows.held, rows.labels
     t0 = time.perf_counter()
-    model, losses = KINDS[config.model].fit(features(x[held:]), targets, fit_options(config))
+    targets = y[held:] - rows.prior[held:]  # with the geometric mean, what the noise adds to d
+    model, losses = KINDS[config.model].fit(rows.inputs[held:], targets, fit_options(config))
     metrics = TrainMetrics(
-        config.model, config.kernel, len(data) - held, held, losses[-1],
+        config.model, config.kernel, len(y) - held, held, losses[-1],
         time.perf_counter() - t0, str(device),
     )  # fmt: skip
     calibration = None
     if held:
-        frozen = freeze(model, include_noise=False, features=features, geometric=geometric)
-        mean, latent = frozen.predict(x[:held])
+        frozen = freeze(model, include_noise=False)  # of the GP's inputs, computed per world
+        residual, latent = frozen.predict(rows.inputs[:held])
+        mean = residual + rows.prior[:held]
         rmse = float((mean - y[:held]).square().mean().sqrt())
         nll = gaussian_nll(mean, latent + frozen.noise, y[:held])
         metrics = replace(metrics, holdout_rmse=rmse, holdout_nll=nll)
         if config.calibration == "conformal":
-            scores_of = y[:held]
-            if config.calibration_label == "swept":
-                scores_of = swept_labels(data, data_dir)[perm][:held].to(y)
+            scores_of = rows.scores_of[:held]
             keep = ~torch.isnan(scores_of)  # steps that start in collision (swept)
-            calibration = Calibration(x[:held][keep], scores_of[keep], mean[keep], latent[keep])
+            x = rows.states[:held][keep]
+            calibration = Calibration(x, scores_of[keep], mean[keep], latent[keep])
     meta = save_checkpoint(
         out,
         model,
-        num_train=len(data) - held,
+        num_train=len(y) - held,
         calibration=calibration,
-        robot=data.meta.robot,
-        **({"robot_config": data.meta.config["robot"]} if "robot" in data.meta.config else {}),
+        robot=rows.meta.robot,
+        **({"robot_config": rows.meta.config["robot"]} if "robot" in rows.meta.config else {}),
         kernel=config.kernel,
-        feature_map=features.name,
-        **({"kinematics": features.kinematics} if features.kinematics else {}),
-        state_dim=int(x.shape[-1]),
-        world_hash=data.meta.world_hash,
-        world=display_path(config.world),
-        data_hash=data.content_hash(),
-        label=data.meta.label,
+        feature_map=rows.features.name,
+        **({"kinematics": rows.features.kinematics} if rows.features.kinematics else {}),
+        state_dim=int(rows.states.shape[-1]),
+        world_hash=rows.world_hash,
+        **({"world": display_path(rows.world)} if rows.world else {"scenes": rows.scenes}),
+        data_hash=rows.data_hash,
+        label=rows.meta.label,
         **({"calibration_bins": config.calibration_bins} if config.calibration_bins > 1 else {}),
         metrics=metrics.record(),
         train_config=config.model_dump(mode="json", exclude={"world"}),

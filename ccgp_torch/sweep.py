@@ -178,12 +178,16 @@ def run_pair(task: PairTask) -> list[SweepRow]:
 
 def prepare_setups(config: ExperimentConfig, out: Path) -> list[tuple[str, Path, Path]]:
     """Collect and train every setup whose data or model is missing or was made by another
-    config (or from other data): (name, world, checkpoint)."""
+    config (or from other data), but those that name their model: (name, world, checkpoint)."""
     from ccgp_torch.stages import run_collect, run_train
 
     prepared = []
     for setup in config.setups:
         world = setup.world or config.world
+        if setup.model is not None:
+            read_checkpoint_meta(setup.model)  # a clear error now, not in every pair's plan
+            prepared.append((setup.name, world, setup.model))
+            continue
         where = [f"world={world}"]
         collect_cfg = load_config(CollectConfig, config.collect, where + list(setup.collect_set))
         train_cfg = load_config(TrainConfig, config.train, where + list(setup.train_set))

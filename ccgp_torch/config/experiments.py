@@ -81,8 +81,14 @@ class Setup(Frozen):
         (), description="`--set` overrides of the collect config, e.g. label_state=true."
     )
     train_set: tuple[str, ...] = Field((), description="`--set` overrides of the train config.")
+    model: Path | None = Field(
+        None,
+        description="A trained checkpoint that plans in this setup's world instead of one "
+        "collected and fitted for it (a model of a scene set: train's feature_map clearances), "
+        "relative to this file.",
+    )
 
-    _resolve_world = field_validator("world")(_resolve_path)
+    _resolve_world = field_validator("world", "model")(_resolve_path)
 
 
 class ExperimentConfig(StageConfig):

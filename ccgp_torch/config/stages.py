@@ -38,7 +38,15 @@ class StageThreads(Frozen):
 
 class CollectConfig(StageConfig, StageThreads):
     robot: RobotConfig = Field(LinearRobotConfig(), description="The noisy robot (linear, dubins).")
-    samples: int = Field(2000, gt=0, description="State-distance pairs to collect.")
+    samples: int = Field(2000, gt=0, description="State-distance pairs to collect (a scene's).")
+    scenes: int = Field(
+        0,
+        ge=0,
+        description="0: collect in `world`. N > 0: in the N worlds that the world file's "
+        "`random:` generator draws with its seed, seed + 1, ..., one dataset of `samples` pairs "
+        "each (OUT/scene-<seed>/, OUT/meta.json lists them), for a model of any such world "
+        "(train's feature_map: clearances).",
+    )
     label_state: Literal["estimate", "true"] = Field(
         "true",
         description="Whose position labels the distance: the estimator's (the paper) or the true "
@@ -109,10 +117,13 @@ class TrainConfig(StageConfig, StageThreads):
         description="ScaleKernel(RBF with ARD) on the GP inputs, or the forward-kinematics kernel "
         "(an arm's: an isotropic RBF on its links' control points, Das & Yip).",
     )
-    feature_map: Literal["auto", "identity", "se2"] = Field(
+    feature_map: Literal["auto", "identity", "se2", "clearances"] = Field(
         "auto",
         description="GP inputs: the state, or (x, y, cos theta, sin theta) for (x, y, theta); "
-        "auto = se2 for the Dubins car (ignored by kernel fk).",
+        "auto = se2 for the Dubins car (ignored by kernel fk); clearances (the linear robot's): "
+        "its distances to the nearest and second-nearest obstacle of the world it is in, the "
+        "inputs of a model that plans in any world (train it on a scene set: collect's "
+        "`scenes`).",
     )
     prior_mean: Literal["constant", "zero", "geometric"] = Field(
         "geometric",

@@ -39,6 +39,7 @@ from ccgp_torch.gp.features import FeatureMap, feature_map
 from ccgp_torch.gp.kinds import KINDS, kind_of
 from ccgp_torch.gp.models import GPModel, prior_mean_of
 from ccgp_torch.robots.arm import Kinematics
+from ccgp_torch.worlds import Scene, World
 
 CHECKPOINT_FORMAT = "ccgp_checkpoint"
 CHECKPOINT_VERSION = 1
@@ -90,7 +91,7 @@ class CheckpointMeta(_Schema):
     prior_mean: Literal["constant", "zero", "geometric"] = "constant"
     calibration: Literal["none", "conformal"] = "none"
     calibration_bins: int = 1  # conformal quantiles in bins of E[d] (newer checkpoints)
-    feature_map: Literal["identity", "se2", "fk"]
+    feature_map: Literal["identity", "se2", "fk", "clearances"]
     kinematics: Kinematics | None = None
     input_dim: int
     state_dim: int
@@ -103,6 +104,7 @@ class CheckpointMeta(_Schema):
     robot_config: RobotConfig | None = None  # the robot its data was collected with (newer)
     world_hash: str | None = None
     world: str | None = None  # the world file it was trained for (newer checkpoints)
+    scenes: int | None = None  # trained on a scene set: plans in any world of its robot
     data_hash: str | None = None
     label: Literal["state", "swept", "swept_noise"] | None = None  # the data's (newer files)
     metrics: dict[str, Any] = {}
@@ -135,9 +137,9 @@ class CheckpointMeta(_Schema):
             raise ValueError("kinematics (the arm's urdf and end_link) missing for feature map fk")
         return self
 
-    def features(self) -> FeatureMap:
-        """The feature map the model was trained on."""
-        return feature_map(self.feature_map, self.kinematics)
+    def features(self, world: World | Scene | None = None) -> FeatureMap:
+        """The feature map the model was trained on (clearances: of `world`)."""
+        return feature_map(self.feature_map, self.kinematics, world)
 
 
 def save_checkpoint(

@@ -44,7 +44,9 @@ def load_predictor(
             f"field 'robot.{name}': it was trained with {was!r}, the plan config has {now!r}"
             for name, was, now in robot_differences(meta.robot_config, config.robot)
         ]
-    mismatch = world_mismatch(meta.world_hash, meta.world, world, config.world)
+    mismatch = (
+        None if meta.scenes else world_mismatch(meta.world_hash, meta.world, world, config.world)
+    )
     if mismatch:
         problems.append(f"field 'world_hash': {mismatch}")
     if problems:
@@ -76,7 +78,14 @@ def frozen_predictor(
         ConfigError: a sparse model that loses too much.
     """
     geometric = GeometricMean(robot, world) if meta.prior_mean == "geometric" else None
-    predictor = freeze(model, include_noise, meta.features(), geometric, inducing)
+    if meta.scenes and inducing is not None:  # its held-out pairs are in other worlds
+        raise ConfigError(
+            f"field 'inducing': {checkpoint} is a model of many scenes, whose sparse version "
+            "cannot be checked on its held-out pairs here; plan with inducing: null",
+            "inducing",
+        )
+    features = meta.features(world)
+    predictor = freeze(model, include_noise, features, geometric, inducing)
     predictor.label = meta.label
     predictor.trained_robot = meta.robot_config
     if meta.calibration != "conformal":
@@ -97,7 +106,7 @@ def frozen_predictor(
         predictor.calibrate(x, d, cached, meta.calibration_bins)
         return predictor
     if cached is None:
-        exact_nll = heldout_nll(freeze(model, include_noise, meta.features(), geometric), x, d)
+        exact_nll = heldout_nll(freeze(model, include_noise, features, geometric), x, d)
     else:  # the same hyperparameters and variance setting, so the same noise
         exact_nll = gaussian_nll(cached[0], predictor.variance_from_latent(cached[1]), d)
     loss = heldout_nll(predictor, x, d) - exact_nll

@@ -164,12 +164,18 @@ class World:
             if self.num_bodies:
                 return self.signed_distance(torch.as_tensor(points)).numpy()
             return self._signed_distance_numpy(points)
-        d = torch.full(points.shape[:-1], float("inf"), dtype=points.dtype, device=points.device)
-        meshes = polygon_sdf(points, *self._mesh_args(points)) if self.num_bodies else None
-        for per_obstacle in (self._box_sdf(points), self._circle_sdf(points), meshes):
-            if per_obstacle is not None and per_obstacle.shape[-1]:
-                d = torch.minimum(d, per_obstacle.min(-1).values)
-        return d - self.robot_radius
+        per_obstacle = self.obstacle_distances(points)
+        if not per_obstacle.shape[-1]:
+            return torch.full(points.shape[:-1], float("inf"), **options_of(points))
+        return per_obstacle.min(-1).values
+
+    def obstacle_distances(self, points: torch.Tensor) -> torch.Tensor:
+        """(..., 2) robot centres -> (..., K) the disc's signed distance to each of the K
+        obstacles (boxes, circles, then polygon bodies), metres."""
+        parts = [self._box_sdf(points), self._circle_sdf(points)]
+        if self.num_bodies:
+            parts.append(polygon_sdf(points, *self._mesh_args(points)))
+        return torch.cat(parts, -1) - self.robot_radius
 
     def _signed_distance_numpy(self, p: np.ndarray) -> np.ndarray:
         """`signed_distance` of boxes and circles, compiled (the same closed forms)."""
@@ -290,12 +296,18 @@ def load_world(path: Path | str) -> World | Scene:
         return Scene.from_moveit(config)
     if isinstance(config, SceneConfig):
         return Scene.from_config(config)
+    return bounded_world(config, path)
+
+
+def bounded_world(config: WorldConfig, path: Path | str, what: str = "") -> World:
+    """The world of `config` (read from `path`; `what` names it further, e.g. a scene of its
+    generator), refused when an obstacle lies past its bounds."""
     world = World.from_config(config)
     problem = world.obstacle_past_bounds()
     if problem:
         raise ConfigError(
-            f"{display_path(Path(path))}: field 'bounds': {problem}; the planner's states lie "
-            "within the bounds, so widen them or move the obstacle",
+            f"{display_path(Path(path))}{what}: field 'bounds': {problem}; the planner's states "
+            "lie within the bounds, so widen them or move the obstacle",
             "bounds",
         )
     return world

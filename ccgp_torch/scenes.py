@@ -1,0 +1,104 @@
+"""Scene sets: many worlds drawn by one world file's generator, for one model of them all.
+
+A collect config with `scenes: N` collects in the N worlds that its world file's `random:`
+generator draws with seeds seed, seed + 1, ..., seed + N - 1: one dataset per scene under the
+output directory (scene-<seed>/, each as `ccgp collect` writes one, with its world's resolved
+config in its meta.json, so that the dataset says where it was collected without a world file),
+and scenes.json listing them once every scene is complete. `ccgp train --data DIR` pools them
+into a model whose inputs are the same function of any world (feature_map: clearances), and
+holds out whole scenes, so that its conformal quantiles speak of a scene it never saw.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+from ccgp_torch.config import WorldConfig
+from ccgp_torch.data import Dataset, read_dataset
+from ccgp_torch.errors import ConfigError, DataError
+from ccgp_torch.files import atomic_write_json, read_meta_json
+from ccgp_torch.worlds import World
+
+SCENES_FORMAT = "ccgp_scenes"
+SCENES_VERSION = 1
+INDEX = "meta.json"  # of the scene set's directory (files.read_meta_json's name)
+
+
+@dataclass(frozen=True)
+class SceneData:
+    """One scene of a set: its dataset and the world it was collected in."""
+
+    data: Dataset
+    world: World
+    directory: Path
+
+
+def scene_configs(config: WorldConfig, count: int, path: Path) -> list[WorldConfig]:
+    """The `count` worlds that the generator of `config` (read from `path`) draws with its seed,
+    its seed + 1, ...
+
+    Raises:
+        ConfigError: a world without a `random:` generator.
+    """
+    if config.random is None:
+        raise ConfigError(
+            f"{path}: field 'random': collect's `scenes` redraws the world's random obstacles "
+            "with other seeds; this world has none (add a `random:` generator, or set scenes: 0)",
+            "scenes",
+        )
+    first = config.random.seed
+    return [
+        config.model_copy(update={"random": config.random.model_copy(update={"seed": s})})
+        for s in range(first, first + count)
+    ]
+
+
+def scene_directory(config: WorldConfig) -> str:
+    assert config.random is not None
+    return f"scene-{config.random.seed:05d}"
+
+
+def write_scene_index(directory: Path, names: list[str]) -> None:
+    """DIR/meta.json of a scene set: its format and its scenes' directories (written last)."""
+    index = {"format": SCENES_FORMAT, "format_version": SCENES_VERSION, "scenes": names}
+    atomic_write_json(directory / INDEX, index)
+
+
+def is_scene_set(directory: Path | str) -> bool:
+    """Whether `directory` holds a scene set (its meta.json says so) rather than one dataset."""
+    try:
+        return json.loads((Path(directory) / INDEX).read_text()).get("format") == SCENES_FORMAT
+    except (OSError, ValueError, AttributeError):
+        return False
+
+
+def read_scenes(directory: Path | str) -> list[SceneData]:
+    """Every scene of the set in `directory`, each dataset with its rebuilt world (checked
+    against the hash the collection recorded).
+
+    Raises:
+        DataError: not a scene set, a scene without its world, or a world that is not the one
+            its data were collected in.
+    """
+    directory = Path(directory)
+    remedy = "collect with `scenes: N` in the collect config"
+    index = read_meta_json(directory, DataError, SCENES_FORMAT, SCENES_VERSION, "scene set", remedy)
+    names = index.get("scenes")
+    if not isinstance(names, list) or not names or not all(isinstance(n, str) for n in names):
+        raise DataError(f"{directory}/{INDEX}: field 'scenes' must list the scenes' directories")
+    scenes = []
+    for name in names:
+        path = directory / Path(name).name  # never follow paths out of the set
+        data = read_dataset(path)
+        if data.meta.world_config is None:
+            raise DataError(f"{path}/meta.json: field 'world_config' missing; recollect the set")
+        world = World.from_config(WorldConfig.model_validate(data.meta.world_config))
+        if world.content_hash() != data.meta.world_hash:
+            raise DataError(
+                f"{path}/meta.json: field 'world_config' does not rebuild the world its data "
+                "were collected in (its hash differs; the world generator changed): recollect"
+            )
+        scenes.append(SceneData(data, world, path))
+    return scenes
