@@ -13,6 +13,7 @@ from ccgp_torch.chance import g_value
 from ccgp_torch.collect import collect_pairs
 from ccgp_torch.config import LinearRobotConfig, WorldConfig
 from ccgp_torch.gp import ExactGPModel, GPPredictor, fit_exact_gp, freeze
+from ccgp_torch.gp.features import ClearanceFeatures
 from ccgp_torch.gp.geometric import GeometricMean
 from ccgp_torch.robots import make_robot
 from ccgp_torch.worlds import World, load_world
@@ -61,6 +62,33 @@ def train_geometric_model(
     predictor.calibrate(
         *collect_pairs(robot, world, rows // 2, seed + 1000, "true", 2.0, 0.5, 100, label="swept")
     )
+    return predictor
+
+
+def train_clearance_model(
+    world: World, rows: int, seed: int = 0, iterations: int = 60
+) -> GPPredictor:
+    """A scene-independent model planning in `world`: an exact GP on the clearance features
+    (geometric mean, swept_noise labels) fitted to `rows` pairs pooled from three other random
+    worlds (seeds 100 + 3 seed + k), its conformal quantiles from `rows` pairs of a fourth."""
+    robot = make_robot(LinearRobotConfig())
+    worlds = [random_world(5, 5, 100 + 3 * seed + k) for k in range(4)]
+    pooled = []
+    for k, scene in enumerate(worlds):
+        x, d = collect_pairs(robot, scene, rows // 3 if k < 3 else rows, seed + k, "true", 2.0,
+                             0.5, 100, label="swept_noise")  # fmt: skip
+        geometric = GeometricMean(robot, scene)
+        pooled.append((ClearanceFeatures(scene)(x), d - geometric(x), x, d))
+    inputs, residuals = (torch.cat([p[i] for p in pooled[:3]]) for i in (0, 1))
+    model, _ = fit_exact_gp(
+        inputs, residuals, iterations, 0.1, progress=False, prior_mean="geometric"
+    )
+    _, _, xc, dc = pooled[3]
+    held = freeze(model, False, ClearanceFeatures(worlds[3]), GeometricMean(robot, worlds[3]))
+    predictor = freeze(
+        model, features=ClearanceFeatures(world), geometric=GeometricMean(robot, world)
+    )
+    predictor.calibrate(xc, dc, held.predict(xc))
     return predictor
 
 

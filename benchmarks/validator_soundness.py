@@ -5,7 +5,9 @@
 
 Models: exact GPs on `--rows` pairs from three random worlds (5 boxes + 5 circles each), with the
 constant prior mean, and with the geometric prior mean and split-conformal quantiles (swept
-labels; its edges include `--edges // 4` that graze box corners, where d_geom has a kink);
+labels; its edges include `--edges // 4` that graze box corners, where d_geom has a kink), and
+the scene-independent model (feature_map clearances, fitted in three other random worlds,
+calibrated in a fourth; the same kinds of edges);
 and a synthetic GP with one narrow dip (0.05 m lengthscale) whose edges pass close to the dip,
 where sampling methods miss it. Truth: min of g on `--points` evenly spaced points per edge.
 A false accept is an edge a validator accepts whose brute-force minimum is below c (the
@@ -33,6 +35,7 @@ from common import (
     markdown_table,
     random_edges,
     random_world,
+    train_clearance_model,
     train_geometric_model,
     train_model,
 )
@@ -86,6 +89,12 @@ def main() -> None:
         a2, b2 = corner_edges(world, args.edges // 4, seed=seed)
         a, b = np.concatenate([a.numpy(), a2]), np.concatenate([b.numpy(), b2])
         cases.append((f"random world {seed}, geometric + conformal", predictor, a, b))
+        predictor = train_clearance_model(world, args.rows, seed=seed)
+        c = predictor.threshold(DELTA)
+        a, b = random_edges(world, predictor, args.edges - args.edges // 4, c, 2.83, seed=seed)
+        a2, b2 = corner_edges(world, args.edges // 4, seed=seed)
+        a, b = np.concatenate([a.numpy(), a2]), np.concatenate([b.numpy(), b2])
+        cases.append((f"random world {seed}, clearances (other worlds' model)", predictor, a, b))
     cases.append(("narrow dip", *narrow_dip_model(args.dip_edges, seed=0)))
     rows = []
     for name, predictor, a, b in cases:

@@ -1,4 +1,5 @@
-"""`ccgp info PATH`: what a dataset or checkpoint directory holds, after validating it."""
+"""`ccgp info PATH`: what a dataset, scene set or checkpoint directory holds, after validating
+it."""
 
 from __future__ import annotations
 
@@ -8,6 +9,7 @@ from pathlib import Path
 from ccgp_torch.data import DATASET_FORMAT, read_dataset
 from ccgp_torch.errors import CcgpError
 from ccgp_torch.gp.checkpoint import CHECKPOINT_FORMAT, CheckpointMeta, load_checkpoint
+from ccgp_torch.scenes import SCENES_FORMAT, read_scenes
 
 
 def _format_of(path: Path) -> str | None:
@@ -42,9 +44,19 @@ def describe(path: Path) -> str:
         return _describe_dataset(path)
     if kind == CHECKPOINT_FORMAT:
         return _describe_checkpoint(path)
+    if kind == SCENES_FORMAT:
+        scenes = read_scenes(path)
+        rows = sum(len(s.data) for s in scenes)
+        first, last = scenes[0].directory.name, scenes[-1].directory.name
+        lines = [f"{path}: ccgp_torch scene set of {len(scenes)} scenes ({first} ... {last})"]
+        return (
+            "\n".join(lines + [f"  rows: {rows} in all; its first scene:"])
+            + "\n"
+            + "\n".join("  " + line for line in _describe_dataset(scenes[0].directory).splitlines())
+        )
     raise CcgpError(
-        f"{path}: neither a ccgp_torch dataset nor a checkpoint (no meta.json with a known "
-        "'format' field)"
+        f"{path}: neither a ccgp_torch dataset, scene set nor checkpoint (no meta.json with a "
+        "known 'format' field)"
     )
 
 
@@ -78,7 +90,8 @@ def _describe_checkpoint(path: Path) -> str:
         f"  hyperparameters: lengthscale {[round(v, 4) for v in hp.lengthscale]}, "
         f"outputscale {hp.outputscale:.4g}, noise {hp.noise:.4g}"
         + (f", constant mean {hp.mean:.4g}" if m.prior_mean == "constant" else ""),
-        f"  robot: {m.robot}, world hash: {m.world_hash}",
+        f"  robot: {m.robot}, "
+        + (f"world hash: {m.world_hash}" if not m.scenes else f"any world ({m.scenes} scenes)"),
     ]
     if "holdout_rmse" in metrics:
         lines.append(

@@ -24,6 +24,7 @@ from ccgp_torch.gp import fit_exact_gp, freeze, load_checkpoint
 from ccgp_torch.gp.features import FAR, ClearanceFeatures
 from ccgp_torch.gp.geometric import GeometricMean
 from ccgp_torch.gp.loading import load_predictor
+from ccgp_torch.info import describe
 from ccgp_torch.planning.certified import CertifiedValidator
 from ccgp_torch.robots.planar import PlanarRobot
 from ccgp_torch.scenes import read_scenes
@@ -201,3 +202,10 @@ def test_an_experiment_setup_plans_with_the_model_it_names(scene_set, tmp_path):
     rows = run_experiment(load_config(ExperimentConfig, config), tmp_path / "out", quick=True)
     assert len(rows) == 1 and rows[0]["solved"], rows
     assert not (tmp_path / "out" / "shared" / "data").exists()
+
+
+def test_info_describes_a_scene_set_and_its_model(scene_set):
+    root, _, _ = scene_set
+    text = describe(root / "data")
+    assert "scene set of 4 scenes (scene-00003 ... scene-00006)" in text and "rows: 600" in text
+    assert "any world (4 scenes)" in describe(root / "model")
