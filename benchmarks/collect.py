@@ -22,6 +22,7 @@ from common import markdown_table
 
 from ccgp_torch.collect import collect_dataset, collect_pairs
 from ccgp_torch.config import CollectConfig, LinearRobotConfig, load_config
+from ccgp_torch.data import DatasetMeta
 from ccgp_torch.robots import make_robot
 from ccgp_torch.worlds import load_world
 
@@ -68,7 +69,7 @@ def main() -> None:
                 robots_per_batch=max(args.batches),
                 shard_size=50_000,
                 workers=workers,
-                meta={"robot": "linear"},
+                meta=DatasetMeta(robot="linear"),
                 **opts,
             )
             dt = time.perf_counter() - t0

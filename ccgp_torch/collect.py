@@ -19,6 +19,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+from dataclasses import dataclass
 from pathlib import Path
 
 import torch
@@ -133,7 +134,17 @@ def _collect_shard(
     return rows
 
 
-def collect_dataset(
+@dataclass(frozen=True)
+class DatasetPlan:
+    """One dataset's shard tasks (for `_collect_shard`), before they run."""
+
+    out: Path
+    meta: DatasetMeta
+    rows: list[int]
+    tasks: list[tuple]
+
+
+def plan_dataset(
     out: Path,
     robot: Robot,
     world: World | Scene,
@@ -149,14 +160,11 @@ def collect_dataset(
     waypoint_spacing: float,
     robots_per_batch: int,
     shard_size: int,
-    workers: int,
     threads: int | None = 1,
     pair_order: str = "time",
     meta: DatasetMeta,
-    backend: Backend = "pool",
-    address: str | None = None,
-) -> list[int]:
-    """Collect `samples` pairs into the dataset directory `out`; returns the rows per shard.
+) -> DatasetPlan:
+    """The shards of `samples` pairs in the dataset directory `out` (created here).
 
     `meta` (robot, world hash, resolved config) goes into the manifest and, hashed, into each
     shard's fingerprint, so a rerun with another config never mixes in old shards.
@@ -182,6 +190,31 @@ def collect_dataset(
         (out / shard_name(i), fingerprint, n, s, robot, world, opts, threads)
         for i, (n, s) in enumerate(zip(rows, task_seeds(seed, count), strict=True))
     ]
+    return DatasetPlan(out, meta, rows, tasks)
+
+
+def collect_datasets(
+    plans: list[DatasetPlan], workers: int, backend: Backend = "pool", address: str | None = None
+) -> None:
+    """Run every plan's shards as one set of independent tasks (the local pool or Ray: a scene
+    set's scenes run side by side), then write each manifest."""
+    tasks = [task for plan in plans for task in plan.tasks]
     map_tasks(_collect_shard, tasks, workers, "collect shards", backend=backend, address=address)
-    write_manifest(out, meta, rows)
-    return rows
+    for plan in plans:
+        write_manifest(plan.out, plan.meta, plan.rows)
+
+
+def collect_dataset(
+    out: Path,
+    robot: Robot,
+    world: World | Scene,
+    *,
+    workers: int,
+    backend: Backend = "pool",
+    address: str | None = None,
+    **settings,
+) -> list[int]:
+    """Collect one dataset into `out` (`settings`: plan_dataset's); returns its rows per shard."""
+    plan = plan_dataset(out, robot, world, **settings)
+    collect_datasets([plan], workers, backend, address)
+    return plan.rows

@@ -17,9 +17,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 import torch
 from pydantic import BaseModel
-from tqdm import tqdm
 
-from ccgp_torch.collect import collect_dataset
+from ccgp_torch.collect import DatasetPlan, collect_datasets, plan_dataset
 from ccgp_torch.config import CollectConfig, PlanConfig, TrainConfig, WorldConfig, dump_config
 from ccgp_torch.config.loading import load_world_config
 from ccgp_torch.data import DatasetMeta, read_dataset
@@ -79,37 +78,16 @@ def run_collect(
     t0 = time.perf_counter()
     if not config.scenes:
         world = load_world_for(config.robot.kind, config.world)
-        rows = _collect_world(config, world, display_path(config.world), out, backend, address)
-        directories = [out]
+        plans = [_plan_world(config, world, out)]
     else:
-        if config.robot.kind != "linear":
-            raise ConfigError(
-                "field 'scenes': a scene set is for a scene-independent model, which the "
-                f"linear robot has (feature_map: clearances); the {config.robot.kind} robot has "
-                "none yet",
-                "scenes",
-            )
-        world_config = load_world_config(config.world)
-        if not isinstance(world_config, WorldConfig):
-            raise ConfigError(f"{config.world}: field 'scenes' needs a 2D world", "scenes")
-        rows, directories = [], []
-        scenes = scene_configs(world_config, config.scenes, config.world)
-        for index, scene in enumerate(tqdm(scenes, desc="scenes", disable=len(scenes) < 2)):
-            directories.append(out / scene_directory(scene))
-            rows += _collect_world(
-                config.model_copy(update={"seed": derive(config.seed, index, SCENE)}),
-                bounded_world(scene, config.world, f" (its scene {directories[-1].name})"),
-                display_path(config.world),
-                directories[-1],
-                backend,
-                address,
-                world_config=scene.model_dump(mode="json"),
-            )
-        write_scene_index(out, [d.name for d in directories])
-    distances = torch.cat([read_dataset(d).distances for d in directories])
+        plans = _plan_scenes(config, out)
+    collect_datasets(plans, config.workers, backend, address)
+    if config.scenes:
+        write_scene_index(out, [plan.out.name for plan in plans])
+    distances = torch.cat([read_dataset(plan.out).distances for plan in plans])
     summary = CollectSummary(
         rows=len(distances),
-        shards=len(rows),
+        shards=sum(len(plan.rows) for plan in plans),
         fraction_negative=float((distances < 0).double().mean()),
         wall_time_s=time.perf_counter() - t0,
         out=str(out),
@@ -118,16 +96,32 @@ def run_collect(
     return summary
 
 
-def _collect_world(
-    config: CollectConfig,
-    world: World | Scene,
-    world_file: str,
-    out: Path,
-    backend: Backend,
-    address: str | None,
-    world_config: dict | None = None,
-) -> list[int]:
-    """Collect one dataset in `world` into `out`; its rows per shard."""
+def _plan_scenes(config: CollectConfig, out: Path) -> list[DatasetPlan]:
+    """A dataset per scene of the world file's generator (scenes.py), each with its own
+    collect seed (seeds.py)."""
+    if config.robot.kind != "linear":
+        raise ConfigError(
+            "field 'scenes': a scene set is for a scene-independent model, which the linear "
+            f"robot has (feature_map: clearances); the {config.robot.kind} robot has none yet",
+            "scenes",
+        )
+    world_config = load_world_config(config.world)
+    if not isinstance(world_config, WorldConfig):
+        raise ConfigError(f"{config.world}: field 'scenes' needs a 2D world", "scenes")
+    plans = []
+    for index, scene in enumerate(scene_configs(world_config, config.scenes, config.world)):
+        name = scene_directory(scene)
+        world = bounded_world(scene, config.world, f" (its scene {name})")
+        seed = derive(config.seed, index, SCENE)
+        scene_config = config.model_copy(update={"seed": seed})
+        plans.append(_plan_world(scene_config, world, out / name, scene.model_dump(mode="json")))
+    return plans
+
+
+def _plan_world(
+    config: CollectConfig, world: World | Scene, out: Path, world_config: dict | None = None
+) -> DatasetPlan:
+    """The shards of one dataset in `world` (a scene's: with its resolved `world_config`)."""
     robot = make_robot(config.robot)
     # record_swept, focus and scenes only where set: earlier datasets keep their fingerprints.
     unset = set() if config.record_swept else {"record_swept"}
@@ -149,14 +143,14 @@ def _collect_world(
         **({"kinematics": robot.kinematics} if robot.kinematics else {}),
         **({"self_pairs_hash": measured} if len(pairs) else {}),
         world_hash=world.content_hash(),
-        world=world_file,
+        world=display_path(config.world),
         **({"world_config": world_config} if world_config else {}),
         label_state=config.label_state,
         label=config.label,
         seed=config.seed,
         config=config.model_dump(mode="json", exclude={"world", "workers", "threads"} | unset),
     )
-    return collect_dataset(
+    return plan_dataset(
         out,
         robot,
         world,
@@ -172,11 +166,8 @@ def _collect_world(
         robots_per_batch=config.robots_per_batch,
         pair_order=config.pair_order,
         shard_size=config.shard_size,
-        workers=config.workers,
         threads=config.threads,
         meta=meta,
-        backend=backend,
-        address=address,
     )
 
 
