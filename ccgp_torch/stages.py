@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import hashlib
 import time
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -215,14 +215,15 @@ class TrainSummary:
     out: str
 
 
-def run_train(config: TrainConfig, data_dir: Path, out: Path) -> TrainSummary:
-    """Fit the configured GP to the dataset, report held-out RMSE/NLL, save the checkpoint
-    (on config.threads torch and BLAS threads)."""
+def run_train(config: TrainConfig, data_dir: Path | Sequence[Path], out: Path) -> TrainSummary:
+    """Fit the configured GP to the dataset (or the scenes pooled from a scene set or several
+    datasets: training_rows.py), report held-out RMSE/NLL, save the checkpoint (on
+    config.threads torch and BLAS threads)."""
     with intra_op_threads(config.threads):
         return _train(config, data_dir, out)
 
 
-def _train(config: TrainConfig, data_dir: Path, out: Path) -> TrainSummary:
+def _train(config: TrainConfig, data_dir: Path | Sequence[Path], out: Path) -> TrainSummary:
     device = resolve_device(config.device)
     rows = training_rows(
         config, data_dir, {"device": device, "dtype": getattr(torch, config.dtype)}

@@ -1,23 +1,25 @@
-"""The rows a train stage fits and holds out: one dataset in the config's world, or the scenes
-of a scene set pooled (scenes.py), each row with its GP inputs and its prior mean already
-computed in the world it was collected in.
+"""The rows a train stage fits and holds out: one dataset in the config's world, or scenes
+pooled (a scene set's, scenes.py, or several datasets', each of its own world), each row with
+its GP inputs and its prior mean already computed in the world it was collected in.
 
 Held-out rows come first. One dataset holds out whole rollouts (data.holdout_split); a scene
 set holds out whole scenes, so that the held-out rows, and the conformal quantiles calibrated
-on them, are what the model will see in a scene it was not fitted to.
+on them, are what the model will see in a scene it was not fitted to (pooled datasets are a
+scene each).
 """
 
 from __future__ import annotations
 
 import hashlib
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 import torch
 
-from ccgp_torch.config import TrainConfig
+from ccgp_torch.config import TrainConfig, WorldConfig
 from ccgp_torch.data import Dataset, DatasetMeta, holdout_split, read_dataset
-from ccgp_torch.errors import DataError
+from ccgp_torch.errors import CcgpError, DataError
 from ccgp_torch.gp.features import FeatureMap, feature_map, resolve_feature_map
 from ccgp_torch.gp.geometric import GeometricMean, geometry_of
 from ccgp_torch.scenes import SceneData, is_scene_set, read_scenes
@@ -55,22 +57,52 @@ class TrainingRows:
     data_hash: str
 
 
-def training_rows(config: TrainConfig, data_dir: Path, options: dict) -> TrainingRows:
-    """The rows of the dataset or scene set in `data_dir`, as tensors with `options` (device,
-    dtype), refused when they leave too little to train or calibrate on."""
-    if is_scene_set(data_dir):
-        rows = _scene_rows(config, data_dir, read_scenes(data_dir), options)
+def training_rows(config: TrainConfig, data: Path | Sequence[Path], options: dict) -> TrainingRows:
+    """The rows of `data` as tensors with `options` (device, dtype): one dataset in the config's
+    world, or scenes pooled from a scene set or from several datasets (each of its own world),
+    refused when they leave too little to train or calibrate on."""
+    directories = [Path(data)] if isinstance(data, (str, Path)) else [Path(d) for d in data]
+    where = ", ".join(map(str, directories))
+    if len(directories) == 1 and not is_scene_set(directories[0]):
+        rows = _world_rows(config, directories[0], read_dataset(directories[0]), options)
     else:
-        rows = _world_rows(config, data_dir, read_dataset(data_dir), options)
+        scenes = [
+            s for d in directories for s in (read_scenes(d) if is_scene_set(d) else [_scene_of(d)])
+        ]
+        rows = _scene_rows(config, where, scenes, options)
     n = len(rows.labels)
     if n - rows.held < 2:
-        raise DataError(f"{data_dir}: {n} rows leave fewer than 2 to train on; collect more")
+        raise DataError(f"{where}: {n} rows leave fewer than 2 to train on; collect more")
     if rows.held == 0 and config.calibration == "conformal":
         raise DataError(
-            f"{data_dir}: {n} rows leave none held out to calibrate with; collect more than "
+            f"{where}: {n} rows leave none held out to calibrate with; collect more than "
             "train_rows, or raise holdout_fraction"
         )
     return rows
+
+
+def _scene_of(directory: Path) -> SceneData:
+    """A dataset pooled with others, with the world it was collected in: its recorded world
+    config (a scene's), else the world file it names, checked against its hash."""
+    data = read_dataset(directory)
+    if data.meta.world_config is not None:
+        world = World.from_config(WorldConfig.model_validate(data.meta.world_config))
+    else:
+        try:
+            world = load_world(data.meta.world or "")
+        except (CcgpError, OSError) as exc:
+            raise DataError(
+                f"{directory}/meta.json: field 'world': pooling datasets needs each one's world; "
+                f"{data.meta.world!r} does not load ({exc}); run train where it was collected"
+            ) from None
+    if world.content_hash() != data.meta.world_hash:
+        raise DataError(
+            f"{directory}/meta.json: field 'world_hash': {data.meta.world} is not the world the "
+            "data were collected in any more; recollect"
+        )
+    if not isinstance(world, World):
+        raise DataError(f"{directory}: pooled datasets must be of planar worlds")
+    return SceneData(data, world, directory)
 
 
 def _world_rows(config: TrainConfig, data_dir: Path, data: Dataset, options: dict) -> TrainingRows:
@@ -92,10 +124,22 @@ def _world_rows(config: TrainConfig, data_dir: Path, data: Dataset, options: dic
 
 
 def _scene_rows(
-    config: TrainConfig, data_dir: Path, scenes: list[SceneData], options: dict
+    config: TrainConfig, where: str, scenes: list[SceneData], options: dict
 ) -> TrainingRows:
     """Whole scenes held out (a seeded share holdout_fraction of them, at least one when
     calibrating), then train_rows rows drawn at random from the other scenes' pooled rows."""
+    first = scenes[0].data.meta
+    for scene in scenes[1:]:
+        meta = scene.data.meta
+        if (meta.robot, meta.label, meta.config.get("robot")) != (
+            first.robot,
+            first.label,
+            first.config.get("robot"),
+        ):
+            raise DataError(
+                f"{scene.directory}/meta.json: fields 'robot' and 'label': pooled data must be "
+                f"of one robot with one noise and one label; {scenes[0].directory} differs"
+            )
     generator = torch.Generator().manual_seed(config.seed)
     order = torch.randperm(len(scenes), generator=generator).tolist()
     held_scenes = round(config.holdout_fraction * len(scenes))
@@ -107,7 +151,7 @@ def _scene_rows(
         features = _features(config, scene.data, scene.directory, scene.world)
         if not features.scene_independent:
             raise DataError(
-                f"{data_dir}: field 'feature_map': a scene set pools many worlds, so the GP's "
+                f"{where}: field 'feature_map': a scene set pools many worlds, so the GP's "
                 f"inputs must be the same function of each ({features.name} reads the state "
                 "alone); train with feature_map: clearances"
             )
@@ -124,7 +168,6 @@ def _scene_rows(
         torch.cat(c)[pick] for c in zip(*parts, strict=True)
     )
     digest = "".join(s.data.content_hash() for s in scenes)
-    first = scenes[0].data.meta
     return TrainingRows(
         states, labels, inputs, prior, scores_of, held, features, first, None, None,
         len(scenes), hashlib.sha256(digest.encode()).hexdigest(),

@@ -209,3 +209,26 @@ def test_info_describes_a_scene_set_and_its_model(scene_set):
     text = describe(root / "data")
     assert "scene set of 4 scenes (scene-00003 ... scene-00006)" in text and "rows: 600" in text
     assert "any world (4 scenes)" in describe(root / "model")
+
+
+def test_train_pools_datasets_of_other_worlds(tmp_path):
+    """`ccgp train --data A B`: datasets collected in two world files are two scenes (one held
+    out); datasets of another noise are refused, naming the field."""
+    dirs = []
+    for seed, noise in ((11, 0.1), (12, 0.1), (13, 0.2)):
+        config = {**RANDOM, "random": {**RANDOM["random"], "seed": seed}}
+        world = write_yaml(tmp_path / f"world{seed}.yaml", {"format_version": 1, **config})
+        sets = [f"world={world}", "samples=120", f"robot.motion_noise={noise}"]
+        collect = load_config(CollectConfig, REPO / "configs" / "collect" / "linear.yaml", sets)
+        run_collect(collect, tmp_path / f"data{seed}")
+        dirs.append(tmp_path / f"data{seed}")
+    train = load_config(
+        TrainConfig,
+        REPO / "configs" / "train" / "exact_rbf.yaml",
+        ["feature_map=clearances", "iterations=10", "train_rows=null"],
+    )
+    summary = run_train(train, dirs[:2], tmp_path / "model")
+    assert summary.metrics.train_rows == 120 and summary.metrics.holdout_rows == 120
+    assert load_checkpoint(tmp_path / "model")[1].scenes == 2
+    with pytest.raises(DataError, match="one noise"):
+        run_train(train, dirs[1:], tmp_path / "mixed")
