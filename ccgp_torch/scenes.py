@@ -19,7 +19,7 @@ from ccgp_torch.config import WorldConfig
 from ccgp_torch.data import Dataset, read_dataset
 from ccgp_torch.errors import ConfigError, DataError
 from ccgp_torch.files import atomic_write_json, read_meta_json
-from ccgp_torch.worlds import World
+from ccgp_torch.worlds import Scene, World
 
 SCENES_FORMAT = "ccgp_scenes"
 SCENES_VERSION = 1
@@ -31,7 +31,7 @@ class SceneData:
     """One scene of a set: its dataset and the world it was collected in."""
 
     data: Dataset
-    world: World
+    world: World | Scene
     directory: Path
 
 

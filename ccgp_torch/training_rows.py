@@ -100,8 +100,6 @@ def _scene_of(directory: Path) -> SceneData:
             f"{directory}/meta.json: field 'world_hash': {data.meta.world} is not the world the "
             "data were collected in any more; recollect"
         )
-    if not isinstance(world, World):
-        raise DataError(f"{directory}: pooled datasets must be of planar worlds")
     return SceneData(data, world, directory)
 
 
@@ -126,8 +124,9 @@ def _world_rows(config: TrainConfig, data_dir: Path, data: Dataset, options: dic
 def _scene_rows(
     config: TrainConfig, where: str, scenes: list[SceneData], options: dict
 ) -> TrainingRows:
-    """Whole scenes held out (a seeded share holdout_fraction of them, at least one when
-    calibrating), then train_rows rows drawn at random from the other scenes' pooled rows."""
+    """Whole scenes held out (holdout_fraction of them, at least one when calibrating: a seeded
+    random choice, or with holdout_scenes "last" the last ones), then train_rows rows drawn at
+    random from the other scenes' pooled rows."""
     first = scenes[0].data.meta
     for scene in scenes[1:]:
         meta = scene.data.meta
@@ -141,19 +140,26 @@ def _scene_rows(
                 f"of one robot with one noise and one label; {scenes[0].directory} differs"
             )
     generator = torch.Generator().manual_seed(config.seed)
-    order = torch.randperm(len(scenes), generator=generator).tolist()
     held_scenes = round(config.holdout_fraction * len(scenes))
     if config.calibration == "conformal":
         held_scenes = max(held_scenes, 1)
+    if config.holdout_scenes == "last":
+        order = list(range(len(scenes) - held_scenes, len(scenes))) + list(
+            range(len(scenes) - held_scenes)
+        )
+    else:
+        order = torch.randperm(len(scenes), generator=generator).tolist()
     parts = []
     for index in order:
         scene = scenes[index]
         features = _features(config, scene.data, scene.directory, scene.world)
-        if not features.scene_independent:
+        # An arm's base is the same in every scene, so its state (and its FK) means the same
+        # thing in each; a planar robot's position does not.
+        if not (features.scene_independent or first.robot == "arm"):
             raise DataError(
                 f"{where}: field 'feature_map': a scene set pools many worlds, so the GP's "
-                f"inputs must be the same function of each ({features.name} reads the state "
-                "alone); train with feature_map: clearances"
+                f"inputs must be the same function of each ({features.name} reads the "
+                "position alone); train with feature_map: clearances"
             )
         x = scene.data.inputs.to(**options)
         parts.append((

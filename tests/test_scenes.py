@@ -9,6 +9,7 @@ import json
 import numpy as np
 import pytest
 import torch
+import yaml
 
 from ccgp_torch.collect import collect_pairs
 from ccgp_torch.config import (
@@ -19,13 +20,16 @@ from ccgp_torch.config import (
     WorldConfig,
     load_config,
 )
+from ccgp_torch.data import read_dataset
 from ccgp_torch.errors import ConfigError, DataError
 from ccgp_torch.gp import fit_exact_gp, freeze, load_checkpoint
+from ccgp_torch.gp.checkpoint import read_calibration
 from ccgp_torch.gp.features import FAR, ClearanceFeatures
 from ccgp_torch.gp.geometric import GeometricMean
 from ccgp_torch.gp.loading import load_predictor
 from ccgp_torch.info import describe
 from ccgp_torch.planning.certified import CertifiedValidator
+from ccgp_torch.robots import make_robot
 from ccgp_torch.robots.planar import PlanarRobot
 from ccgp_torch.scenes import read_scenes
 from ccgp_torch.stages import run_collect, run_train
@@ -232,3 +236,38 @@ def test_train_pools_datasets_of_other_worlds(tmp_path):
     assert load_checkpoint(tmp_path / "model")[1].scenes == 2
     with pytest.raises(DataError, match="one noise"):
         run_train(train, dirs[1:], tmp_path / "mixed")
+
+
+@pytest.mark.slow
+def test_an_arm_model_pools_scenes_and_plans_in_another(tmp_path):
+    """An arm's datasets of two scenes pooled (its base is the same in each, so the fk features
+    are): the last given is held out, and the checkpoint plans in a third scene."""
+    shelf = yaml.safe_load((REPO / "configs" / "worlds" / "arm3_shelf.yaml").read_text())
+    dirs = []
+    for shift in (0.0, 0.15, -0.15):
+        moved = [
+            {**o, "center": [o["center"][0] + shift, *o["center"][1:]]} for o in shelf["obstacles"]
+        ]
+        world = write_yaml(tmp_path / f"shelf{shift}.yaml", {**shelf, "obstacles": moved})
+        collect = load_config(
+            CollectConfig,
+            REPO / "configs" / "collect" / "arm3.yaml",
+            [f"world={world}", "samples=150"],
+        )
+        run_collect(collect, tmp_path / f"data{shift}")
+        dirs.append((tmp_path / f"data{shift}", world))
+    train = load_config(
+        TrainConfig,
+        REPO / "configs" / "train" / "arm3_fk.yaml",
+        ["iterations=10", "holdout_fraction=0.5", "holdout_scenes=last", "train_rows=null"],
+    )
+    summary = run_train(train, [d for d, _ in dirs[:2]], tmp_path / "model")
+    assert summary.metrics.train_rows == 150 and summary.metrics.holdout_rows == 150
+    held = read_calibration(tmp_path / "model").inputs  # the second scene's, all of them
+    torch.testing.assert_close(held, read_dataset(dirs[1][0]).inputs)
+    plan = load_config(
+        PlanConfig, REPO / "configs" / "plan" / "arm3.yaml", [f"world={dirs[2][1]}", "trials=5"]
+    )
+    scene = load_world(dirs[2][1])
+    predictor = load_predictor(tmp_path / "model", plan, scene, make_robot(plan.robot))
+    assert predictor.geometric is not None and predictor.geometric.world is scene

@@ -178,6 +178,11 @@ class TrainConfig(StageConfig, StageThreads):
         lt=1,
         description="Fraction of pairs held out (whole rollouts) for RMSE/NLL and calibration.",
     )
+    holdout_scenes: Literal["random", "last"] = Field(
+        "random",
+        description="Which scenes pooled data hold out (holdout_fraction of them): a seeded "
+        "random choice, or the last ones given (`--data FIT ... HELD_OUT ...`).",
+    )
     train_rows: int | None = Field(
         None,
         gt=1,
