@@ -17,9 +17,9 @@ from pathlib import Path
 
 from ccgp_torch.config import WorldConfig
 from ccgp_torch.data import Dataset, read_dataset
-from ccgp_torch.errors import ConfigError, DataError
+from ccgp_torch.errors import CcgpError, ConfigError, DataError
 from ccgp_torch.files import atomic_write_json, read_meta_json
-from ccgp_torch.worlds import Scene, World
+from ccgp_torch.worlds import Scene, World, load_world
 
 SCENES_FORMAT = "ccgp_scenes"
 SCENES_VERSION = 1
@@ -75,12 +75,10 @@ def is_scene_set(directory: Path | str) -> bool:
 
 
 def read_scenes(directory: Path | str) -> list[SceneData]:
-    """Every scene of the set in `directory`, each dataset with its rebuilt world (checked
-    against the hash the collection recorded).
+    """Every scene of the set in `directory` (read_scene).
 
     Raises:
-        DataError: not a scene set, a scene without its world, or a world that is not the one
-            its data were collected in.
+        DataError: not a scene set, or a scene's (read_scene).
     """
     directory = Path(directory)
     remedy = "collect with `scenes: N` in the collect config"
@@ -88,17 +86,30 @@ def read_scenes(directory: Path | str) -> list[SceneData]:
     names = index.get("scenes")
     if not isinstance(names, list) or not names or not all(isinstance(n, str) for n in names):
         raise DataError(f"{directory}/{INDEX}: field 'scenes' must list the scenes' directories")
-    scenes = []
-    for name in names:
-        path = directory / Path(name).name  # never follow paths out of the set
-        data = read_dataset(path)
-        if data.meta.world_config is None:
-            raise DataError(f"{path}/meta.json: field 'world_config' missing; recollect the set")
-        world = World.from_config(WorldConfig.model_validate(data.meta.world_config))
-        if world.content_hash() != data.meta.world_hash:
+    return [read_scene(directory / Path(name).name) for name in names]  # never leave the set
+
+
+def read_scene(directory: Path) -> SceneData:
+    """A dataset with the world it was collected in: its recorded world config (a scene's),
+    else the world file it names, checked against the hash the collection recorded.
+
+    Raises:
+        DataError: a world that does not load or is not the one its data were collected in.
+    """
+    data = read_dataset(directory)
+    if data.meta.world_config is not None:
+        world: World | Scene = World.from_config(WorldConfig.model_validate(data.meta.world_config))
+    else:
+        try:
+            world = load_world(data.meta.world or "")
+        except (CcgpError, OSError) as exc:
             raise DataError(
-                f"{path}/meta.json: field 'world_config' does not rebuild the world its data "
-                "were collected in (its hash differs; the world generator changed): recollect"
-            )
-        scenes.append(SceneData(data, world, path))
-    return scenes
+                f"{directory}/meta.json: field 'world': pooling datasets needs each one's world; "
+                f"{data.meta.world!r} does not load ({exc}); run train where it was collected"
+            ) from None
+    if world.content_hash() != data.meta.world_hash:
+        raise DataError(
+            f"{directory}/meta.json: field 'world_hash': its world does not rebuild the one its "
+            "data were collected in (the world file or its generator changed): recollect"
+        )
+    return SceneData(data, world, directory)

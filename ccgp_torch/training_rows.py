@@ -17,12 +17,12 @@ from pathlib import Path
 
 import torch
 
-from ccgp_torch.config import TrainConfig, WorldConfig
+from ccgp_torch.config import TrainConfig
 from ccgp_torch.data import Dataset, DatasetMeta, holdout_split, read_dataset
-from ccgp_torch.errors import CcgpError, DataError
+from ccgp_torch.errors import DataError
 from ccgp_torch.gp.features import FeatureMap, feature_map, resolve_feature_map
 from ccgp_torch.gp.geometric import GeometricMean, geometry_of
-from ccgp_torch.scenes import SceneData, is_scene_set, read_scenes
+from ccgp_torch.scenes import SceneData, is_scene_set, read_scene, read_scenes
 from ccgp_torch.worlds import Scene, World, load_world, world_mismatch
 
 
@@ -67,7 +67,7 @@ def training_rows(config: TrainConfig, data: Path | Sequence[Path], options: dic
         rows = _world_rows(config, directories[0], read_dataset(directories[0]), options)
     else:
         scenes = [
-            s for d in directories for s in (read_scenes(d) if is_scene_set(d) else [_scene_of(d)])
+            s for d in directories for s in (read_scenes(d) if is_scene_set(d) else [read_scene(d)])
         ]
         rows = _scene_rows(config, where, scenes, options)
     n = len(rows.labels)
@@ -79,28 +79,6 @@ def training_rows(config: TrainConfig, data: Path | Sequence[Path], options: dic
             "train_rows, or raise holdout_fraction"
         )
     return rows
-
-
-def _scene_of(directory: Path) -> SceneData:
-    """A dataset pooled with others, with the world it was collected in: its recorded world
-    config (a scene's), else the world file it names, checked against its hash."""
-    data = read_dataset(directory)
-    if data.meta.world_config is not None:
-        world = World.from_config(WorldConfig.model_validate(data.meta.world_config))
-    else:
-        try:
-            world = load_world(data.meta.world or "")
-        except (CcgpError, OSError) as exc:
-            raise DataError(
-                f"{directory}/meta.json: field 'world': pooling datasets needs each one's world; "
-                f"{data.meta.world!r} does not load ({exc}); run train where it was collected"
-            ) from None
-    if world.content_hash() != data.meta.world_hash:
-        raise DataError(
-            f"{directory}/meta.json: field 'world_hash': {data.meta.world} is not the world the "
-            "data were collected in any more; recollect"
-        )
-    return SceneData(data, world, directory)
 
 
 def _world_rows(config: TrainConfig, data_dir: Path, data: Dataset, options: dict) -> TrainingRows:
