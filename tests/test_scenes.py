@@ -26,7 +26,7 @@ from ccgp_torch.gp import fit_exact_gp, freeze, load_checkpoint
 from ccgp_torch.gp.checkpoint import read_calibration
 from ccgp_torch.gp.features import FAR, ClearanceFeatures
 from ccgp_torch.gp.geometric import GeometricMean
-from ccgp_torch.gp.loading import load_predictor
+from ccgp_torch.gp.loading import in_world, load_predictor
 from ccgp_torch.info import describe
 from ccgp_torch.planning.certified import CertifiedValidator
 from ccgp_torch.robots import make_robot
@@ -271,3 +271,18 @@ def test_an_arm_model_pools_scenes_and_plans_in_another(tmp_path):
     scene = load_world(dirs[2][1])
     predictor = load_predictor(tmp_path / "model", plan, scene, make_robot(plan.robot))
     assert predictor.geometric is not None and predictor.geometric.world is scene
+
+
+def test_a_frozen_scene_model_moves_to_another_world(scene_set):
+    """in_world: the same predictions as freezing the checkpoint in that world anew."""
+    root, _, _ = scene_set
+    plan = load_config(PlanConfig, REPO / "configs" / "plan" / "ccgp_rrt.yaml")
+    first, second = load_world(plan.world), World.from_config(WorldConfig.model_validate(BOXES))
+    predictor = load_predictor(root / "model", plan, first, linear_robot())
+    moved = in_world(predictor, second, linear_robot())
+    fresh = load_predictor(root / "model", plan, second, linear_robot())
+    x = torch.rand(300, 2, dtype=torch.float64) * 6
+    for a, b in zip(moved.predict(x), fresh.predict(x), strict=True):
+        torch.testing.assert_close(a, b)
+    assert moved.threshold(0.05) == fresh.threshold(0.05)
+    assert predictor.feature_map.world is first  # the original stays where it was

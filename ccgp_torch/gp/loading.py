@@ -3,6 +3,7 @@ checked against the plan's world and robot (the checkpoint's own I/O is gp/check
 
 from __future__ import annotations
 
+import copy
 from pathlib import Path
 
 import torch
@@ -11,6 +12,7 @@ from ccgp_torch.config import PlanConfig, robot_differences
 from ccgp_torch.devices import resolve_device
 from ccgp_torch.errors import CheckpointError, ConfigError
 from ccgp_torch.gp.checkpoint import CheckpointMeta, load_checkpoint, read_calibration
+from ccgp_torch.gp.features import feature_map
 from ccgp_torch.gp.geometric import GeometricMean
 from ccgp_torch.gp.kinds import freeze
 from ccgp_torch.gp.models import GPModel
@@ -119,6 +121,20 @@ def frozen_predictor(
         )
     predictor.calibrate(x, d, bins=meta.calibration_bins)
     return predictor
+
+
+def in_world(predictor: GPPredictor, world: World | Scene, robot: Robot) -> GPPredictor:
+    """A frozen model of many scenes (a checkpoint with `scenes`) moved to another world of its
+    robot: the same posterior, whose solves, variance bound and calibration do not depend on
+    the world (frozen once: about a second for the Panda's), with that world's geometric mean
+    and clearance features."""
+    moved = copy.copy(predictor)  # shares the posterior's tensors
+    if predictor.geometric is not None:
+        moved.geometric = GeometricMean(robot, world)
+    if predictor.feature_map.scene_independent:
+        features = predictor.feature_map
+        moved.feature_map = feature_map(features.name, features.kinematics, world)
+    return moved
 
 
 def heldout_nll(predictor: GPPredictor, x: torch.Tensor, d: torch.Tensor) -> float:
