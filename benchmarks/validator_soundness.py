@@ -83,18 +83,17 @@ def main() -> None:
         c = predictor.threshold(DELTA)
         a, b = random_edges(world, predictor, args.edges, c, 2.83, seed=seed)
         cases.append((f"random world {seed}", predictor, a.numpy(), b.numpy()))
-        predictor = train_geometric_model(world, args.rows, seed=seed)
-        c = predictor.threshold(DELTA)
-        a, b = random_edges(world, predictor, args.edges - args.edges // 4, c, 2.83, seed=seed)
-        a2, b2 = corner_edges(world, args.edges // 4, seed=seed)
-        a, b = np.concatenate([a.numpy(), a2]), np.concatenate([b.numpy(), b2])
-        cases.append((f"random world {seed}, geometric + conformal", predictor, a, b))
-        predictor = train_clearance_model(world, args.rows, seed=seed)
-        c = predictor.threshold(DELTA)
-        a, b = random_edges(world, predictor, args.edges - args.edges // 4, c, 2.83, seed=seed)
-        a2, b2 = corner_edges(world, args.edges // 4, seed=seed)
-        a, b = np.concatenate([a.numpy(), a2]), np.concatenate([b.numpy(), b2])
-        cases.append((f"random world {seed}, clearances (other worlds' model)", predictor, a, b))
+        for kind, train in (
+            ("geometric + conformal", train_geometric_model),
+            ("clearances (other worlds' model)", train_clearance_model),
+        ):
+            predictor = train(world, args.rows, seed=seed)
+            c = predictor.threshold(DELTA)
+            count = args.edges - args.edges // 4
+            a, b = random_edges(world, predictor, count, c, 2.83, seed=seed)
+            a2, b2 = corner_edges(world, args.edges // 4, seed=seed)
+            a, b = np.concatenate([a.numpy(), a2]), np.concatenate([b.numpy(), b2])
+            cases.append((f"random world {seed}, {kind}", predictor, a, b))
     cases.append(("narrow dip", *narrow_dip_model(args.dip_edges, seed=0)))
     rows = []
     for name, predictor, a, b in cases:
