@@ -124,4 +124,5 @@ def test_info_describes_datasets_and_checkpoints(tiny_run, tmp_path):
     mean = "prior mean: constant (learned)" if meta["prior_mean"] == "constant" else "geometric"
     assert mean in proc.stdout and ("constant mean" in proc.stdout) == ("learned" in mean)
     proc = run_main("info", str(tmp_path))
-    assert proc.returncode == 1 and "neither a ccgp_torch dataset, scene set nor checkpoint" in proc.stderr
+    assert proc.returncode == 1
+    assert "neither a ccgp_torch dataset, scene set nor checkpoint" in proc.stderr
