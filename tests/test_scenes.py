@@ -181,6 +181,7 @@ def test_an_interrupted_scene_set_resumes(scene_set, tmp_path):
     assert {p.name: p.stat().st_mtime_ns for p in last.glob("shard-*")} == kept
 
 
+@pytest.mark.slow
 def test_an_experiment_setup_plans_with_the_model_it_names(scene_set, tmp_path):
     """A setup with `model:` collects and fits nothing: its cells plan with that checkpoint in
     the setup's world (here one the model was never trained in)."""
