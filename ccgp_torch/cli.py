@@ -324,7 +324,7 @@ def _train(args: argparse.Namespace) -> None:
     from ccgp_torch.stages import run_train
 
     cfg = load_config(TrainConfig, args.config, args.overrides)
-    s = run_train(cfg, args.data[0] if len(args.data) == 1 else args.data, args.out)
+    s = run_train(cfg, args.data, args.out)
     m = s.metrics
     held = (
         f"held-out RMSE {m.holdout_rmse:.3f} m, NLL {m.holdout_nll:.3f} ({m.holdout_rows} pairs)"

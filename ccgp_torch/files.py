@@ -68,6 +68,16 @@ def atomic_write_json(path: Path | str, obj: Any) -> None:
     atomic_write_text(path, text + "\n")
 
 
+def meta_format(directory: Path | str) -> str | None:
+    """The `format` DIR/meta.json declares (a dataset, scene set or checkpoint), or None when
+    there is no readable meta.json with one."""
+    try:
+        meta = json.loads((Path(directory) / "meta.json").read_text())
+    except (OSError, ValueError):
+        return None
+    return meta.get("format") if isinstance(meta, dict) else None
+
+
 def read_meta_json(
     directory: Path, error: type[CcgpError], fmt: str, version: int, what: str, remedy: str
 ) -> dict[str, Any]:

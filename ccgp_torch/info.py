@@ -3,22 +3,13 @@ it."""
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 from ccgp_torch.data import DATASET_FORMAT, read_dataset
 from ccgp_torch.errors import CcgpError
+from ccgp_torch.files import meta_format
 from ccgp_torch.gp.checkpoint import CHECKPOINT_FORMAT, CheckpointMeta, load_checkpoint
 from ccgp_torch.scenes import SCENES_FORMAT, read_scenes
-
-
-def _format_of(path: Path) -> str | None:
-    try:
-        meta = json.loads((path / "meta.json").read_text())
-    except (OSError, ValueError):
-        return None
-    return meta.get("format") if isinstance(meta, dict) else None
-
 
 PRIOR_MEANS = {
     "constant": "constant (learned)",
@@ -39,21 +30,13 @@ def _calibration(meta: CheckpointMeta) -> str:
 
 def describe(path: Path) -> str:
     """A few lines describing a dataset or checkpoint; raises the loaders' errors if invalid."""
-    kind = _format_of(path)
+    kind = meta_format(path)
     if kind == DATASET_FORMAT:
         return _describe_dataset(path)
     if kind == CHECKPOINT_FORMAT:
         return _describe_checkpoint(path)
     if kind == SCENES_FORMAT:
-        scenes = read_scenes(path)
-        rows = sum(len(s.data) for s in scenes)
-        first, last = scenes[0].directory.name, scenes[-1].directory.name
-        lines = [f"{path}: ccgp_torch scene set of {len(scenes)} scenes ({first} ... {last})"]
-        return (
-            "\n".join(lines + [f"  rows: {rows} in all; its first scene:"])
-            + "\n"
-            + "\n".join("  " + line for line in _describe_dataset(scenes[0].directory).splitlines())
-        )
+        return _describe_scenes(path)
     raise CcgpError(
         f"{path}: neither a ccgp_torch dataset, scene set nor checkpoint (no meta.json with a "
         "known 'format' field)"
@@ -73,6 +56,17 @@ def _describe_dataset(path: Path) -> str:
             f"  world hash: {m.world_hash}",
         ]
     )
+
+
+def _describe_scenes(path: Path) -> str:
+    scenes = read_scenes(path)
+    first, last = scenes[0].directory.name, scenes[-1].directory.name
+    lines = [
+        f"{path}: ccgp_torch scene set of {len(scenes)} scenes ({first} ... {last})",
+        f"  rows: {sum(len(s.data) for s in scenes)} in all; its first scene:",
+    ]
+    lines += ["  " + line for line in _describe_dataset(scenes[0].directory).splitlines()]
+    return "\n".join(lines)
 
 
 def _describe_checkpoint(path: Path) -> str:

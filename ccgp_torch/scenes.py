@@ -4,26 +4,26 @@ A collect config with `scenes: N` collects in the N worlds that its world file's
 generator draws with seeds seed, seed + 1, ..., seed + N - 1: one dataset per scene under the
 output directory (scene-<seed>/, each as `ccgp collect` writes one, with its world's resolved
 config in its meta.json, so that the dataset says where it was collected without a world file),
-and scenes.json listing them once every scene is complete. `ccgp train --data DIR` pools them
-into a model whose inputs are the same function of any world (feature_map: clearances), and
-holds out whole scenes, so that its conformal quantiles speak of a scene it never saw.
+and its own meta.json listing them once every scene is complete. `ccgp train --data DIR`
+pools them into a model whose inputs are the same function of any world (feature_map:
+clearances), and holds out whole scenes, so that its conformal quantiles speak of a scene it
+never saw.
 """
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 
 from ccgp_torch.config import WorldConfig
 from ccgp_torch.data import Dataset, read_dataset
 from ccgp_torch.errors import CcgpError, ConfigError, DataError
-from ccgp_torch.files import atomic_write_json, read_meta_json
+from ccgp_torch.files import atomic_write_json, meta_format, read_meta_json
 from ccgp_torch.worlds import Scene, World, load_world
 
 SCENES_FORMAT = "ccgp_scenes"
 SCENES_VERSION = 1
-INDEX = "meta.json"  # of the scene set's directory (files.read_meta_json's name)
+INDEX = "meta.json"  # of the scene set's directory (the name files.read_meta_json reads)
 
 
 @dataclass(frozen=True)
@@ -68,10 +68,7 @@ def write_scene_index(directory: Path, names: list[str]) -> None:
 
 def is_scene_set(directory: Path | str) -> bool:
     """Whether `directory` holds a scene set (its meta.json says so) rather than one dataset."""
-    try:
-        return json.loads((Path(directory) / INDEX).read_text()).get("format") == SCENES_FORMAT
-    except (OSError, ValueError, AttributeError):
-        return False
+    return meta_format(directory) == SCENES_FORMAT
 
 
 def read_scenes(directory: Path | str) -> list[SceneData]:

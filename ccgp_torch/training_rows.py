@@ -122,9 +122,8 @@ def _scene_rows(
     if config.calibration == "conformal":
         held_scenes = max(held_scenes, 1)
     if config.holdout_scenes == "last":
-        order = list(range(len(scenes) - held_scenes, len(scenes))) + list(
-            range(len(scenes) - held_scenes)
-        )
+        fitted = len(scenes) - held_scenes
+        order = [*range(fitted, len(scenes)), *range(fitted)]
     else:
         order = torch.randperm(len(scenes), generator=generator).tolist()
     parts = []
