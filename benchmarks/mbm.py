@@ -91,6 +91,25 @@ def fit_problem(
     `focus_fraction`, that share of the collection's lines starts or ends at the problem's
     start or goal (collect's `focus`); `train_changes`: train fields other than
     configs/train/panda_fk.yaml's (calibration_bins, noise_floor)."""
+    began = time.perf_counter()
+    collect, robot = collect_problem(problem, out, samples, noise, collect_changes, focus_fraction)
+    train = load_config(TrainConfig, CONFIGS / "train" / "panda_fk.yaml")
+    common = {"world": collect.world, "seed": problem.index}
+    train = replace_fields(train, "mbm.py", **common, **(train_changes or {}))
+    stages.run_train(train, out / "data", out / "model")
+    return collect, robot, time.perf_counter() - began
+
+
+def collect_problem(
+    problem,
+    out: Path,
+    samples: int,
+    noise: dict,
+    collect_changes: dict | None = None,
+    focus_fraction: float = 0.0,
+):
+    """Collect one problem's pairs into `out` (data, world.yaml), as fit_problem does; returns
+    the collect config and the noisy arm's robot config."""
     world = write_world(problem, out / "world.yaml")
     common = {"world": world, "seed": problem.index}
     collect = load_config(CollectConfig, CONFIGS / "collect" / "panda.yaml")
@@ -103,12 +122,8 @@ def fit_problem(
         # (about 500 pairs) keep the lines' ends, where a line to the goal hovers.
         update |= {"focus": focus, "focus_fraction": focus_fraction, "robots_per_batch": 10}
     collect = replace_fields(collect, "mbm.py", **update, **(collect_changes or {}))
-    began = time.perf_counter()
     stages.run_collect(collect, out / "data")
-    train = load_config(TrainConfig, CONFIGS / "train" / "panda_fk.yaml")
-    train = replace_fields(train, "mbm.py", **common, **(train_changes or {}))
-    stages.run_train(train, out / "data", out / "model")
-    return collect, robot, time.perf_counter() - began
+    return collect, robot
 
 
 def solve(problem, args, out: Path) -> list[dict[str, Any]]:

@@ -5,6 +5,7 @@ calibrated on problems 11-20, planning problems 21-100 with no collection or fit
     python benchmarks/mbm_shared.py [--families table_pick box bookshelf_small] [--last 100]
                                     [--train-rows 2000] [--trials 100] [--baseline 5]
                                     [--motion-noise 1e-5] [--observation-noise 1e-6]
+                                    [--train-set noise=geometric] [--risk 0.05]
                                     [--out runs/mbm_shared]
 
 Problems 1-20 of each family: benchmarks/mbm.py's collection (configs/collect/panda.yaml,
@@ -13,7 +14,8 @@ shared model: configs/train/panda_fk.yaml (the exact FK-kernel GP with the geome
 on `--train-rows` pairs drawn from problems 1-10 of every family, its conformal quantiles from
 the whole problems 11-20 (holdout_scenes: last). Each of problems 21-`--last`: its scene
 loaded, the shared model frozen with that scene's geometric mean, CCGP-MP planned
-(configs/plan/panda.yaml, per-state delta) and executed `--trials` times; "request to path" is
+(configs/plan/panda.yaml, per-state delta, or to the path budget `--risk`) and executed
+`--trials` times (`--train-set`: overrides of the shared model's config); "request to path" is
 that whole time. The first `--baseline` of them per family are also solved as benchmarks/mbm.py
 does (collect + fit + plan of their own), for the time against the shared model's.
 """
@@ -54,7 +56,7 @@ def plan_problem(problem, checkpoint: Path, model, meta, robot, args, out: Path)
     start, goal = motion_plan_request(problem.request, arm.chain.get_joint_parameter_names())
     plan = load_config(PlanConfig, CONFIGS / "plan" / "panda.yaml")
     settings = {"world": world, "seed": problem.index, "start": tuple(start), "goal": tuple(goal)}
-    settings |= {"delta": args.delta, "trials": args.trials, "robot": robot}
+    settings |= {"delta": args.delta, "trials": args.trials, "robot": robot, "risk": args.risk}
     config = replace_fields(plan, "mbm_shared.py", **settings)
     row = {"family": problem.family, "problem": problem.index}
     try:
@@ -80,6 +82,8 @@ def main() -> None:
     parser.add_argument("--baseline", type=int, default=5)
     parser.add_argument("--motion-noise", type=float, default=1e-5)
     parser.add_argument("--observation-noise", type=float, default=1e-6)
+    parser.add_argument("--train-set", nargs="*", default=[], help="shared model overrides")
+    parser.add_argument("--risk", type=float, default=None, help="plan to this path budget")
     parser.add_argument("--out", type=Path, default=Path("runs") / "mbm_shared")
     args = parser.parse_args()
     noise = {"motion_noise": args.motion_noise, "observation_noise": args.observation_noise}
@@ -94,7 +98,7 @@ def main() -> None:
                 fit_problem(problem, out, args.samples, noise)
             (fit if problem.index in FIT else held).append(out / "data")
     collected_s = time.perf_counter() - began
-    train = load_config(TrainConfig, CONFIGS / "train" / "panda_fk.yaml")
+    train = load_config(TrainConfig, CONFIGS / "train" / "panda_fk.yaml", args.train_set)
     train = replace_fields(
         train,
         "mbm_shared.py",
@@ -133,6 +137,7 @@ def main() -> None:
                             "model",
                             "solved",
                             "success_rate",
+                            "risk_bound",
                             "request_to_path_s",
                             "error",
                         )

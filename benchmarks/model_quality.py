@@ -35,8 +35,8 @@ from ccgp_torch.config import CollectConfig, TrainConfig, load_config
 from ccgp_torch.data import read_dataset
 from ccgp_torch.gp import load_checkpoint
 from ccgp_torch.gp.checkpoint import read_calibration
+from ccgp_torch.gp.linalg import gaussian_nll
 from ccgp_torch.gp.loading import frozen_predictor
-from ccgp_torch.gp.predictor import gaussian_nll
 from ccgp_torch.robots import make_robot
 from ccgp_torch.stages import load_world_for, run_collect, run_train
 

@@ -31,8 +31,8 @@ from model_quality import DELTAS, coverage
 from ccgp_torch.config import CollectConfig, TrainConfig, WorldConfig, load_config
 from ccgp_torch.data import read_dataset
 from ccgp_torch.gp import load_checkpoint
+from ccgp_torch.gp.linalg import gaussian_nll
 from ccgp_torch.gp.loading import frozen_predictor
-from ccgp_torch.gp.predictor import gaussian_nll
 from ccgp_torch.robots import make_robot
 from ccgp_torch.scenes import scene_configs
 from ccgp_torch.stages import run_collect, run_train

@@ -27,7 +27,8 @@ from ccgp_torch.errors import ConfigError, NoSolutionError
 from ccgp_torch.files import atomic_write_json, atomic_write_text, display_path
 from ccgp_torch.gp import KINDS, FitOptions, freeze, save_checkpoint
 from ccgp_torch.gp.checkpoint import Calibration, Hyperparameters
-from ccgp_torch.gp.predictor import gaussian_nll
+from ccgp_torch.gp.linalg import gaussian_nll
+from ccgp_torch.gp.noise import default_knots
 from ccgp_torch.parallel import Backend, intra_op_threads
 from ccgp_torch.robots import ROBOTS, Robot, make_robot
 from ccgp_torch.scenes import scene_configs, scene_directory, write_scene_index
@@ -172,8 +173,12 @@ def _plan_world(
 
 
 # --------------------------------------------------------------------------- train
-def fit_options(config: TrainConfig) -> FitOptions:
-    """The fit settings of a train config (the fk kernel's RBF has one lengthscale)."""
+def fit_options(config: TrainConfig, robot: str | None = None) -> FitOptions:
+    """The fit settings of a train config (the fk kernel's RBF has one lengthscale; a
+    geometric noise's knots default by `robot`)."""
+    knots = None
+    if config.noise == "geometric":
+        knots = tuple(config.noise_knots or default_knots(robot))
     return FitOptions(
         iterations=config.iterations,
         learning_rate=config.learning_rate,
@@ -184,6 +189,7 @@ def fit_options(config: TrainConfig) -> FitOptions:
         batch_size=config.batch_size,
         seed=config.seed,
         noise_floor=config.noise_floor,
+        noise_knots=knots,
     )
 
 
@@ -231,7 +237,8 @@ def _train(config: TrainConfig, data_dir: Path | Sequence[Path], out: Path) -> T
     held, y = rows.held, rows.labels
     t0 = time.perf_counter()
     targets = y[held:] - rows.prior[held:]  # with the geometric mean, what the noise adds to d
-    model, losses = KINDS[config.model].fit(rows.inputs[held:], targets, fit_options(config))
+    options = fit_options(config, rows.meta.robot)
+    model, losses = KINDS[config.model].fit(rows.inputs[held:], targets, options, rows.prior[held:])
     metrics = TrainMetrics(
         config.model, config.kernel, len(y) - held, held, losses[-1],
         time.perf_counter() - t0, str(device),
@@ -241,14 +248,16 @@ def _train(config: TrainConfig, data_dir: Path | Sequence[Path], out: Path) -> T
         frozen = freeze(model, include_noise=False)  # of the GP's inputs, computed per world
         residual, latent = frozen.predict(rows.inputs[:held])
         mean = residual + rows.prior[:held]
+        noise = frozen.noise_at(rows.prior[:held])  # the prior is d_geom with a geometric noise
         rmse = float((mean - y[:held]).square().mean().sqrt())
-        nll = gaussian_nll(mean, latent + frozen.noise, y[:held])
+        nll = gaussian_nll(mean, latent + noise, y[:held])
         metrics = replace(metrics, holdout_rmse=rmse, holdout_nll=nll)
         if config.calibration == "conformal":
             scores_of = rows.scores_of[:held]
             keep = ~torch.isnan(scores_of)  # steps that start in collision (swept)
             x = rows.states[:held][keep]
-            calibration = Calibration(x, scores_of[keep], mean[keep], latent[keep])
+            noises = noise[keep] if isinstance(noise, torch.Tensor) else None
+            calibration = Calibration(x, scores_of[keep], mean[keep], latent[keep], noises)
     meta = save_checkpoint(
         out,
         model,

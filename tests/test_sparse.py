@@ -22,7 +22,7 @@ from ccgp_torch.gp import (
     save_checkpoint,
 )
 from ccgp_torch.gp.checkpoint import Calibration
-from ccgp_torch.gp.predictor import rbf_kernel
+from ccgp_torch.gp.linalg import rbf_kernel
 from ccgp_torch.planning.certified import CertifiedValidator
 from ccgp_torch.worlds import World
 from tests.helpers import TINY_WORLD, brute_min_g, linear_robot, random_edges

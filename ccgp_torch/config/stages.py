@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any, Literal
 
+import numpy as np
 from pydantic import Field, field_validator, model_validator
 
 from ccgp_torch.config.base import FORMAT_VERSION, WAYPOINT_SPACING, Frozen, _resolve_path
@@ -171,6 +172,19 @@ class TrainConfig(StageConfig, StageThreads):
         "floor fits them better by held-out NLL but makes the model bolder where the world is "
         "nearest (docs/results.md, section 11).",
     )
+    noise: Literal["constant", "geometric"] = Field(
+        "constant",
+        description="The GP's noise variance: one for every state, or geometric: a function of "
+        "the state's d_geom (floor + exp of a piecewise-linear log-variance between "
+        "noise_knots, fitted with the rest; gp/noise.py), since what the noise adds to the map "
+        "depends on how near the nearest surface is (docs/results.md 12.4). Needs model exact "
+        "and prior_mean geometric.",
+    )
+    noise_knots: list[float] | None = Field(
+        None,
+        description="A geometric noise's d_geom knots, metres, increasing. null: 0, 0.005, "
+        "0.01, 0.025, 0.05, 0.1, 0.2 for an arm; 0, 0.25, 0.5, 1, 2, 4 for a planar robot.",
+    )
     batch_size: int = Field(1024, gt=0, description="SVGP: pairs per minibatch.")
     holdout_fraction: float = Field(
         0.2,
@@ -207,4 +221,9 @@ class TrainConfig(StageConfig, StageThreads):
             raise ValueError("calibration_bins > 1 needs calibration 'conformal'")
         if self.calibration_label == "swept" and self.calibration != "conformal":
             raise ValueError("calibration_label 'swept' calibrates conformal quantiles only")
+        if self.noise == "geometric" and (self.model != "exact" or self.prior_mean != "geometric"):
+            raise ValueError("noise 'geometric' needs model 'exact' and prior_mean 'geometric'")
+        knots = self.noise_knots
+        if knots is not None and (len(knots) < 2 or any(np.diff(knots) <= 0)):
+            raise ValueError("noise_knots must be 2 or more increasing distances")
         return self

@@ -35,6 +35,11 @@ class LipschitzCertificate:
         geometric: the geometric prior mean d_geom, whose own variation along a motion adds
             to the bound (its `rate` and `lipschitz`), or None (a constant prior mean).
         state_norm: the p of that norm (the feature map's: 1 for the fk map, else 2).
+        noise_lipschitz: L_sigma with |sigma(x) - sigma(x')| <= L_sigma |d_geom(x) -
+            d_geom(x')| for a geometric noise in the predictive variance (gp/noise.py), else 0:
+            sqrt(V_lat + sigma^2) moves by at most the sum of sqrt(V_lat)'s and sigma's moves
+            (the triangle inequality in the plane), so h's bound gains sqrt(2) c L_sigma times
+            d_geom's own rate.
     """
 
     mean_rkhs_norm: float
@@ -43,6 +48,7 @@ class LipschitzCertificate:
     std_lipschitz: float = 1.0
     geometric: GeometricMean | None = None
     state_norm: int = 2
+    noise_lipschitz: float = 0.0
 
     def scaled_length(self, step: np.ndarray) -> np.ndarray:
         """(E, D) straight motions -> (E,) their bound of r: ||step * inv_lengthscale||_p."""

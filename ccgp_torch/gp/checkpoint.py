@@ -45,7 +45,7 @@ CHECKPOINT_FORMAT = "ccgp_checkpoint"
 CHECKPOINT_VERSION = 1
 META, WEIGHTS = "meta.json", "weights.safetensors"
 CALIBRATION = ("calibration_inputs", "calibration_targets")
-PREDICTION = ("calibration_mean", "calibration_latent_variance")
+PREDICTION = ("calibration_mean", "calibration_latent_variance", "calibration_noise")
 
 
 @dataclass(frozen=True)
@@ -54,13 +54,15 @@ class Calibration:
 
     Attributes:
         inputs (n, D) states; targets (n,) distances; mean (n,) E[d], latent_variance (n,)
-        V[d] without the noise, of the saved model (geometric mean included, if any).
+        V[d] without the noise, of the saved model (geometric mean included, if any); noise
+        (n,): a geometric noise's variance at each (None for one noise variance).
     """
 
     inputs: torch.Tensor
     targets: torch.Tensor
     mean: torch.Tensor | None = None
     latent_variance: torch.Tensor | None = None
+    noise: torch.Tensor | None = None
 
 
 class _Schema(BaseModel):
@@ -73,7 +75,9 @@ class Hyperparameters(_Schema):
     mean: float
     lengthscale: list[float]
     outputscale: float
-    noise: float
+    noise: float  # with a geometric noise (gp/noise.py): the smallest variance it gives
+    noise_knots: list[float] | None = None  # a geometric noise's d_geom knots
+    noise_variances: list[float] | None = None  # and its variance at each
 
 
 class CheckpointMeta(_Schema):
@@ -168,7 +172,7 @@ def save_checkpoint(
         num_train = len(tensors["train_targets"])
     if calibration is not None:
         c = calibration
-        parts = (c.inputs, c.targets, c.mean, c.latent_variance)
+        parts = (c.inputs, c.targets, c.mean, c.latent_variance, c.noise)
         named = zip(CALIBRATION + PREDICTION, parts, strict=True)
         tensors.update({k: v for k, v in named if v is not None})
     tensors = {k: v.detach().cpu().contiguous() for k, v in tensors.items()}
@@ -259,7 +263,14 @@ def load_checkpoint(
     if mismatched or states is None:
         raise CheckpointError(f"{path}: tensor shapes do not match meta.json 'input_dim'")
     # The FK kernel has one lengthscale.
-    model = kind.rebuild(train_x, train_y, inducing, meta.kernel == "rbf", meta.prior_mean)
+    model = kind.rebuild(
+        train_x,
+        train_y,
+        inducing,
+        meta.kernel == "rbf",
+        meta.prior_mean,
+        meta.hyperparameters.noise_knots,
+    )
     try:
         result = model.load_state_dict({k: v.to(states) for k, v in tensors.items()}, strict=False)
         if not set(result.missing_keys) <= _aliases(model) or result.unexpected_keys:
@@ -279,10 +290,11 @@ def read_calibration(directory: Path | str) -> Calibration:
     """The held-out pairs a conformal checkpoint calibrates with, and its prediction there."""
     path = Path(directory) / WEIGHTS
     tensors = read_safetensors(path, CheckpointError, "the checkpoint is incomplete; retrain")
-    x, d, mean, var = (tensors.get(k) for k in CALIBRATION + PREDICTION)
+    x, d, mean, var, noise = (tensors.get(k) for k in CALIBRATION + PREDICTION)
     if x is None or d is None or x.ndim != 2 or d.shape != x.shape[:1]:
         raise CheckpointError(f"{path}: calibration pairs missing or of mismatched shapes")
     prediction = [t for t in (mean, var) if t is not None]
-    if len(prediction) == 1 or any(t.shape != d.shape for t in prediction):
+    shaped = [t for t in (mean, var, noise) if t is not None]
+    if len(prediction) == 1 or any(t.shape != d.shape for t in shaped):
         raise CheckpointError(f"{path}: the calibration prediction has mismatched shapes")
-    return Calibration(x, d, mean, var)
+    return Calibration(x, d, mean, var, noise)

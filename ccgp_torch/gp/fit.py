@@ -56,6 +56,8 @@ def _initialize(model: GPModel, train_y: torch.Tensor, noise_floor: float) -> No
     bound = gpytorch.constraints.GreaterThan(noise_floor)
     model.likelihood.noise_covar.register_constraint("raw_noise", bound)
     model.likelihood.noise = max(noise, 2 * noise_floor)
+    if isinstance(model, ExactGPModel) and model.noise_model is not None:  # the same start
+        model.noise_model.log_variance.data.fill_(math.log(max(noise - noise_floor, noise_floor)))
 
 
 def _optimise(
@@ -111,15 +113,22 @@ def fit_exact_gp(
     ard: bool = True,
     prior_mean: str = "constant",
     noise_floor: float = NOISE_FLOOR,
+    geometry: torch.Tensor | None = None,
+    noise_knots: tuple[float, ...] | None = None,
 ) -> tuple[ExactGPModel, list[float]]:
     """Fit ScaleKernel(RBF) + Gaussian noise to (train_x (n, D), train_y (n,)); `ard`: one
     lengthscale per input; `prior_mean`: "constant" (learned) or "zero"; `noise_floor`: the
-    noise variance's lower bound.
+    noise variance's lower bound. With `noise_knots` and `geometry` ((n,) the states' d_geom)
+    the noise follows d_geom (gp/noise.py), its log-variances fitted with the rest.
 
     Returns:
         The model in eval mode and the negative marginal log likelihood per iteration.
     """
     model, _ = build_exact_gp(train_x, train_y, ard, prior_mean)
+    if noise_knots is not None:
+        if geometry is None:
+            raise ValueError("a geometric noise needs the training states' d_geom (geometry)")
+        model.attach_geometric_noise(noise_knots, noise_floor, geometry)
 
     def loss(_: int) -> torch.Tensor:
         return exact_negative_mll(model, train_x, train_y)
@@ -160,7 +169,10 @@ class _GaussianNLL(torch.autograd.Function):
 def exact_negative_mll(model: ExactGPModel, x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
     """The exact GP's negative log marginal likelihood per pair (GPyTorch's loss, faster)."""
     kernel = model.covar_module(x).to_dense()
-    kernel = kernel + model.likelihood.noise * torch.eye(len(x), dtype=x.dtype, device=x.device)
+    if model.noise_model is None:
+        kernel = kernel + model.likelihood.noise * torch.eye(len(x), dtype=x.dtype, device=x.device)
+    else:
+        kernel = kernel + torch.diag(model.train_noise())
     return _GaussianNLL.apply(kernel, y - model.mean_module(x))
 
 

@@ -42,6 +42,8 @@ class FitOptions:
         inducing_points, batch_size: sparse models only.
         seed: seeds the inducing points' start, minibatches and q(u)'s start.
         noise_floor: the noise variance's lower bound, in the labels' units squared.
+        noise_knots: the d_geom knots of a geometric noise (exact GP only; gp/noise.py), or
+            None for one noise variance.
     """
 
     iterations: int
@@ -53,6 +55,7 @@ class FitOptions:
     batch_size: int
     seed: int
     noise_floor: float
+    noise_knots: tuple[float, ...] | None = None
     progress: bool = True
 
     def common(self) -> dict[str, int | float | bool | str]:
@@ -92,8 +95,15 @@ class GPKind:
     inducing_key: ClassVar[str | None] = None
     keeps_data: ClassVar[bool] = True
 
-    def fit(self, x: torch.Tensor, y: torch.Tensor, options: FitOptions):
-        """Fit a model to (x (n, D), y (n,)); returns (model in eval mode, losses)."""
+    def fit(
+        self,
+        x: torch.Tensor,
+        y: torch.Tensor,
+        options: FitOptions,
+        geometry: torch.Tensor | None = None,
+    ):
+        """Fit a model to (x (n, D), y (n,)) (`geometry`: (n,) d_geom, for a geometric noise);
+        returns (model in eval mode, losses)."""
         raise NotImplementedError
 
     def freeze(self, model: GPModel, include_noise: bool) -> GPPredictor:
@@ -107,6 +117,7 @@ class GPKind:
         inducing: torch.Tensor | None,
         ard: bool,
         prior_mean: str,
+        noise_knots: list[float] | None = None,
     ) -> GPModel:
         """An untrained model of this kind, shaped to receive a checkpoint's weights."""
         raise NotImplementedError
@@ -115,22 +126,37 @@ class GPKind:
 class ExactKind(GPKind):
     name, model_class = "exact", ExactGPModel
 
-    def fit(self, x, y, options):
-        return fit_exact_gp(x, y, optimizer=options.optimizer, **options.common())
+    def fit(self, x, y, options, geometry=None):
+        knots = options.noise_knots
+        return fit_exact_gp(
+            x, y, optimizer=options.optimizer, geometry=geometry, noise_knots=knots,
+            **options.common(),
+        )  # fmt: skip
 
     def freeze(self, model, include_noise):
         train = (model.train_inputs[0].detach(), model.train_targets.detach())
-        return GPPredictor.exact(*train, *_posterior_hyperparameters(model), include_noise)
+        lengthscale, outputscale, noise, mean = _posterior_hyperparameters(model)
+        if model.noise_model is None:
+            return GPPredictor.exact(*train, lengthscale, outputscale, noise, mean, include_noise)
+        with torch.no_grad():
+            noises = model.train_noise()
+        predictor = GPPredictor.exact(*train, lengthscale, outputscale, noises, mean, include_noise)
+        predictor.noise_model = model.noise_model
+        predictor.noise = model.noise_model.smallest
+        return predictor
 
-    def rebuild(self, train_x, train_y, inducing, ard, prior_mean):
-        return build_exact_gp(train_x, train_y, ard, prior_mean)[0]
+    def rebuild(self, train_x, train_y, inducing, ard, prior_mean, noise_knots=None):
+        model = build_exact_gp(train_x, train_y, ard, prior_mean)[0]
+        if noise_knots is not None:  # shaped only: the checkpoint holds its values
+            model.attach_geometric_noise(noise_knots, 0.0, torch.zeros_like(train_y))
+        return model
 
 
 class SGPRKind(GPKind):
     name, model_class = "sgpr", SGPRModel
     inducing_key = "covar_module.inducing_points"
 
-    def fit(self, x, y, options):
+    def fit(self, x, y, options, geometry=None):
         return fit_sgpr(
             x,
             y,
@@ -145,7 +171,7 @@ class SGPRKind(GPKind):
         inducing = model.inducing_points.detach()
         return GPPredictor.sgpr(*train, inducing, *_posterior_hyperparameters(model), include_noise)
 
-    def rebuild(self, train_x, train_y, inducing, ard, prior_mean):
+    def rebuild(self, train_x, train_y, inducing, ard, prior_mean, noise_knots=None):
         return build_sgpr(train_x, train_y, inducing, ard, prior_mean)
 
 
@@ -154,7 +180,7 @@ class SVGPKind(GPKind):
     inducing_key = "variational_strategy.inducing_points"
     keeps_data = False  # its inducing points and q(u) are the whole posterior
 
-    def fit(self, x, y, options):
+    def fit(self, x, y, options, geometry=None):
         return fit_svgp(
             x,
             y,
@@ -175,7 +201,7 @@ class SVGPKind(GPKind):
             jitter=model.variational_strategy.jitter_val,
         )
 
-    def rebuild(self, train_x, train_y, inducing, ard, prior_mean):
+    def rebuild(self, train_x, train_y, inducing, ard, prior_mean, noise_knots=None):
         return build_svgp(inducing, ard, prior_mean)
 
 
@@ -212,6 +238,11 @@ def freeze(
     Raises:
         ConfigError: `inducing` for a model that is not an exact GP.
     """
+    if getattr(model, "noise_model", None) is not None and inducing is not None:
+        raise ConfigError(
+            "field 'inducing': a model with a geometric noise plans exact (inducing: null)",
+            "inducing",
+        )
     if inducing is None:
         predictor = kind_of(model).freeze(model, include_noise)
     elif kind_of(model).name != "exact":

@@ -15,8 +15,9 @@ from ccgp_torch.gp.checkpoint import CheckpointMeta, load_checkpoint, read_calib
 from ccgp_torch.gp.features import feature_map
 from ccgp_torch.gp.geometric import GeometricMean
 from ccgp_torch.gp.kinds import freeze
+from ccgp_torch.gp.linalg import gaussian_nll
 from ccgp_torch.gp.models import GPModel
-from ccgp_torch.gp.predictor import GPPredictor, gaussian_nll
+from ccgp_torch.gp.predictor import GPPredictor
 from ccgp_torch.robots import Robot
 from ccgp_torch.worlds import Scene, World, world_mismatch
 
@@ -104,8 +105,9 @@ def frozen_predictor(
     cached = None
     if calibration.mean is not None and calibration.latent_variance is not None:
         cached = (calibration.mean.to(x), calibration.latent_variance.to(x))
+    noise = None if calibration.noise is None else calibration.noise.to(x)
     if inducing is None:
-        predictor.calibrate(x, d, cached, meta.calibration_bins)
+        predictor.calibrate(x, d, cached, meta.calibration_bins, noise)
         return predictor
     if cached is None:
         exact_nll = heldout_nll(freeze(model, include_noise, features, geometric), x, d)

@@ -5,12 +5,15 @@ The RBF has one lengthscale per input (ARD) by default; `ard=False` gives one fo
 which the forward-kinematics kernel uses on an arm's control points (gp/features.py). The prior
 mean is a learned constant by default; `prior_mean="zero"` fixes it at 0 m, so that far from
 the data the GP predicts P(d < 0) = 1/2 and the chance constraint refuses such states; with
-`prior_mean="geometric"` the model is fitted to d - d_geom with a zero mean (gp/geometric.py)."""
+`prior_mean="geometric"` the model is fitted to d - d_geom with a zero mean (gp/geometric.py),
+and an exact GP may then have a noise that follows d_geom (gp/noise.py)."""
 
 from __future__ import annotations
 
 import gpytorch
 import torch
+
+from ccgp_torch.gp.noise import GeometricNoise
 
 
 class ExactGPModel(gpytorch.models.ExactGP):
@@ -18,8 +21,11 @@ class ExactGPModel(gpytorch.models.ExactGP):
 
     Args:
         train_x: (n, D) states; train_y: (n,) signed distances.
-        likelihood: a GaussianLikelihood.
+        likelihood: a GaussianLikelihood (its sigma^2 unused once `attach_geometric_noise`
+            gives each pair its own, sigma^2(d_geom)).
     """
+
+    train_geometry: torch.Tensor
 
     def __init__(
         self,
@@ -32,6 +38,7 @@ class ExactGPModel(gpytorch.models.ExactGP):
         super().__init__(train_x, train_y, likelihood)
         self.mean_module = mean_module(prior_mean)
         self.covar_module = scaled_rbf(train_x.shape[-1], ard)
+        self.noise_model: GeometricNoise | None = None
 
     def forward(self, x: torch.Tensor) -> gpytorch.distributions.MultivariateNormal:
         return gpytorch.distributions.MultivariateNormal(self.mean_module(x), self.covar_module(x))
@@ -40,8 +47,27 @@ class ExactGPModel(gpytorch.models.ExactGP):
     def rbf(self) -> gpytorch.kernels.ScaleKernel:
         return self.covar_module
 
+    def attach_geometric_noise(
+        self, knots: list[float] | tuple[float, ...], floor: float, geometry: torch.Tensor
+    ) -> None:
+        """Give each pair the noise sigma^2(d_geom) (gp/noise.py); `geometry`: (n,) the
+        training states' d_geom (kept, so that the checkpoint rebuilds the same K)."""
+        self.noise_model = GeometricNoise(knots, floor).to(geometry)
+        self.register_buffer("train_geometry", geometry.detach().clone())
+
+    def train_noise(self) -> torch.Tensor:
+        """(n,) the training pairs' noise variances."""
+        if self.noise_model is not None:
+            return self.noise_model(self.train_geometry)
+        return self.likelihood.noise.reshape(-1)[:1].expand(len(self.train_targets))
+
     def hyperparameters(self) -> dict[str, float | list[float]]:
-        return _hyperparameters(self, self.likelihood)
+        values = _hyperparameters(self, self.likelihood)
+        if self.noise_model is not None:
+            values["noise"] = self.noise_model.smallest
+            values["noise_knots"] = self.noise_model.knots.tolist()
+            values["noise_variances"] = self.noise_model.at_knots().tolist()
+        return values
 
 
 class ResidualMean(gpytorch.means.ZeroMean):

@@ -9,6 +9,8 @@ For the exact GP with K = k(X, X) + sigma^2 I = L L^T and alpha = K^-1 (y - c):
     E[d(x)]        = c + k(x, X) alpha              (+ d_geom(x) with a geometric prior mean)
     V_latent[d(x)] = s^2 - ||L^-1 k(X, x)||^2
     V_pred[d(x)]   = V_latent + sigma^2          (the paper's GPy code used this one)
+With a geometric noise (gp/noise.py) sigma^2 I becomes diag(sigma^2(d_geom(x_i))) in K and
+V_pred adds sigma^2(d_geom(x)).
 Sparse models have the same form over m inducing points (SGPR with another factor F; an SVGP
 adds one more m x m term), O(m^2) per state; see GPPredictor.
 """
@@ -17,6 +19,7 @@ from __future__ import annotations
 
 import math
 import warnings
+from typing import Any
 
 import numpy as np
 import torch
@@ -29,45 +32,11 @@ from ccgp_torch.gp.conformal import ConformalCalibration
 from ccgp_torch.gp.features import FeatureMap
 from ccgp_torch.gp.features import feature_map as named_feature_map
 from ccgp_torch.gp.geometric import GeometricMean
-from ccgp_torch.gp.linalg import inverse_factor
+from ccgp_torch.gp.linalg import check_tensor, inverse_factor, rbf_kernel
+from ccgp_torch.gp.noise import GeometricNoise
 from ccgp_torch.gp.variance_bounds import VarianceBounds
 
 VARIANCE_FLOOR = 1e-12
-
-
-def check_tensor(
-    name: str,
-    value: object,
-    shape: tuple[int | None, ...],
-    like: torch.Tensor | None = None,
-) -> torch.Tensor:
-    """`value` as checked at the predictor's door: a floating tensor of `shape` (None: any
-    size), with `like`'s dtype and device, and finite values; else an error naming `name`."""
-    if not isinstance(value, torch.Tensor) or not value.is_floating_point():
-        raise TypeError(f"GPPredictor: '{name}' must be a floating torch.Tensor, got {value!r:.80}")
-    if value.ndim != len(shape) or any(
-        n is not None and n != size for n, size in zip(shape, value.shape, strict=True)
-    ):
-        want = "(" + ", ".join("*" if n is None else str(n) for n in shape) + ")"
-        raise ValueError(f"GPPredictor: '{name}' must have shape {want}, got {tuple(value.shape)}")
-    if like is not None and (value.dtype != like.dtype or value.device != like.device):
-        raise ValueError(
-            f"GPPredictor: '{name}' is {value.dtype} on {value.device}, but the model is "
-            f"{like.dtype} on {like.device}; convert it with .to(dtype=..., device=...)"
-        )
-    if not bool(torch.isfinite(value).all()):
-        raise ValueError(f"GPPredictor: '{name}' holds NaN or infinite values")
-    return value
-
-
-def rbf_kernel(a: torch.Tensor, b: torch.Tensor, inv_ls: torch.Tensor, s2: float) -> torch.Tensor:
-    """(n, D), (m, D) -> (n, m) s^2 exp(-||(a - b) / l||^2 / 2)."""
-    return s2 * torch.exp(-0.5 * torch.cdist(a * inv_ls, b * inv_ls).square())
-
-
-def gaussian_nll(mean: torch.Tensor, var: torch.Tensor, d: torch.Tensor) -> float:
-    """The mean negative log likelihood of distances d under N(mean, var), elementwise."""
-    return float((0.5 * torch.log(2 * math.pi * var) + (d - mean).square() / (2 * var)).mean())
 
 
 # GPPredictor.numpy_state: 1 / lengthscale, scaled centres and their squared norms, alpha,
@@ -95,6 +64,9 @@ class GPPredictor(nn.Module):
         feature_map: applied to states before the kernel (gp/features.py; a name or a map).
         geometric: d_geom added to the mean (the model's targets were d - d_geom; see
             gp/geometric.py), or None.
+
+    A model with a geometric noise (set by gp.kinds.freeze) has `noise_model`, its training
+    pairs' variances `train_noise` (n,), and `noise` the smallest variance it gives anywhere.
     """
 
     # The posterior's buffers (registered in __init__, so that .to() moves them).
@@ -104,6 +76,7 @@ class GPPredictor(nn.Module):
     alpha: torch.Tensor
     chol_inv_t: torch.Tensor
     var_extra: torch.Tensor | None
+    train_noise: torch.Tensor | None
 
     def __init__(
         self,
@@ -137,6 +110,8 @@ class GPPredictor(nn.Module):
         self.register_buffer("alpha", alpha)
         self.register_buffer("chol_inv_t", var_factor)
         self.register_buffer("var_extra", var_extra)
+        self.register_buffer("train_noise", None)
+        self.noise_model: GeometricNoise | None = None
         self.mean_rkhs_norm = float(mean_rkhs_norm)
         self.std_lipschitz = float(std_lipschitz)
         self.outputscale = float(outputscale)
@@ -164,31 +139,38 @@ class GPPredictor(nn.Module):
         train_y: torch.Tensor,
         lengthscale: torch.Tensor,
         outputscale: float,
-        noise: float,
+        noise: float | torch.Tensor,
         mean: float,
         include_noise: bool = True,
     ) -> GPPredictor:
-        """The exact GP: K = k(X, X) + sigma^2 I = L L^T, alpha = K^-1 (y - c), F = L^-T."""
+        """The exact GP: K = k(X, X) + sigma^2 I = L L^T, alpha = K^-1 (y - c), F = L^-T
+        (`noise` (n,): each pair's own sigma^2, kept as `train_noise`)."""
         n = len(check_tensor("train_x", train_x, (None, None)))
         check_tensor("train_y", train_y, (n,), train_x)
         inv_ls = 1.0 / lengthscale.to(train_x).reshape(-1)
         kernel = rbf_kernel(train_x, train_x, inv_ls, outputscale)
-        eye = torch.eye(len(train_x), dtype=train_x.dtype, device=train_x.device)
-        chol, factor = inverse_factor(kernel + noise * eye, outputscale)
+        if isinstance(noise, torch.Tensor):
+            noises = check_tensor("noise", noise, (n,), train_x)
+        else:
+            noises = torch.full((n,), float(noise), dtype=train_x.dtype, device=train_x.device)
+        chol, factor = inverse_factor(kernel + torch.diag(noises), outputscale)
         alpha = torch.cholesky_solve((train_y - mean)[:, None], chol)[:, 0]
         norm = cls._rkhs_norm(alpha, kernel)
-        return cls(
+        predictor = cls(
             train_x,
             alpha,
             factor,
             None,
             lengthscale,
             outputscale,
-            noise,
+            float(noises.min()),
             mean,
             norm,
             include_noise=include_noise,
         )
+        if isinstance(noise, torch.Tensor):
+            predictor.train_noise = noises
+        return predictor
 
     @classmethod
     def sgpr(
@@ -291,12 +273,14 @@ class GPPredictor(nn.Module):
         d: torch.Tensor,
         prediction: tuple[torch.Tensor, torch.Tensor] | None = None,
         bins: int = 1,
+        noise: torch.Tensor | None = None,
     ) -> None:
         """Split-conformal calibration on held-out pairs (x (n, D) states, d (n,) distances):
         keep the sorted standardised residuals s_i = (d_i - E[d(x_i)]) / sqrt(V[d(x_i)]),
         with this predictor's variance setting, for `threshold`. `prediction`: this model's
         (mean, latent variance) at x, as the checkpoint caches them (an exact GP's prediction
-        of thousands of pairs costs a second); else predicted here.
+        of thousands of pairs costs a second); else predicted here. `noise`: a geometric
+        noise's variances at x with a cached prediction (else computed from d_geom at x).
 
         With `bins` > 1 the scores are also split into bins of the predicted E[d] with equal
         numbers of pairs (Mondrian conformal): a state's bin is that of its own E[d], so the
@@ -306,14 +290,37 @@ class GPPredictor(nn.Module):
         if prediction is None:
             mean, var = self.predict(x)
         else:
-            mean, var = prediction[0], self.variance_from_latent(prediction[1])
+            if noise is None and self.noise_model is not None:
+                noise = self.noise_at(self._geometry(x))
+            mean, var = prediction[0], self.variance_from_latent(prediction[1], noise)
         scores = ((d - mean) / var.sqrt()).cpu().numpy()
         self.calibration = ConformalCalibration.from_scores(scores, mean.cpu().numpy(), bins)
 
-    def variance_from_latent(self, latent: torch.Tensor) -> torch.Tensor:
+    def variance_from_latent(
+        self, latent: torch.Tensor, noise: torch.Tensor | None = None
+    ) -> torch.Tensor:
         """This predictor's variance setting applied to latent variances: + noise when
-        include_noise, clamped at VARIANCE_FLOOR (as `predict` does)."""
-        return (latent + self.noise if self.include_noise else latent).clamp_min(VARIANCE_FLOOR)
+        include_noise (`noise`: a geometric noise's at those states), clamped at
+        VARIANCE_FLOOR (as `predict` does)."""
+        if not self.include_noise:
+            return latent.clamp_min(VARIANCE_FLOOR)
+        return (latent + (self.noise if noise is None else noise)).clamp_min(VARIANCE_FLOOR)
+
+    def noise_at(self, geometry: Any) -> Any:
+        """The noise variance at states of d_geom `geometry` (torch or numpy): the one
+        sigma^2, or the geometric noise's sigma^2(d_geom)."""
+        if self.noise_model is None:
+            return self.noise
+        if geometry is None:
+            raise ValueError("GPPredictor: a geometric noise needs the geometric mean's d_geom")
+        if isinstance(geometry, torch.Tensor):
+            with torch.no_grad():
+                return self.noise_model(geometry)
+        return self.noise_model.numpy(geometry)
+
+    def _geometry(self, x: Any) -> Any:
+        """d_geom at states x (None without the geometric mean)."""
+        return None if self.geometric is None else self.geometric(x)
 
     @property
     def min_delta(self) -> float:
@@ -364,6 +371,7 @@ class GPPredictor(nn.Module):
             self.std_lipschitz,
             self.geometric,
             self.feature_map.state_norm,
+            self.noise_model.lipschitz if self.noise_model and self.include_noise else 0.0,
         )
 
     def cross_kernel(self, x: torch.Tensor) -> torch.Tensor:
@@ -394,8 +402,11 @@ class GPPredictor(nn.Module):
             self._numpy = (inv_ls, train, train_sq, alpha, factor, extra)
         return self._numpy
 
-    def numpy_mean_and_kernel(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(m, D) states -> E[d] (m,), k(x, C) (m, n) and the scaled features (m, F), in numpy."""
+    def numpy_mean_and_kernel(
+        self, x: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float | np.ndarray]:
+        """(m, D) states -> E[d] (m,), k(x, C) (m, n), the scaled features (m, F) and the
+        noise variance (one, or (m,) of a geometric noise), in numpy."""
         inv_ls, train, train_sq, alpha, _, _ = self.numpy_state()
         x = np.asarray(x, dtype=np.float64)
         if x.ndim != 2 or not np.isfinite(x).all():
@@ -404,21 +415,27 @@ class GPPredictor(nn.Module):
         sq = np.einsum("md,md->m", xs, xs)[:, None] + train_sq - 2.0 * (xs @ train.T)
         k = self.outputscale * np.exp(-0.5 * np.maximum(sq, 0.0))
         mean = self.mean + k @ alpha
-        if self.geometric is not None:
-            mean = mean + self.geometric(x)
-        return mean, k, xs
+        geometry = self._geometry(x)
+        if geometry is not None:
+            mean = mean + geometry
+        return mean, k, xs, self.noise_at(geometry)
 
     def numpy_variance(
-        self, k: np.ndarray, factor: np.ndarray, extra: np.ndarray | None = None
+        self,
+        k: np.ndarray,
+        factor: np.ndarray,
+        extra: np.ndarray | None = None,
+        noise: float | np.ndarray | None = None,
     ) -> np.ndarray:
-        """V = s^2 - ||k F||^2 (+ ||k G||^2) (+ noise), clamped at VARIANCE_FLOOR."""
+        """V = s^2 - ||k F||^2 (+ ||k G||^2) (+ noise: `noise`, else the one sigma^2), clamped
+        at VARIANCE_FLOOR."""
         v = k @ factor
         var = self.outputscale - np.einsum("mn,mn->m", v, v)
         if extra is not None:
             w = k @ extra
             var = var + np.einsum("mn,mn->m", w, w)
         if self.include_noise:
-            var = var + self.noise
+            var = var + (self.noise if noise is None else noise)
         if var.min() < VARIANCE_FLOOR:
             self.negative_variances += int((var < VARIANCE_FLOOR).sum())
             warnings.warn("GP variance below 1e-12 clamped (round-off)", stacklevel=3)
@@ -432,9 +449,9 @@ class GPPredictor(nn.Module):
         torch's per-op dispatch (~5 us an op) costs more than the arithmetic and numpy's (~1 us)
         does not. tests/test_predictor.py checks it equals `predict`.
         """
-        mean, k, _ = self.numpy_mean_and_kernel(x)
+        mean, k, _, noise = self.numpy_mean_and_kernel(x)
         *_, chol_inv_t, extra = self.numpy_state()
-        return mean, self.numpy_variance(k, chol_inv_t, extra)
+        return mean, self.numpy_variance(k, chol_inv_t, extra, noise)
 
     @torch.no_grad()
     def predict(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
@@ -453,13 +470,14 @@ class GPPredictor(nn.Module):
         check_tensor("x", x, (None,) * max(x.ndim, 1), self.alpha)
         k = self.cross_kernel(self.feature_map(x))  # (..., n)
         mean = self.mean + k @ self.alpha
-        if self.geometric is not None:
-            mean = mean + self.geometric(x)
+        geometry = self._geometry(x)
+        if geometry is not None:
+            mean = mean + geometry
         var = self.outputscale - (k @ self.chol_inv_t).square().sum(-1)
         if self.var_extra is not None:
             var = var + (k @ self.var_extra).square().sum(-1)
         if self.include_noise:
-            var = var + self.noise
+            var = var + self.noise_at(geometry)
         low = var < VARIANCE_FLOOR
         if low.any():
             self.negative_variances += int(low.sum())

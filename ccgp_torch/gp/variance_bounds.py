@@ -34,6 +34,7 @@ class Posterior(Protocol):
     kind: str
     outputscale: float
     noise: float
+    train_noise: torch.Tensor | None
     alpha: torch.Tensor
     train_scaled: torch.Tensor
     train_sq: torch.Tensor
@@ -42,10 +43,16 @@ class Posterior(Protocol):
         self,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]: ...
 
-    def numpy_mean_and_kernel(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]: ...
+    def numpy_mean_and_kernel(
+        self, x: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float | np.ndarray]: ...
 
     def numpy_variance(
-        self, k: np.ndarray, factor: np.ndarray, extra: np.ndarray | None = None
+        self,
+        k: np.ndarray,
+        factor: np.ndarray,
+        extra: np.ndarray | None = None,
+        noise: float | np.ndarray | None = None,
     ) -> np.ndarray: ...
 
 
@@ -101,12 +108,16 @@ class VarianceBounds:
             exact(rows) -> the exact variance at x[rows] (rows a bool mask or indices).
         """
         p = self.predictor
-        mean, k, xs = p.numpy_mean_and_kernel(x)
+        mean, k, xs, noise = p.numpy_mean_and_kernel(x)
+
+        def at(rows: np.ndarray) -> float | np.ndarray:  # the noise of those rows
+            return noise[rows] if isinstance(noise, np.ndarray) else noise
+
         if self.kind == "directions":
             factor = self.factor()
             assert factor is not None  # every model with the directions bound has one
-            var = p.numpy_variance(k, factor[:, :VARIANCE_BOUND_DIRECTIONS])
-            return mean, var, lambda rows: p.numpy_variance(k[rows], factor)
+            var = p.numpy_variance(k, factor[:, :VARIANCE_BOUND_DIRECTIONS], noise=noise)
+            return mean, var, lambda rows: p.numpy_variance(k[rows], factor, noise=at(rows))
         if self.kind != "subsets":
             raise ValueError(f"GPPredictor: this {self.predictor.kind} model has no variance bound")
         anchors, anchors_sq, subsets, factors = self.subsets()
@@ -114,9 +125,11 @@ class VarianceBounds:
         var = np.empty(len(xs))
         for anchor in np.unique(nearest):
             rows = nearest == anchor
-            var[rows] = p.numpy_variance(k[rows][:, subsets[anchor]], factors[anchor])
+            var[rows] = p.numpy_variance(
+                k[rows][:, subsets[anchor]], factors[anchor], noise=at(rows)
+            )
         chol_inv_t = p.numpy_state()[4]
-        return mean, var, lambda rows: p.numpy_variance(k[rows], chol_inv_t)
+        return mean, var, lambda rows: p.numpy_variance(k[rows], chol_inv_t, noise=at(rows))
 
     def factor(self) -> np.ndarray | None:
         """W (m, m) with V_lat = s^2 - ||k(x, C) W||^2: the factor F rotated so that its
@@ -137,7 +150,8 @@ class VarianceBounds:
     def subsets(self) -> tuple[np.ndarray, ...]:
         """The variance bound's anchors (A, F) (scaled features) and their squared norms (A,),
         each anchor's subset S_a (A, r) of training-pair indices and
-        F_a = chol(k(S_a, S_a) + noise I)^-T (A, r, r)."""
+        F_a = chol(k(S_a, S_a) + noise)^-T (A, r, r) (noise: sigma^2 I, or a geometric
+        noise's diagonal of those pairs)."""
         p = self.predictor
         if self._subsets is None:
             from linear_operator.functions import pivoted_cholesky
@@ -150,10 +164,12 @@ class VarianceBounds:
                 anchors = pivots[:count]
                 rank = min(VARIANCE_BOUND_RANK, len(xs))
                 subsets = torch.topk(kernel[anchors], rank, dim=1).indices  # nearest pairs
-                eye = torch.eye(rank, dtype=xs.dtype, device=xs.device)
+                noises = p.train_noise
+                if noises is None:
+                    noises = torch.full((len(xs),), p.noise, dtype=xs.dtype, device=xs.device)
                 factors = torch.stack(
                     [
-                        inverse_factor(kernel[s][:, s] + p.noise * eye, p.outputscale)[1]
+                        inverse_factor(kernel[s][:, s] + torch.diag(noises[s]), p.outputscale)[1]
                         for s in subsets
                     ]
                 )

@@ -55,7 +55,9 @@ class CertifiedValidator(EdgeValidator):
     the tau with F(tau) <= h_i + tol. F is concave (d_k is, for r >= 0) and increasing, so
     Newton's method on F(tau) = h_i + tol from tau = 0 stays below the root at every step (the
     tangent of a concave function lies above it): each iterate is a sound radius, a few
-    iterations are close to the best one.
+    iterations are close to the best one. A geometric noise (gp/noise.py) moves sigma by at
+    most L_sigma times d_geom's move, so h's by sqrt(2) c L_sigma gamma |t - t'| more: gamma is
+    multiplied by 1 + sqrt(2) c L_sigma (LipschitzCertificate.noise_lipschitz).
 
     Variance bound. Every radius above needs only a lower bound h_i <= h(t_i) at its point (the
     Lipschitz bound is of the true h), and a rejection needs h(t_i) < 0. So for a model with a
@@ -100,6 +102,8 @@ class CertifiedValidator(EdgeValidator):
         self.certificate = predictor.certificate()
         cert = self.certificate
         self.lipschitz = cert.mean_rkhs_norm + math.sqrt(2.0) * abs(self.c) * cert.std_lipschitz
+        # d_geom's rate moves the mean, and a geometric noise's sigma with it (docstring)
+        self.geometric_gain = 1.0 + math.sqrt(2.0) * abs(self.c) * cert.noise_lipschitz
         self.tol = tol
         self.max_evaluations = max_evaluations
         cpu = self.device.type == "cpu"
@@ -155,7 +159,7 @@ class CertifiedValidator(EdgeValidator):
         else:  # r^2 <= (s_xy |d xy|)^2 + (s_theta |d theta|)^2 per unit of arc length
             speed = math.hypot(float(scales[:2].max()), float(scales[2]) * turn_rate)
         geometric = self.certificate.geometric
-        rate = length * geometric.lipschitz if geometric else 0.0
+        rate = length * geometric.lipschitz * self.geometric_gain if geometric else 0.0
         if self.walk is not None and isinstance(interpolate, DubinsSegments):
             valid = self.walk.curve(interpolate, length * speed, rate)
             self._tally()
@@ -172,7 +176,7 @@ class CertifiedValidator(EdgeValidator):
         step = b - a
         rho = self.certificate.scaled_length(step)  # exact, ARD
         geometric = self.certificate.geometric
-        gamma = geometric.rate(step) if geometric else np.zeros(len(step))
+        gamma = geometric.rate(step) * self.geometric_gain if geometric else np.zeros(len(step))
         return self._decide_batch(lambda ids, t: a[ids] + t[:, None] * step[ids], rho, gamma)
 
     def _tally(self) -> None:

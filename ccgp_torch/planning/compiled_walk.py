@@ -71,6 +71,7 @@ def supports(predictor: GPPredictor) -> bool:
         _prior_kind(predictor) is not None
         and type(predictor.feature_map) in FEATURES
         and predictor.kind in ("exact", "sgpr")  # one variance factor (an SVGP's has two)
+        and predictor.noise_model is None  # one noise variance
     )
 
 
