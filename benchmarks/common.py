@@ -15,6 +15,7 @@ from ccgp_torch.config import LinearRobotConfig, WorldConfig
 from ccgp_torch.gp import ExactGPModel, GPPredictor, fit_exact_gp, freeze
 from ccgp_torch.gp.features import ClearanceFeatures
 from ccgp_torch.gp.geometric import GeometricMean
+from ccgp_torch.gp.noise import default_knots
 from ccgp_torch.robots import make_robot
 from ccgp_torch.worlds import World, load_world
 
@@ -66,11 +67,12 @@ def train_geometric_model(
 
 
 def train_clearance_model(
-    world: World, rows: int, seed: int = 0, iterations: int = 60
+    world: World, rows: int, seed: int = 0, iterations: int = 60, noise: str = "constant"
 ) -> GPPredictor:
     """A scene-independent model planning in `world`: an exact GP on the clearance features
     (geometric mean, swept_noise labels) fitted to `rows` pairs pooled from three other random
-    worlds (seeds 100 + 3 seed + k), its conformal quantiles from `rows` pairs of a fourth."""
+    worlds (seeds 100 + 3 seed + k), its conformal quantiles from `rows` pairs of a fourth;
+    `noise`: train's (constant, or geometric with the planar default knots)."""
     robot = make_robot(LinearRobotConfig())
     worlds = [random_world(5, 5, 100 + 3 * seed + k) for k in range(4)]
     pooled = []
@@ -78,17 +80,20 @@ def train_clearance_model(
         x, d = collect_pairs(robot, scene, rows // 3 if k < 3 else rows, seed + k, "true", 2.0,
                              0.5, 100, label="swept_noise")  # fmt: skip
         geometric = GeometricMean(robot, scene)
-        pooled.append((ClearanceFeatures(scene)(x), d - geometric(x), x, d))
-    inputs, residuals = (torch.cat([p[i] for p in pooled[:3]]) for i in (0, 1))
+        g = geometric(x)
+        pooled.append((ClearanceFeatures(scene)(x), d - g, g, x, d))
+    inputs, residuals, g = (torch.cat([p[i] for p in pooled[:3]]) for i in (0, 1, 2))
+    knots = default_knots("linear") if noise == "geometric" else None
     model, _ = fit_exact_gp(
-        inputs, residuals, iterations, 0.1, progress=False, prior_mean="geometric"
-    )
-    _, _, xc, dc = pooled[3]
+        inputs, residuals, iterations, 0.1, progress=False, prior_mean="geometric",
+        geometry=g, noise_knots=knots,
+    )  # fmt: skip
+    _, _, gc, xc, dc = pooled[3]
     held = freeze(model, False, ClearanceFeatures(worlds[3]), GeometricMean(robot, worlds[3]))
     predictor = freeze(
         model, features=ClearanceFeatures(world), geometric=GeometricMean(robot, world)
     )
-    predictor.calibrate(xc, dc, held.predict(xc))
+    predictor.calibrate(xc, dc, held.predict(xc), noise=held.noise_at(gc))  # worlds[3]'s noise
     return predictor
 
 

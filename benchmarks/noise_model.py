@@ -7,7 +7,9 @@ of d_geom, where a noise that is wrong near contact shows.
     python benchmarks/noise_model.py planar [--test-worlds 5] [--test-pairs 10000]
     python benchmarks/noise_model.py panda --mbm runs/mbm_shared_arm7 [--test-problems 5]
                                      [--motion-noise 1e-3] [--observation-noise 1e-4]
-                                     [--out noise_model.json]
+                                     [--train-set noise_floor=1e-6] [--out noise_model.json]
+
+`--train-set`: overrides of both models' train config (from the repository root).
 
 planar: the shipped scene model's configs (configs/collect/scenes.yaml's 30 scenes, collected
 into runs/scenes/data when absent; configs/train/scenes.yaml), tested in random worlds of the
@@ -92,7 +94,8 @@ def planar(args, root: Path) -> list[dict]:
         stages.run_collect(collect, data)
     models = {}
     for noise in ("constant", "geometric"):
-        train = load_config(TrainConfig, CONFIGS / "train" / "scenes.yaml", [f"noise={noise}"])
+        changes = [f"noise={noise}", *args.train_set]
+        train = load_config(TrainConfig, CONFIGS / "train" / "scenes.yaml", changes)
         stages.run_train(train, data, root / noise)
         models[noise] = load_checkpoint(root / noise)
     robot = make_robot(load_config(CollectConfig, CONFIGS / "collect" / "linear.yaml").robot)
@@ -126,7 +129,13 @@ def panda(args, root: Path) -> list[dict]:
         train = load_config(
             TrainConfig,
             CONFIGS / "train" / "panda_fk.yaml",
-            [f"noise={noise}", "holdout_fraction=0.5", "holdout_scenes=last", "train_rows=2000"],
+            [
+                f"noise={noise}",
+                "holdout_fraction=0.5",
+                "holdout_scenes=last",
+                "train_rows=2000",
+                *args.train_set,
+            ],
         )
         stages.run_train(train, fit + held, root / noise)
         models[noise] = load_checkpoint(root / noise)
@@ -155,6 +164,7 @@ def main() -> None:
     parser.add_argument("--test-problems", type=int, default=5)
     parser.add_argument("--motion-noise", type=float, default=1e-3)
     parser.add_argument("--observation-noise", type=float, default=1e-4)
+    parser.add_argument("--train-set", nargs="*", default=[], help="both models' overrides")
     parser.add_argument("--out", type=Path, default=None)
     args = parser.parse_args()
     began = time.perf_counter()

@@ -7,7 +7,7 @@ Models: exact GPs on `--rows` pairs from three random worlds (5 boxes + 5 circle
 constant prior mean, and with the geometric prior mean and split-conformal quantiles (swept
 labels; its edges include `--edges // 4` that graze box corners, where d_geom has a kink), and
 the scene-independent model (feature_map clearances, fitted in three other random worlds,
-calibrated in a fourth; the same kinds of edges);
+calibrated in a fourth; the same kinds of edges; with one noise and with noise geometric);
 and a synthetic GP with one narrow dip (0.05 m lengthscale) whose edges pass close to the dip,
 where sampling methods miss it. Truth: min of g on `--points` evenly spaced points per edge.
 A false accept is an edge a validator accepts whose brute-force minimum is below c (the
@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import argparse
 import time
+from functools import partial
 
 import numpy as np
 import torch
@@ -86,6 +87,7 @@ def main() -> None:
         for kind, train in (
             ("geometric + conformal", train_geometric_model),
             ("clearances (other worlds' model)", train_clearance_model),
+            ("clearances, geometric noise", partial(train_clearance_model, noise="geometric")),
         ):
             predictor = train(world, args.rows, seed=seed)
             c = predictor.threshold(DELTA)

@@ -8,7 +8,12 @@ from pathlib import Path
 from ccgp_torch.data import DATASET_FORMAT, read_dataset
 from ccgp_torch.errors import CcgpError
 from ccgp_torch.files import meta_format
-from ccgp_torch.gp.checkpoint import CHECKPOINT_FORMAT, CheckpointMeta, load_checkpoint
+from ccgp_torch.gp.checkpoint import (
+    CHECKPOINT_FORMAT,
+    CheckpointMeta,
+    Hyperparameters,
+    load_checkpoint,
+)
 from ccgp_torch.scenes import SCENES_FORMAT, read_scenes
 
 PRIOR_MEANS = {
@@ -16,6 +21,16 @@ PRIOR_MEANS = {
     "zero": "zero",
     "geometric": "geometric (the map's clearance)",
 }
+
+
+def _noise(hp: Hyperparameters) -> str:
+    """The noise variance, or a geometric noise's standard deviation at its knots."""
+    if hp.noise_knots is None or hp.noise_variances is None:
+        return f"noise {hp.noise:.4g}"
+    sd = ", ".join(
+        f"{v**0.5:.3g} at {k:g}" for k, v in zip(hp.noise_knots, hp.noise_variances, strict=True)
+    )
+    return f"geometric noise sd {sd} m of d_geom"
 
 
 def _calibration(meta: CheckpointMeta) -> str:
@@ -82,7 +97,8 @@ def _describe_checkpoint(path: Path) -> str:
         f"  prior mean: {PRIOR_MEANS[m.prior_mean]}, label: {m.label or 'not recorded'}, "
         f"calibration: {_calibration(m)}",
         f"  hyperparameters: lengthscale {[round(v, 4) for v in hp.lengthscale]}, "
-        f"outputscale {hp.outputscale:.4g}, noise {hp.noise:.4g}"
+        f"outputscale {hp.outputscale:.4g}, "
+        + _noise(hp)
         + (f", constant mean {hp.mean:.4g}" if m.prior_mean == "constant" else ""),
         f"  robot: {m.robot}, "
         + (f"world hash: {m.world_hash}" if not m.scenes else f"any world ({m.scenes} scenes)"),

@@ -13,16 +13,27 @@ import pytest
 import torch
 
 from ccgp_torch.collect import collect_pairs
-from ccgp_torch.config import TrainConfig, WorldConfig
+from ccgp_torch.config import CollectConfig, PlanConfig, TrainConfig, WorldConfig, load_config
 from ccgp_torch.errors import ConfigError
 from ccgp_torch.gp import fit_exact_gp, freeze, load_checkpoint, save_checkpoint
+from ccgp_torch.gp.checkpoint import read_calibration
 from ccgp_torch.gp.fit import exact_negative_mll
 from ccgp_torch.gp.geometric import GeometricMean
+from ccgp_torch.gp.loading import load_predictor
 from ccgp_torch.gp.noise import GeometricNoise, hat_basis
+from ccgp_torch.info import describe
 from ccgp_torch.planning.certified import CertifiedValidator
 from ccgp_torch.robots.planar import PlanarRobot
+from ccgp_torch.stages import run_collect, run_train
 from ccgp_torch.worlds import World
-from tests.helpers import assert_certified_sound, brute_min_g, linear_robot, random_edges
+from tests.helpers import (
+    REPO,
+    assert_certified_sound,
+    brute_min_g,
+    linear_robot,
+    random_edges,
+    write_yaml,
+)
 from tests.test_geometric import BOXES
 
 KNOTS = (0.0, 0.25, 0.5, 1.0, 2.0)
@@ -178,3 +189,33 @@ def test_certified_with_a_steep_noise_never_accepts_a_bad_edge(hetero):
         validator = CertifiedValidator(predictor, delta=delta)
         assert validator.walk is None and validator.geometric_gain > 1.2
         assert_certified_sound(validator, a, b, count=4001, truth=truth)
+
+
+def test_train_with_a_geometric_noise_calibrates_with_it(tmp_path):
+    """collect -> train (noise geometric) -> load: the checkpoint's cached calibration noise is
+    the noise at the held-out pairs, the loaded predictor is the fitted one, info shows it."""
+    world = write_yaml(tmp_path / "world.yaml", {"format_version": 1, **BOXES})
+    collect = load_config(
+        CollectConfig,
+        REPO / "configs" / "collect" / "linear.yaml",
+        [f"world={world}", "samples=400"],
+    )
+    run_collect(collect, tmp_path / "data")
+    train = load_config(
+        TrainConfig,
+        REPO / "configs" / "train" / "exact_rbf.yaml",
+        [f"world={world}", "noise=geometric", "iterations=10", "train_rows=200"],
+    )
+    run_train(train, tmp_path / "data", tmp_path / "model")
+    model, meta = load_checkpoint(tmp_path / "model")
+    calibration = read_calibration(tmp_path / "model")
+    loaded = World.from_config(WorldConfig.model_validate(BOXES))
+    geometric = GeometricMean(PlanarRobot(), loaded)
+    expected = model.noise_model(geometric(calibration.inputs)).detach()
+    torch.testing.assert_close(calibration.noise, expected)
+    plan = load_config(PlanConfig, REPO / "configs" / "plan" / "ccgp_rrt.yaml", [f"world={world}"])
+    predictor = load_predictor(tmp_path / "model", plan, loaded, linear_robot())
+    direct = freeze(model, geometric=geometric)
+    direct.calibrate(calibration.inputs, calibration.targets)  # the noise recomputed here
+    assert predictor.threshold(0.05) == pytest.approx(direct.threshold(0.05), rel=1e-12)
+    assert "geometric noise sd" in describe(tmp_path / "model")

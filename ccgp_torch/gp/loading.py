@@ -105,6 +105,11 @@ def frozen_predictor(
     cached = None
     if calibration.mean is not None and calibration.latent_variance is not None:
         cached = (calibration.mean.to(x), calibration.latent_variance.to(x))
+    if meta.hyperparameters.noise_knots is not None and calibration.noise is None:
+        raise CheckpointError(
+            f"{checkpoint}: a geometric noise's calibration needs its noise at the held-out "
+            "pairs (calibration_noise); retrain"
+        )
     noise = None if calibration.noise is None else calibration.noise.to(x)
     if inducing is None:
         predictor.calibrate(x, d, cached, meta.calibration_bins, noise)

@@ -8,6 +8,7 @@ model: exact
 prior_mean: geometric
 calibration: conformal
 feature_map: clearances
+noise: geometric          # the noise variance follows d_geom (results 12.4: nominal coverage near contact)
 kernel: rbf
 iterations: 100
 learning_rate: 0.1
