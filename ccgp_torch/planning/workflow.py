@@ -326,7 +326,7 @@ def finish(
     if len(result.states):
         reference = robot.reference_path(result.states, REPORT_SPACING)
     reference_g = reporter.g(reference) if len(reference) else np.zeros(0)
-    if bound is None and len(result.states):
+    if bound is None and result.solved:  # not of an approximate path short of the goal
         bound = plan_bound(config, predictor, world, robot, result.states)
     return PlanOutcome(
         config,
