@@ -106,6 +106,8 @@ def evaluate_world(
     rows = []
     for mean in MEANS:
         overrides = [*world_set, f"prior_mean={mean}", "calibration=conformal"]
+        if mean != "geometric":  # a noise that follows d_geom needs the geometric mean
+            overrides.append("noise=constant")
         overrides.append(f"train_rows={fit_rows}")
         train = load_config(TrainConfig, train_path, overrides)
         t0 = time.perf_counter()
