@@ -39,6 +39,7 @@ from ccgp_torch import stages
 from ccgp_torch.config import CollectConfig, TrainConfig, WorldConfig, load_config
 from ccgp_torch.data import read_dataset
 from ccgp_torch.gp import load_checkpoint
+from ccgp_torch.gp.geometric import GeometricMean
 from ccgp_torch.gp.loading import frozen_predictor
 from ccgp_torch.mbm import cache_dir, problems
 from ccgp_torch.robots import make_robot
@@ -54,24 +55,25 @@ BANDS = {"planar": (0.0, 0.25, 0.5, 1.0), "panda": (0.0, 0.005, 0.01, 0.025, 0.0
 NEAR = {"planar": 0.5, "panda": 0.05}
 
 
-def tally(predictor, x: torch.Tensor, d: torch.Tensor, bands) -> dict:
+def tally(predictor, x: torch.Tensor, d: torch.Tensor, d_geom: np.ndarray, bands) -> dict:
     """Per-pair NLL terms and, per delta, the pairs below the conformal bound, with each
-    pair's band of d_geom (index into `bands`' intervals; 0: in collision at the state)."""
+    pair's band of d_geom (its (n,) values at x; the index into `bands`' intervals, 0: in
+    collision at the state)."""
     mean, var = predictor.predict(x)
     nll = 0.5 * torch.log(2 * math.pi * var) + (d - mean).square() / (2 * var)
     below = {
         delta: (d < mean - math.sqrt(2) * predictor.threshold(delta) * var.sqrt()).numpy()
         for delta in DELTAS
     }
-    band = np.searchsorted(np.asarray(bands), predictor.geometric(x).numpy(), side="right")
-    return {"nll": nll.numpy(), "below": below, "band": band, "d_geom": predictor.geometric(x)}
+    band = np.searchsorted(np.asarray(bands), d_geom, side="right")
+    return {"nll": nll.numpy(), "below": below, "band": band, "d_geom": d_geom}
 
 
 def summarise(name: str, parts: list[dict], kind: str) -> dict:
     """One row: NLL overall and near a surface, coverage overall and per band (pooled)."""
     nll = np.concatenate([p["nll"] for p in parts])
     band = np.concatenate([p["band"] for p in parts])
-    near = np.concatenate([p["d_geom"].numpy() for p in parts]) < NEAR[kind]
+    near = np.concatenate([p["d_geom"] for p in parts]) < NEAR[kind]
     row: dict = {"noise": name, "pairs": len(nll), "nll": float(nll.mean())}
     row[f"nll < {NEAR[kind]} m"] = float(nll[near].mean())
     bands = BANDS[kind]
@@ -113,9 +115,10 @@ def planar(args, root: Path) -> list[dict]:
         )
         data_set = read_dataset(out)
         x, d = data_set.inputs.double(), data_set.distances.double()
+        d_geom = GeometricMean(robot, world)(x).numpy()  # once for both models
         for noise, (model, meta) in models.items():
             predictor = frozen_predictor(root / noise, model, meta, world, robot)
-            parts[noise].append(tally(predictor, x, d, BANDS["planar"]))
+            parts[noise].append(tally(predictor, x, d, d_geom, BANDS["planar"]))
     return [summarise(noise, parts[noise], "planar") for noise in models]
 
 
@@ -149,9 +152,10 @@ def panda(args, root: Path) -> list[dict]:
             scene = load_world_for("arm", collect.world)
             data_set = read_dataset(out / "data")
             x, d = data_set.inputs.double(), data_set.distances.double()
+            d_geom = GeometricMean(robot, scene)(x).numpy()  # once for both models (fcl)
             for noise, (model, meta) in models.items():
                 predictor = frozen_predictor(root / noise, model, meta, scene, robot)
-                parts[noise].append(tally(predictor, x, d, BANDS["panda"]))
+                parts[noise].append(tally(predictor, x, d, d_geom, BANDS["panda"]))
     return [summarise(noise, parts[noise], "panda") for noise in models]
 
 

@@ -167,12 +167,9 @@ class _GaussianNLL(torch.autograd.Function):
 
 
 def exact_negative_mll(model: ExactGPModel, x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
-    """The exact GP's negative log marginal likelihood per pair (GPyTorch's loss, faster)."""
-    kernel = model.covar_module(x).to_dense()
-    if model.noise_model is None:
-        kernel = kernel + model.likelihood.noise * torch.eye(len(x), dtype=x.dtype, device=x.device)
-    else:
-        kernel = kernel + torch.diag(model.train_noise())
+    """The exact GP's negative log marginal likelihood per pair (GPyTorch's loss, faster), of
+    K + diag(each training pair's noise variance: sigma^2, or sigma^2(d_geom))."""
+    kernel = model.covar_module(x).to_dense() + torch.diag(model.train_noise())
     return _GaussianNLL.apply(kernel, y - model.mean_module(x))
 
 
