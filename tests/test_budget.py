@@ -5,7 +5,7 @@ against planners and executions whose answers are known in closed form, and `ccg
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 from types import SimpleNamespace
 
 import numpy as np
@@ -112,6 +112,40 @@ def test_a_failed_verification_tightens_the_target_and_replans():
     assert checks[0].trials == 3000 and checks[0].risk_mc == pytest.approx(0.075)
     assert checks[0].risk_mc_upper > 0.075
     assert checks[-1].risk_mc_upper <= 0.05 and a.delta < 0.025
+
+
+def test_a_path_that_failed_verification_is_not_verified_again():
+    # The planner returns one path at every delta, whose executions fail 8 % with the first
+    # verification's seeds and never with later ones: retrying it until a batch passes would
+    # spend the verification's confidence once per try, so the path is refused instead.
+    # (Its bound follows the delta it was planned at, so the shrunk target is met again.)
+    problem = FakeProblem(bound=lambda d: 2 * d)
+    first_seeds = {budget.verification_seed(0, 0, look) for look in range(budget.VERIFY_LOOKS)}
+    planned = []
+
+    def plan(delta):
+        planned.append(delta)
+        result, validator = problem.plan(delta)
+        return replace(result, states=np.array([[0.0, 0.0], [1.0, 1.0]])), validator
+
+    def path_bound(states, target):
+        return SimpleNamespace(bound=problem.bound(planned[-1]))
+
+    def execute(states, trials, seed):
+        return np.arange(trials) >= (round(0.08 * trials) if seed in first_seeds else 0)
+
+    config = PlanConfig(
+        world="w.yaml",
+        start=(0.0, 0.0),
+        goal=(1.0, 1.0),
+        risk=0.05,
+        verify=VerifyConfig(trials=1000, required=True, rounds=3),
+    )
+    settings = budget.BudgetSettings.of(config, lowest_delta=0.0)
+    a = budget.plan_to_risk(settings, budget.Steps(plan, path_bound, problem.worst, execute))
+    assert [c.passed for c in a.verification] == [False]
+    assert isinstance(a.failure, VerificationError) and not a.result.solved
+    assert "1 round(s)" in str(a.failure)
 
 
 def test_verification_that_never_passes_is_a_verification_error():

@@ -5,6 +5,7 @@ and its bound against the Clopper-Pearson closed form."""
 
 from __future__ import annotations
 
+import fcl
 import numpy as np
 import pytest
 import torch
@@ -185,4 +186,60 @@ def test_the_compiled_arm_executions_fail_as_execute_paths_do(shelf):
     assert compiled_executions(arm, scene)
     ours = execution_success(arm, scene, states, 0.1, 2000, seed=1)
     torch_runs = execute_path(arm, scene, states, 1000, seed=2, waypoint_spacing=0.1)
+    _assert_same_failure(ours, torch_runs.success)
+
+
+# ------------------------------------------------------------------ an arm of cylinders
+@pytest.fixture(scope="module")
+def arm7():
+    """The shipped 7-DoF arm (capsules: cylinders with end spheres) in its table scene."""
+    robot = ArmRobotConfig(urdf="arm_7dof.urdf", motion_noise=1e-3, observation_noise=1e-4)
+    return make_robot(robot), load_world(REPO / "configs/worlds/arm7_table.yaml")
+
+
+def test_the_sphere_cover_contains_the_arms_cylinders(arm7):
+    # Points uniform in every cylinder lie in a cover sphere on the same link; so the cover's
+    # clearance is at most the arm's, and (measured) within 2 mm of it.
+    arm, scene = arm7
+    cover = arm.sphere_cover
+    assert cover is not None and cover.sphere_cover is cover
+    rng = np.random.default_rng(0)
+    spheres = [(link, pose[:3, 3], shape.radius) for link, shape, pose in cover.shapes]
+    cylinders = [s for s in arm.shapes if isinstance(s[1], fcl.Cylinder)]
+    assert cylinders and len(cover.shapes) > len(arm.shapes)
+    for link, cylinder, pose in cylinders:
+        r, half = cylinder.radius, cylinder.lz / 2
+        radius, angle = r * np.sqrt(rng.uniform(size=2000)), rng.uniform(0, 2 * np.pi, 2000)
+        local = np.c_[
+            radius * np.cos(angle), radius * np.sin(angle), rng.uniform(-half, half, 2000)
+        ]
+        points = local @ pose[:3, :3].T + pose[:3, 3]
+        own = [(c, R) for carrier, c, R in spheres if carrier == link]
+        inside = np.min([np.linalg.norm(points - c, axis=1) - R for c, R in own], axis=0)
+        assert inside.max() <= 1e-12
+    low, high = arm.state_bounds(scene).T
+    q = torch.as_tensor(rng.uniform(low, high, size=(1000, 7)))
+    theirs, ours = arm.clearance(scene, q).numpy(), cover.clearance(scene, q).numpy()
+    assert np.all(ours[theirs < 0] < 0)
+    free = theirs > 0
+    assert 0.05 < free.mean() < 0.95
+    assert np.all((theirs - ours)[free] >= -1e-12) and np.all((theirs - ours)[free] < 2e-3)
+
+
+@pytest.mark.slow
+def test_the_covered_arm_executions_fail_as_execute_paths_do(arm7):
+    # The 8.38 rad path the 7-DoF pipeline returned with collection seed 23 (it grazes the
+    # table: about half of its executions collide).
+    arm, scene = arm7
+    states = np.array(
+        [
+            [-2.5, 0.9, 0.0, 0.9, 0.0, 0.3, 0.0],
+            [-0.029, 1.205, 0.462, 0.541, 1.044, -0.17, 1.251],
+            [1.307, 1.107, -0.735, 0.03, -0.819, 1.39, 1.085],
+            [1.5, 0.3, 0.0, 0.9, 0.0, 0.3, 0.0],
+        ]
+    )
+    assert compiled_executions(arm, scene)
+    ours = execution_success(arm, scene, states, 0.1, 2000, seed=1)
+    torch_runs = execute_path(arm, scene, states, 150, seed=2, waypoint_spacing=0.1)
     _assert_same_failure(ours, torch_runs.success)

@@ -147,8 +147,8 @@ class PlannerSettings(Frozen):
         "near the budget), or Boole's bound over the tracker's steps with the calibrated "
         "(conformal) per-step probabilities, or with the GP's Gaussian Phi(-E[d] / sqrt(V)) "
         "(docs/results.md 10). auto = monte_carlo where executions run compiled (the linear "
-        "robot and the Dubins car in a world of boxes and circles, an arm made of spheres in a "
-        "scene), calibrated elsewhere.",
+        "robot and the Dubins car in a world of boxes and circles, an arm of spheres and "
+        "cylinders in a scene), calibrated elsewhere.",
     )
     verify: VerifyConfig | None = Field(
         None, description="With risk: verify the path by executions (null = the bound only)."

@@ -14,8 +14,8 @@ package's layers; within it the order is):
   leave (path.json, a sweep's rows) and the sweep's `Level`.
 - `execution`: executing a path many times with the noisy robot.
 - `compiled_executions`, `monte_carlo`: the path risk by executions in the world (the linear
-  robot, the Dubins car and a sphere arm compiled, one execution at a time; torch's
-  `execution` elsewhere), planning's default estimator where compiled.
+  robot, the Dubins car and an arm of spheres and cylinders compiled, one execution at a
+  time; torch's `execution` elsewhere), planning's default estimator where compiled.
 - `lqg_mp`: the LQG-MP baseline.
 - `budget`: planning to a path budget, an algorithm over the callables it is handed.
 - `workflow`: plan, execute and bound one path (`plan_and_execute`), what `ccgp plan` and

@@ -10,7 +10,9 @@ below Δ would mean a needlessly long path). A round that finds no path doubles 
 batches that stop once the verdict is clear, Bonferroni-corrected); with `verify.required`, a
 path whose Clopper-Pearson upper bound exceeds Δ is not returned: the target the bound must
 meet shrinks by Δ / upper and the allocation reruns, at most `verify.rounds` times (this
-catches model error the bound cannot see).
+catches model error the bound cannot see). A path that failed a verification is never chosen
+again: verifying the same path until one batch of executions passes it would spend the
+verification's confidence once per try.
 
 It is an algorithm over the three callables it is handed (`Steps`: plan at δ, bound a path,
 execute a path), so it imports neither the workflow that calls it nor the executor.
@@ -35,6 +37,7 @@ from ccgp_torch.seeds import verification_seed
 
 MAX_DELTA = 0.49  # a per-state delta below 1/2 (c(delta) > 0)
 VERIFY_LOOKS = 4  # batches of a verification, each a chance to stop early
+REJECTED_STEP = 0.9  # a path that failed verification: replan at 0.9 x the delta it uses
 LOOSE_HINT = (
     ", or estimate the risk by executions (risk_model: monte_carlo): the calibrated bound is "
     "loose (docs/results.md 10)"
@@ -162,19 +165,21 @@ def plan_to_risk(settings: BudgetSettings, steps: Steps[V]) -> Allocation[V]:
     rounds: list[AllocationRound] = []
     checks: list[Verification] = []
     chosen: _Candidate[V] | None = None
+    rejected: list[np.ndarray] = []  # the paths that failed a verification
     for v in range(verify.rounds if verify is not None and verify.required else 1):
-        chosen, last, delta = _allocate(settings, steps, target, delta, rounds)
+        chosen, last, delta = _allocate(settings, steps, target, delta, rounds, rejected)
         if chosen is None or verify is None:
             break
         check = _verify(settings, verify, steps, chosen, v)
         checks.append(check)
         if check.passed or not verify.required:
             break
+        rejected.append(chosen.result.states)
         # The model was optimistic by at least this factor on this path: ask more of its bound.
         target *= budget / check.risk_mc_upper
         delta = chosen.delta * budget / check.risk_mc_upper
     failure: CcgpError | None = None
-    if chosen is None:
+    if chosen is None and not checks:
         failure = NoSolutionError(
             f"field 'risk': no path with a risk bound within {target:g} after {len(rounds)} "
             f"rounds of {settings.planner} ({settings.planner_budget} each; per-state deltas "
@@ -183,7 +188,7 @@ def plan_to_risk(settings: BudgetSettings, steps: Steps[V]) -> Allocation[V]:
         )
     elif verify is not None and verify.required and not checks[-1].passed:
         failure = VerificationError(
-            f"field 'verify': no path passed verification within {verify.rounds} rounds (last: "
+            f"field 'verify': no path passed verification in {len(checks)} round(s) (last: "
             f"{checks[-1].failures} of {checks[-1].trials} executions failed, upper bound "
             f"{checks[-1].risk_mc_upper:.4f} > risk {budget:g}); raise risk or verify.rounds"
         )
@@ -208,10 +213,11 @@ def _allocate(
     target: float,
     delta: float,
     rounds: list[AllocationRound],
+    rejected: list[np.ndarray],
 ) -> tuple[_Candidate[V] | None, tuple[PlanResult, V, float], float]:
     """Iterative risk allocation to `target`, from `delta`, appending to `rounds`: the shortest
-    path whose bound is <= target (None if none), the last round's plan, and the delta a
-    further round would start from.
+    path whose bound is <= target and that is not one of the `rejected` paths (None if none),
+    the last round's plan, and the delta a further round would start from.
 
     Raises:
         PlanningError: no round could plan at all (e.g. the start fails every delta tried).
@@ -240,20 +246,23 @@ def _allocate(
         path_bound = steps.bound(result.states, target)
         bound = path_bound.bound
         rounds.append(AllocationRound(delta, True, result.length, bound, result.planning_time_s))
-        if bound <= target and (best is None or result.length < best.result.length):
+        fresh = not any(np.array_equal(result.states, path) for path in rejected)
+        if fresh and bound <= target and (best is None or result.length < best.result.length):
             best = _Candidate(delta, result, validator, path_bound)
-        if settings.tightness * target <= bound <= target:
+        if fresh and settings.tightness * target <= bound <= target:
             break
         if bound == 0.0 or (bound > target and delta <= lowest):
             break  # nothing to rescale by, or no lower delta to try
-        if bound < target and previous is not None and np.array_equal(previous, result.states):
+        same = previous is not None and np.array_equal(previous, result.states)
+        if fresh and bound < target and same:
             break  # a higher delta gave the same path: the planner has no riskier one to give
         previous = result.states
-        if bound > target:
+        if bound > target or not fresh:
             high = min(high, delta)
             # Rescale the delta the path uses (its worst waypoint's probability): a delta
-            # above it would accept the same path again.
-            delta = _between(min(delta, steps.worst(result.states)) * target / bound, low, high)
+            # above it would accept the same path again. A rejected path steps below it.
+            scale = target / bound if fresh else REJECTED_STEP
+            delta = _between(min(delta, steps.worst(result.states)) * scale, low, high)
         else:
             low = max(low, delta)
             delta = _between(delta * target / bound, low, high)

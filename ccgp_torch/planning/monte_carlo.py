@@ -14,11 +14,15 @@ one-sided Clopper-Pearson bound at `confidence`. Assumptions, stated once:
   of the one returned.
 The GP takes no part in the number.
 
-The linear robot and the Dubins car in a world of boxes and circles and an arm made of spheres
-in a Scene run compiled (compiled_executions.py: one execution at a time, each stopping at its
-first collision); the other robots and worlds run execution.execute_path (torch, batched: a
-mesh world, an arm with mesh geometry). Both draw their own noise from the seed; their
-failure rates agree in distribution (tests/test_monte_carlo.py).
+The linear robot and the Dubins car in a world of boxes and circles and an arm of spheres and
+cylinders in a Scene run compiled (compiled_executions.py: one execution at a time, each
+stopping at its first collision); the other robots and worlds run execution.execute_path
+(torch, batched: a mesh world, an arm with boxes). An arm's cylinders execute as the spheres
+that contain them (ArmRobot.sphere_cover: its clearance is at most the arm's, 1.5 mm less at
+most for the shipped arms' 5 cm links), so such an execution collides whenever the arm's
+would: the estimate is then of a slightly larger event, an upper bound of the arm's failure
+in distribution. Both draw their own noise from the seed; their failure rates agree in
+distribution (tests/test_monte_carlo.py).
 """
 
 from __future__ import annotations
@@ -88,10 +92,11 @@ def execution_success(
         assert isinstance(world, World)  # (for mypy)
         return _dubins_success(robot, world, waypoints, trials, seed)
     if isinstance(robot, ArmRobot):  # its joints track as the linear robot does
-        assert robot.joints is not None and robot.check_spacing is not None  # (for mypy)
-        assert isinstance(world, Scene)
-        tracker, planar, spacing = robot.joints, NO_DISC_GEOMETRY, robot.check_spacing
-        arm, reach = arm_arrays(None, robot, world)[:3], robot.geometry_reach
+        spheres = robot.sphere_cover  # (itself when made of spheres)
+        assert spheres is not None and spheres.joints is not None  # (for mypy)
+        assert spheres.check_spacing is not None and isinstance(world, Scene)
+        tracker, planar, spacing = spheres.joints, NO_DISC_GEOMETRY, spheres.check_spacing
+        arm, reach = arm_arrays(None, spheres, world)[:3], spheres.geometry_reach
     else:
         assert isinstance(robot, LinearRobot) and isinstance(world, World)  # (for mypy)
         tracker, planar, spacing = robot, world.disc_geometry(), 0.0
@@ -143,12 +148,13 @@ def _dubins_success(
 
 def compiled_executions(robot: Robot, world: World | Scene) -> bool:
     """Whether the robot's executions in `world` run compiled: the linear robot and the Dubins
-    car in a world of boxes and circles, and an arm made of spheres in a Scene (the
-    MotionBenchMaker Panda), thousands in milliseconds to a second where torch takes seconds
-    to minutes."""
+    car in a world of boxes and circles, and an arm of spheres and cylinders in a Scene (the
+    MotionBenchMaker Panda, the shipped arms: the cylinders as the spheres that contain them),
+    thousands in milliseconds to a second where torch takes seconds to minutes."""
     if isinstance(robot, ArmRobot):
         checks = robot.joints is not None and robot.check_spacing is not None
-        return checks and made_of_spheres(robot, world)
+        spheres = robot.sphere_cover
+        return checks and spheres is not None and made_of_spheres(spheres, world)
     planar = isinstance(robot, LinearRobot | DubinsRobot)
     return planar and isinstance(world, World) and not world.num_bodies
 

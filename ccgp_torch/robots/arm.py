@@ -31,6 +31,7 @@ from ccgp_torch.robots.urdf import (
     adjacent_pairs,
     carried_links,
     collision_shapes,
+    cover_cylinders,
     leaf_link,
     parse_urdf,
     quiet_parser,
@@ -345,6 +346,20 @@ class ArmRobot:
             np.ascontiguousarray(group_pairs.astype(np.int64)),
             np.r_[pair_start, len(order)].astype(np.int64),
         )
+
+    @cached_property
+    def sphere_cover(self) -> ArmRobot | None:
+        """This arm with every collision cylinder replaced by spheres that contain it
+        (urdf.cover_cylinders), the rest the same: itself when made of spheres, None when it
+        has boxes. Its clearance is at most this arm's at every configuration, so an execution
+        that collides here may not collide there, never the reverse."""
+        if self._shape_layout[2].all():
+            return self
+        text = cover_cylinders(self.urdf_text)
+        if text is None:
+            return None
+        args = (text, self.end_link, self.check_spacing)
+        return _rebuild(args, {**self._geometry(), **self.joint_settings})
 
     def clearance(self, world: World | Scene, states: torch.Tensor) -> torch.Tensor:
         """(..., J) configurations -> (...) signed distance between the arm's collision geometry

@@ -9,6 +9,7 @@ link they are rigid with, and MoveIt's SRDF (`disable_collisions`, a group's cha
 from __future__ import annotations
 
 import logging
+import math
 import re
 import xml.etree.ElementTree as ElementTree
 from collections.abc import Iterator
@@ -194,6 +195,47 @@ def collision_shapes(robot, place: dict[str, tuple]) -> list[tuple[str, str, obj
     if ignored:
         log.info("mesh collision geometry ignored beside primitives on %s", sorted(set(ignored)))
     return shapes
+
+
+def cover_cylinders(text: str, radius_share: float = 0.5) -> str | None:
+    """The URDF `text` with every collision cylinder replaced by spheres that contain it: for
+    a cylinder of radius r and length L, n = ceil(L / (radius_share r)) spheres on its axis, s
+    = L / n apart, each of radius sqrt(r^2 + (s/2)^2) (the sphere at the centre of a slab of
+    height s contains that slab's disc: its rim is sqrt(r^2 + (s/2)^2) away). The union
+    contains the cylinder, bulges past its side by r (sqrt(1 + (s/2r)^2) - 1) (3 % of r at the
+    default share) and past each flat end only within the ball of radius r around the end's
+    centre (a capsule's end sphere, as the shipped arms have). Spheres and meshes are kept;
+    None when a link has a box. Hand-written: no URDF tool spherizes primitives, and the
+    compiled executions of an arm need spheres (planning.monte_carlo)."""
+    root = ElementTree.fromstring(strip_declaration(text))
+    if root.find("link/collision/geometry/box") is not None:
+        return None
+    for link in root.iter("link"):
+        for collision in list(link.findall("collision")):
+            cylinder = collision.find("geometry/cylinder")
+            if cylinder is None:
+                continue
+            r, length = float(cylinder.get("radius", 0)), float(cylinder.get("length", 0))
+            origin = collision.find("origin")
+            pose = np.eye(4)
+            if origin is not None:
+                xyz = [float(v) for v in origin.get("xyz", "0 0 0").split()]
+                rpy = [float(v) for v in origin.get("rpy", "0 0 0").split()]
+                pose[:3, :3] = Rotation.from_euler("xyz", rpy).as_matrix()
+                pose[:3, 3] = xyz
+            count = max(1, math.ceil(length / (radius_share * r)))
+            step = length / count
+            radius = math.sqrt(r**2 + (step / 2) ** 2)
+            index = list(link).index(collision)
+            link.remove(collision)
+            for k in range(count):
+                centre = pose[:3, :3] @ [0.0, 0.0, -length / 2 + step * (k + 0.5)] + pose[:3, 3]
+                sphere = ElementTree.Element("collision")
+                ElementTree.SubElement(sphere, "origin", xyz=" ".join(f"{v:.17g}" for v in centre))
+                shape = ElementTree.SubElement(sphere, "geometry")
+                ElementTree.SubElement(shape, "sphere", radius=f"{radius:.17g}")
+                link.insert(index + k, sphere)
+    return ElementTree.tostring(root, encoding="unicode")
 
 
 def read_srdf(srdf: str | Path) -> ElementTree.Element:
