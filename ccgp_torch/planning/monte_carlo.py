@@ -18,11 +18,11 @@ The linear robot and the Dubins car in a world of boxes and circles and an arm o
 cylinders in a Scene run compiled (compiled_executions.py: one execution at a time, each
 stopping at its first collision); the other robots and worlds run execution.execute_path
 (torch, batched: a mesh world, an arm with boxes). An arm's cylinders execute as the spheres
-that contain them (ArmRobot.sphere_cover: its clearance is at most the arm's, 1.5 mm less at
-most for the shipped arms' 5 cm links), so such an execution collides whenever the arm's
-would: the estimate is then of a slightly larger event, an upper bound of the arm's failure
-in distribution. Both draw their own noise from the seed; their failure rates agree in
-distribution (tests/test_monte_carlo.py).
+that contain them (ArmRobot.sphere_cover: its clearance is at most the arm's, 0-1.7 mm less
+for the shipped 7-DoF arm on 4000 random configurations), so such an execution collides
+whenever the arm's would: the estimate is then of a slightly larger event, an upper bound of
+the arm's failure in distribution. Both draw their own noise from the seed; their failure
+rates agree in distribution (tests/test_monte_carlo.py).
 """
 
 from __future__ import annotations

@@ -15,6 +15,7 @@ import xml.etree.ElementTree as ElementTree
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
+from types import SimpleNamespace
 
 import fcl
 import numpy as np
@@ -216,13 +217,7 @@ def cover_cylinders(text: str, radius_share: float = 0.5) -> str | None:
             if cylinder is None:
                 continue
             r, length = float(cylinder.get("radius", 0)), float(cylinder.get("length", 0))
-            origin = collision.find("origin")
-            pose = np.eye(4)
-            if origin is not None:
-                xyz = [float(v) for v in origin.get("xyz", "0 0 0").split()]
-                rpy = [float(v) for v in origin.get("rpy", "0 0 0").split()]
-                pose[:3, :3] = Rotation.from_euler("xyz", rpy).as_matrix()
-                pose[:3, 3] = xyz
+            pose = origin_matrix(_xml_origin(collision.find("origin")))
             count = max(1, math.ceil(length / (radius_share * r)))
             step = length / count
             radius = math.sqrt(r**2 + (step / 2) ** 2)
@@ -236,6 +231,14 @@ def cover_cylinders(text: str, radius_share: float = 0.5) -> str | None:
                 ElementTree.SubElement(shape, "sphere", radius=f"{radius:.17g}")
                 link.insert(index + k, sphere)
     return ElementTree.tostring(root, encoding="unicode")
+
+
+def _xml_origin(element: ElementTree.Element | None) -> SimpleNamespace | None:
+    """A URDF <origin> element as the parser's origin (xyz, rpy), for origin_matrix."""
+    if element is None:
+        return None
+    read = {key: [float(v) for v in element.get(key, "0 0 0").split()] for key in ("xyz", "rpy")}
+    return SimpleNamespace(**read)
 
 
 def read_srdf(srdf: str | Path) -> ElementTree.Element:
