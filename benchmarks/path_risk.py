@@ -5,6 +5,7 @@
     python benchmarks/path_risk.py --config configs/plan/dubins_rrt.yaml \
         --model runs/dubins_risk/model --time 5      # any plan config and its checkpoint
     python benchmarks/path_risk.py --rows runs/mbm_risk   # the rows of a finished benchmark
+    python benchmarks/path_risk.py --rows runs/arm7_paths # or every `ccgp plan` folder there
 
 CCGP-MP (the config's planner and validator) between `--pairs` seeded random start/goal pairs
 of the config's world at each per-state δ; each solved path executed `--trials` times
@@ -20,8 +21,9 @@ compilation). The second table splits Boole's slack on paths with >= `--min-fail
 failures: the per-step factor (the bound over the executions' mean number of colliding steps)
 and the double count (that mean over the observed failure). With `--rows DIR`, the criteria
 of the estimate every rows.json under DIR recorded (`risk_bound`, by the run's risk_model,
-against its executions, the rows executed `--trials` times; benchmarks/mbm.py writes them),
-per family and planner.
+against its executions, the rows executed `--trials` times; benchmarks/mbm.py writes them)
+and every `ccgp plan` folder (path.json, metrics.json: per planner and per-state delta), per
+family and planner.
 """
 
 from __future__ import annotations
@@ -128,17 +130,29 @@ def _report_rows(root: Path, trials: int) -> None:
     """The criteria of the recorded estimates of the paths executed `trials` times, per family
     and planner, and over all."""
     rows = [r for f in sorted(root.rglob("rows.json")) for r in json.loads(f.read_text())]
+    rows += [_plan_row(f.parent) for f in sorted(root.rglob("metrics.json"))]
     rows = [r for r in rows if r.get("solved") and "risk_bound" in r and r["trials"] == trials]
     groups: dict[str, list[dict]] = {}
     for r in rows:
         path = {"failures": r["trials"] - r["successes"], "estimate": r["risk_bound"]}
         for key in (f"{r['family']}, {r['planner']}", f"all, {r['planner']}", "all"):
             groups.setdefault(key, []).append(path)
+    lengths = {round(r["length"], 2) for r in rows}
+    print(f"{len(rows)} paths, {len(lengths)} distinct lengths: {sorted(lengths)}")
     table = []
     for key, paths in sorted(groups.items(), key=lambda item: item[0].startswith("all")):
         row = _criteria(paths, ["estimate"], trials)[0]
         table.append({"group": key} | {k: v for k, v in row.items() if "ms" not in k})
     print(markdown_table(table, list(table[0])))
+
+
+def _plan_row(run: Path) -> dict:
+    """A `ccgp plan` run's folder as a row: its path record and executions, the family its
+    per-state delta."""
+    path, metrics = (json.loads((run / name).read_text()) for name in ("path.json", "metrics.json"))
+    executions = metrics.get("execution") or {"trials": 0, "successes": 0}
+    family = f"delta {path['delta']:g}"
+    return path | executions | {"family": family, "planner": path["planner"]}
 
 
 def _criteria(paths: list[dict], names: list[str], trials: int) -> list[dict]:

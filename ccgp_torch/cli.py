@@ -418,7 +418,7 @@ def _risk_line(outcome: PlanOutcome) -> str:
         line = (
             f"risk: {risk.failures} of {risk.trials} executions in the world collide, so the "
             f"path's collision probability is at most {100 * bound:.2f} % at "
-            f"{100 * risk.confidence:g} %"
+            f"{100 * risk.confidence:.4g} %"
         )
         how = "risk_model: monte_carlo"
     else:
@@ -433,6 +433,12 @@ def _risk_line(outcome: PlanOutcome) -> str:
         f"(per-state delta {outcome.config.delta:.4g})"
     )
     for v in outcome.verification:
+        if v.by_estimate:
+            line += (
+                f"; these executions verify it ({100 * v.confidence:g} % over every path the "
+                "rounds estimated)"
+            )
+            continue
         line += (
             f"; verified: {v.failures} of {v.trials} executions failed "
             f"({100 * v.risk_mc:.2f} %, at most {100 * v.risk_mc_upper:.2f} % at "

@@ -148,6 +148,59 @@ def test_a_path_that_failed_verification_is_not_verified_again():
     assert "1 round(s)" in str(a.failure)
 
 
+def _executing_problem(failure: float, seed: int, calls: list | None = None) -> budget.Allocation:
+    """plan_to_risk with an estimator that executes (Steps.executes): every path, whatever its
+    delta, fails with probability `failure`; `calls` collects each execution batch's seed."""
+    problem = FakeProblem(bound=lambda d: 2 * d)
+
+    def execute(states, trials, execution_seed):
+        if calls is not None:
+            calls.append((float(states[0, 0]), trials, execution_seed))
+        return np.random.default_rng(execution_seed).random(trials) >= failure
+
+    config = PlanConfig(
+        world="w.yaml",
+        start=(0.0, 0.0),
+        goal=(1.0, 1.0),
+        risk=0.05,
+        seed=seed,
+        verify=VerifyConfig(trials=400, required=True),
+    )
+    settings = budget.BudgetSettings.of(config, lowest_delta=0.0)
+    steps = budget.Steps(problem.plan, None, problem.worst, execute, executes=True)
+    return budget.plan_to_risk(settings, steps)
+
+
+def test_an_executing_estimator_verifies_each_path_and_nothing_after():
+    # Each estimated path gets its own fresh executions (the verification's seeds, one draw a
+    # path); the chosen path's are its verification record, and none follow the allocation.
+    calls = []
+    a = _executing_problem(0.01, seed=3, calls=calls)
+    assert a.failure is None and a.result.solved
+    (check,) = a.verification
+    drawn = {seed for _, _, seed in calls}
+    assert len(drawn) == len(calls)  # no batch of executions is used twice
+    expected = {
+        budget.verification_seed(3, draw, look)
+        for draw in range(len(a.rounds))
+        for look in range(budget.VERIFY_LOOKS)
+    }
+    assert drawn <= expected
+    chosen = [(trials, seed) for delta, trials, seed in calls if delta == a.result.states[0, 0]]
+    assert check.trials == sum(trials for trials, _ in chosen) and check.passed
+    assert check.confidence == 0.95 and check.risk_mc_upper <= 0.05
+
+
+def test_verifying_each_path_keeps_the_confidence_over_all_the_candidates():
+    # Every path fails 5.25 % > risk 5 %, and the allocation tries six of them: at 95 % each
+    # (no correction) some path passes in about 10 % of the seeds (checked: 41 of 400); at
+    # 1 - 5 % / rounds each, the returned path is over the budget in at most 5 %.
+    accepted = sum(_executing_problem(0.0525, seed).failure is None for seed in range(200))
+    assert accepted <= 10
+    # ...and the correction costs little where the paths are safe: 2 % paths pass.
+    assert all(_executing_problem(0.02, seed).failure is None for seed in range(20))
+
+
 def test_verification_that_never_passes_is_a_verification_error():
     verify = VerifyConfig(trials=500, required=True, rounds=2)
     a = _plan(FakeProblem(bound=lambda d: 2 * d, optimism=40.0), risk=0.05, verify=verify)

@@ -74,19 +74,23 @@ class VerifyConfig(Frozen):
         1000,
         gt=0,
         description="Executions of the path that verify it, at most: four batches, stopping "
-        "at the first whose upper bound is within the budget (or once none could be).",
+        "at the first whose upper bound is within the budget (or once none could be). With "
+        "risk_model monte_carlo every path the allocation estimates gets these, fresh, and they "
+        "are its verification: no executions follow.",
     )
     confidence: float = Field(
         0.95,
         gt=0,
         lt=1,
         description="Confidence of the verdict (each batch's Clopper-Pearson bound at 1 - (1 - "
-        "confidence) / 4, Bonferroni over the four looks).",
+        "confidence) / 4, Bonferroni over the four looks; with monte_carlo also over the "
+        "risk_rounds paths estimated).",
     )
     required: bool = Field(
         False,
         description="Return only a path whose upper bound is <= risk: else tighten the "
-        "allocation and replan (at most `rounds` times), then fail with exit code 4.",
+        "allocation and replan (at most `rounds` times), then fail with exit code 4 (with "
+        "monte_carlo a returned path has always passed).",
     )
     rounds: int = Field(3, ge=1, description="Verification rounds at most (with required).")
 

@@ -14,12 +14,21 @@ catches model error the bound cannot see). A path that failed a verification is 
 again: verifying the same path until one batch of executions passes it would spend the
 verification's confidence once per try.
 
-It is an algorithm over the three callables it is handed (`Steps`: plan at δ, bound a path,
-execute a path), so it imports neither the workflow that calls it nor the executor.
+When the estimator itself executes the path in the verification's world (Monte Carlo,
+`Steps.executes`), a second, separate test would only repeat the first with fewer executions.
+There every path the allocation estimates is verified instead: up to `verify.trials` fresh
+executions each, at confidence 1 - (1 - verify.confidence) / rounds, so that the shortest
+path within the budget keeps `verify.confidence` over all the candidates (Bonferroni over the
+rounds, each round's executions independent of the ones that chose it) and costs no
+executions after the allocation.
+
+It is an algorithm over the callables it is handed (`Steps`: plan at δ, bound a path, its
+worst waypoint, execute it), so it imports neither the workflow that calls it nor the executor.
 """
 
 from __future__ import annotations
 
+import itertools
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, replace
@@ -32,7 +41,7 @@ from ccgp_torch.config.planning import RiskModel
 from ccgp_torch.errors import CcgpError, NoSolutionError, PlanningError, VerificationError
 from ccgp_torch.planning.ompl import PlanResult
 from ccgp_torch.planning.records import AllocationRecord, VerificationRecord
-from ccgp_torch.planning.risk import PathRisk, observe_until
+from ccgp_torch.planning.risk import ObservedRisk, PathRisk, observe_until
 from ccgp_torch.seeds import verification_seed
 
 MAX_DELTA = 0.49  # a per-state delta below 1/2 (c(delta) > 0)
@@ -53,12 +62,13 @@ class Steps(Generic[V]):
     estimator's bound; the target it must meet, for an estimator that spends more where the
     verdict is close), `worst(states)` the largest per-state P(d < 0) the model gives along it (the
     delta the path uses), `execute(states, count, seed)` gives (count,) success flags of
-    executions in the true world."""
+    executions in the true world; `executes` says whether `bound` is such executions too."""
 
     plan: Callable[[float], tuple[PlanResult, V]]
     bound: Callable[[np.ndarray, float], PathRisk]
     worst: Callable[[np.ndarray], float]
     execute: Callable[[np.ndarray, int, int], np.ndarray]
+    executes: bool = False
 
 
 @dataclass(frozen=True)
@@ -113,7 +123,9 @@ class AllocationRound:
 @dataclass(frozen=True)
 class Verification:
     """One verification of a path: `failures` of `trials` executions, the upper bound at
-    `confidence`, and whether it is within the budget."""
+    `confidence`, whether it is within the budget, and whether these executions are the
+    allocation's own estimate of the path (an executing estimator: module docstring) rather
+    than executions after it."""
 
     delta: float
     trials: int
@@ -122,6 +134,7 @@ class Verification:
     risk_mc_upper: float
     confidence: float
     passed: bool
+    by_estimate: bool = False
 
     def record(self) -> VerificationRecord:
         """This verification as path.json and a sweep's row hold it (the same keys)."""
@@ -161,23 +174,14 @@ def plan_to_risk(settings: BudgetSettings, steps: Steps[V]) -> Allocation[V]:
     """
     budget, verify = settings.risk, settings.verify
     t0 = time.perf_counter()
-    target, delta = budget, budget / 2
     rounds: list[AllocationRound] = []
-    checks: list[Verification] = []
-    chosen: _Candidate[V] | None = None
-    rejected: list[np.ndarray] = []  # the paths that failed a verification
-    for v in range(verify.rounds if verify is not None and verify.required else 1):
-        chosen, last, delta = _allocate(settings, steps, target, delta, rounds, rejected)
-        if chosen is None or verify is None:
-            break
-        check = _verify(settings, verify, steps, chosen, v)
-        checks.append(check)
-        if check.passed or not verify.required:
-            break
-        rejected.append(chosen.result.states)
-        # The model was optimistic by at least this factor on this path: ask more of its bound.
-        target *= budget / check.risk_mc_upper
-        delta = chosen.delta * budget / check.risk_mc_upper
+    if verify is not None and steps.executes:
+        verifying = _verifying_each(settings, verify, steps)
+        chosen, last, _ = _allocate(settings, verifying, budget, budget / 2, rounds, [])
+        checks = [] if chosen is None else [_as_verification(chosen, verify)]
+        target = budget
+    else:
+        chosen, last, checks, target = _allocate_then_verify(settings, steps, rounds)
     failure: CcgpError | None = None
     if chosen is None and not checks:
         failure = NoSolutionError(
@@ -205,6 +209,67 @@ def plan_to_risk(settings: BudgetSettings, steps: Steps[V]) -> Allocation[V]:
         result = replace(result, solved=False)
     result = replace(result, planning_time_s=time.perf_counter() - t0)
     return Allocation(result, validator, delta, bound, tuple(rounds), tuple(checks), failure)
+
+
+def _allocate_then_verify(
+    settings: BudgetSettings, steps: Steps[V], rounds: list[AllocationRound]
+) -> tuple[_Candidate[V] | None, tuple[PlanResult, V, float], list[Verification], float]:
+    """Allocate to the model's bound, then verify the chosen path by fresh executions; with
+    `verify.required`, tighten the target and allocate again after a failure (module
+    docstring). Returns the chosen path (None if none), the last round's plan, the
+    verifications and the last target."""
+    budget, verify = settings.risk, settings.verify
+    target, delta = budget, budget / 2
+    checks: list[Verification] = []
+    rejected: list[np.ndarray] = []  # the paths that failed a verification
+    for v in range(verify.rounds if verify is not None and verify.required else 1):
+        chosen, last, delta = _allocate(settings, steps, target, delta, rounds, rejected)
+        if chosen is None or verify is None:
+            break
+        check = _verify(settings, verify, steps, chosen, v)
+        checks.append(check)
+        if check.passed or not verify.required:
+            break
+        rejected.append(chosen.result.states)
+        # The model was optimistic by at least this factor on this path: ask more of its bound.
+        target *= budget / check.risk_mc_upper
+        delta = chosen.delta * budget / check.risk_mc_upper
+    return chosen, last, checks, target
+
+
+def _verifying_each(settings: BudgetSettings, verify: VerifyConfig, steps: Steps[V]) -> Steps[V]:
+    """`steps` whose bound verifies each path it is asked about: up to verify.trials fresh
+    executions (their own seeds, one draw a path) in VERIFY_LOOKS batches, at confidence
+    1 - (1 - verify.confidence) / rounds (module docstring)."""
+    confidence = 1 - (1 - verify.confidence) / settings.rounds
+    draws = itertools.count()
+
+    def verified(states: np.ndarray, target: float) -> PathRisk:
+        draw = next(draws)
+
+        def run(count: int, look: int) -> np.ndarray:
+            return steps.execute(states, count, verification_seed(settings.seed, draw, look))
+
+        return observe_until(run, verify.trials, VERIFY_LOOKS, target, confidence)
+
+    return replace(steps, bound=verified)
+
+
+def _as_verification(chosen: _Candidate[V], verify: VerifyConfig) -> Verification:
+    """The chosen path's own executions as its verification (it passed: its bound is within
+    the budget); the confidence is the allocation's over all its candidates."""
+    seen = chosen.bound
+    assert isinstance(seen, ObservedRisk)  # (_verifying_each's bound)
+    return Verification(
+        chosen.delta,
+        seen.trials,
+        seen.failures,
+        seen.rate,
+        seen.upper,
+        verify.confidence,
+        True,
+        True,
+    )
 
 
 def _allocate(

@@ -29,6 +29,7 @@ class VerificationRecord(TypedDict):
     risk_mc_upper: float
     confidence: float
     passed: bool
+    by_estimate: bool
 
 
 class RiskRecord(TypedDict, total=False):

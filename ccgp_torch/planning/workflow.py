@@ -208,7 +208,7 @@ def plan_and_execute(
     def execute(states: np.ndarray, count: int, seed: int) -> np.ndarray:
         return execution_success(robot, world, states, config.waypoint_spacing, count, seed)
 
-    steps = Steps(plan_at, bound, worst, execute)
+    steps = Steps(plan_at, bound, worst, execute, config.risk_model == "monte_carlo")
     allocation = plan_to_risk(settings, steps)
     return finish(
         config.model_copy(update={"delta": allocation.delta}),

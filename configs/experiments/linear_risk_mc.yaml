@@ -1,8 +1,8 @@
 # Path-level risk with the default estimator (docs/results.md, section 10.7): linear_risk's
 # world, data, model and pairs, with every path's risk estimated by executions in the world
 # (risk_model: auto is monte_carlo for the linear robot). The budgeted planner allocates its
-# per-state delta to Δ = 1 % from that estimate and verifies its path with 1000 fresh
-# executions (required); LQG-MP and the per-state CCGP-MP* at two deltas give the other paths
+# per-state delta to Δ = 1 % from that estimate, each path it estimates verified by its own
+# up to 20,000 fresh executions (budget.py: 95 % over the rounds' paths); LQG-MP and the per-state CCGP-MP* at two deltas give the other paths
 # whose estimates are checked against 1000 observed executions each.
 # Run: ccgp evaluate configs/experiments/linear_risk_mc.yaml --out runs/linear_risk_mc
 format_version: 1
@@ -15,7 +15,7 @@ setups:
 planners:
   - {name: "CCGP-MP* (risk)", planner: RRTstar, validator: {kind: certified}, edges: 500,
      time: 20.0, budgeted: true, risk_rounds: 4,
-     verify: {trials: 1000, confidence: 0.95, required: true}}
+     verify: {trials: 20000, confidence: 0.95, required: true}}
   - {name: CCGP-MP*, planner: RRTstar, validator: {kind: certified}, edges: 500, time: 20.0}
   - {name: LQG-MP, method: lqg_mp, planner: RRT, candidates: 100, time: 1.0}
 full: {pairs: 200, trials: 1000, deltas: [0.01, 0.05], risks: [0.01]}
