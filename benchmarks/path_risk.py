@@ -21,9 +21,9 @@ compilation). The second table splits Boole's slack on paths with >= `--min-fail
 failures: the per-step factor (the bound over the executions' mean number of colliding steps)
 and the double count (that mean over the observed failure). With `--rows DIR`, the criteria
 of the estimate every rows.json under DIR recorded (`risk_bound`, by the run's risk_model,
-against its executions, the rows executed `--trials` times; benchmarks/mbm.py writes them)
-and every `ccgp plan` folder (path.json, metrics.json: per planner and per-state delta), per
-family and planner.
+against its executions, the rows executed `--trials` times; benchmarks/mbm.py writes them),
+every `ccgp plan` folder (path.json, metrics.json: per planner and per-state delta) and every
+`ccgp evaluate` results.json (per setup, planner and delta or budget), per family and planner.
 """
 
 from __future__ import annotations
@@ -130,15 +130,21 @@ def _report_rows(root: Path, trials: int) -> None:
     """The criteria of the recorded estimates of the paths executed `trials` times, per family
     and planner, and over all."""
     rows = [r for f in sorted(root.rglob("rows.json")) for r in json.loads(f.read_text())]
-    rows += [_plan_row(f.parent) for f in sorted(root.rglob("metrics.json"))]
+    rows += [_plan_row(f.parent) for f in sorted(root.rglob("path.json"))]
+    for f in sorted(root.rglob("results.json")):  # ccgp evaluate's rows
+        for r in json.loads(f.read_text()):
+            level = f", Δ = {r['risk']:g}" if r.get("risk") else ""
+            level += f", δ = {r['delta']:g}" if r.get("delta") and not level else ""
+            rows.append(r | {"family": r["setup"], "planner": r["planner"] + level})
     rows = [r for r in rows if r.get("solved") and "risk_bound" in r and r["trials"] == trials]
     groups: dict[str, list[dict]] = {}
     for r in rows:
         path = {"failures": r["trials"] - r["successes"], "estimate": r["risk_bound"]}
         for key in (f"{r['family']}, {r['planner']}", f"all, {r['planner']}", "all"):
             groups.setdefault(key, []).append(path)
-    lengths = {round(r["length"], 2) for r in rows}
-    print(f"{len(rows)} paths, {len(lengths)} distinct lengths: {sorted(lengths)}")
+    lengths = sorted({round(r["length"], 2) for r in rows})
+    listed = f": {lengths}" if len(lengths) <= 12 else ""
+    print(f"{len(rows)} paths, {len(lengths)} distinct lengths{listed}")
     table = []
     for key, paths in sorted(groups.items(), key=lambda item: item[0].startswith("all")):
         row = _criteria(paths, ["estimate"], trials)[0]
