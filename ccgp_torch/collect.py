@@ -24,6 +24,8 @@ from pathlib import Path
 
 import torch
 
+from ccgp_torch.config import CollectConfig
+from ccgp_torch.config.base import default
 from ccgp_torch.data import DatasetMeta, shard_is_complete, shard_name, write_manifest, write_shard
 from ccgp_torch.parallel import Backend, intra_op_threads, map_tasks
 from ccgp_torch.robots import Robot
@@ -49,7 +51,7 @@ def collect_rollouts(
     record_swept: bool = False,
     focus: torch.Tensor | None = None,
     focus_fraction: float = 0.0,
-    pair_order: str = "time",
+    pair_order: str = default(CollectConfig, "pair_order"),
 ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor | None]:
     """Roll out batches of robots along the robot's `training_paths` until `rows` pairs are
     collected: the linear robot and the arm along random straight lines (waypoints
@@ -161,7 +163,7 @@ def plan_dataset(
     robots_per_batch: int,
     shard_size: int,
     threads: int | None = 1,
-    pair_order: str = "time",
+    pair_order: str = default(CollectConfig, "pair_order"),
     meta: DatasetMeta,
 ) -> DatasetPlan:
     """The shards of `samples` pairs in the dataset directory `out` (created here).

@@ -111,7 +111,9 @@ def test_pair_order_rollouts_keeps_whole_rollouts_where_time_keeps_first_steps()
     common = {"seed": 0, "label_state": "true", "line_margin": 1.0, "waypoint_spacing": 0.5}
     common |= {"robots_per_batch": 40, "record_swept": True}
     for label in ("state", "swept"):
-        x, d, ids, swept = collect_rollouts(linear_robot(), world, 3000, label=label, **common)
+        x, d, ids, swept = collect_rollouts(
+            linear_robot(), world, 3000, label=label, pair_order="time", **common
+        )
         batch = int((ids < 40).sum())  # the first batch, whole, then more
         assert 200 < batch < 3000 - 40
         whole = {int(r): (x[ids == r], d[ids == r], swept[ids == r]) for r in ids[:batch]}

@@ -91,12 +91,13 @@ class CollectConfig(StageConfig, StageThreads):
     )
     robots_per_batch: int = Field(100, gt=0, description="Robots rolled out at once.")
     pair_order: Literal["time", "rollouts"] = Field(
-        "time",
+        "rollouts",
         description="Which of a batch's pairs a shard keeps when the batch has more than it "
-        "needs: `time`, every robot's first steps (a 1000-pair shard of 100 lines holds each "
-        "line's first ~10; the order of every shipped result), or `rollouts`, whole rollouts "
-        "one after another, as an execution makes them: its conformal quantiles cover whole "
-        "rollouts within 0.6 points where `time`'s miss up to 1.4 (docs/results.md, 9.2).",
+        "needs: `rollouts`, whole rollouts one after another, as an execution makes them (its "
+        "conformal quantiles cover whole rollouts within 0.6 points where `time`'s miss up to "
+        "1.4: docs/results.md, 9.2), or `time`, every robot's first steps (a 1000-pair shard "
+        "of 100 lines holds each line's first ~10; the default until 2026-12-21, the order of "
+        "the results measured before it).",
     )
     shard_size: int = Field(1000, gt=0, description="Pairs per dataset shard.")
     workers: int = Field(1, ge=1, description="Processes collecting shards (1 = in process).")
