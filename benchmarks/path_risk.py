@@ -138,13 +138,16 @@ def _report_rows(root: Path, trials: int) -> None:
             rows.append(r | {"family": r["setup"], "planner": r["planner"] + level})
     rows = [r for r in rows if r.get("solved") and "risk_bound" in r and r["trials"] == trials]
     groups: dict[str, list[dict]] = {}
+    distinct: dict[str, dict] = {}  # one row a path: plans that returned the same path agree
     for r in rows:
         path = {"failures": r["trials"] - r["successes"], "estimate": r["risk_bound"]}
         for key in (f"{r['family']}, {r['planner']}", f"all, {r['planner']}", "all"):
             groups.setdefault(key, []).append(path)
+        distinct.setdefault(json.dumps(np.round(r["states"], 6).tolist()), path)
+    groups["all, distinct paths"] = list(distinct.values())
     lengths = sorted({round(r["length"], 2) for r in rows})
     listed = f": {lengths}" if len(lengths) <= 12 else ""
-    print(f"{len(rows)} paths, {len(lengths)} distinct lengths{listed}")
+    print(f"{len(rows)} paths, {len(distinct)} distinct, {len(lengths)} lengths{listed}")
     table = []
     for key, paths in sorted(groups.items(), key=lambda item: item[0].startswith("all")):
         row = _criteria(paths, ["estimate"], trials)[0]

@@ -183,8 +183,8 @@ def test_swept_noise_labels_the_waypoint_with_what_the_noise_sweeps_beyond_the_n
     expected = robot.clearance(world, aims[mask]) + swept - nominal
 
     args = (robot, world, int(mask.sum()), 0, "true", 1.0, 0.5, 40)
-    x, labels, _, _ = collect_rollouts(*args, label="swept_noise")
-    swept_x, swept_labels, _, _ = collect_rollouts(*args, label="swept")
+    x, labels, _, _ = collect_rollouts(*args, label="swept_noise", pair_order="time")
+    swept_x, swept_labels, _, _ = collect_rollouts(*args, label="swept", pair_order="time")
     assert torch.equal(x, aims[mask]) and torch.equal(x, swept_x)
     torch.testing.assert_close(labels, expected, rtol=0, atol=1e-4)
     assert bool((labels >= swept_labels - 1e-12).all())
