@@ -112,7 +112,7 @@ def execution_success(
     )
     first, reached = tracked_trials(
         waypoints,
-        tracker.lqr_gain(),
+        lqr_gain(tracker),
         kalman_gains(tracker),
         noise,
         tracker.max_steps,
@@ -135,7 +135,7 @@ def _dubins_success(
     first, reached = dubins_trials(
         references,
         car.turn_rates(torch.as_tensor(references)).numpy(),
-        np.ascontiguousarray(car.lqr_gain()[0]),
+        np.ascontiguousarray(lqr_gain(car)[0]),
         np.array(settings + [min(width, car.search_window)], dtype=np.float64),
         np.array(car.control_noise, dtype=np.float64),
         np.array(car.observation_noise, dtype=np.float64),
@@ -157,6 +157,13 @@ def compiled_executions(robot: Robot, world: World | Scene) -> bool:
         return checks and spheres is not None and made_of_spheres(spheres, world)
     planar = isinstance(robot, LinearRobot | DubinsRobot)
     return planar and isinstance(world, World) and not world.num_bodies
+
+
+@lru_cache(maxsize=16)
+def lqr_gain(robot: LinearRobot | DubinsRobot) -> np.ndarray:
+    """The robot's LQR gain, once a robot (its Riccati solve took 0.5-5 ms a call, a third of
+    an estimate's time on the demo's path; shared, not to be written)."""
+    return robot.lqr_gain()
 
 
 @lru_cache(maxsize=16)
