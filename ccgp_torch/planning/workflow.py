@@ -61,7 +61,8 @@ class PlanOutcome:
         reference_g: (M,) g along it (the GP's view, for any planner).
         reporter: the dense validator that computed reference_g (counted apart from the
             planner's); pictures take their g-field from it.
-        bound: the model's path risk bound (ccgp_torch.planning.risk; None when there is no path).
+        bound: the path's risk by the estimator `risk_model` names (executions' upper bound, or
+            the model's Boole bound: plan_bound; None when there is no path).
         allocation: with `risk`, the rounds of the risk allocation (budget.AllocationRound).
         verification: with `risk` and `verify`, its rounds (budget.Verification).
         failure: with `risk`, why no path is returned (result.solved is then False); the
