@@ -193,7 +193,7 @@ def test_an_executing_estimator_verifies_each_path_and_nothing_after():
 
 def test_verifying_each_path_keeps_the_confidence_over_all_the_candidates():
     # Every path fails 5.25 % > risk 5 %, and the allocation tries six of them: at 95 % each
-    # (no correction) some path passes in about 10 % of the seeds (checked: 41 of 400); at
+    # (no correction) some path passes in about 10 % of the seeds (17 of these 200, checked); at
     # 1 - 5 % / rounds each, the returned path is over the budget in at most 5 %.
     accepted = sum(_executing_problem(0.0525, seed).failure is None for seed in range(200))
     assert accepted <= 10
