@@ -3,10 +3,10 @@
     python benchmarks/arm_cover.py runs/arm7_paths/seed-0-d0.05 [--torch 6000] [--compiled 40000]
 
 The plan folder's config and path; `--torch` executions by execution.execute_path (the arm's
-own cylinders, FCL; batches of 1000) and `--compiled` by the compiled tracker on
-ArmRobot.sphere_cover (monte_carlo's), each from its own seeds. The cover contains the arm, so
-its failure should be at least the arm's: the table gives both rates, the two-sided z of their
-difference, and where the first collisions fall along the execution (steps, in bins).
+own cylinders, FCL; batches of 1000) and `--compiled` by monte_carlo.compiled_outcomes (the
+compiled tracker on ArmRobot.sphere_cover), each from its own seeds. The cover contains the
+arm, so its failure should be at least the arm's: the table gives both rates, the two-sided z
+of their difference, and where the first collisions fall along the execution (steps, in bins).
 """
 
 from __future__ import annotations
@@ -21,14 +21,11 @@ import numpy as np
 from common import markdown_table
 
 from ccgp_torch.config import PlanConfig, load_config
-from ccgp_torch.planning.compiled_arm import arm_arrays
-from ccgp_torch.planning.compiled_executions import tracked_trials
 from ccgp_torch.planning.execution import execute_path
-from ccgp_torch.planning.monte_carlo import kalman_gains
+from ccgp_torch.planning.monte_carlo import compiled_outcomes
 from ccgp_torch.robots import ArmRobot, make_robot
 from ccgp_torch.stages import load_world_for
 from ccgp_torch.worlds import Scene
-from ccgp_torch.worlds.world import NO_DISC_GEOMETRY
 
 BATCH = 1000  # torch executions a batch (memory)
 
@@ -54,24 +51,7 @@ def main() -> None:
     torch_first, torch_s = np.concatenate(batches)[: args.torch], time.perf_counter() - began
 
     began = time.perf_counter()
-    cover = robot.sphere_cover
-    assert cover is not None and cover.joints is not None and cover.check_spacing is not None
-    tracker = cover.joints
-    noise = [tracker.motion_noise, tracker.observation_noise, tracker.initial_covariance]
-    settings = [math.sqrt(v) for v in noise] + [tracker.control_limit, tracker.goal_tolerance]
-    compiled_first, _ = tracked_trials(
-        np.ascontiguousarray(robot.reference_path(states, spacing)),
-        tracker.lqr_gain(),
-        kalman_gains(tracker),
-        np.array(settings),
-        tracker.max_steps,
-        args.compiled,
-        np.random.default_rng(99),
-        NO_DISC_GEOMETRY,
-        arm_arrays(None, cover, world)[:3],
-        np.ascontiguousarray(cover.geometry_reach, dtype=np.float64),
-        cover.check_spacing,
-    )
+    compiled_first, _ = compiled_outcomes(robot, world, states, spacing, args.compiled, 99)
     compiled_s = time.perf_counter() - began
 
     rates = [float((f >= 0).mean()) for f in (torch_first, compiled_first)]

@@ -87,10 +87,24 @@ def execution_success(
     a collision (execute_path's verdict; compiled where `compiled_executions` says)."""
     if not compiled_executions(robot, world):
         return execute_path(robot, world, states, trials, seed, waypoint_spacing).success
+    first, reached = compiled_outcomes(robot, world, states, waypoint_spacing, trials, seed)
+    return reached & (first < 0)
+
+
+def compiled_outcomes(
+    robot: Robot,
+    world: World | Scene,
+    states: np.ndarray,
+    waypoint_spacing: float,
+    trials: int,
+    seed: int,
+) -> tuple[np.ndarray, np.ndarray]:
+    """(trials,) each compiled execution's first colliding step (-1: none) and whether it
+    reached the goal, for a robot and world `compiled_executions` accepts."""
     waypoints = np.ascontiguousarray(robot.reference_path(states, waypoint_spacing))
     if isinstance(robot, DubinsRobot):
         assert isinstance(world, World)  # (for mypy)
-        return _dubins_success(robot, world, waypoints, trials, seed)
+        return _dubins_outcomes(robot, world, waypoints, trials, seed)
     if isinstance(robot, ArmRobot):  # its joints track as the linear robot does
         spheres = robot.sphere_cover  # (itself when made of spheres)
         assert spheres is not None and spheres.joints is not None  # (for mypy)
@@ -110,7 +124,7 @@ def execution_success(
             tracker.goal_tolerance,
         ]
     )
-    first, reached = tracked_trials(
+    return tracked_trials(
         waypoints,
         lqr_gain(tracker),
         kalman_gains(tracker),
@@ -123,16 +137,15 @@ def execution_success(
         np.ascontiguousarray(reach, dtype=np.float64),
         spacing,
     )
-    return reached & (first < 0)
 
 
-def _dubins_success(
+def _dubins_outcomes(
     car: DubinsRobot, world: World, references: np.ndarray, trials: int, seed: int
-) -> np.ndarray:
-    """execution_success of the Dubins car along its dense reference poses (W, 3)."""
+) -> tuple[np.ndarray, np.ndarray]:
+    """compiled_outcomes of the Dubins car along its dense reference poses (W, 3)."""
     width = len(references)
     settings = [car.speed, car.dt, car.max_turn_rate, car.goal_tolerance, car.step_limit(width)]
-    first, reached = dubins_trials(
+    return dubins_trials(
         references,
         car.turn_rates(torch.as_tensor(references)).numpy(),
         np.ascontiguousarray(lqr_gain(car)[0]),
@@ -143,7 +156,6 @@ def _dubins_success(
         np.random.default_rng(seed),
         world.disc_geometry(),
     )
-    return reached & (first < 0)
 
 
 def compiled_executions(robot: Robot, world: World | Scene) -> bool:
