@@ -245,14 +245,27 @@ def _verifying_each(settings: BudgetSettings, verify: VerifyConfig, steps: Steps
     draws = itertools.count()
 
     def verified(states: np.ndarray, target: float) -> PathRisk:
-        draw = next(draws)
-
-        def run(count: int, look: int) -> np.ndarray:
-            return steps.execute(states, count, verification_seed(settings.seed, draw, look))
-
-        return observe_until(run, verify.trials, VERIFY_LOOKS, target, confidence)
+        return _executions(settings, steps, states, verify.trials, target, confidence, next(draws))
 
     return replace(steps, bound=verified)
+
+
+def _executions(
+    settings: BudgetSettings,
+    steps: Steps[V],
+    states: np.ndarray,
+    trials: int,
+    target: float,
+    confidence: float,
+    draw: int,
+) -> ObservedRisk:
+    """Up to `trials` executions of the path against `target`, in VERIFY_LOOKS batches
+    (risk.observe_until), with the verification seeds of draw `draw`."""
+
+    def run(count: int, look: int) -> np.ndarray:
+        return steps.execute(states, count, verification_seed(settings.seed, draw, look))
+
+    return observe_until(run, trials, VERIFY_LOOKS, target, confidence)
 
 
 def _as_verification(chosen: _Candidate[V], verify: VerifyConfig) -> Verification:
@@ -352,14 +365,9 @@ def _verify(
     chosen: _Candidate[V],
     round_: int,
 ) -> Verification:
-    """Execute the chosen path up to verify.trials times (their own seeds) against the budget,
-    in VERIFY_LOOKS batches (risk.observe_until)."""
-
-    def run(count: int, look: int) -> np.ndarray:
-        seed = verification_seed(settings.seed, round_, look)
-        return steps.execute(chosen.result.states, count, seed)
-
-    observed = observe_until(run, verify.trials, VERIFY_LOOKS, settings.risk, verify.confidence)
+    """Execute the chosen path up to verify.trials times (their own seeds) against the budget."""
+    states, trials, budget = chosen.result.states, verify.trials, settings.risk
+    observed = _executions(settings, steps, states, trials, budget, verify.confidence, round_)
     return Verification(
         chosen.delta,
         observed.trials,
