@@ -145,9 +145,7 @@ def _report_rows(root: Path, trials: int) -> None:
             groups.setdefault(key, []).append(path)
         distinct.setdefault(json.dumps(np.round(r["states"], 6).tolist()), path)
     groups["all, distinct paths"] = list(distinct.values())
-    lengths = sorted({round(r["length"], 2) for r in rows})
-    listed = f": {lengths}" if len(lengths) <= 12 else ""
-    print(f"{len(rows)} paths, {len(distinct)} distinct, {len(lengths)} lengths{listed}")
+    print(f"{len(rows)} paths, {len(distinct)} distinct")
     table = []
     for key, paths in sorted(groups.items(), key=lambda item: item[0].startswith("all")):
         row = _criteria(paths, ["estimate"], trials)[0]
