@@ -13,7 +13,7 @@ from ccgp_torch.gp import GPPredictor
 from ccgp_torch.gp.features import ForwardKinematicsFeatures
 from ccgp_torch.gp.geometric import GeometricMean
 from ccgp_torch.planning.certified import CertifiedValidator
-from ccgp_torch.planning.compiled_arm import arm_arrays, curvature, local_rate
+from ccgp_torch.planning.compiled_arm import arm_arrays, axis_reach, curvature, local_rate
 from ccgp_torch.robots import make_robot
 from ccgp_torch.robots.arm import ArmRobot
 from ccgp_torch.worlds.scene import Scene
@@ -74,6 +74,40 @@ def test_the_local_rate_bounds_the_clearance_along_motions(panda, scene):
             worst = max(worst, float(np.max((d[i] - d[moved]) / allowed[moved])))
     assert np.median(ratio) < 0.8  # the local rate pays
     assert worst > 0.25  # the bound is not vacuous
+
+
+def test_the_axis_reach_is_each_joints_fastest_centre(panda, scene):
+    """axis_reach_j = max_c rho_j(c), and rho_j(c) is how fast centre c moves when joint j
+    turns at unit rate: central differences of the FK, which know nothing of the axes."""
+    chain, _, _, rates = arm_arrays(None, panda, scene)
+    carrier, locals_, _ = panda._shape_layout
+    q = motions(panda, 25, 0.1, seed=3)[0]
+
+    def centres(q: np.ndarray) -> np.ndarray:
+        frames = panda.transforms(q)[:, carrier]  # (m, S, 4, 4)
+        return np.einsum("msij,sj->msi", frames, locals_[:, :, 3])[..., :3]
+
+    h, expected = 1e-6, np.empty_like(q)
+    for j in range(q.shape[1]):
+        turn = np.eye(q.shape[1])[j] * h
+        speed = np.linalg.norm(centres(q + turn) - centres(q - turn), axis=-1) / (2 * h)
+        expected[:, j] = speed.max(1)
+    got = axis_reach(panda.transforms(q), chain[2], *rates[:4], q.shape[1])
+    np.testing.assert_allclose(got, expected, rtol=1e-6, atol=1e-9)
+
+
+def test_the_axis_reach_bounds_the_clearance_near_a_configuration(panda, scene):
+    """d(q) >= d(w) - (sum_j |q_j - w_j| axis_reach_j(w) + B / 2) (compiled_executions'
+    screen) for q up to 0.15 rad from w, the bound attained to a fair share somewhere."""
+    chain, _, _, rates = arm_arrays(None, panda, scene)
+    w, q = motions(panda, 400, 0.15, seed=4)
+    reach = axis_reach(panda.transforms(w), chain[2], *rates[:4], w.shape[1])
+    bend = np.array([curvature(g, rates[1], rates[4]) for g in q - w])
+    allowed = (np.abs(q - w) * reach).sum(1) + 0.5 * bend
+    d_w, d_q = (panda.clearance(scene, torch.as_tensor(x)).numpy() for x in (w, q))
+    assert np.all(d_q >= d_w - allowed - 1e-12)
+    assert np.max((d_w - d_q) / allowed) > 0.3  # not vacuous
+    assert np.median(allowed / (np.abs(q - w) @ panda.geometry_reach)) < 0.8  # it pays
 
 
 @pytest.fixture(scope="module", params=[0.6, 20.0], ids=["short", "long"])

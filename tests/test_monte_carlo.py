@@ -12,13 +12,17 @@ import torch
 from scipy.stats import norm
 
 from ccgp_torch.config import ArmRobotConfig, SceneConfig, WorldConfig, validate_config
-from ccgp_torch.planning.compiled_arm import arm_arrays
+from ccgp_torch.planning.compiled_arm import (
+    arm_arrays,
+    arm_clearances,
+    dense_reference,
+    sample_count,
+    unsure,
+)
 from ccgp_torch.planning.compiled_executions import (
-    _arm_step_collides,
     _blocks,
     _nearest,
     _segment_collides,
-    dense_reference,
 )
 from ccgp_torch.planning.execution import execute_path
 from ccgp_torch.planning.monte_carlo import (
@@ -54,13 +58,23 @@ def test_the_segment_test_is_the_sign_of_the_segment_distance(radius):
 
 
 def test_the_nearest_waypoint_is_the_brute_force_argmin():
+    # Along a wandering x, with the lazy block bounds kept from step to step as the tracker
+    # keeps them (and the target moving ahead as it does).
     rng = np.random.default_rng(1)
-    for _ in range(200):
-        waypoints = np.cumsum(rng.normal(0.0, 0.5, (int(rng.integers(1, 60)), 2)), axis=0)
+    for _ in range(100):
+        waypoints = np.cumsum(rng.normal(0.0, 0.5, (int(rng.integers(1, 120)), 2)), axis=0)
         waypoints[rng.integers(len(waypoints))] = waypoints[0]  # a tie: the first one wins
-        x, target = rng.normal(0.0, 2.0, 2), int(rng.integers(len(waypoints)))
-        gaps = ((waypoints[target:] - x) ** 2).sum(-1)
-        assert _nearest(waypoints, *_blocks(waypoints), x, target) == target + gaps.argmin()
+        centres, spans = _blocks(waypoints)
+        kept = rng.random() < 0.8  # bounds kept from step to step, or none kept
+        keys, travel, target = np.full(len(centres) if kept else 0, -np.inf), 0.0, 0
+        x = rng.normal(0.0, 2.0, 2)
+        for _ in range(40):
+            step = rng.normal(0.0, rng.choice([0.01, 0.3, 2.0]), 2)
+            x, travel = x + step, travel + float(np.linalg.norm(step))
+            target = min(len(waypoints) - 1, target + int(rng.integers(0, 2)))
+            gaps = ((waypoints[target:] - x) ** 2).sum(-1)
+            found = _nearest(waypoints, centres, spans, x, target, keys, travel)
+            assert found == target + gaps.argmin()
 
 
 def test_the_compiled_executions_fail_as_execute_paths_do():
@@ -156,18 +170,20 @@ def test_the_screened_arm_check_is_the_sampled_check(shelf):
     arm, scene = shelf
     rng = np.random.default_rng(2)
     low, high = arm.state_bounds(None).T
-    arrays = arm_arrays(None, arm, scene)[:3]
-    reach = np.ascontiguousarray(arm.geometry_reach)
+    arrays = arm_arrays(None, arm, scene)
     verdicts = []
     for _ in range(12):
         a = rng.uniform(low, high)
         waypoints = densify(np.array([a, np.clip(a + rng.normal(0, 0.5, 7), low, high)]), 0.1)
-        dense, clearances = dense_reference(waypoints, arrays)
+        dense, clearances, reach = dense_reference(waypoints, arrays)
         for _ in range(20):
             target = int(rng.integers(len(waypoints)))
             start = waypoints[target] + rng.normal(0.0, 0.04, 7)
             end = start + rng.normal(0.0, 0.04, 7)
-            ours = _arm_step_collides(start, end, target, dense, clearances, reach, 0.02, arrays)
+            count, out, hint = sample_count(start, end, 0.02), np.empty((64, 7)), np.zeros(1, int)
+            screen = (dense, clearances, reach, arrays[3][1], arrays[3][4], hint, out)
+            doubtful = unsure(start, end, 0, count, target, *screen)
+            ours = doubtful > 0 and arm_clearances(out[:doubtful], arrays).min() < 0.0
             sampled = arm.swept_clearance(scene, torch.as_tensor(start), torch.as_tensor(end))
             verdicts.append((ours, bool(sampled < 0)))
     ours, truth = np.array(verdicts).T

@@ -1,5 +1,6 @@
-r"""What the compiled walk (compiled_walk.py) reads of an arm, and the local rate of an arm's
-clearance that lets it certify longer stretches near obstacles.
+r"""What the compiled walk (compiled_walk.py) reads of an arm, the local rate of an arm's
+clearance that lets it certify longer stretches near obstacles, and the screen by which the
+compiled executions skip most of an arm's collision checks.
 
 The walk evaluates an arm's fk features and its geometric prior mean from one FK of its
 compiled chain (robots/fk.py) a point, the clearance of an arm made of spheres by
@@ -29,6 +30,18 @@ A = max_c A_c (`local_rate`), |d_geom(t) - d_geom(t_i)| <= A tau + B tau^2 / 2 f
 |t - t_i| <= tau. (Splitting the terms by value, so that only the spheres near the clearance
 count, took 10-15 % fewer points on MotionBenchMaker edges at more cost a point.)
 (tests/test_compiled_arm.py checks the bound against dense clearances along motions.)
+
+Screen. The compiled executions (compiled_executions.py) check an arm's configuration only
+when a bound says it may collide (`unsure`): along the straight motion from a configuration w
+to q, the clearance changes by at most A + B / 2 (the local rate above at tau = 1, with
+A <= sum_j |q_j - w_j| max_c rho_j(c, w), each sphere centre's distance from joint j's axis
+at w: `axis_reach`), so clearance(q) >= clearance(w) - that. With w on a dense reference
+near the step's target (SPLIT points a waypoint segment, their clearances and axis reaches
+computed once a call: `dense_reference`), most configurations of a path that keeps a few
+centimetres clear need no FK. (The global rate, sum_j R_j |dq_j| with R_j the farthest any
+centre beyond joint j can be from it in any configuration, is about twice as large for the
+Panda's first joints: R 1.11 m, axis reach 0.67 and 0.57 m median along the Panda
+tutorial's path.)
 """
 
 from __future__ import annotations
@@ -39,8 +52,11 @@ import numba
 import numpy as np
 
 from ccgp_torch.robots.arm import ArmRobot
+from ccgp_torch.robots.arm_collision import sphere_clearance
+from ccgp_torch.robots.fk import _forward_kinematics
 from ccgp_torch.worlds import Scene
 
+SPLIT = 8  # points of the dense reference an arm's waypoint segment (the screen)
 _INT, _NO_INT, _PAIRS = np.zeros(0, np.int64), np.zeros(1, np.int64), np.zeros((0, 2), np.int64)
 _F1, _F2, _F3 = np.zeros(0), np.zeros((0, 3)), np.zeros((0, 3, 3))
 _NO_CHAIN = (_INT, _INT, _F2, np.zeros((0, 4, 4)), _INT, _INT)
@@ -148,6 +164,41 @@ def local_rate(frames, step, axes, moved, joints, carrier, offsets):
 
 
 @numba.njit(cache=True)
+def axis_reach(frames, axes, moved, joints, carrier, offsets, dim):
+    """(m, F, 4, 4) frames -> (m, dim) for each state coordinate joints[j]: the farthest any
+    sphere centre beyond joint j lies from its axis, max_c rho_j(c). For any straight motion
+    `step` from that configuration, A <= sum_j |step_j| axis_reach_j (each A_c of the module
+    docstring is a sum of such terms), which needs no FK of the step: what the compiled
+    executions screen a step's configurations with (compiled_executions.py)."""
+    m, count, joints_count = frames.shape[0], len(carrier), len(moved)
+    out = np.zeros((m, dim))
+    for i in range(m):
+        for j in range(joints_count):
+            f = moved[j]
+            a0 = frames[i, f, 0, 0] * axes[f, 0] + frames[i, f, 0, 1] * axes[f, 1]
+            a1 = frames[i, f, 1, 0] * axes[f, 0] + frames[i, f, 1, 1] * axes[f, 1]
+            a2 = frames[i, f, 2, 0] * axes[f, 0] + frames[i, f, 2, 1] * axes[f, 1]
+            a0 += frames[i, f, 0, 2] * axes[f, 2]
+            a1 += frames[i, f, 1, 2] * axes[f, 2]
+            a2 += frames[i, f, 2, 2] * axes[f, 2]
+            for s in range(count):
+                g = carrier[s]
+                if g < f:
+                    continue  # a centre before joint j: the joint does not move it
+                p0, p1, p2 = offsets[s, 0], offsets[s, 1], offsets[s, 2]
+                d0 = frames[i, g, 0, 0] * p0 + frames[i, g, 0, 1] * p1 + frames[i, g, 0, 2] * p2
+                d1 = frames[i, g, 1, 0] * p0 + frames[i, g, 1, 1] * p1 + frames[i, g, 1, 2] * p2
+                d2 = frames[i, g, 2, 0] * p0 + frames[i, g, 2, 1] * p1 + frames[i, g, 2, 2] * p2
+                d0 += frames[i, g, 0, 3] - frames[i, f, 0, 3]
+                d1 += frames[i, g, 1, 3] - frames[i, f, 1, 3]
+                d2 += frames[i, g, 2, 3] - frames[i, f, 2, 3]
+                along = d0 * a0 + d1 * a1 + d2 * a2
+                off = math.sqrt(max(d0 * d0 + d1 * d1 + d2 * d2 - along * along, 0.0))
+                out[i, joints[j]] = max(out[i, joints[j]], off)
+    return out
+
+
+@numba.njit(cache=True)
 def curvature(step, joints, reach):
     """B of the module docstring: sum_j |step_j| sum_{k > j} R_k |step_k| (joint k turns
     state coordinate joints[k], in the chain's order)."""
@@ -157,3 +208,73 @@ def curvature(step, joints, reach):
         total += before * reach[k] * turn
         before += turn
     return total
+
+
+@numba.njit(cache=True)
+def arm_clearances(states, arm):
+    """(m, J) configurations -> (m,) the sphere arm's clearance (`arm`: compiled_arm's
+    arm_arrays, chain, spheres, scene and rates)."""
+    return sphere_clearance(_forward_kinematics(states, *arm[0]), *arm[1], *arm[2])
+
+
+@numba.njit(cache=True)
+def dense_reference(waypoints, arm):
+    """((P, J), (P,), (P, J)) SPLIT points a waypoint segment of the reference path, the
+    arm's clearance and its axis reach at each: what `unsure` bounds the clearance from."""
+    points = np.empty(((len(waypoints) - 1) * SPLIT + 1, waypoints.shape[1]))
+    for k in range(len(waypoints) - 1):
+        for i in range(SPLIT):
+            for j in range(waypoints.shape[1]):
+                step = waypoints[k + 1, j] - waypoints[k, j]
+                points[k * SPLIT + i, j] = waypoints[k, j] + (i / SPLIT) * step
+    for j in range(waypoints.shape[1]):
+        points[-1, j] = waypoints[-1, j]
+    frames = _forward_kinematics(points, *arm[0])
+    clearances = sphere_clearance(frames, *arm[1], *arm[2])
+    moved, joints, carrier, offsets = arm[3][:4]
+    reach = axis_reach(frames, arm[0][2], moved, joints, carrier, offsets, waypoints.shape[1])
+    return points, clearances, reach
+
+
+@numba.njit(cache=True)
+def sample_count(a, b, check_spacing):
+    """How many configurations ArmRobot.swept_clearance checks on the motion a -> b."""
+    step = 0.0
+    for j in range(len(a)):
+        step = max(step, abs(b[j] - a[j]))
+    return max(2, int(math.ceil(step / check_spacing)) + 1)
+
+
+@numba.njit(cache=True)
+def unsure(a, b, begin, count, target, dense, clearances, reach, joints, centre_reach, hint, out):
+    """The configurations begin..count-1 of the `count` of the sampled check of the arm's
+    motion a -> b that the dense reference cannot clear, written to out[:n]; n. A
+    configuration q is clear if some point w of the reference near the step's target has
+    clearance(w) > A + B / 2 for the motion w -> q (module docstring; `reach`: the dense
+    points' axis reaches). The scan of w starts at hint[0], the point that cleared the last
+    configuration (consecutive ones are near each other), and wraps around: the verdict does
+    not depend on the order."""
+    low = max(0, (target - 2) * SPLIT)
+    high = min(len(dense), (target + 1) * SPLIT + 1)
+    unsure = 0
+    for i in range(begin, count):
+        t = i / (count - 1)
+        for j in range(len(a)):
+            out[unsure, j] = a[j] + t * (b[j] - a[j])
+        first = min(max(hint[0], low), high - 1)
+        clear = False
+        for n in range(high - low):
+            w = first + n if first + n < high else first + n - (high - low)
+            linear, bend, before = 0.0, 0.0, 0.0
+            for k in range(len(joints)):  # A's bound and B (curvature), in chain order
+                j = joints[k]
+                turn = abs(out[unsure, j] - dense[w, j])
+                linear += reach[w, j] * turn
+                bend += before * centre_reach[k] * turn
+                before += turn
+            if clearances[w] > linear + 0.5 * bend:
+                clear, hint[0] = True, w
+                break
+        if not clear:
+            unsure += 1
+    return unsure

@@ -6,11 +6,14 @@ in a world of boxes and circles (World.segment_distance's sign) and for an arm m
 spheres in a Scene (ArmRobot.swept_clearance: configurations at most check_spacing apart on
 each step's straight motion, arm_collision.sphere_clearance).
 
-An arm's configuration is checked only when a bound says it may collide: the clearance changes
-no faster than gamma(dq) = sum_j R_j |dq_j| (ArmRobot.clearance_rate, for every configuration),
-so clearance(q) >= clearance(w) - gamma(q - w) for any configuration w. With w on a dense
-reference near the step's target (SPLIT points a waypoint segment, their clearances computed
-once a call), most configurations of a path that keeps a few centimetres clear need no FK.
+An arm's configuration is checked only when a bound says it may collide (compiled_arm's
+screen).
+
+Per step the screen and the tracker are most of an estimate's time (benchmarks/risk_cost.py),
+so the loops avoid what costs there: gains without off-diagonal terms skip them, the
+nearest-waypoint search keeps its block bounds from step to step, the screen's scan starts
+where the last configuration was cleared, and a step's first configuration (the last one's
+end) is not checked again.
 """
 
 from __future__ import annotations
@@ -20,11 +23,11 @@ import math
 import numba
 import numpy as np
 
-from ccgp_torch.robots.arm_collision import sphere_clearance
-from ccgp_torch.robots.fk import _forward_kinematics
+from ccgp_torch.planning.compiled_arm import arm_clearances, dense_reference, sample_count, unsure
 
 BLOCK = 8  # waypoints per ball of the tracker's nearest-waypoint search
-SPLIT = 8  # points of the dense reference an arm's waypoint segment
+LAZY_BLOCKS = 8  # blocks from which the search keeps its bounds from step to step
+LAZY_SLACK = 1e-9  # how far below its lazy bound a block's distance may be (rounding)
 
 
 @numba.njit(cache=True)
@@ -100,15 +103,29 @@ def _blocks(waypoints):
 
 
 @numba.njit(cache=True)
-def _nearest(waypoints, centres, spans, x, target):
+def _nearest(waypoints, centres, spans, x, target, keys, travel):
     """The first index k >= target of the waypoint nearest to x (LinearRobot.track's argmin),
-    scanning only the blocks whose ball comes nearer than the best so far."""
-    nearest, best = target, np.inf
+    scanning only the blocks whose ball comes nearer than the best so far.
+
+    Lazily: a block's distance bound r_b = |c_b - x| - span_b, once computed, is kept as
+    keys[b] = r_b + travel (travel: how far x has moved in all, since keys were reset), so
+    that keys[b] - travel is still a lower bound at a later x (the triangle inequality) and
+    far blocks cost a comparison a step, not a distance. A block whose bound cannot rule it
+    out gets its exact r_b, and the same test as without the keys decides: the same index,
+    exactly (the bound is lowered by LAZY_SLACK against rounding). Empty keys: no bounds kept
+    (a path of a few blocks, where keeping them cost more than it saved)."""
+    nearest, best, lazy = target, np.inf, len(keys) > 0
     for b in range(target // BLOCK, len(centres)):
+        if lazy:
+            bound = keys[b] - travel - LAZY_SLACK
+            if bound > 0.0 and bound * bound > best * (1.0 + 1e-9):
+                continue
         reach = 0.0
         for d in range(len(x)):
             reach += (centres[b, d] - x[d]) ** 2
         reach = math.sqrt(reach) - spans[b]
+        if lazy:
+            keys[b] = reach + travel
         if reach > 0.0 and reach * reach > best * (1.0 + 1e-9):
             continue  # every waypoint of the block is farther than the best
         for k in range(max(target, b * BLOCK), min((b + 1) * BLOCK, len(waypoints))):
@@ -121,68 +138,72 @@ def _nearest(waypoints, centres, spans, x, target):
 
 
 @numba.njit(cache=True)
-def arm_clearances(states, arm):
-    """(m, J) configurations -> (m,) the sphere arm's clearance (`arm`: compiled_arm's
-    arm_arrays, chain, spheres and scene)."""
-    return sphere_clearance(_forward_kinematics(states, *arm[0]), *arm[1], *arm[2])
+def _is_diagonal(matrices):
+    """Whether every off-diagonal entry of the (..., D, D) `matrices` is exactly zero: then
+    `_control` and `_correct` skip them, the same sums exactly (x + 0.0 * y == x) at a
+    seventh of the products for an arm's joints."""
+    flat = matrices.reshape(-1, matrices.shape[-2], matrices.shape[-1])
+    for m in range(flat.shape[0]):
+        for d in range(flat.shape[1]):
+            for e in range(flat.shape[2]):
+                if d != e and flat[m, d, e] != 0.0:
+                    return False
+    return True
 
 
-@numba.njit(cache=True)
-def dense_reference(waypoints, arm):
-    """((P, J), (P,)) SPLIT points a waypoint segment of the reference path and the arm's
-    clearance at each: what `_arm_step_collides` bounds the clearance from."""
-    points = np.empty(((len(waypoints) - 1) * SPLIT + 1, waypoints.shape[1]))
-    for k in range(len(waypoints) - 1):
-        for i in range(SPLIT):
-            for j in range(waypoints.shape[1]):
-                step = waypoints[k + 1, j] - waypoints[k, j]
-                points[k * SPLIT + i, j] = waypoints[k, j] + (i / SPLIT) * step
-    for j in range(waypoints.shape[1]):
-        points[-1, j] = waypoints[-1, j]
-    return points, arm_clearances(points, arm)
+@numba.njit(cache=True, inline="always")
+def _control(lqr, diagonal, x_hat, waypoints, target, limit, u):
+    """u <- the LQR control toward waypoints[target] from the estimate, clipped to +-limit."""
+    for d in range(len(u)):
+        if diagonal:
+            u[d] = 0.0 - lqr[d, d] * (x_hat[d] - waypoints[target, d])
+        else:
+            u[d] = 0.0
+            for e in range(len(u)):
+                u[d] -= lqr[d, e] * (x_hat[e] - waypoints[target, e])
+        u[d] = min(max(u[d], -limit), limit)
 
 
-@numba.njit(cache=True)
-def _arm_step_collides(a, b, target, dense, clearances, reach, check_spacing, arm):
-    """Whether the sampled check of the arm's motion a -> b (ArmRobot.swept_clearance < 0)
-    finds a collision: each sampled configuration q is clear if some point w of the dense
-    reference near the step's target has clearance(w) > gamma(q - w) (module docstring);
-    the others get the FK and the clearance, in one batch."""
-    near_low = max(0, (target - 2) * SPLIT)
-    near_high = min(len(dense), (target + 1) * SPLIT + 1)
-    step = 0.0
-    for j in range(len(a)):
-        step = max(step, abs(b[j] - a[j]))
-    count = max(2, int(math.ceil(step / check_spacing)) + 1)
-    states = np.empty((count, len(a)))
-    unsure = 0
-    for i in range(count):
-        t = i / (count - 1)
-        for j in range(len(a)):
-            states[unsure, j] = a[j] + t * (b[j] - a[j])
-        clear = False
-        for p in range(near_low, near_high):
-            rate = 0.0
-            for j in range(len(a)):
-                rate += reach[j] * abs(states[unsure, j] - dense[p, j])
-            if clearances[p] > rate:
-                clear = True
-                break
-        if not clear:
-            unsure += 1
-    return unsure > 0 and arm_clearances(states[:unsure], arm).min() < 0.0
+@numba.njit(cache=True, inline="always")
+def _correct(kalman, settled, diagonal, innovation, x_hat):
+    """x_hat <- x_hat + K innovation, K the Kalman gain of step `settled`."""
+    for d in range(len(x_hat)):
+        if diagonal:
+            x_hat[d] += kalman[settled, d, d] * innovation[d]
+        else:
+            for e in range(len(x_hat)):
+                x_hat[d] += kalman[settled, d, e] * innovation[e]
+
+
+@numba.njit(cache=True, inline="always")
+def _distance(x, points, k):
+    """|x - points[k]|."""
+    gap = 0.0
+    for d in range(len(x)):
+        gap += (x[d] - points[k, d]) ** 2
+    return math.sqrt(gap)
+
+
+@numba.njit(cache=True, inline="always")
+def _moved(x, last):
+    """|x - last|, and last <- x: how far the nearest-waypoint search's point went."""
+    gap = 0.0
+    for d in range(len(x)):
+        gap += (x[d] - last[d]) ** 2
+        last[d] = x[d]
+    return math.sqrt(gap)
 
 
 @numba.njit(cache=True)
 def tracked_trials(
-    waypoints, lqr, kalman, noise, max_steps, trials, rng, planar, arm, reach, check_spacing
+    waypoints, lqr, kalman, noise, max_steps, trials, rng, planar, arm, check_spacing
 ):
     """(trials,) the first colliding step of each execution (-1: none) and whether it reached
     the goal: LinearRobot.track's tracker and stopping rule, one execution at a time, each
     step's motion (from the previous true state; the first from waypoint 0) checked until the
     first collision: in the plane (its first two coordinates against `planar`: boxes, half
-    sizes, circles, radii, the disc's radius) when `reach` is empty, else as an arm's (`arm`:
-    compiled_arm.arm_arrays' chain, spheres and scene; `reach` (J,): its geometry_reach).
+    sizes, circles, radii, the disc's radius) when `arm` has no spheres, else as an arm's
+    (`arm`: compiled_arm.arm_arrays' chain, spheres, scene and rates).
 
     Args:
         noise: (5,) the motion, observation and initial standard deviations, the control
@@ -194,28 +215,33 @@ def tracked_trials(
     control_limit, goal_tolerance = noise[3], noise[4]
     boxes, half, circles, radii, radius = planar
     last, dim = len(waypoints) - 1, waypoints.shape[1]
-    is_arm = len(reach) > 0
-    dense, clearances = dense_reference(waypoints, arm) if is_arm else (waypoints, reach)
+    is_arm = len(arm[3][4]) > 0
+    no_reference = (waypoints, np.zeros(0), np.zeros((0, dim)))
+    dense, clearances, reach = dense_reference(waypoints, arm) if is_arm else no_reference
     previous = np.empty(dim)
     centres, spans = _blocks(waypoints)
+    keys = np.empty(len(centres) if len(centres) > LAZY_BLOCKS else 0)
+    searched = np.empty(dim)
     first = np.full(trials, -1)
     reached = np.zeros(trials, dtype=np.bool_)
     x, x_hat = np.empty(dim), np.empty(dim)
     u, z, innovation = np.empty(dim), np.empty(dim), np.empty(dim)
+    diagonal = _is_diagonal(lqr) and _is_diagonal(kalman)
+    hint, samples = np.zeros(1, np.int64), np.empty((64, dim))
+    joints, centre_reach = arm[3][1], arm[3][4]
     for trial in range(trials):
         for d in range(dim):
             x[d] = waypoints[0, d] + initial_std * rng.standard_normal()
             x_hat[d] = previous[d] = waypoints[0, d]
-        target = 0
+        target = hint[0] = 0
+        keys[:], travel, searched[:] = -np.inf, 0.0, x_hat  # no block ruled out yet
         for step in range(max_steps):
             # Target: the waypoint after the nearest one at or ahead of the current target.
-            nearest = _nearest(waypoints, centres, spans, x_hat, target)
+            if len(keys):
+                travel += _moved(x_hat, searched)
+            nearest = _nearest(waypoints, centres, spans, x_hat, target, keys, travel)
             target = max(target, min(nearest + 1, last))
-            for d in range(dim):
-                u[d] = 0.0
-                for e in range(dim):
-                    u[d] -= lqr[d, e] * (x_hat[e] - waypoints[target, e])
-                u[d] = min(max(u[d], -control_limit), control_limit)
+            _control(lqr, diagonal, x_hat, waypoints, target, control_limit, u)
             for d in range(dim):
                 x[d] += u[d] + motion_std * rng.standard_normal()
             for d in range(dim):
@@ -224,13 +250,17 @@ def tracked_trials(
             for d in range(dim):
                 x_hat[d] += u[d]  # the prior
                 innovation[d] = z[d] - x_hat[d]
-            for d in range(dim):
-                for e in range(dim):
-                    x_hat[d] += kalman[settled, d, e] * innovation[e]
+            _correct(kalman, settled, diagonal, innovation, x_hat)
             if is_arm:
-                collided = _arm_step_collides(
-                    previous, x, target, dense, clearances, reach, check_spacing, arm
-                )
+                count = sample_count(previous, x, check_spacing)
+                if count > len(samples):
+                    samples = np.empty((2 * count, dim))
+                begin = 1 if step else 0  # where the last step ended: checked (to a rounding)
+                doubtful = unsure(
+                    previous, x, begin, count, target, dense, clearances, reach, joints,
+                    centre_reach, hint, samples,
+                )  # fmt: skip
+                collided = doubtful > 0 and arm_clearances(samples[:doubtful], arm).min() < 0.0
             else:
                 collided = _segment_collides(
                     previous[0], previous[1], x[0], x[1], boxes, half, circles, radii, radius
@@ -240,13 +270,9 @@ def tracked_trials(
                 break
             for d in range(dim):
                 previous[d] = x[d]
-            if target == last:
-                gap = 0.0
-                for d in range(dim):
-                    gap += (x_hat[d] - waypoints[last, d]) ** 2
-                if math.sqrt(gap) < goal_tolerance:
-                    reached[trial] = True
-                    break
+            if target == last and _distance(x_hat, waypoints, last) < goal_tolerance:
+                reached[trial] = True
+                break
     return first, reached
 
 

@@ -46,7 +46,7 @@ from ccgp_torch.worlds.world import NO_DISC_GEOMETRY
 MONTE_CARLO_TRIALS = 1000  # executions behind an estimate: a 2 % risk is bounded by ~2.8 %
 MONTE_CARLO_CONFIDENCE = 0.95
 MONTE_CARLO_LOOKS = 4  # batches of MONTE_CARLO_TRIALS a path near the allocation's target gets
-_NO_ARM = arm_arrays(None, None, None)[:3]
+_NO_ARM = arm_arrays(None, None, None)
 
 
 def monte_carlo_risk(
@@ -110,11 +110,11 @@ def compiled_outcomes(
         assert spheres is not None and spheres.joints is not None  # (for mypy)
         assert spheres.check_spacing is not None and isinstance(world, Scene)
         tracker, planar, spacing = spheres.joints, NO_DISC_GEOMETRY, spheres.check_spacing
-        arm, reach = arm_arrays(None, spheres, world)[:3], spheres.geometry_reach
+        arm = arm_arrays(None, spheres, world)
     else:
         assert isinstance(robot, LinearRobot) and isinstance(world, World)  # (for mypy)
         tracker, planar, spacing = robot, world.disc_geometry(), 0.0
-        arm, reach = _NO_ARM, np.zeros(0)
+        arm = _NO_ARM
     noise = np.array(
         [
             math.sqrt(tracker.motion_noise),
@@ -134,7 +134,6 @@ def compiled_outcomes(
         np.random.default_rng(seed),
         planar,
         arm,
-        np.ascontiguousarray(reach, dtype=np.float64),
         spacing,
     )
 

@@ -1,0 +1,115 @@
+"""What a Monte Carlo path estimate costs on the Panda: 1000 compiled executions a path.
+
+    ccgp mbm fetch                       # once: the problems and the Panda into the cache
+    python benchmarks/risk_cost.py [--families table_pick box bookshelf_small] [--problems 10]
+                                   [--motion-noise 1e-5] [--observation-noise 1e-6]
+                                   [--trials 1000] [--repeats 5] [--plans runs/panda3/plan ...]
+
+Per MotionBenchMaker problem: RRTConnect with the plain collision check (OMPL's defaults, seed
+= the problem's index, 5 s) plans the spherized Panda's path, and monte_carlo_risk estimates its
+risk `--repeats` times (seeds 0, 1, ...) with the arm's noise (default 3 mrad a step); the
+median wall time of those is the path's cost. `--plans` adds `ccgp plan` folders of an arm
+(their config's robot, world and path). Per family: paths, the median and largest cost, and the
+median observed failure.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+from common import markdown_table
+from mbm import CONFIGS, noisy_panda, write_world
+
+from ccgp_torch.config import PlanConfig, load_config
+from ccgp_torch.mbm import problems
+from ccgp_torch.planning.monte_carlo import monte_carlo_risk
+from ccgp_torch.planning.ompl import plan_path
+from ccgp_torch.planning.validators import GeometricValidator
+from ccgp_torch.robots import make_robot
+from ccgp_torch.stages import load_world_for
+from ccgp_torch.worlds.moveit import motion_plan_request
+
+
+def timed(robot, world, states: np.ndarray, spacing: float, trials: int, repeats: int) -> dict:
+    """The median seconds of `repeats` estimates of the path (after one to compile) and the
+    failure the first observed."""
+    monte_carlo_risk(robot, world, states, spacing, 0, trials=2)
+    seconds, failure = [], 0.0
+    for seed in range(repeats):
+        began = time.perf_counter()
+        risk = monte_carlo_risk(robot, world, states, spacing, seed, trials=trials)
+        seconds.append(time.perf_counter() - began)
+        failure = failure or risk.failures / risk.trials
+    return {"ms": 1000 * float(np.median(seconds)), "failure": failure}
+
+
+def mbm_paths(args, out: Path):
+    """(family, robot, scene, path, waypoint spacing) of each problem's plain RRTConnect path."""
+    noise = {"motion_noise": args.motion_noise, "observation_noise": args.observation_noise}
+    arm = make_robot(noisy_panda(noise))
+    names = arm.chain.get_joint_parameter_names()
+    spacing = load_config(PlanConfig, CONFIGS / "plan" / "panda.yaml").waypoint_spacing
+    for family in args.families:
+        for problem in problems(family, args.problems):
+            scene = load_world_for(
+                "arm", write_world(problem, out / f"{family}-{problem.index}.yaml")
+            )
+            start, goal = (np.array(q) for q in motion_plan_request(problem.request, names))
+            check = GeometricValidator(scene, arm)
+            result = plan_path(
+                check, arm.state_bounds(scene), start, goal, planner="RRTConnect", time_limit=5.0,
+                seed=problem.index,
+            )  # fmt: skip
+            if result.solved:
+                yield family, arm, scene, result.states, spacing
+
+
+def plan_folders(folders: list[Path]):
+    """(name, robot, world, path, waypoint spacing) of each `ccgp plan` folder."""
+    for folder in folders:
+        config = load_config(PlanConfig, folder / "config.yaml")
+        world = load_world_for(config.robot.kind, config.world)
+        states = np.array(json.loads((folder / "path.json").read_text())["states"])
+        yield str(folder), make_robot(config.robot), world, states, config.waypoint_spacing
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--families", nargs="+", default=["table_pick", "box", "bookshelf_small"])
+    parser.add_argument("--problems", type=int, default=10)
+    parser.add_argument("--motion-noise", type=float, default=1e-5)
+    parser.add_argument("--observation-noise", type=float, default=1e-6)
+    parser.add_argument("--trials", type=int, default=1000)
+    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--plans", type=Path, nargs="*", default=[])
+    parser.add_argument("--out", type=Path, default=Path("runs/risk_cost"))
+    args = parser.parse_args()
+
+    began = time.perf_counter()
+    groups: dict[str, list[dict]] = {}
+    paths = [*plan_folders(args.plans), *(mbm_paths(args, args.out) if args.problems else [])]
+    for name, robot, world, states, spacing in paths:
+        row = timed(robot, world, states, spacing, args.trials, args.repeats)
+        groups.setdefault(name, []).append(row)
+    rows = [
+        {
+            "paths": name,
+            "count": len(found),
+            "median ms": round(float(np.median([r["ms"] for r in found])), 1),
+            "largest ms": round(max(r["ms"] for r in found), 1),
+            "median failure": f"{100 * float(np.median([r['failure'] for r in found])):.1f} %",
+        }
+        for name, found in groups.items()
+    ]
+    every = [r["ms"] for found in groups.values() for r in found]
+    print(markdown_table(rows, list(rows[0])))
+    print(f"all {len(every)} paths: median {np.median(every):.1f} ms, largest {max(every):.1f} ms")
+    print(f"({time.perf_counter() - began:.0f} s)")
+
+
+if __name__ == "__main__":
+    main()
