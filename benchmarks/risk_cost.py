@@ -4,13 +4,16 @@
     python benchmarks/risk_cost.py [--families table_pick box bookshelf_small] [--problems 10]
                                    [--motion-noise 1e-5] [--observation-noise 1e-6]
                                    [--trials 1000] [--repeats 5] [--plans runs/panda3/plan ...]
+                                   [--models runs/mbm_risk]
 
 Per MotionBenchMaker problem: RRTConnect with the plain collision check (OMPL's defaults, seed
 = the problem's index, 5 s) plans the spherized Panda's path, and monte_carlo_risk estimates its
 risk `--repeats` times (seeds 0, 1, ...) with the arm's noise (default 3 mrad a step); the
-median wall time of those is the path's cost. `--plans` adds `ccgp plan` folders of an arm
-(their config's robot, world and path). Per family: paths, the median and largest cost, and the
-median observed failure.
+median wall time of those is the path's cost. `--models` adds CCGP-MP's path of each problem
+that has a model there (benchmarks/mbm.py's folders, FAMILY/NNNN/{model, world.yaml}; the
+per-state plan of configs/plan/panda.yaml at its δ): the paths a budget's rounds estimate.
+`--plans` adds `ccgp plan` folders of an arm (their config's robot, world and path). Per
+family: paths, the median and largest cost, and the median observed failure.
 """
 
 from __future__ import annotations
@@ -24,11 +27,13 @@ import numpy as np
 from common import markdown_table
 from mbm import CONFIGS, noisy_panda, write_world
 
-from ccgp_torch.config import PlanConfig, load_config
+from ccgp_torch.config import PlanConfig, load_config, replace_fields
+from ccgp_torch.gp.loading import load_predictor
 from ccgp_torch.mbm import problems
 from ccgp_torch.planning.monte_carlo import monte_carlo_risk
 from ccgp_torch.planning.ompl import plan_path
 from ccgp_torch.planning.validators import GeometricValidator
+from ccgp_torch.planning.workflow import plan_once
 from ccgp_torch.robots import make_robot
 from ccgp_torch.stages import load_world_for
 from ccgp_torch.worlds.moveit import motion_plan_request
@@ -68,6 +73,30 @@ def mbm_paths(args, out: Path):
                 yield family, arm, scene, result.states, spacing
 
 
+def ccgp_paths(args, models: Path):
+    """(family, robot, scene, path, waypoint spacing) of CCGP-MP's path of each problem with a
+    model in `models`."""
+    noise = {"motion_noise": args.motion_noise, "observation_noise": args.observation_noise}
+    robot = noisy_panda(noise)
+    arm, plan = make_robot(robot), load_config(PlanConfig, CONFIGS / "plan" / "panda.yaml")
+    names = arm.chain.get_joint_parameter_names()
+    for family in args.families:
+        for problem in problems(family, args.problems):
+            folder = models / family / f"{problem.index:04d}"
+            if not (folder / "model").exists():
+                continue
+            start, goal = motion_plan_request(problem.request, names)
+            fields = {"start": tuple(start), "goal": tuple(goal), "seed": problem.index}
+            config = replace_fields(
+                plan, "risk_cost.py", world=folder / "world.yaml", robot=robot, **fields
+            )
+            scene = load_world_for("arm", config.world)
+            predictor = load_predictor(folder / "model", config, scene, arm)
+            result, _ = plan_once(config, predictor, scene, arm)
+            if result.solved:
+                yield f"{family} (CCGP-MP)", arm, scene, result.states, config.waypoint_spacing
+
+
 def plan_folders(folders: list[Path]):
     """(name, robot, world, path, waypoint spacing) of each `ccgp plan` folder."""
     for folder in folders:
@@ -86,12 +115,14 @@ def main() -> None:
     parser.add_argument("--trials", type=int, default=1000)
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--plans", type=Path, nargs="*", default=[])
+    parser.add_argument("--models", type=Path, help="benchmarks/mbm.py's --out, for CCGP-MP paths")
     parser.add_argument("--out", type=Path, default=Path("runs/risk_cost"))
     args = parser.parse_args()
 
     began = time.perf_counter()
     groups: dict[str, list[dict]] = {}
     paths = [*plan_folders(args.plans), *(mbm_paths(args, args.out) if args.problems else [])]
+    paths += ccgp_paths(args, args.models) if args.models else []
     for name, robot, world, states, spacing in paths:
         row = timed(robot, world, states, spacing, args.trials, args.repeats)
         groups.setdefault(name, []).append(row)
