@@ -9,7 +9,8 @@
 Per MotionBenchMaker problem: RRTConnect with the plain collision check (OMPL's defaults, seed
 = the problem's index, 5 s) plans the spherized Panda's path, and monte_carlo_risk estimates its
 risk `--repeats` times (seeds 0, 1, ...) with the arm's noise (default 3 mrad a step); the
-median wall time of those is the path's cost. `--models` adds CCGP-MP's path of each problem
+least wall time of those is the path's cost (timeit's rule: the others are the same work
+plus whatever else the machine did). `--models` adds CCGP-MP's path of each problem
 that has a model there (benchmarks/mbm.py's folders, FAMILY/NNNN/{model, world.yaml}; the
 per-state plan of configs/plan/panda.yaml at its δ): the paths a budget's rounds estimate.
 `--plans` adds `ccgp plan` folders of an arm (their config's robot, world and path). Per
@@ -40,8 +41,8 @@ from ccgp_torch.worlds.moveit import motion_plan_request
 
 
 def timed(robot, world, states: np.ndarray, spacing: float, trials: int, repeats: int) -> dict:
-    """The median seconds of `repeats` estimates of the path (after one to compile) and the
-    failure the first observed."""
+    """The least milliseconds of `repeats` estimates of the path (after one to compile) and
+    the failure the first observed."""
     monte_carlo_risk(robot, world, states, spacing, 0, trials=2)
     seconds, failure = [], 0.0
     for seed in range(repeats):
@@ -49,7 +50,7 @@ def timed(robot, world, states: np.ndarray, spacing: float, trials: int, repeats
         risk = monte_carlo_risk(robot, world, states, spacing, seed, trials=trials)
         seconds.append(time.perf_counter() - began)
         failure = failure or risk.failures / risk.trials
-    return {"ms": 1000 * float(np.median(seconds)), "failure": failure}
+    return {"ms": 1000 * min(seconds), "failure": failure}
 
 
 def mbm_paths(args, out: Path):

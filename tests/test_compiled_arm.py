@@ -13,7 +13,14 @@ from ccgp_torch.gp import GPPredictor
 from ccgp_torch.gp.features import ForwardKinematicsFeatures
 from ccgp_torch.gp.geometric import GeometricMean
 from ccgp_torch.planning.certified import CertifiedValidator
-from ccgp_torch.planning.compiled_arm import arm_arrays, axis_reach, curvature, local_rate
+from ccgp_torch.planning.compiled_arm import (
+    arm_arrays,
+    arm_clearances,
+    arm_collides,
+    axis_reach,
+    curvature,
+    local_rate,
+)
 from ccgp_torch.robots import make_robot
 from ccgp_torch.robots.arm import ArmRobot
 from ccgp_torch.worlds.scene import Scene
@@ -74,6 +81,18 @@ def test_the_local_rate_bounds_the_clearance_along_motions(panda, scene):
             worst = max(worst, float(np.max((d[i] - d[moved]) / allowed[moved])))
     assert np.median(ratio) < 0.8  # the local rate pays
     assert worst > 0.25  # the bound is not vacuous
+
+
+def test_the_collision_check_is_the_clearance_below_zero(panda, scene):
+    """arm_collides (only the bounds below zero, the first negative term) against the exact
+    clearance, on configurations of which about half collide, one by one and in fours."""
+    arrays, q = arm_arrays(None, panda, scene), motions(panda, 2000, 0.1, seed=5)[0]
+    collides = arm_clearances(q, arrays) < 0
+    assert 0.2 < collides.mean() < 0.8
+    ones = [arm_collides(q[i : i + 1], arrays) for i in range(len(q))]
+    fours = [arm_collides(q[i : i + 4], arrays) for i in range(0, len(q), 4)]
+    np.testing.assert_array_equal(ones, collides)
+    np.testing.assert_array_equal(fours, collides.reshape(-1, 4).any(1))
 
 
 def test_the_axis_reach_is_each_joints_fastest_centre(panda, scene):

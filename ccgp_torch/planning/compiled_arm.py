@@ -52,7 +52,7 @@ import numba
 import numpy as np
 
 from ccgp_torch.robots.arm import ArmRobot
-from ccgp_torch.robots.arm_collision import sphere_clearance
+from ccgp_torch.robots.arm_collision import sphere_clearance, sphere_collides
 from ccgp_torch.robots.fk import _forward_kinematics
 from ccgp_torch.worlds import Scene
 
@@ -208,6 +208,13 @@ def curvature(step, joints, reach):
         total += before * reach[k] * turn
         before += turn
     return total
+
+
+@numba.njit(cache=True)
+def arm_collides(states, arm):
+    """Whether any of the (m, J) configurations collides: arm_clearances(states, arm) < 0
+    somewhere (arm_collision.sphere_collides)."""
+    return sphere_collides(_forward_kinematics(states, *arm[0]), *arm[1], *arm[2])
 
 
 @numba.njit(cache=True)

@@ -23,7 +23,7 @@ import math
 import numba
 import numpy as np
 
-from ccgp_torch.planning.compiled_arm import arm_clearances, dense_reference, sample_count, unsure
+from ccgp_torch.planning.compiled_arm import arm_collides, dense_reference, sample_count, unsure
 
 BLOCK = 8  # waypoints per ball of the tracker's nearest-waypoint search
 LAZY_BLOCKS = 8  # blocks from which the search keeps its bounds from step to step
@@ -260,7 +260,7 @@ def tracked_trials(
                     previous, x, begin, count, target, dense, clearances, reach, joints,
                     centre_reach, hint, samples,
                 )  # fmt: skip
-                collided = doubtful > 0 and arm_clearances(samples[:doubtful], arm).min() < 0.0
+                collided = doubtful > 0 and arm_collides(samples[:doubtful], arm)
             else:
                 collided = _segment_collides(
                     previous[0], previous[1], x[0], x[1], boxes, half, circles, radii, radius

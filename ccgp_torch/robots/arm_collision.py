@@ -101,6 +101,66 @@ def sphere_clearance(
 
 
 @numba.njit(cache=True)
+def sphere_collides(
+    transforms, offsets, radii, members, start, links, ball_offsets, ball_radii, pairs,
+    group_pairs, pair_start, box_centers, box_half, box_rotations, sphere_centers,
+    sphere_radii, cylinder_centers, cylinder_radii, cylinder_half_lengths, cylinder_rotations,
+):  # fmt: skip
+    """Whether any of the (N, F, 4, 4) configurations collides, sphere_clearance < 0 (its
+    arguments), decided with fewer terms: a bound at least zero covers terms at least zero,
+    so only the bounds below zero are visited, a link's sphere centres are placed only when
+    one is, and the first negative term ends the search. (What an execution's check needs:
+    with most configurations a few millimetres clear, the least term costs more than this.)"""
+    groups, obstacles = len(links), len(box_centers) + len(sphere_centers) + len(cylinder_centers)
+    centres = np.empty((len(offsets), 3))
+    balls, ball_bounds = np.empty((groups, 3)), np.empty((groups, obstacles))
+    placed = np.zeros(groups, dtype=np.bool_)
+    for i in range(transforms.shape[0]):
+        for g in range(groups):
+            _place(transforms, i, links[g], ball_offsets, g, balls, g)
+            placed[g] = False
+        distances_into(
+            balls, box_centers, box_half, box_rotations, sphere_centers, sphere_radii,
+            cylinder_centers, cylinder_radii, cylinder_half_lengths, cylinder_rotations,
+            ball_bounds,
+        )  # fmt: skip
+        for g in range(groups):
+            for o in range(obstacles):
+                if ball_bounds[g, o] - ball_radii[g] >= 0.0:
+                    continue
+                _place_group(transforms, i, g, links, members, start, offsets, centres, placed)
+                for m in range(start[g], start[g + 1]):
+                    k = members[m]
+                    d = obstacle_distance(
+                        centres, k, o, box_centers, box_half, box_rotations, sphere_centers,
+                        sphere_radii, cylinder_centers, cylinder_radii, cylinder_half_lengths,
+                        cylinder_rotations,
+                    )  # fmt: skip
+                    if d - radii[k] < 0.0:
+                        return True
+        for p in range(len(group_pairs)):
+            a, b = group_pairs[p, 0], group_pairs[p, 1]
+            if _norm(balls, a, b) - ball_radii[a] - ball_radii[b] >= 0.0:
+                continue
+            _place_group(transforms, i, a, links, members, start, offsets, centres, placed)
+            _place_group(transforms, i, b, links, members, start, offsets, centres, placed)
+            for q in range(pair_start[p], pair_start[p + 1]):
+                u, v = pairs[q, 0], pairs[q, 1]
+                if _norm(centres, u, v) - radii[u] - radii[v] < 0.0:
+                    return True
+    return False
+
+
+@numba.njit(cache=True)
+def _place_group(frames, i, g, links, members, start, offsets, centres, placed):
+    """Place link group g's sphere centres of configuration i, once (placed[g])."""
+    if not placed[g]:
+        for m in range(start[g], start[g + 1]):
+            _place(frames, i, links[g], offsets, members[m], centres, members[m])
+        placed[g] = True
+
+
+@numba.njit(cache=True)
 def _place(frames, i, frame, offsets, k, out, row):
     """out[row] <- the world position of offsets[k] in frame `frame` of configuration i.
     Indices, not views, throughout the clearance: each view costs an atomic reference count
