@@ -15,7 +15,6 @@ from ccgp_torch.gp.geometric import GeometricMean
 from ccgp_torch.planning.certified import CertifiedValidator
 from ccgp_torch.planning.compiled_arm import (
     arm_arrays,
-    arm_clearances,
     arm_collides,
     axis_reach,
     curvature,
@@ -84,10 +83,10 @@ def test_the_local_rate_bounds_the_clearance_along_motions(panda, scene):
 
 
 def test_the_collision_check_is_the_clearance_below_zero(panda, scene):
-    """arm_collides (only the bounds below zero, the first negative term) against the exact
+    """arm_collides (only the bounds below zero, the first negative term) against the arm's
     clearance, on configurations of which about half collide, one by one and in fours."""
     arrays, q = arm_arrays(None, panda, scene), motions(panda, 2000, 0.1, seed=5)[0]
-    collides = arm_clearances(q, arrays) < 0
+    collides = panda.clearance(scene, torch.as_tensor(q)).numpy() < 0
     assert 0.2 < collides.mean() < 0.8
     ones = [arm_collides(q[i : i + 1], arrays) for i in range(len(q))]
     fours = [arm_collides(q[i : i + 4], arrays) for i in range(0, len(q), 4)]

@@ -14,7 +14,7 @@ from scipy.stats import norm
 from ccgp_torch.config import ArmRobotConfig, SceneConfig, WorldConfig, validate_config
 from ccgp_torch.planning.compiled_arm import (
     arm_arrays,
-    arm_clearances,
+    arm_collides,
     dense_reference,
     sample_count,
     unsure,
@@ -183,7 +183,7 @@ def test_the_screened_arm_check_is_the_sampled_check(shelf):
             count, out, hint = sample_count(start, end, 0.02), np.empty((64, 7)), np.zeros(1, int)
             screen = (dense, clearances, reach, arrays[3][1], arrays[3][4], hint, out)
             doubtful = unsure(start, end, 0, count, target, *screen)
-            ours = doubtful > 0 and arm_clearances(out[:doubtful], arrays).min() < 0.0
+            ours = doubtful > 0 and arm_collides(out[:doubtful], arrays)
             sampled = arm.swept_clearance(scene, torch.as_tensor(start), torch.as_tensor(end))
             verdicts.append((ours, bool(sampled < 0)))
     ours, truth = np.array(verdicts).T

@@ -212,16 +212,10 @@ def curvature(step, joints, reach):
 
 @numba.njit(cache=True)
 def arm_collides(states, arm):
-    """Whether any of the (m, J) configurations collides: arm_clearances(states, arm) < 0
-    somewhere (arm_collision.sphere_collides)."""
+    """Whether any of the (m, J) configurations of the sphere arm collides, its clearance
+    below zero (arm_collision.sphere_collides; `arm`: arm_arrays' chain, spheres, scene and
+    rates)."""
     return sphere_collides(_forward_kinematics(states, *arm[0]), *arm[1], *arm[2])
-
-
-@numba.njit(cache=True)
-def arm_clearances(states, arm):
-    """(m, J) configurations -> (m,) the sphere arm's clearance (`arm`: compiled_arm's
-    arm_arrays, chain, spheres, scene and rates)."""
-    return sphere_clearance(_forward_kinematics(states, *arm[0]), *arm[1], *arm[2])
 
 
 @numba.njit(cache=True)
@@ -263,11 +257,11 @@ def unsure(a, b, begin, count, target, dense, clearances, reach, joints, centre_
     not depend on the order."""
     low = max(0, (target - 2) * SPLIT)
     high = min(len(dense), (target + 1) * SPLIT + 1)
-    unsure = 0
+    kept = 0
     for i in range(begin, count):
         t = i / (count - 1)
         for j in range(len(a)):
-            out[unsure, j] = a[j] + t * (b[j] - a[j])
+            out[kept, j] = a[j] + t * (b[j] - a[j])
         first = min(max(hint[0], low), high - 1)
         clear = False
         for n in range(high - low):
@@ -275,7 +269,7 @@ def unsure(a, b, begin, count, target, dense, clearances, reach, joints, centre_
             linear, bend, before = 0.0, 0.0, 0.0
             for k in range(len(joints)):  # A's bound and B (curvature), in chain order
                 j = joints[k]
-                turn = abs(out[unsure, j] - dense[w, j])
+                turn = abs(out[kept, j] - dense[w, j])
                 linear += reach[w, j] * turn
                 bend += before * centre_reach[k] * turn
                 before += turn
@@ -283,5 +277,5 @@ def unsure(a, b, begin, count, target, dense, clearances, reach, joints, centre_
                 clear, hint[0] = True, w
                 break
         if not clear:
-            unsure += 1
-    return unsure
+            kept += 1
+    return kept

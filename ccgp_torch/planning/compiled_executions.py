@@ -9,11 +9,13 @@ each step's straight motion, arm_collision.sphere_clearance).
 An arm's configuration is checked only when a bound says it may collide (compiled_arm's
 screen).
 
-Per step the screen and the tracker are most of an estimate's time (benchmarks/risk_cost.py),
-so the loops avoid what costs there: gains without off-diagonal terms skip them, the
-nearest-waypoint search keeps its block bounds from step to step, the screen's scan starts
-where the last configuration was cleared, and a step's first configuration (the last one's
-end) is not checked again.
+Per step the tracker, the screen and the checks it cannot spare are an estimate's time
+(benchmarks/risk_cost.py), so the loops avoid what costs there: gains without off-diagonal
+terms skip them, on long paths the nearest-waypoint search keeps its block bounds from step to
+step, the screen's scan starts where the last configuration was cleared, a step's first
+configuration (the last one's end) is not checked again, and the rest are checked for a
+collision, not for their clearance (2.0-2.2x faster on MotionBenchMaker paths, the same
+executions).
 """
 
 from __future__ import annotations
