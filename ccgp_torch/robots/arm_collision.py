@@ -59,18 +59,14 @@ def sphere_clearance(
         out[:] = np.inf
         return out
     for i in range(n):
-        for g in range(groups):
-            _place(transforms, i, links[g], ball_offsets, g, balls, g)
-            for m in range(start[g], start[g + 1]):
-                _place(transforms, i, links[g], offsets, members[m], centres, members[m])
-        distances_into(
-            balls, box_centers, box_half, box_rotations, sphere_centers, sphere_radii,
-            cylinder_centers, cylinder_radii, cylinder_half_lengths, cylinder_rotations,
-            ball_bounds,
+        _link_bounds(
+            transforms, i, links, ball_offsets, ball_radii, box_centers, box_half,
+            box_rotations, sphere_centers, sphere_radii, cylinder_centers, cylinder_radii,
+            cylinder_half_lengths, cylinder_rotations, balls, ball_bounds,
         )  # fmt: skip
         for g in range(groups):
-            for o in range(obstacles):
-                ball_bounds[g, o] -= ball_radii[g]
+            for m in range(start[g], start[g + 1]):
+                _place(transforms, i, links[g], offsets, members[m], centres, members[m])
         for p in range(len(group_pairs)):
             a, b = group_pairs[p, 0], group_pairs[p, 1]
             gap = _norm(balls, a, b) - ball_radii[a] - ball_radii[b]
@@ -83,14 +79,12 @@ def sphere_clearance(
                 continue
             if index < groups * obstacles:
                 g, o = index // obstacles, index % obstacles
-                for m in range(start[g], start[g + 1]):
-                    k = members[m]
-                    d = obstacle_distance(
-                        centres, k, o, box_centers, box_half, box_rotations, sphere_centers,
-                        sphere_radii, cylinder_centers, cylinder_radii, cylinder_half_lengths,
-                        cylinder_rotations,
-                    )  # fmt: skip
-                    best = min(best, d - radii[k])
+                nearest = _group_least(
+                    centres, g, o, members, start, radii, box_centers, box_half, box_rotations,
+                    sphere_centers, sphere_radii, cylinder_centers, cylinder_radii,
+                    cylinder_half_lengths, cylinder_rotations,
+                )  # fmt: skip
+                best = min(best, nearest)
             else:
                 p = index - groups * obstacles
                 for q in range(pair_start[p], pair_start[p + 1]):
@@ -116,28 +110,24 @@ def sphere_collides(
     balls, ball_bounds = np.empty((groups, 3)), np.empty((groups, obstacles))
     placed = np.zeros(groups, dtype=np.bool_)
     for i in range(transforms.shape[0]):
-        for g in range(groups):
-            _place(transforms, i, links[g], ball_offsets, g, balls, g)
-            placed[g] = False
-        distances_into(
-            balls, box_centers, box_half, box_rotations, sphere_centers, sphere_radii,
-            cylinder_centers, cylinder_radii, cylinder_half_lengths, cylinder_rotations,
-            ball_bounds,
+        _link_bounds(
+            transforms, i, links, ball_offsets, ball_radii, box_centers, box_half,
+            box_rotations, sphere_centers, sphere_radii, cylinder_centers, cylinder_radii,
+            cylinder_half_lengths, cylinder_rotations, balls, ball_bounds,
         )  # fmt: skip
+        placed[:] = False
         for g in range(groups):
             for o in range(obstacles):
-                if ball_bounds[g, o] - ball_radii[g] >= 0.0:
+                if ball_bounds[g, o] >= 0.0:
                     continue
                 _place_group(transforms, i, g, links, members, start, offsets, centres, placed)
-                for m in range(start[g], start[g + 1]):
-                    k = members[m]
-                    d = obstacle_distance(
-                        centres, k, o, box_centers, box_half, box_rotations, sphere_centers,
-                        sphere_radii, cylinder_centers, cylinder_radii, cylinder_half_lengths,
-                        cylinder_rotations,
-                    )  # fmt: skip
-                    if d - radii[k] < 0.0:
-                        return True
+                least = _group_least(
+                    centres, g, o, members, start, radii, box_centers, box_half, box_rotations,
+                    sphere_centers, sphere_radii, cylinder_centers, cylinder_radii,
+                    cylinder_half_lengths, cylinder_rotations,
+                )  # fmt: skip
+                if least < 0.0:
+                    return True
         for p in range(len(group_pairs)):
             a, b = group_pairs[p, 0], group_pairs[p, 1]
             if _norm(balls, a, b) - ball_radii[a] - ball_radii[b] >= 0.0:
@@ -149,6 +139,43 @@ def sphere_collides(
                 if _norm(centres, u, v) - radii[u] - radii[v] < 0.0:
                     return True
     return False
+
+
+@numba.njit(cache=True, inline="always")
+def _link_bounds(
+    frames, i, links, ball_offsets, ball_radii, box_centers, box_half, box_rotations,
+    sphere_centers, sphere_radii, cylinder_centers, cylinder_radii, cylinder_half_lengths,
+    cylinder_rotations, balls, out,
+):  # fmt: skip
+    """balls <- each link's bounding ball centre in configuration i; out[g, o] <- the bound
+    of link g against obstacle o (the ball centre's signed distance minus its radius)."""
+    for g in range(len(links)):
+        _place(frames, i, links[g], ball_offsets, g, balls, g)
+    distances_into(
+        balls, box_centers, box_half, box_rotations, sphere_centers, sphere_radii,
+        cylinder_centers, cylinder_radii, cylinder_half_lengths, cylinder_rotations, out,
+    )  # fmt: skip
+    for g in range(len(links)):
+        for o in range(out.shape[1]):
+            out[g, o] -= ball_radii[g]
+
+
+@numba.njit(cache=True, inline="always")
+def _group_least(
+    centres, g, o, members, start, radii, box_centers, box_half, box_rotations,
+    sphere_centers, sphere_radii, cylinder_centers, cylinder_radii, cylinder_half_lengths,
+    cylinder_rotations,
+):  # fmt: skip
+    """The least signed distance of link group g's spheres (in `centres`) to obstacle o."""
+    least = np.inf
+    for m in range(start[g], start[g + 1]):
+        k = members[m]
+        d = obstacle_distance(
+            centres, k, o, box_centers, box_half, box_rotations, sphere_centers, sphere_radii,
+            cylinder_centers, cylinder_radii, cylinder_half_lengths, cylinder_rotations,
+        )  # fmt: skip
+        least = min(least, d - radii[k])
+    return least
 
 
 @numba.njit(cache=True)
