@@ -42,15 +42,15 @@ from ccgp_torch.worlds.moveit import motion_plan_request
 
 def timed(robot, world, states: np.ndarray, spacing: float, trials: int, repeats: int) -> dict:
     """The least milliseconds of `repeats` estimates of the path (after one to compile) and
-    the failure the first observed."""
+    the failure the first (seed 0) observed."""
     monte_carlo_risk(robot, world, states, spacing, 0, trials=2)
-    seconds, failure = [], 0.0
+    seconds, failures = [], []
     for seed in range(repeats):
         began = time.perf_counter()
         risk = monte_carlo_risk(robot, world, states, spacing, seed, trials=trials)
         seconds.append(time.perf_counter() - began)
-        failure = failure or risk.failures / risk.trials
-    return {"ms": 1000 * min(seconds), "failure": failure}
+        failures.append(risk.failures / risk.trials)
+    return {"ms": 1000 * min(seconds), "failure": failures[0]}
 
 
 def mbm_paths(args, out: Path):
