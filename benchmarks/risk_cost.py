@@ -53,49 +53,48 @@ def timed(robot, world, states: np.ndarray, spacing: float, trials: int, repeats
     return {"ms": 1000 * min(seconds), "failure": failures[0]}
 
 
-def mbm_paths(args, out: Path):
-    """(family, robot, scene, path, waypoint spacing) of each problem's plain RRTConnect path."""
-    noise = {"motion_noise": args.motion_noise, "observation_noise": args.observation_noise}
-    arm = make_robot(noisy_panda(noise))
-    names = arm.chain.get_joint_parameter_names()
-    spacing = load_config(PlanConfig, CONFIGS / "plan" / "panda.yaml").waypoint_spacing
-    for family in args.families:
-        for problem in problems(family, args.problems):
-            scene = load_world_for(
-                "arm", write_world(problem, out / f"{family}-{problem.index}.yaml")
-            )
-            start, goal = (np.array(q) for q in motion_plan_request(problem.request, names))
-            check = GeometricValidator(scene, arm)
-            result = plan_path(
-                check, arm.state_bounds(scene), start, goal, planner="RRTConnect", time_limit=5.0,
-                seed=problem.index,
-            )  # fmt: skip
-            if result.solved:
-                yield family, arm, scene, result.states, spacing
+PLAN = CONFIGS / "plan" / "panda.yaml"  # CCGP-MP's settings, and the waypoint spacing
 
 
-def ccgp_paths(args, models: Path):
-    """(family, robot, scene, path, waypoint spacing) of CCGP-MP's path of each problem with a
-    model in `models`."""
-    noise = {"motion_noise": args.motion_noise, "observation_noise": args.observation_noise}
-    robot = noisy_panda(noise)
-    arm, plan = make_robot(robot), load_config(PlanConfig, CONFIGS / "plan" / "panda.yaml")
+def requests(args, arm):
+    """(family, problem, start, goal) of each problem asked for."""
     names = arm.chain.get_joint_parameter_names()
     for family in args.families:
         for problem in problems(family, args.problems):
-            folder = models / family / f"{problem.index:04d}"
-            if not (folder / "model").exists():
-                continue
             start, goal = motion_plan_request(problem.request, names)
-            fields = {"start": tuple(start), "goal": tuple(goal), "seed": problem.index}
-            config = replace_fields(
-                plan, "risk_cost.py", world=folder / "world.yaml", robot=robot, **fields
-            )
-            scene = load_world_for("arm", config.world)
-            predictor = load_predictor(folder / "model", config, scene, arm)
-            result, _ = plan_once(config, predictor, scene, arm)
-            if result.solved:
-                yield f"{family} (CCGP-MP)", arm, scene, result.states, config.waypoint_spacing
+            yield family, problem, np.array(start), np.array(goal)
+
+
+def mbm_paths(args, arm, out: Path):
+    """(family, robot, scene, path, waypoint spacing) of each problem's plain RRTConnect path."""
+    spacing = load_config(PlanConfig, PLAN).waypoint_spacing
+    for family, problem, start, goal in requests(args, arm):
+        scene = load_world_for("arm", write_world(problem, out / f"{family}-{problem.index}.yaml"))
+        result = plan_path(
+            GeometricValidator(scene, arm), arm.state_bounds(scene), start, goal,
+            planner="RRTConnect", time_limit=5.0, seed=problem.index,
+        )  # fmt: skip
+        if result.solved:
+            yield family, arm, scene, result.states, spacing
+
+
+def ccgp_paths(args, robot, arm, models: Path):
+    """(family, robot, scene, path, waypoint spacing) of CCGP-MP's path of each problem with a
+    model in `models` (`robot`: the arm's config)."""
+    plan = load_config(PlanConfig, PLAN)
+    for family, problem, start, goal in requests(args, arm):
+        folder = models / family / f"{problem.index:04d}"
+        if not (folder / "model").exists():
+            continue
+        fields = {"start": tuple(start), "goal": tuple(goal), "seed": problem.index}
+        config = replace_fields(
+            plan, "risk_cost.py", world=folder / "world.yaml", robot=robot, **fields
+        )
+        scene = load_world_for("arm", config.world)
+        predictor = load_predictor(folder / "model", config, scene, arm)
+        result, _ = plan_once(config, predictor, scene, arm)
+        if result.solved:
+            yield f"{family} (CCGP-MP)", arm, scene, result.states, config.waypoint_spacing
 
 
 def plan_folders(folders: list[Path]):
@@ -122,8 +121,11 @@ def main() -> None:
 
     began = time.perf_counter()
     groups: dict[str, list[dict]] = {}
-    paths = [*plan_folders(args.plans), *(mbm_paths(args, args.out) if args.problems else [])]
-    paths += ccgp_paths(args, args.models) if args.models else []
+    noise = {"motion_noise": args.motion_noise, "observation_noise": args.observation_noise}
+    robot = noisy_panda(noise)
+    arm = make_robot(robot)
+    paths = [*plan_folders(args.plans), *(mbm_paths(args, arm, args.out) if args.problems else [])]
+    paths += ccgp_paths(args, robot, arm, args.models) if args.models else []
     for name, robot, world, states, spacing in paths:
         row = timed(robot, world, states, spacing, args.trials, args.repeats)
         groups.setdefault(name, []).append(row)
