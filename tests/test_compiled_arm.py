@@ -18,7 +18,6 @@ from ccgp_torch.planning.compiled_arm import (
     arm_collides,
     axis_reach,
     curvature,
-    dense_reference,
     local_rate,
 )
 from ccgp_torch.robots import make_robot
@@ -93,27 +92,6 @@ def test_the_collision_check_is_the_clearance_below_zero(panda, scene):
     fours = [arm_collides(q[i : i + 4], arrays) for i in range(0, len(q), 4)]
     np.testing.assert_array_equal(ones, collides)
     np.testing.assert_array_equal(fours, collides.reshape(-1, 4).any(1))
-
-
-def test_the_screens_two_parts_are_the_scene_and_the_self_clearance(panda, scene):
-    """dense_reference's two clearances are the arm's against the scene alone (the same arm
-    without self pairs) and against itself alone (an empty scene), their least the
-    clearance; arm_collides with one part is that part's clearance below zero."""
-    arrays, q = arm_arrays(None, panda, scene), motions(panda, 1000, 0.1, seed=6)[0]
-    files = {"urdf": "panda/panda_spherized.urdf", "srdf": "panda/panda.srdf"}
-    alone = make_robot(ArmRobotConfig(**files, group="panda_arm", self_collision=False))
-    empty = Scene.from_config(validate_config(SceneConfig, {"kind": "scene"}, "t", None))
-    world = alone.clearance(scene, torch.as_tensor(q)).numpy()
-    itself = panda.clearance(empty, torch.as_tensor(q)).numpy()
-    both = panda.clearance(scene, torch.as_tensor(q)).numpy()
-    np.testing.assert_allclose(np.minimum(world, itself), both, atol=1e-12)
-    assert 0.1 < (world < 0).mean() < 0.9 and 0.02 < (itself < 0).mean() < 0.9
-    _, clearances, _ = dense_reference(q[:2], arrays)  # SPLIT points from q[0] to q[1]
-    np.testing.assert_allclose(clearances[[0, -1]], np.c_[world[:2], itself[:2]], atol=1e-12)
-    world_only = [arm_collides(q[i : i + 1], arrays, True, False) for i in range(len(q))]
-    self_only = [arm_collides(q[i : i + 1], arrays, False, True) for i in range(len(q))]
-    np.testing.assert_array_equal(world_only, world < 0)
-    np.testing.assert_array_equal(self_only, itself < 0)
 
 
 def test_the_axis_reach_is_each_joints_fastest_centre(panda, scene):

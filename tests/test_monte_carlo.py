@@ -180,16 +180,10 @@ def test_the_screened_arm_check_is_the_sampled_check(shelf):
             target = int(rng.integers(len(waypoints)))
             start = waypoints[target] + rng.normal(0.0, 0.04, 7)
             end = start + rng.normal(0.0, 0.04, 7)
-            count, out, hint = (
-                sample_count(start, end, 0.02),
-                np.empty((2, 64, 7)),
-                np.zeros(1, int),
-            )
+            count, out, hint = sample_count(start, end, 0.02), np.empty((64, 7)), np.zeros(1, int)
             screen = (dense, clearances, reach, arrays[3][1], arrays[3][4], hint, out)
-            near_world, near_self = unsure(start, end, 0, count, target, *screen)
-            ours = (near_world > 0 and arm_collides(out[0, :near_world], arrays, True, False)) or (
-                near_self > 0 and arm_collides(out[1, :near_self], arrays, False, True)
-            )
+            doubtful = unsure(start, end, 0, count, target, *screen)
+            ours = doubtful > 0 and arm_collides(out[:doubtful], arrays)
             sampled = arm.swept_clearance(scene, torch.as_tensor(start), torch.as_tensor(end))
             verdicts.append((ours, bool(sampled < 0)))
     ours, truth = np.array(verdicts).T

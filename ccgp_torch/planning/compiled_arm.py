@@ -38,13 +38,10 @@ A <= sum_j |q_j - w_j| max_c rho_j(c, w), each sphere centre's distance from joi
 at w: `axis_reach`), so clearance(q) >= clearance(w) - that. With w on a dense reference
 near the step's target (SPLIT points a waypoint segment, their clearances and axis reaches
 computed once a call: `dense_reference`), most configurations of a path that keeps a few
-centimetres clear need no FK. The bound holds for any subset of the clearance's terms, so the
-screen keeps the clearance from the scene and from the arm itself apart: a configuration near
-a shelf is checked against the scene only, where the reference clears the self pairs (most of
-a Panda check's terms: 3.5 of its 6.6 µs). (The global rate, sum_j R_j |dq_j| with R_j the
-farthest any centre beyond joint j can be from it in any configuration, is about twice as
-large for the Panda's first joints: R 1.11 m, axis reach 0.67 and 0.57 m median along the
-Panda tutorial's path.)
+centimetres clear need no FK. (The global rate, sum_j R_j |dq_j| with R_j the farthest any
+centre beyond joint j can be from it in any configuration, is about twice as large for the
+Panda's first joints: R 1.11 m, axis reach 0.67 and 0.57 m median along the Panda
+tutorial's path.)
 """
 
 from __future__ import annotations
@@ -214,30 +211,17 @@ def curvature(step, joints, reach):
 
 
 @numba.njit(cache=True)
-def arm_collides(states, arm, world=True, itself=True):
+def arm_collides(states, arm):
     """Whether any of the (m, J) configurations of the sphere arm collides, its clearance
     below zero (arm_collision.sphere_collides; `arm`: arm_arrays' chain, spheres, scene and
-    rates): with the scene's obstacles where `world`, with itself (the self pairs) where
-    `itself`."""
-    frames = _forward_kinematics(states, *arm[0])
-    layout, scene = arm[1], arm[2]
-    group_pairs = layout[8] if itself else layout[8][:0]
-    pair_start = layout[9] if itself else layout[9][:1]
-    n = len(scene[0]) if world else 0
-    m = len(scene[3]) if world else 0
-    k = len(scene[5]) if world else 0
-    return sphere_collides(
-        frames, *layout[:8], group_pairs, pair_start, scene[0][:n], scene[1][:n],
-        scene[2][:n], scene[3][:m], scene[4][:m], scene[5][:k], scene[6][:k], scene[7][:k],
-        scene[8][:k],
-    )  # fmt: skip
+    rates)."""
+    return sphere_collides(_forward_kinematics(states, *arm[0]), *arm[1], *arm[2])
 
 
 @numba.njit(cache=True)
 def dense_reference(waypoints, arm):
-    """((P, J), (P, 2), (P, J)) SPLIT points a waypoint segment of the reference path, the
-    arm's clearance from the scene and from itself at each (their least is the clearance),
-    and its axis reach there: what `unsure` bounds the clearance from."""
+    """((P, J), (P,), (P, J)) SPLIT points a waypoint segment of the reference path, the
+    arm's clearance and its axis reach at each: what `unsure` bounds the clearance from."""
     points = np.empty(((len(waypoints) - 1) * SPLIT + 1, waypoints.shape[1]))
     for k in range(len(waypoints) - 1):
         for i in range(SPLIT):
@@ -247,13 +231,7 @@ def dense_reference(waypoints, arm):
     for j in range(waypoints.shape[1]):
         points[-1, j] = waypoints[-1, j]
     frames = _forward_kinematics(points, *arm[0])
-    layout, scene = arm[1], arm[2]
-    clearances = np.empty((len(points), 2))
-    world_only = (*layout[:8], layout[8][:0], layout[9][:1])
-    clearances[:, 0] = sphere_clearance(frames, *world_only, *scene)
-    no_scene = (scene[0][:0], scene[1][:0], scene[2][:0], scene[3][:0], scene[4][:0])
-    no_scene = (*no_scene, scene[5][:0], scene[6][:0], scene[7][:0], scene[8][:0])
-    clearances[:, 1] = sphere_clearance(frames, *layout, *no_scene)
+    clearances = sphere_clearance(frames, *arm[1], *arm[2])
     moved, joints, carrier, offsets = arm[3][:4]
     reach = axis_reach(frames, arm[0][2], moved, joints, carrier, offsets, waypoints.shape[1])
     return points, clearances, reach
@@ -271,41 +249,33 @@ def sample_count(a, b, check_spacing):
 @numba.njit(cache=True)
 def unsure(a, b, begin, count, target, dense, clearances, reach, joints, centre_reach, hint, out):
     """The configurations begin..count-1 of the `count` of the sampled check of the arm's
-    motion a -> b that the dense reference cannot clear of the scene, written to out[0, :n],
-    and those it cannot clear of the arm itself, to out[1, :m]; (n, m). A configuration q
-    is clear of either if some point w of the reference near the step's target has that
-    clearance(w) > A + B / 2 for the motion w -> q (module docstring: the bound holds for any
-    subset of the clearance's terms; `reach`: the dense points' axis reaches). Split, so that
-    a configuration near a shelf is not also checked against the arm itself, which the
-    reference clears (the self pairs are most of a Panda check's terms). The scan of w
-    starts at hint[0], the point that cleared the last configuration (consecutive ones are
-    near each other), and wraps around: the verdicts do not depend on the order."""
+    motion a -> b that the dense reference cannot clear, written to out[:n]; n. A
+    configuration q is clear if some point w of the reference near the step's target has
+    clearance(w) > A + B / 2 for the motion w -> q (module docstring; `reach`: the dense
+    points' axis reaches). The scan of w starts at hint[0], the point that cleared the last
+    configuration (consecutive ones are near each other), and wraps around: the verdict does
+    not depend on the order."""
     low = max(0, (target - 2) * SPLIT)
     high = min(len(dense), (target + 1) * SPLIT + 1)
-    kept_world, kept_self = 0, 0
+    kept = 0
     for i in range(begin, count):
         t = i / (count - 1)
         for j in range(len(a)):
-            q = a[j] + t * (b[j] - a[j])
-            out[0, kept_world, j] = q
-            out[1, kept_self, j] = q
+            out[kept, j] = a[j] + t * (b[j] - a[j])
         first = min(max(hint[0], low), high - 1)
-        clear_world, clear_self = False, False
+        clear = False
         for n in range(high - low):
             w = first + n if first + n < high else first + n - (high - low)
             linear, bend, before = 0.0, 0.0, 0.0
             for k in range(len(joints)):  # A's bound and B (curvature), in chain order
                 j = joints[k]
-                turn = abs(out[0, kept_world, j] - dense[w, j])
+                turn = abs(out[kept, j] - dense[w, j])
                 linear += reach[w, j] * turn
                 bend += before * centre_reach[k] * turn
                 before += turn
-            bound = linear + 0.5 * bend
-            clear_world = clear_world or clearances[w, 0] > bound
-            clear_self = clear_self or clearances[w, 1] > bound
-            if clear_world and clear_self:
-                hint[0] = w
+            if clearances[w] > linear + 0.5 * bend:
+                clear, hint[0] = True, w
                 break
-        kept_world += not clear_world
-        kept_self += not clear_self
-    return kept_world, kept_self
+        if not clear:
+            kept += 1
+    return kept

@@ -218,7 +218,7 @@ def tracked_trials(
     boxes, half, circles, radii, radius = planar
     last, dim = len(waypoints) - 1, waypoints.shape[1]
     is_arm = len(arm[3][4]) > 0
-    no_reference = (waypoints, np.zeros((0, 2)), np.zeros((0, dim)))
+    no_reference = (waypoints, np.zeros(0), np.zeros((0, dim)))
     dense, clearances, reach = dense_reference(waypoints, arm) if is_arm else no_reference
     previous = np.empty(dim)
     centres, spans = _blocks(waypoints)
@@ -229,7 +229,7 @@ def tracked_trials(
     x, x_hat = np.empty(dim), np.empty(dim)
     u, z, innovation = np.empty(dim), np.empty(dim), np.empty(dim)
     diagonal = _is_diagonal(lqr) and _is_diagonal(kalman)
-    hint, samples = np.zeros(1, np.int64), np.empty((2, 64, dim))
+    hint, samples = np.zeros(1, np.int64), np.empty((64, dim))
     joints, centre_reach = arm[3][1], arm[3][4]
     for trial in range(trials):
         for d in range(dim):
@@ -255,19 +255,14 @@ def tracked_trials(
             _correct(kalman, settled, diagonal, innovation, x_hat)
             if is_arm:
                 count = sample_count(previous, x, check_spacing)
-                if count > samples.shape[1]:
-                    samples = np.empty((2, 2 * count, dim))
+                if count > len(samples):
+                    samples = np.empty((2 * count, dim))
                 begin = 1 if step else 0  # where the last step ended: checked (to a rounding)
-                near_world, near_self = unsure(
+                doubtful = unsure(
                     previous, x, begin, count, target, dense, clearances, reach, joints,
                     centre_reach, hint, samples,
                 )  # fmt: skip
-                collided = near_world > 0 and arm_collides(
-                    samples[0, :near_world], arm, True, False
-                )
-                collided = collided or (
-                    near_self > 0 and arm_collides(samples[1, :near_self], arm, False, True)
-                )
+                collided = doubtful > 0 and arm_collides(samples[:doubtful], arm)
             else:
                 collided = _segment_collides(
                     previous[0], previous[1], x[0], x[1], boxes, half, circles, radii, radius
