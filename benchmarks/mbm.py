@@ -228,7 +228,7 @@ def main() -> None:
         "--label", choices=["state", "swept", "swept_noise"], help="collect's (default: swept)"
     )
     parser.add_argument(
-        "--pair-order", choices=["time", "rollouts"], help="collect's (default: time)"
+        "--pair-order", choices=["time", "rollouts"], help="collect's (default: panda.yaml's, time)"
     )
     parser.add_argument(
         "--focus",

@@ -14,7 +14,8 @@ plus whatever else the machine did). `--models` adds CCGP-MP's path of each prob
 that has a model there (benchmarks/mbm.py's folders, FAMILY/NNNN/{model, world.yaml}; the
 per-state plan of configs/plan/panda.yaml at its δ): the paths a budget's rounds estimate.
 `--plans` adds `ccgp plan` folders of an arm (their config's robot, world and path). Per
-family: paths, the median and largest cost, and the median observed failure.
+family: paths, the median and largest cost, and the median and mean observed failure (seed
+0's executions) and the paths failing more than 5 % of them.
 """
 
 from __future__ import annotations
@@ -136,6 +137,8 @@ def main() -> None:
             "median ms": round(float(np.median([r["ms"] for r in found])), 1),
             "largest ms": round(max(r["ms"] for r in found), 1),
             "median failure": f"{100 * float(np.median([r['failure'] for r in found])):.1f} %",
+            "mean failure": f"{100 * float(np.mean([r['failure'] for r in found])):.1f} %",
+            "failing > 5 %": sum(r["failure"] > 0.05 for r in found),
         }
         for name, found in groups.items()
     ]

@@ -1,7 +1,7 @@
 """Does one planar model plan in worlds it never saw? The scene-independent model (feature_map:
 clearances, fitted to a scene set) against a model per world, on unseen random worlds.
 
-    python benchmarks/transfer.py [--test-worlds 20] [--test-pairs 10000]
+    python benchmarks/transfer.py [--test-worlds 20] [--test-pairs 10000] [--density]
                                   [--collect-set scenes=10] [--train-set holdout_fraction=0.2]
                                   [--out transfer.json]
 
@@ -12,13 +12,16 @@ geometric mean, 1600 pairs fit, 8000 calibrate) in each test world: random world
 scene set's generator (configs/worlds/scenes.yaml) with seeds 2000-2019. Both are tested on a
 fresh collection of 10,000 pairs in each test world (collect seed 1): NLL of d (all pairs,
 and those within 0.5 m of an obstacle) and, for each delta, the fraction of test pairs below
-E[d] - q(delta) sqrt(V[d]) with the model's conformal q.
+E[d] - q(delta) sqrt(V[d]) with the model's conformal q, over all of them and over those
+within 0.5 m (at delta = 0.3 and 1 %). `--density`: the test worlds are Table I's six
+(configs/worlds/density10.yaml ... density30.yaml) instead.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import tempfile
 import time
 from pathlib import Path
@@ -39,7 +42,9 @@ from ccgp_torch.stages import run_collect, run_train
 from ccgp_torch.worlds import World
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
-NEAR = 0.5  # m: "near an obstacle" for the NLL near contact
+NEAR = 0.5  # m: "near an obstacle" for the NLL and coverage near contact
+NEAR_DELTAS = (0.003, 0.01)
+DENSITY_WORLDS = tuple(CONFIGS / "worlds" / f"density{n}.yaml" for n in range(10, 31, 4))
 TEST_SEED = 2000  # the first test world's seed (the scene set's are 1000 and up)
 
 
@@ -64,6 +69,9 @@ def evaluate(name: str, model_dir: Path, world: World, test: Path) -> dict[str, 
         "nll": gaussian_nll(mean, var, d),
         f"nll < {NEAR} m": gaussian_nll(mean[near], var[near], d[near]),
     }
+    for delta in NEAR_DELTAS:
+        bound = mean - math.sqrt(2) * predictor.threshold(delta) * var.sqrt()
+        row[f"below {delta:g} < {NEAR} m"] = float((d < bound)[near].double().mean())
     return row | coverage(predictor, mean, var.sqrt(), d, data.rollouts)
 
 
@@ -73,6 +81,7 @@ def main() -> None:
     parser.add_argument("--train-set", nargs="*", default=[], help="shared model overrides")
     parser.add_argument("--test-worlds", type=int, default=20)
     parser.add_argument("--test-pairs", type=int, default=10_000)
+    parser.add_argument("--density", action="store_true", help="test in Table I's worlds")
     parser.add_argument("--out", type=Path, default=None)
     args = parser.parse_args()
     rows = []
@@ -89,9 +98,15 @@ def main() -> None:
         first = generator.model_copy(
             update={"random": generator.random.model_copy(update={"seed": TEST_SEED})}
         )
-        for config in scene_configs(first, args.test_worlds, collect.world):
-            seed = config.random.seed
-            path, world = world_file(root, config), World.from_config(config)
+        if args.density:
+            tests = [(p.stem, p, load_config(WorldConfig, p)) for p in DENSITY_WORLDS]
+        else:
+            tests = [
+                (c.random.seed, world_file(root, c), c)
+                for c in scene_configs(first, args.test_worlds, collect.world)
+            ]
+        for seed, path, config in tests:
+            world = World.from_config(config)
             own = root / f"own-{seed}"
             t1 = time.perf_counter()
             run_collect(
@@ -114,13 +129,15 @@ def main() -> None:
             print(markdown_table(rows[-2:], list(rows[-1])), flush=True)
     columns = ["world seed", "model", "nll", f"nll < {NEAR} m"]
     columns += [f"conformal {d:g}" for d in DELTAS]
+    columns += [f"below {d:g} < {NEAR} m" for d in NEAR_DELTAS]
     print("\nPer test world:\n")
     print(markdown_table(rows, columns))
     summary = []
     for name in ("per world", "shared"):
         mine = [r for r in rows if r["model"] == name]
         line = {"model": name, "worlds": len(mine)}
-        for key in ("nll", f"nll < {NEAR} m", *(f"conformal {d:g}" for d in DELTAS)):
+        near = (f"below {d:g} < {NEAR} m" for d in NEAR_DELTAS)
+        for key in ("nll", f"nll < {NEAR} m", *(f"conformal {d:g}" for d in DELTAS), *near):
             line[f"mean {key}"] = sum(r[key] for r in mine) / len(mine)
         for d in DELTAS:
             line[f"worst {d:g}"] = max(r[f"conformal {d:g}"] for r in mine)
