@@ -18,8 +18,8 @@ samples: 1500
 label_state: true
 label: swept
 # Every robot's first steps, not whole rollouts: 1500 pairs of whole rollouts are few lines,
-# and at 3 mrad CCGP-MP's paths of MotionBenchMaker problems 1-10 a family failed more than
-# 5 % of 2000 executions on 10 of 30 problems against 4 of 30 (docs/results.md 11).
+# and at 3 mrad CCGP-MP's paths of MotionBenchMaker problems 1-10 a family failed in more than
+# 5 % of 1000 executions on 10 of 30 problems, against 3 of 30 (docs/results.md 9.2).
 pair_order: time
 waypoint_spacing: 0.1         # rad
 robots_per_batch: 100
