@@ -11,25 +11,23 @@ per delta, the difference B - A is over the pairs both solved.
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 
 import numpy as np
 from common import markdown_table
 
-
-def cells(run: Path, setup: str, planner: str) -> dict[tuple[float, int], dict]:
-    """(delta, pair) -> the planner's row, from the setup's cell files."""
-    rows = {}
-    for path in sorted((run / setup / "cells").glob("pair-*.json")):
-        for row in json.loads(path.read_text())["rows"]:
-            if row["planner"] == planner:
-                rows[(row["delta"], row["pair"])] = row
-    return rows
+from ccgp_torch.report import read_rows
 
 
-def compare(run: Path, first: str, second: str, planner: str) -> list[dict]:
-    a, b = cells(run, first, planner), cells(run, second, planner)
+def cells(rows: list[dict], setup: str, planner: str) -> dict[tuple[float, int], dict]:
+    """(delta, pair) -> the planner's row of the setup."""
+    return {
+        (r["delta"], r["pair"]): r for r in rows if r["setup"] == setup and r["planner"] == planner
+    }
+
+
+def compare(rows: list[dict], first: str, second: str, planner: str) -> list[dict]:
+    a, b = cells(rows, first, planner), cells(rows, second, planner)
     out = []
     for delta in sorted({key[0] for key in a} & {key[0] for key in b}, reverse=True):
         pairs = sorted(p for d, p in a if d == delta and (d, p) in b)
@@ -58,9 +56,10 @@ def main() -> None:
     parser.add_argument("--pairs", nargs="+", required=True, help="setups A:B")
     parser.add_argument("--planner", default="CCGP-MP")
     args = parser.parse_args()
+    results = read_rows(args.run / "results.json")  # ccgp evaluate's rows
     for spec in args.pairs:
         first, second = spec.split(":")
-        rows = compare(args.run, first, second, args.planner)
+        rows = compare(results, first, second, args.planner)
         print(markdown_table(rows, list(rows[0])) + "\n")
 
 
