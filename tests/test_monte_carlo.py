@@ -180,7 +180,7 @@ def test_the_screened_arm_check_is_the_sampled_check(shelf):
             target = int(rng.integers(len(waypoints)))
             start = waypoints[target] + rng.normal(0.0, 0.04, 7)
             end = start + rng.normal(0.0, 0.04, 7)
-            count, out, hint = sample_count(start, end, 0.02), np.empty((64, 7)), np.zeros(1, int)
+            count, out, hint = sample_count(start, end, 0.02), np.empty((64, 7)), np.zeros(2, int)
             screen = (dense, clearances, reach, arrays[3][1], arrays[3][4], hint, out)
             doubtful = unsure(start, end, 0, count, target, *screen)
             ours = doubtful > 0 and arm_collides(out[:doubtful], arrays)

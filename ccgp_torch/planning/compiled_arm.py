@@ -237,7 +237,7 @@ def dense_reference(waypoints, arm):
     return points, clearances, reach
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def sample_count(a, b, check_spacing):
     """How many configurations ArmRobot.swept_clearance checks on the motion a -> b."""
     step = 0.0
@@ -246,15 +246,16 @@ def sample_count(a, b, check_spacing):
     return max(2, int(math.ceil(step / check_spacing)) + 1)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def unsure(a, b, begin, count, target, dense, clearances, reach, joints, centre_reach, hint, out):
     """The configurations begin..count-1 of the `count` of the sampled check of the arm's
     motion a -> b that the dense reference cannot clear, written to out[:n]; n. A
     configuration q is clear if some point w of the reference near the step's target has
     clearance(w) > A + B / 2 for the motion w -> q (module docstring; `reach`: the dense
-    points' axis reaches). The scan of w starts at hint[0], the point that cleared the last
-    configuration (consecutive ones are near each other), and wraps around: the verdict does
-    not depend on the order."""
+    points' axis reaches). The scan of w starts where the last configuration's w was plus
+    the last advance (hint[0], hint[1]: consecutive configurations move along the reference
+    at a steady pace) and goes outward from there, so that most configurations take one
+    test; it covers every w near the target, so the verdict does not depend on the order."""
     low = max(0, (target - 2) * SPLIT)
     high = min(len(dense), (target + 1) * SPLIT + 1)
     kept = 0
@@ -262,10 +263,12 @@ def unsure(a, b, begin, count, target, dense, clearances, reach, joints, centre_
         t = i / (count - 1)
         for j in range(len(a)):
             out[kept, j] = a[j] + t * (b[j] - a[j])
-        first = min(max(hint[0], low), high - 1)
+        guess = min(max(hint[0] + hint[1], low), high - 1)
         clear = False
-        for n in range(high - low):
-            w = first + n if first + n < high else first + n - (high - low)
+        for n in range(2 * (high - low)):
+            w = guess + (n + 1) // 2 if n % 2 else guess - n // 2
+            if w < low or w >= high:
+                continue
             linear, bend, before = 0.0, 0.0, 0.0
             for k in range(len(joints)):  # A's bound and B (curvature), in chain order
                 j = joints[k]
@@ -274,7 +277,7 @@ def unsure(a, b, begin, count, target, dense, clearances, reach, joints, centre_
                 bend += before * centre_reach[k] * turn
                 before += turn
             if clearances[w] > linear + 0.5 * bend:
-                clear, hint[0] = True, w
+                clear, hint[1], hint[0] = True, w - hint[0], w
                 break
         if not clear:
             kept += 1

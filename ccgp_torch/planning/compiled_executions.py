@@ -12,7 +12,10 @@ screen).
 Per step the tracker, the screen and the checks it cannot spare are an estimate's time
 (benchmarks/risk_cost.py), so the loops avoid what costs there: gains without off-diagonal
 terms skip them, on long paths the nearest-waypoint search keeps its block bounds from step to
-step, the screen's scan starts where the last configuration was cleared, a step's first
+step, the screen's scan starts where the last configuration was cleared plus its advance
+(1.1 tests a configuration on the Panda tutorial's path, 3.2 from where it was cleared), the
+search and the screen are inlined (numba passes no array reference counts to an inlined
+call; with the scan, 1.2-1.4x faster on MotionBenchMaker paths), a step's first
 configuration (the last one's end) is not checked again, and the rest are checked for a
 collision, not for their clearance (2.0-2.2x faster on MotionBenchMaker paths, the same
 executions).
@@ -104,7 +107,7 @@ def _blocks(waypoints):
     return centres, spans
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _nearest(waypoints, centres, spans, x, target, keys, travel):
     """The first index k >= target of the waypoint nearest to x (LinearRobot.track's argmin),
     scanning only the blocks whose ball comes nearer than the best so far.
@@ -229,13 +232,13 @@ def tracked_trials(
     x, x_hat = np.empty(dim), np.empty(dim)
     u, z, innovation = np.empty(dim), np.empty(dim), np.empty(dim)
     diagonal = _is_diagonal(lqr) and _is_diagonal(kalman)
-    hint, samples = np.zeros(1, np.int64), np.empty((64, dim))
+    hint, samples = np.zeros(2, np.int64), np.empty((64, dim))
     joints, centre_reach = arm[3][1], arm[3][4]
     for trial in range(trials):
         for d in range(dim):
             x[d] = waypoints[0, d] + initial_std * rng.standard_normal()
             x_hat[d] = previous[d] = waypoints[0, d]
-        target = hint[0] = 0
+        target = hint[0] = hint[1] = 0
         keys[:], travel, searched[:] = -np.inf, 0.0, x_hat  # no block ruled out yet
         for step in range(max_steps):
             # Target: the waypoint after the nearest one at or ahead of the current target.
