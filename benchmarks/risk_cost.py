@@ -4,7 +4,7 @@
     python benchmarks/risk_cost.py [--families table_pick box bookshelf_small] [--problems 10]
                                    [--motion-noise 1e-5] [--observation-noise 1e-6]
                                    [--trials 1000] [--repeats 5] [--plans runs/panda3/plan ...]
-                                   [--models runs/mbm_risk]
+                                   [--models runs/mbm_risk] [--early 400]
 
 Per MotionBenchMaker problem: RRTConnect with the plain collision check (OMPL's defaults, seed
 = the problem's index, 5 s) plans the spherized Panda's path, and monte_carlo_risk estimates its
@@ -15,7 +15,9 @@ that has a model there (benchmarks/mbm.py's folders, FAMILY/NNNN/{model, world.y
 per-state plan of configs/plan/panda.yaml at its δ): the paths a budget's rounds estimate.
 `--plans` adds `ccgp plan` folders of an arm (their config's robot, world and path). Per
 family: paths, the median and largest cost, and the median and mean observed failure (seed
-0's executions) and the paths failing more than 5 % of them.
+0's executions) and the paths failing more than 5 % of them. `--early N` adds what an estimate
+that stopped after N executions when none of them failed would cost (not the shipped
+estimator: a what-if for issue 35's 50 ms): the median, and the paths that would stop.
 """
 
 from __future__ import annotations
@@ -32,7 +34,7 @@ from mbm import CONFIGS, noisy_panda, write_world
 from ccgp_torch.config import PlanConfig, load_config, replace_fields
 from ccgp_torch.gp.loading import load_predictor
 from ccgp_torch.mbm import problems
-from ccgp_torch.planning.monte_carlo import monte_carlo_risk
+from ccgp_torch.planning.monte_carlo import execution_success, monte_carlo_risk
 from ccgp_torch.planning.ompl import plan_path
 from ccgp_torch.planning.validators import GeometricValidator
 from ccgp_torch.planning.workflow import plan_once
@@ -41,17 +43,31 @@ from ccgp_torch.stages import load_world_for
 from ccgp_torch.worlds.moveit import motion_plan_request
 
 
-def timed(robot, world, states: np.ndarray, spacing: float, trials: int, repeats: int) -> dict:
-    """The least milliseconds of `repeats` estimates of the path (after one to compile) and
-    the failure the first (seed 0) observed."""
-    monte_carlo_risk(robot, world, states, spacing, 0, trials=2)
-    seconds, failures = [], []
+def least_ms(robot, world, states: np.ndarray, spacing: float, trials: int, repeats: int):
+    """The least milliseconds of `repeats` estimates of the path (seeds 0, 1, ...), and seed
+    0's estimate."""
+    seconds, risks = [], []
     for seed in range(repeats):
         began = time.perf_counter()
-        risk = monte_carlo_risk(robot, world, states, spacing, seed, trials=trials)
+        risks.append(monte_carlo_risk(robot, world, states, spacing, seed, trials=trials))
         seconds.append(time.perf_counter() - began)
-        failures.append(risk.failures / risk.trials)
-    return {"ms": 1000 * min(seconds), "failure": failures[0]}
+    return 1000 * min(seconds), risks[0]
+
+
+def timed(robot, world, states, spacing: float, trials: int, repeats: int, early: int) -> dict:
+    """The path's cost and the failure seed 0's executions observed (after one estimate to
+    compile); with `early`, whether none of seed 0's first `early` executions failed and the
+    cost of an estimate that would stop there."""
+    monte_carlo_risk(robot, world, states, spacing, 0, trials=2)
+    ms, risk = least_ms(robot, world, states, spacing, trials, repeats)
+    row = {"ms": ms, "failure": risk.rate}
+    if early:
+        stops = bool(execution_success(robot, world, states, spacing, early, 0).all())
+        row["stops"] = stops
+        row["early ms"] = (
+            least_ms(robot, world, states, spacing, early, repeats)[0] if stops else ms
+        )
+    return row
 
 
 PLAN = CONFIGS / "plan" / "panda.yaml"  # CCGP-MP's settings, and the waypoint spacing
@@ -117,6 +133,7 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--plans", type=Path, nargs="*", default=[])
     parser.add_argument("--models", type=Path, help="benchmarks/mbm.py's --out, for CCGP-MP paths")
+    parser.add_argument("--early", type=int, default=0, help="also: stop at N when none failed")
     parser.add_argument("--out", type=Path, default=Path("runs/risk_cost"))
     args = parser.parse_args()
 
@@ -128,7 +145,7 @@ def main() -> None:
     paths = [*plan_folders(args.plans), *(mbm_paths(args, arm, args.out) if args.problems else [])]
     paths += ccgp_paths(args, robot, arm, args.models) if args.models else []
     for name, robot, world, states, spacing in paths:
-        row = timed(robot, world, states, spacing, args.trials, args.repeats)
+        row = timed(robot, world, states, spacing, args.trials, args.repeats, args.early)
         groups.setdefault(name, []).append(row)
     rows = [
         {
@@ -140,6 +157,16 @@ def main() -> None:
             "mean failure": f"{100 * float(np.mean([r['failure'] for r in found])):.1f} %",
             "failing > 5 %": sum(r["failure"] > 0.05 for r in found),
         }
+        | (
+            {
+                f"median ms, early {args.early}": round(
+                    float(np.median([r["early ms"] for r in found])), 1
+                ),
+                f"stop at {args.early}": sum(r["stops"] for r in found),
+            }
+            if args.early
+            else {}
+        )
         for name, found in groups.items()
     ]
     every = [r["ms"] for found in groups.values() for r in found]
