@@ -176,11 +176,12 @@ def test_the_screened_arm_check_is_the_sampled_check(shelf):
         a = rng.uniform(low, high)
         waypoints = densify(np.array([a, np.clip(a + rng.normal(0, 0.5, 7), low, high)]), 0.1)
         dense, clearances, reach = dense_reference(waypoints, arrays)
+        hint = np.zeros(2, int)  # kept from motion to motion: scans start anywhere
         for _ in range(20):
             target = int(rng.integers(len(waypoints)))
             start = waypoints[target] + rng.normal(0.0, 0.04, 7)
             end = start + rng.normal(0.0, 0.04, 7)
-            count, out, hint = sample_count(start, end, 0.02), np.empty((64, 7)), np.zeros(2, int)
+            count, out = sample_count(start, end, 0.02), np.empty((64, 7))
             screen = (dense, clearances, reach, arrays[3][1], arrays[3][4], hint, out)
             doubtful = unsure(start, end, 0, count, target, *screen)
             ours = doubtful > 0 and arm_collides(out[:doubtful], arrays)
