@@ -34,7 +34,7 @@ from mbm import CONFIGS, noisy_panda, write_world
 from ccgp_torch.config import PlanConfig, load_config, replace_fields
 from ccgp_torch.gp.loading import load_predictor
 from ccgp_torch.mbm import problems
-from ccgp_torch.planning.monte_carlo import execution_success, monte_carlo_risk
+from ccgp_torch.planning.monte_carlo import monte_carlo_risk
 from ccgp_torch.planning.ompl import plan_path
 from ccgp_torch.planning.validators import GeometricValidator
 from ccgp_torch.planning.workflow import plan_once
@@ -61,12 +61,10 @@ def timed(robot, world, states, spacing: float, trials: int, repeats: int, early
     monte_carlo_risk(robot, world, states, spacing, 0, trials=2)
     ms, risk = least_ms(robot, world, states, spacing, trials, repeats)
     row = {"ms": ms, "failure": risk.rate}
-    if early:
-        stops = bool(execution_success(robot, world, states, spacing, early, 0).all())
-        row["stops"] = stops
-        row["early ms"] = (
-            least_ms(robot, world, states, spacing, early, repeats)[0] if stops else ms
-        )
+    if early:  # seed 0's first `early` executions are its estimate's first ones
+        early_ms, first = least_ms(robot, world, states, spacing, early, repeats)
+        row["stops"] = first.failures == 0
+        row["early ms"] = early_ms if row["stops"] else ms
     return row
 
 
