@@ -15,7 +15,11 @@ paper's edge check as its code calls it (rrt_motion_val.py: shgo(G, bounds=[(0, 
 SciPy's default simplicial sampling); "shgo n=10 Sobol" is a heavier search of the same
 minimum, timed on the first `--heavy-edges` edges. `--paper-stack` adds the paper's stack:
 GPy's GPRegression.predict inside that same shgo call, with the same hyperparameters and data
-(`pip install -e .[paper]`).
+(`pip install -e .[paper]`). `--scene-model DIR` times a model of a scene set (section 12 of
+docs/results.md: clearance features, geometric mean and noise) in the demo world instead,
+compiled walk against numpy walk on the same edges:
+
+    python benchmarks/edge_eval.py --scene-model runs/scenes/model
 """
 
 from __future__ import annotations
@@ -26,16 +30,20 @@ import time
 
 import numpy as np
 import torch
-from common import demo_world, markdown_table, random_edges, train_model
+from common import DEMO_WORLD, demo_world, markdown_table, random_edges, train_model
 from scipy.optimize import shgo
 
 from ccgp_torch.chance import threshold
+from ccgp_torch.config import PlanConfig, load_config
 from ccgp_torch.gp import freeze
+from ccgp_torch.gp.loading import load_predictor
 from ccgp_torch.parallel import intra_op_threads
 from ccgp_torch.planning.certified import CertifiedValidator
 from ccgp_torch.planning.validators import DenseValidator, ShgoValidator
+from ccgp_torch.robots import make_robot
 
 DELTA = 0.05
+PLAN_CONFIG = DEMO_WORLD.parents[1] / "plan" / "ccgp_rrt.yaml"
 SPARSE = 256
 PAPER = "shgo (paper's call)"
 
@@ -78,16 +86,52 @@ def paper_stack_checker(model, delta: float):
     return check
 
 
+def scene_model_rows(checkpoint: str, world, count: int) -> list[dict]:
+    """The scene set's model in `world` (its plan config's robot): compiled and numpy walk on
+    the same edges, each edge timed alone, the two alternated in rounds of 20 edges (so that a
+    change of the machine's load falls on both)."""
+    config = load_config(PlanConfig, PLAN_CONFIG)  # the demo's: its world and robot
+    predictor = load_predictor(checkpoint, config, world, make_robot(config.robot))
+    a, b = random_edges(world, predictor, count, predictor.threshold(DELTA), 2.83, seed=2)
+    validators = {
+        "certified (compiled walk)": CertifiedValidator(predictor, DELTA),
+        "certified, numpy walk": CertifiedValidator(predictor, DELTA, compiled=False),
+    }
+    times: dict[str, list[np.ndarray]] = {name: [] for name in validators}
+    for start in range(0, count, 20):
+        block = slice(start, start + 20)
+        for name, v in validators.items():
+            times[name].append(time_edges(v.check_edge, a[block], b[block]))
+    verdicts = [v.check_edges(a.numpy(), b.numpy()) for v in validators.values()]
+    assert (verdicts[0] == verdicts[1]).all(), "the two walks disagree"
+    return [
+        {
+            "model": checkpoint,
+            "validator": name,
+            "edges": count,
+            "median ms": 1e3 * float(np.median(np.concatenate(times[name]))),
+            "p95 ms": 1e3 * float(np.percentile(np.concatenate(times[name]), 95)),
+            "g-evals / edge": validators[name].stats.evaluations / (2 * count),
+        }
+        for name in validators
+    ]
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--edges", type=int, default=200)
     parser.add_argument("--heavy-edges", type=int, default=40, help="edges of shgo n=10 Sobol")
     parser.add_argument("--sizes", type=int, nargs="+", default=[100, 500, 2000])
     parser.add_argument("--paper-stack", action="store_true")
+    parser.add_argument("--scene-model", help="a scene set's checkpoint, timed in the demo world")
     args = parser.parse_args()
     torch.manual_seed(0)
     world = demo_world()
     c = threshold(DELTA)
+    if args.scene_model:
+        scene_rows = scene_model_rows(args.scene_model, world, args.edges)
+        print(markdown_table(scene_rows, list(scene_rows[0])))
+        return
     rows = []
     for n in args.sizes:
         model, _ = train_model(world, n, seed=1)

@@ -1,7 +1,7 @@
 """Soundness of each validator against a brute-force minimum of g on every edge.
 
     python benchmarks/validator_soundness.py [--edges 1000] [--points 100001] [--worlds 3]
-        [--rows 200] [--no-shgo]
+        [--rows 200] [--no-shgo] [--models constant geometric clearances noise dip]
 
 Models: exact GPs on `--rows` pairs from three random worlds (5 boxes + 5 circles each), with the
 constant prior mean, and with the geometric prior mean and split-conformal quantiles (swept
@@ -46,6 +46,7 @@ from ccgp_torch.planning.certified import CertifiedValidator
 from ccgp_torch.planning.validators import DenseValidator, ShgoValidator
 
 DELTA = 0.05
+MODELS = ["constant", "geometric", "clearances", "noise", "dip"]  # --models
 
 
 def narrow_dip_model(count: int, seed: int):
@@ -74,21 +75,31 @@ def main() -> None:
     parser.add_argument("--worlds", type=int, default=3, help="random worlds (0: the dip only)")
     parser.add_argument("--no-shgo", action="store_true", help="skip the two SHGO validators")
     parser.add_argument("--rows", type=int, default=200, help="training pairs of each model")
+    parser.add_argument(
+        "--models", nargs="+", choices=MODELS, default=MODELS, help="the models to test"
+    )
     args = parser.parse_args()
     torch.manual_seed(0)
     cases = []
     for seed in range(args.worlds):
         world = random_world(5, 5, seed)
-        model, _ = train_model(world, args.rows, seed=seed)
-        predictor = freeze(model)
-        c = predictor.threshold(DELTA)
-        a, b = random_edges(world, predictor, args.edges, c, 2.83, seed=seed)
-        cases.append((f"random world {seed}", predictor, a.numpy(), b.numpy()))
-        for kind, train in (
-            ("geometric + conformal", train_geometric_model),
-            ("clearances (other worlds' model)", train_clearance_model),
-            ("clearances, geometric noise", partial(train_clearance_model, noise="geometric")),
+        if "constant" in args.models:
+            model, _ = train_model(world, args.rows, seed=seed)
+            predictor = freeze(model)
+            c = predictor.threshold(DELTA)
+            a, b = random_edges(world, predictor, args.edges, c, 2.83, seed=seed)
+            cases.append((f"random world {seed}", predictor, a.numpy(), b.numpy()))
+        for key, kind, train in (
+            ("geometric", "geometric + conformal", train_geometric_model),
+            ("clearances", "clearances (other worlds' model)", train_clearance_model),
+            (
+                "noise",
+                "clearances, geometric noise",
+                partial(train_clearance_model, noise="geometric"),
+            ),
         ):
+            if key not in args.models:
+                continue
             predictor = train(world, args.rows, seed=seed)
             c = predictor.threshold(DELTA)
             count = args.edges - args.edges // 4
@@ -96,7 +107,8 @@ def main() -> None:
             a2, b2 = corner_edges(world, args.edges // 4, seed=seed)
             a, b = np.concatenate([a.numpy(), a2]), np.concatenate([b.numpy(), b2])
             cases.append((f"random world {seed}, {kind}", predictor, a, b))
-    cases.append(("narrow dip", *narrow_dip_model(args.dip_edges, seed=0)))
+    if "dip" in args.models:
+        cases.append(("narrow dip", *narrow_dip_model(args.dip_edges, seed=0)))
     rows = []
     for name, predictor, a, b in cases:
         c = predictor.threshold(DELTA)

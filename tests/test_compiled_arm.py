@@ -12,6 +12,7 @@ from ccgp_torch.config import ArmRobotConfig, SceneConfig, validate_config
 from ccgp_torch.gp import GPPredictor
 from ccgp_torch.gp.features import ForwardKinematicsFeatures
 from ccgp_torch.gp.geometric import GeometricMean
+from ccgp_torch.gp.noise import GeometricNoise
 from ccgp_torch.planning.certified import CertifiedValidator
 from ccgp_torch.planning.compiled_arm import (
     arm_arrays,
@@ -128,20 +129,32 @@ def test_the_axis_reach_bounds_the_clearance_near_a_configuration(panda, scene):
     assert np.median(allowed / (np.abs(q - w) @ panda.geometry_reach)) < 0.8  # it pays
 
 
-@pytest.fixture(scope="module", params=[0.6, 20.0], ids=["short", "long"])
+@pytest.fixture(
+    scope="module", params=[(0.6, False), (20.0, False), (20.0, True)],
+    ids=["short", "long", "long, geometric noise"],
+)  # fmt: skip
 def predictor(panda, scene, request) -> GPPredictor:
     """An exact GP of a smooth residual on the Panda's fk features, with the geometric mean
     of the spherized arm in the scene; the long lengthscale (as the MotionBenchMaker models
-    fit) lets the walk bound most points' GP part from their neighbours'."""
+    fit) lets the walk bound most points' GP part from their neighbours'. With a geometric
+    noise (gp/noise.py) that falls from 1 cm at contact to 1 mm at 5 cm."""
     features = ForwardKinematicsFeatures(panda.kinematics)
     rng = np.random.default_rng(1)
     low, high = panda.state_bounds(None).T
     x = torch.as_tensor(rng.uniform(low, high, (300, panda.state_dim)))
     y = 0.01 * torch.sin(x.sum(-1)) - 0.005
-    lengthscale = torch.tensor([request.param])
-    model = GPPredictor.exact(features(x), y, lengthscale, 1e-4, 1e-5, 0.0)
+    lengthscale, geometric_noise = request.param
+    geometric = GeometricMean(features.arm, scene)
+    noise: float | torch.Tensor = 1e-5
+    if geometric_noise:
+        noise_model = GeometricNoise((0.0, 0.01, 0.05), 1e-8)
+        noise_model.log_variance.data = torch.tensor([1e-4, 1e-5, 1e-6]).double().log()
+        noise = noise_model(geometric(x)).detach()
+    model = GPPredictor.exact(features(x), y, torch.tensor([lengthscale]), 1e-4, noise, 0.0)
+    if geometric_noise:
+        model.noise_model, model.noise = noise_model, noise_model.smallest
     model.feature_map = features
-    model.geometric = GeometricMean(features.arm, scene)
+    model.geometric = geometric
     return model
 
 
@@ -156,7 +169,8 @@ def edges(predictor):
 def test_the_compiled_arm_walk_is_sound_and_decides_as_the_numpy_walk(predictor, edges, delta):
     """No false accept against brute force, every clearly valid edge accepted; away from the
     threshold the same verdicts as the numpy walk (global rate, GP at every point), with
-    fewer g-evaluations; state checks with h's sign and a lower bound of the numpy h."""
+    fewer g-evaluations; state checks with h's sign and a lower bound of the numpy h (its
+    value with a geometric noise)."""
     a, b, truth = edges
     compiled = CertifiedValidator(predictor, delta=delta)
     reference = CertifiedValidator(predictor, delta=delta, compiled=False)
@@ -175,4 +189,7 @@ def test_the_compiled_arm_walk_is_sound_and_decides_as_the_numpy_walk(predictor,
     h_numpy = reference.h(states)
     np.testing.assert_array_equal(h >= 0, h_numpy >= 0)
     assert np.all(h[h >= 0] <= h_numpy[h >= 0] + 1e-12)
-    assert np.any(h[h >= 0] < h_numpy[h >= 0] - 1e-12)  # bounded from the state before
+    if predictor.noise_model is None:
+        assert np.any(h[h >= 0] < h_numpy[h >= 0] - 1e-12)  # bounded from the state before
+    else:  # a geometric noise: every point's own GP (compiled_h.bounded_h)
+        np.testing.assert_allclose(h[h >= 0], h_numpy[h >= 0], rtol=1e-9)

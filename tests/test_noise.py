@@ -179,16 +179,40 @@ def test_h_moves_within_the_certified_bound_and_needs_the_noise_term(hetero):
     assert bool(np.any(change > kernel_part + step))
 
 
-def test_certified_with_a_steep_noise_never_accepts_a_bad_edge(hetero):
+@pytest.fixture(scope="module")
+def steep(hetero):
+    """The hetero model with the steep noise, random edges, and g's minimum along each (brute
+    force: the exact posterior's, whichever variance bound a validator uses)."""
     model, geometric = copy.deepcopy(hetero[0]), hetero[2]
     model.noise_model.load_state_dict(steep_noise().state_dict())
-    predictor = freeze(model, geometric=geometric)
     a, b = random_edges(300, seed=4)
-    truth = brute_min_g(predictor, a, b, count=4001)
+    return model, geometric, a, b, brute_min_g(freeze(model, geometric=geometric), a, b, 4001)
+
+
+@pytest.mark.parametrize("bound", ["directions", "subsets"])
+def test_certified_with_a_steep_noise_never_accepts_a_bad_edge(steep, bound, monkeypatch):
+    """Compiled and numpy walks alike, through either variance bound: no false accept against
+    brute force, and the same verdicts, points and exact variances."""
+    if bound == "subsets":  # 40-pair subsets of the 300
+        monkeypatch.setattr("ccgp_torch.gp.variance_bounds.VARIANCE_BOUND_SUBSETS_ABOVE", 100)
+        monkeypatch.setattr("ccgp_torch.gp.variance_bounds.VARIANCE_BOUND_RANK", 40)
+    model, geometric, a, b, truth = steep
+    predictor = freeze(model, geometric=geometric)
+    assert predictor.bounds.kind == bound
     for delta in (0.02, 0.2):
-        validator = CertifiedValidator(predictor, delta=delta)
-        assert validator.walk is None and validator.geometric_gain > 1.2
-        assert_certified_sound(validator, a, b, count=4001, truth=truth)
+        compiled = CertifiedValidator(predictor, delta=delta)
+        reference = CertifiedValidator(predictor, delta=delta, compiled=False)
+        assert compiled.walk is not None and compiled.geometric_gain > 1.2
+        verdict = assert_certified_sound(compiled, a, b, count=4001, truth=truth)
+        np.testing.assert_array_equal(
+            verdict, assert_certified_sound(reference, a, b, count=4001, truth=truth)
+        )
+        assert compiled.stats.evaluations == reference.stats.evaluations
+        assert 0 < compiled.stats.exact_variances == reference.stats.exact_variances
+        states = np.random.default_rng(1).uniform(0, 6, (500, 2))
+        h, truth_h = compiled.h(states), reference.h(states)
+        np.testing.assert_array_equal(h >= 0, truth_h >= 0)  # below 0 only the sign is h's
+        np.testing.assert_allclose(h[h >= 0], truth_h[h >= 0], atol=1e-10)
 
 
 def test_train_with_a_geometric_noise_calibrates_with_it(tmp_path):

@@ -35,6 +35,7 @@ from ccgp_torch.scenes import read_scenes
 from ccgp_torch.stages import run_collect, run_train
 from ccgp_torch.sweep import run_experiment
 from ccgp_torch.worlds import World, load_world
+from ccgp_torch.worlds.world import disc_nearest_two
 from tests.helpers import REPO, assert_certified_sound, brute_min_g, linear_robot, write_yaml
 from tests.test_geometric import BOXES
 
@@ -62,6 +63,9 @@ def test_clearances_are_the_two_nearest_obstacles_signed_distances():
     np.testing.assert_allclose(features(x.numpy()), truth.numpy(), atol=1e-12)
     alone = one_obstacle_worlds(BOXES)[0]  # one obstacle: the second is FAR away
     assert bool((ClearanceFeatures(alone)(x)[:, 1] == FAR).all())
+    for w, features in ((world, ClearanceFeatures(world)), (alone, ClearanceFeatures(alone))):
+        compiled = np.minimum(disc_nearest_two(x.numpy(), *w.disc_geometry()), FAR)
+        np.testing.assert_allclose(compiled, features(x.numpy()), atol=1e-12)
 
 
 def test_clearance_rate_bounds_every_motion():
@@ -80,22 +84,33 @@ def test_clearance_rate_bounds_every_motion():
 
 
 @pytest.mark.slow
-def test_certified_on_clearances_never_accepts_a_bad_edge():
+@pytest.mark.parametrize("noise", ["constant", "geometric"])
+def test_certified_on_clearances_never_accepts_a_bad_edge(noise):
+    """The scene model's kind (clearance features, geometric mean, either noise): the compiled
+    walk decides as the numpy walk, with the same points, and neither accepts a bad edge."""
     world = World.from_config(WorldConfig.model_validate(BOXES))
     features, geometric = ClearanceFeatures(world), GeometricMean(PlanarRobot(), world)
     x, d = collect_pairs(linear_robot(), world, 300, 0, "true", 1.0, 0.5, 40)
+    g = geometric(x)
+    knots = (0.0, 0.25, 0.5, 1.0, 2.0) if noise == "geometric" else None
     model, _ = fit_exact_gp(
-        features(x), d - geometric(x), 40, 0.1, progress=False, prior_mean="geometric"
-    )
+        features(x), d - g, 40, 0.1, progress=False, prior_mean="geometric", geometry=g,
+        noise_knots=knots,
+    )  # fmt: skip
     predictor = freeze(model, features=features, geometric=geometric)
     rng = np.random.default_rng(2)
     a = rng.uniform(0, 6, (200, 2))
     b = np.clip(a + rng.uniform(-1.5, 1.5, a.shape), 0, 6)
     truth = brute_min_g(predictor, a, b, count=2001)
     for delta in (0.01, 0.2):
-        validator = CertifiedValidator(predictor, delta=delta)
-        assert validator.walk is None  # the numpy walk: the compiled one has no such features
-        assert_certified_sound(validator, a, b, count=2001, truth=truth)
+        compiled = CertifiedValidator(predictor, delta=delta)
+        reference = CertifiedValidator(predictor, delta=delta, compiled=False)
+        assert compiled.walk is not None
+        verdict = assert_certified_sound(compiled, a, b, count=2001, truth=truth)
+        np.testing.assert_array_equal(
+            verdict, assert_certified_sound(reference, a, b, count=2001, truth=truth)
+        )
+        assert compiled.stats.evaluations == reference.stats.evaluations
 
 
 @pytest.fixture(scope="module")

@@ -76,16 +76,17 @@ class GeometricNoise(nn.Module):
 
     def numpy(self, g: np.ndarray) -> np.ndarray:
         """`forward` in numpy (the planner's callbacks)."""
-        knots, log_variance = self._numpy_knots()
+        knots, log_variance = self.numpy_knots()
         basis = hat_basis(np.asarray(g, dtype=np.float64), knots)
         return float(self.floor) + np.exp(basis @ log_variance)
 
-    def _numpy_knots(self) -> tuple[np.ndarray, np.ndarray]:
+    def numpy_knots(self) -> tuple[np.ndarray, np.ndarray]:
+        """(K,) knots and (K,) log variances, numpy (the compiled walk's copy)."""
         return self.knots.cpu().numpy(), self.log_variance.detach().cpu().numpy()
 
     def at_knots(self) -> np.ndarray:
         """(K,) the variance at each knot (f is linear between them: its extremes are there)."""
-        return float(self.floor) + np.exp(self._numpy_knots()[1])
+        return float(self.floor) + np.exp(self.numpy_knots()[1])
 
     @property
     def smallest(self) -> float:
@@ -95,7 +96,7 @@ class GeometricNoise(nn.Module):
     @property
     def lipschitz(self) -> float:
         """L_sigma of the module docstring: |sigma(g) - sigma(g')| <= L_sigma |g - g'|."""
-        knots, log_variance = self._numpy_knots()
+        knots, log_variance = self.numpy_knots()
         sigma = np.sqrt(self.at_knots())
         slopes = np.abs(np.diff(log_variance)) / np.diff(knots)
         return float((np.maximum(sigma[:-1], sigma[1:]) * slopes / 2.0).max())

@@ -119,6 +119,7 @@ class CertifiedValidator(EdgeValidator):
                 max_evaluations,
                 self.newton_steps,
                 self.bounded,
+                self.geometric_gain,
             )
             self.walk = compiled_walk.CompiledWalk(predictor, parameters)
 

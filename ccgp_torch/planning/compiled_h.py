@@ -1,8 +1,9 @@
 """h at states, compiled: what the certified validator's compiled walk (compiled_walk.py)
-evaluates at each point. The features the GP sees (identity, SE(2), an arm's fk map from one
-FK that also serves its geometric prior mean), the prior mean (the planar disc's closed forms,
-an arm of spheres' compiled clearance), the GP's mean from its kernel row and its variance
-through the model's variance bound (CertifiedValidator.h is the reference)."""
+evaluates at each point. The features the GP sees (identity, SE(2), the disc's clearances,
+an arm's fk map from one FK that also serves its geometric prior mean), the prior mean (the
+planar disc's closed forms, an arm of spheres' compiled clearance), the GP's mean from its
+kernel row and its variance through the model's variance bound, with one noise variance or a
+geometric noise's at each point's d_geom (CertifiedValidator.h is the reference)."""
 
 from __future__ import annotations
 
@@ -11,14 +12,16 @@ import math
 import numba
 import numpy as np
 
+from ccgp_torch.gp.features import FAR
 from ccgp_torch.gp.predictor import VARIANCE_FLOOR
 from ccgp_torch.planning.compiled_arm import local_rate, origins
 from ccgp_torch.robots.arm_collision import sphere_clearance
 from ccgp_torch.robots.fk import _forward_kinematics
-from ccgp_torch.worlds.world import disc_distance
+from ccgp_torch.worlds.world import disc_distance, disc_nearest_two
 
 NO_BOUND, DIRECTIONS, SUBSETS = 0, 1, 2  # variance: exact, the factor's first directions, subsets
-IDENTITY, SE2, FK = 0, 1, 2  # feature maps: x, (x, y, cos theta, sin theta), link origins
+IDENTITY, SE2, FK, CLEARANCES = 0, 1, 2, 3  # feature maps: x, (x, y, cos, sin), link origins,
+# the disc's two nearest obstacles' signed distances
 NO_PRIOR, DISC, SPHERES = 0, 1, 2  # geometric prior means: none, planar disc, arm of spheres
 GP_LOSS_SHARE = 0.1  # largest share of a point's h bound its GP part's Lipschitz loss may take
 
@@ -48,7 +51,12 @@ def inputs(states, options, disc, arm, inv_ls, step):
             rate = local_rate(frames, step, arm[0][2], *arm[3][:4])
     else:
         prior = np.zeros(len(states))
-    xs = origins(frames, inv_ls) if features == FK else _scaled_features(states, features, inv_ls)
+    if features == FK:
+        xs = origins(frames, inv_ls)
+    elif features == CLEARANCES:  # ClearanceFeatures: capped at FAR, of the prior's world
+        xs = np.minimum(disc_nearest_two(states[:, :2], *disc), FAR) * inv_ls
+    else:
+        xs = _scaled_features(states, features, inv_ls)
     return xs, prior, rate
 
 
@@ -64,10 +72,11 @@ def bounded_h(xs, prior, apart, known_r, options, model, scalars, counts):
     d_geom + max_j (r_j - L d_k(apart_ij)) from the known r_j (each itself a lower bound of r
     there: h - d_geom where h >= 0), and the GP only where that bound is negative (a rejection
     needs h's own sign) or gives away more than GP_LOSS_SHARE of itself (a smaller radius
-    would cost more points than the GP)."""
+    would cost more points than the GP). Not with a geometric noise (model[10] not empty),
+    whose sigma makes r depend on d_geom too."""
     h = np.empty(len(prior))
     exact = np.ones(len(prior), dtype=np.bool_)
-    if options[2] != NO_PRIOR:
+    if options[2] != NO_PRIOR and not len(model[10]):
         lipschitz, s = scalars[4], math.sqrt(scalars[1])
         for i in range(len(prior)):
             best, given = -np.inf, 0.0
@@ -133,10 +142,14 @@ def _sum_squares(v):
 def gp_h(xs, prior, model, scalars, bound, counts):
     """(m, F) scaled features, (m,) prior means -> (m,) h, as CertifiedValidator.h computes
     it: with a variance bound, a lower bound of h where it is >= 0 and h's sign where < 0.
-    `model`: CompiledWalk.model without the lengthscales."""
-    centres_t, centres_sq, alpha, head, tail, anchors_t, anchors_sq, subsets, factors = model
+    `model`: CompiledWalk.model without the lengthscales. The noise variance: scalars[2], or
+    with a geometric noise (knots and log variances in the model) its value at each point's
+    d_geom `prior`; scalars[2] is then the smallest it takes, V's lower bound (as the
+    reference's)."""
+    centres_t, centres_sq, alpha, head, tail, anchors_t, anchors_sq, subsets, factors = model[:9]
     mean0, s2, noise, scale = scalars[0], scalars[1], scalars[2], scalars[3]
     m, n = len(xs), len(centres_sq)
+    noises = _noise_at(prior, model[9], model[10], scalars[7], noise)
     k = np.zeros((m, n))
     bits = np.empty(n, dtype=np.int64)
     for i in range(m):
@@ -146,12 +159,12 @@ def gp_h(xs, prior, model, scalars, bound, counts):
     h = np.empty(m)
     counts[0] += m
     if bound == SUBSETS:
-        var = _subsets_variance(xs, k, anchors_t, anchors_sq, subsets, factors, s2 + noise)
+        var = _subsets_variance(xs, k, anchors_t, anchors_sq, subsets, factors, s2, noises)
     else:
         v = np.dot(k, head)
         var = np.empty(m)
         for i in range(m):
-            var[i] = s2 + noise - _sum_squares(v[i])
+            var[i] = s2 + noises[i] - _sum_squares(v[i])
     for i in range(m):
         if var[i] < VARIANCE_FLOOR:
             counts[3] += 1
@@ -167,7 +180,7 @@ def gp_h(xs, prior, model, scalars, bound, counts):
         rest = np.dot(k[unsure], tail)  # subsets: the full factor; else the left-out directions
         for j in range(len(unsure)):
             i = unsure[j]
-            exact = s2 + noise - _sum_squares(rest[j])
+            exact = s2 + noises[i] - _sum_squares(rest[j])
             if bound == DIRECTIONS:
                 exact -= _sum_squares(v[i])
             if exact < VARIANCE_FLOOR:
@@ -175,6 +188,25 @@ def gp_h(xs, prior, model, scalars, bound, counts):
                 exact = VARIANCE_FLOOR
             h[i] = mean[i] - scale * math.sqrt(exact)
     return h
+
+
+@numba.njit(cache=True)
+def _noise_at(prior, knots, log_variance, floor, noise):
+    """(m,) the noise variance at points of d_geom `prior`: GeometricNoise's
+    floor + exp(f(d_geom)), f interpolating `log_variance` between `knots` (clamped at the
+    ends), or the one `noise` where there are no knots."""
+    out = np.full(len(prior), noise)
+    if not len(knots):
+        return out
+    last = len(knots) - 1
+    for i in range(len(prior)):
+        g = min(max(prior[i], knots[0]), knots[last])
+        k = 0
+        while k < last - 1 and g > knots[k + 1]:
+            k += 1
+        w = (g - knots[k]) / (knots[k + 1] - knots[k])
+        out[i] = floor + math.exp((1.0 - w) * log_variance[k] + w * log_variance[k + 1])
+    return out
 
 
 @numba.njit(cache=True, fastmath={"contract"})
@@ -223,9 +255,10 @@ def scaled_exp(x, a, b, bits):
 
 
 @numba.njit(cache=True)
-def _subsets_variance(xs, k, anchors_t, anchors_sq, subsets, factors, prior):
+def _subsets_variance(xs, k, anchors_t, anchors_sq, subsets, factors, s2, noises):
     """The variance given only the subset of pairs of each point's nearest anchor
-    (VarianceBounds.predict_numpy): one product per anchor for its points."""
+    (VarianceBounds.predict_numpy): one product per anchor for its points; `noises` (m,)
+    their noise variances."""
     nearest = np.argmin(anchors_sq - 2.0 * np.dot(xs, anchors_t), axis=1)
     order = np.argsort(nearest)
     var = np.empty(len(xs))
@@ -241,6 +274,6 @@ def _subsets_variance(xs, k, anchors_t, anchors_sq, subsets, factors, prior):
                 ks[r, c] = k[rows[r], subset[c]]
         v = np.dot(ks, factors[anchor])
         for r in range(len(rows)):
-            var[rows[r]] = prior - _sum_squares(v[r])
+            var[rows[r]] = s2 + noises[rows[r]] - _sum_squares(v[r])
         start = stop
     return var

@@ -19,12 +19,16 @@ edge the reference decides clearly the same way, with fewer points (tests/test_c
 It covers exact GPs (through the subsets variance bound above 512 pairs) and SGPR, whose
 variance has one factor, V_lat = s^2 - ||k(x, C) W||^2 (VarianceBounds.factor), with
 - the identity or SE(2) feature map and a constant prior mean or the planar disc's geometric
-  one in a world of boxes and circles, or
+  one in a world of boxes and circles, or the disc's clearance features with that geometric
+  mean (a scene model, planning in the world it was moved to), or
 - an arm's fk feature map (its link-frame origins, from robots/fk.py's compiled chain) and a
   constant prior mean or the geometric one of an arm made of spheres in a Scene (the
-  MotionBenchMaker Panda: arm_collision.sphere_clearance), one FK a point for both.
-Other models (an SVGP, arms of boxes and cylinders, meshes) walk in numpy. `h` evaluates h at
-states (the validator's state checks) by the same code.
+  MotionBenchMaker Panda: arm_collision.sphere_clearance), one FK a point for both;
+with one noise variance or a geometric noise (gp/noise.py: its sigma moves h by at most
+sqrt(2) c L_sigma times d_geom's move, so d_geom's rates are times the reference's
+geometric_gain, and no point is bounded from its neighbours' GP parts: compiled_h.bounded_h).
+Other models (an SVGP, arms of boxes and cylinders, meshes) walk in numpy. `h` evaluates h
+at states (the validator's state checks) by the same code.
 """
 
 from __future__ import annotations
@@ -35,11 +39,17 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from ccgp_torch.gp.features import FeatureMap, ForwardKinematicsFeatures, SE2Features
+from ccgp_torch.gp.features import (
+    ClearanceFeatures,
+    FeatureMap,
+    ForwardKinematicsFeatures,
+    SE2Features,
+)
 from ccgp_torch.gp.predictor import GPPredictor
 from ccgp_torch.gp.variance_bounds import VARIANCE_BOUND_DIRECTIONS
 from ccgp_torch.planning.compiled_arm import arm_arrays, curvature, made_of_spheres
 from ccgp_torch.planning.compiled_h import (
+    CLEARANCES,
     DIRECTIONS,
     DISC,
     FK,
@@ -62,16 +72,26 @@ from ccgp_torch.worlds import Scene
 from ccgp_torch.worlds.world import NO_DISC_GEOMETRY, World
 
 STRAIGHT_EDGE, DUBINS_CURVE = 0, 1
-FEATURES = {FeatureMap: IDENTITY, SE2Features: SE2, ForwardKinematicsFeatures: FK}
+FEATURES = {
+    FeatureMap: IDENTITY,
+    SE2Features: SE2,
+    ForwardKinematicsFeatures: FK,
+    ClearanceFeatures: CLEARANCES,
+}
 
 
 def supports(predictor: GPPredictor) -> bool:
     """Whether the compiled walk covers this model (module docstring)."""
+    prior, features, geometric = _prior_kind(predictor), predictor.feature_map, predictor.geometric
+    # clearances only of the geometric mean's own world (its obstacle arrays serve both)
+    own_world = not isinstance(features, ClearanceFeatures) or (
+        prior == DISC and geometric is not None and features.world is geometric.world
+    )
     return (
-        _prior_kind(predictor) is not None
-        and type(predictor.feature_map) in FEATURES
+        prior is not None
+        and type(features) in FEATURES
         and predictor.kind in ("exact", "sgpr")  # one variance factor (an SVGP's has two)
-        and predictor.noise_model is None  # one noise variance
+        and own_world
     )
 
 
@@ -109,6 +129,8 @@ class WalkParameters:
         max_evaluations: cap on the g-evaluations of one edge (past it: undecided, rejected).
         newton_steps: on the geometric mean's radius equation.
         bounded: use the predictor's variance bound (else the exact variance everywhere).
+        geometric_gain: the factor on d_geom's rate (CertifiedValidator.geometric_gain: 1
+            without a geometric noise).
     """
 
     c: float
@@ -119,6 +141,7 @@ class WalkParameters:
     max_evaluations: int
     newton_steps: int
     bounded: bool
+    geometric_gain: float = 1.0
 
 
 class CompiledWalk:
@@ -153,9 +176,13 @@ class CompiledWalk:
         scene = world if prior_kind == SPHERES and isinstance(world, Scene) else None
         self.arm = arm_arrays(fk_arm, arm, scene)
         arrays = (inv_ls, centres.T, centres_sq, alpha, head, tail, anchors, anchors_sq)
+        noise_model = predictor.noise_model if predictor.include_noise else None  # geometric
+        knots, log_variance = noise_model.numpy_knots() if noise_model else (np.zeros(0),) * 2
         self.model = tuple(np.ascontiguousarray(x, dtype=np.float64) for x in arrays) + (
             np.ascontiguousarray(subsets, dtype=np.int64),
             np.ascontiguousarray(factors, dtype=np.float64),
+            np.ascontiguousarray(knots, dtype=np.float64),
+            np.ascontiguousarray(log_variance, dtype=np.float64),
         )
         noise = predictor.noise if predictor.include_noise else 0.0
         self.scalars = np.array(
@@ -167,6 +194,8 @@ class CompiledWalk:
                 walk.lipschitz,
                 walk.tol,
                 walk.shrink,
+                float(noise_model.floor) if noise_model is not None else 0.0,
+                walk.geometric_gain,
             ]
         )
         self.options = np.array(
@@ -259,6 +288,7 @@ def _edges(a, b, scales, norm, reach, memory, model, disc, arm, scalars, options
         rho[e] = rho[e] if norm == 1 else math.sqrt(rho[e])
         if options[2] == DISC:
             gamma[e] = math.hypot(params[e, dim], params[e, dim + 1])
+        gamma[e] *= scalars[8]  # a geometric noise's gain on d_geom's rate
         if spheres:
             ends[e, 0] = known_part(memory, a[e])
     _walk(STRAIGHT_EDGE, params, rho, gamma, model, disc, arm, scalars, options, ends, valid,
@@ -304,8 +334,9 @@ def _reach(h, rate, rho, gamma, bend, scalars, newton_steps):
     closed form without a geometric mean (gamma = 0), else Newton's method from below. Where
     a point has an arm's local rate A = rate[i] > 0 (compiled_arm.py, B = bend), also the
     tau with (A + L s rho) tau + B tau^2 / 2 <= h + tol (d_k(r) <= s r), in closed form; the
-    larger of the two (each certifies its interval)."""
-    s2, lipschitz, tol, shrink = scalars[1], scalars[4], scalars[5], scalars[6]
+    larger of the two (each certifies its interval). A and B are d_geom's rates: times a
+    geometric noise's gain (scalars[8]), as gamma is."""
+    s2, lipschitz, tol, shrink, gain = scalars[1], scalars[4], scalars[5], scalars[6], scalars[8]
     out = np.empty(len(h))
     s = math.sqrt(s2)
     for i in range(len(h)):
@@ -323,8 +354,8 @@ def _reach(h, rate, rho, gamma, bend, scalars, newton_steps):
                 excess = lipschitz * k + gamma * tau - budget
                 tau -= excess / (lipschitz * slope * rho + gamma)
             if rate[i] > 0:  # the root of B tau^2 / 2 + a tau = budget, stably
-                a = rate[i] + lipschitz * s * rho
-                tau = max(tau, 2.0 * budget / (a + math.sqrt(a * a + 2.0 * bend * budget)))
+                a, b = gain * rate[i] + lipschitz * s * rho, gain * bend
+                tau = max(tau, 2.0 * budget / (a + math.sqrt(a * a + 2.0 * b * budget)))
             out[i] = shrink * tau
         elif u >= 1.0:
             out[i] = np.inf

@@ -268,6 +268,21 @@ class World:
 NO_DISC_GEOMETRY = (np.zeros((0, 2)), np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0), 0.0)
 
 
+@numba.njit(cache=True, inline="always")
+def _box_distance(points, i, j, box_centers, box_half_sizes):
+    """The signed distance of points[i] to box j."""
+    qx = abs(points[i, 0] - box_centers[j, 0]) - box_half_sizes[j, 0]
+    qy = abs(points[i, 1] - box_centers[j, 1]) - box_half_sizes[j, 1]
+    return math.hypot(max(qx, 0.0), max(qy, 0.0)) + min(max(qx, qy), 0.0)
+
+
+@numba.njit(cache=True, inline="always")
+def _circle_distance(points, i, j, circle_centers, circle_radii):
+    """The signed distance of points[i] to circle j."""
+    gap = math.hypot(points[i, 0] - circle_centers[j, 0], points[i, 1] - circle_centers[j, 1])
+    return gap - circle_radii[j]
+
+
 @numba.njit(cache=True)
 def disc_distance(points, box_centers, box_half_sizes, circle_centers, circle_radii, radius):
     """(m, 2) disc centres -> (m,) World.signed_distance of boxes and circles. Compiled: the
@@ -276,15 +291,30 @@ def disc_distance(points, box_centers, box_half_sizes, circle_centers, circle_ra
     for i in range(len(points)):
         d = np.inf
         for j in range(len(box_centers)):
-            qx = abs(points[i, 0] - box_centers[j, 0]) - box_half_sizes[j, 0]
-            qy = abs(points[i, 1] - box_centers[j, 1]) - box_half_sizes[j, 1]
-            d = min(d, math.hypot(max(qx, 0.0), max(qy, 0.0)) + min(max(qx, qy), 0.0))
+            d = min(d, _box_distance(points, i, j, box_centers, box_half_sizes))
         for j in range(len(circle_centers)):
-            gap = math.hypot(
-                points[i, 0] - circle_centers[j, 0], points[i, 1] - circle_centers[j, 1]
-            )
-            d = min(d, gap - circle_radii[j])
+            d = min(d, _circle_distance(points, i, j, circle_centers, circle_radii))
         out[i] = d - radius
+    return out
+
+
+@numba.njit(cache=True)
+def disc_nearest_two(points, box_centers, box_half_sizes, circle_centers, circle_radii, radius):
+    """(m, 2) disc centres -> (m, 2) the disc's signed distances to its nearest and its
+    second-nearest obstacle (World.obstacle_distances' two smallest, ascending; inf where the
+    world has fewer obstacles): the clearance features of the compiled walk."""
+    out = np.full((len(points), 2), np.inf)
+    for i in range(len(points)):
+        for j in range(len(box_centers) + len(circle_centers)):
+            if j < len(box_centers):
+                d = _box_distance(points, i, j, box_centers, box_half_sizes) - radius
+            else:
+                c = j - len(box_centers)
+                d = _circle_distance(points, i, c, circle_centers, circle_radii) - radius
+            if d < out[i, 0]:
+                out[i, 1], out[i, 0] = out[i, 0], d
+            elif d < out[i, 1]:
+                out[i, 1] = d
     return out
 
 
