@@ -157,6 +157,7 @@ def test_a_scene_model_holds_out_whole_scenes_and_plans_anywhere(scene_set, tmp_
     predictor = load_predictor(root / "model", plan, world, linear_robot())
     assert isinstance(predictor.feature_map, ClearanceFeatures)
     assert predictor.feature_map.world is world
+    assert CertifiedValidator(predictor, plan.delta).walk is not None  # it plans compiled
     x = torch.tensor([[0.5, 0.5], [5.0, 5.0]], dtype=torch.float64)
     mean, _ = predictor.predict(x)
     far = torch.tensor([[40.0, 40.0]], dtype=torch.float64)  # beyond every obstacle: the map
