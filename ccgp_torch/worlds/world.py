@@ -305,17 +305,21 @@ def disc_nearest_two(points, box_centers, box_half_sizes, circle_centers, circle
     world has fewer obstacles): the clearance features of the compiled walk."""
     out = np.full((len(points), 2), np.inf)
     for i in range(len(points)):
-        for j in range(len(box_centers) + len(circle_centers)):
-            if j < len(box_centers):
-                d = _box_distance(points, i, j, box_centers, box_half_sizes) - radius
-            else:
-                c = j - len(box_centers)
-                d = _circle_distance(points, i, c, circle_centers, circle_radii) - radius
-            if d < out[i, 0]:
-                out[i, 1], out[i, 0] = out[i, 0], d
-            elif d < out[i, 1]:
-                out[i, 1] = d
+        for j in range(len(box_centers)):
+            _keep_two(out, i, _box_distance(points, i, j, box_centers, box_half_sizes) - radius)
+        for j in range(len(circle_centers)):
+            d = _circle_distance(points, i, j, circle_centers, circle_radii) - radius
+            _keep_two(out, i, d)
     return out
+
+
+@numba.njit(cache=True, inline="always")
+def _keep_two(out, i, d):
+    """out[i] <- the two smallest of out[i, 0] <= out[i, 1] and d, ascending."""
+    if d < out[i, 0]:
+        out[i, 1], out[i, 0] = out[i, 0], d
+    elif d < out[i, 1]:
+        out[i, 1] = d
 
 
 def load_world(path: Path | str) -> World | Scene:
