@@ -44,14 +44,17 @@ def sphere_clearance(
     Exact, and pruned by each link's bounding ball: a (link, obstacle) or (link, link) bound
     (the ball centre's distance minus the ball radii; the distance is 1-Lipschitz, and a
     ball holds all its link's spheres) is at most every sphere term it covers, so after the
-    least bound's terms only the bounds below the least term found are visited. (Visiting
-    them in sorted order, which stops sooner, spent more on the sort than it saved: 1.7x
-    the time.) Compiled: per edge the planner asks for 2-100 configurations of 59 spheres,
-    690 self pairs and a few obstacles, where numpy's per-call overhead dominated."""
+    least bound's terms only the bounds below the least term found are visited, and of a
+    link pair's sphere pairs only those whose spheres both come near the other link's ball
+    (`_near_other_ball`). (Visiting them in sorted order, which stops sooner, spent more on
+    the sort than it saved: 1.7x the time.) Compiled: per edge the planner asks for 2-100
+    configurations of 59 spheres, 690 self pairs and a few obstacles, where numpy's per-call
+    overhead dominated."""
     n, count = transforms.shape[0], len(offsets)
     groups, obstacles = len(links), len(box_centers) + len(sphere_centers) + len(cylinder_centers)
     out = np.empty(n)
     centres = np.empty((count, 3))
+    near = np.empty(count, dtype=np.bool_)
     balls = np.empty((groups, 3))
     bounds = np.empty(groups * obstacles + len(group_pairs))
     ball_bounds = bounds[: groups * obstacles].reshape(groups, obstacles)
@@ -87,9 +90,14 @@ def sphere_clearance(
                 best = min(best, nearest)
             else:
                 p = index - groups * obstacles
+                if not _near_other_ball(
+                    centres, group_pairs, p, members, start, radii, balls, ball_radii, best, near
+                ):
+                    continue
                 for q in range(pair_start[p], pair_start[p + 1]):
                     a, b = pairs[q, 0], pairs[q, 1]
-                    best = min(best, _norm(centres, a, b) - radii[a] - radii[b])
+                    if near[a] and near[b]:
+                        best = min(best, _norm(centres, a, b) - radii[a] - radii[b])
         out[i] = best
     return out
 
@@ -106,7 +114,7 @@ def sphere_collides(
     one is, and the first negative term ends the search. (What an execution's check needs:
     with most configurations a few millimetres clear, the least term costs more than this.)"""
     groups, obstacles = len(links), len(box_centers) + len(sphere_centers) + len(cylinder_centers)
-    centres = np.empty((len(offsets), 3))
+    centres, near = np.empty((len(offsets), 3)), np.empty(len(offsets), dtype=np.bool_)
     balls, ball_bounds = np.empty((groups, 3)), np.empty((groups, obstacles))
     placed = np.zeros(groups, dtype=np.bool_)
     for i in range(transforms.shape[0]):
@@ -134,9 +142,13 @@ def sphere_collides(
                 continue
             _place_group(transforms, i, a, links, members, start, offsets, centres, placed)
             _place_group(transforms, i, b, links, members, start, offsets, centres, placed)
+            if not _near_other_ball(
+                centres, group_pairs, p, members, start, radii, balls, ball_radii, 0.0, near
+            ):
+                continue
             for q in range(pair_start[p], pair_start[p + 1]):
                 u, v = pairs[q, 0], pairs[q, 1]
-                if _norm(centres, u, v) - radii[u] - radii[v] < 0.0:
+                if near[u] and near[v] and _norm(centres, u, v) - radii[u] - radii[v] < 0.0:
                     return True
     return False
 
@@ -176,6 +188,36 @@ def _group_least(
         )  # fmt: skip
         least = min(least, d - radii[k])
     return least
+
+
+@numba.njit(cache=True, inline="always")
+def _near_other_ball(
+    centres, group_pairs, p, members, start, radii, balls, ball_radii, below, near
+):  # fmt: skip
+    """near[k] <- whether sphere k of group pair p's links may come within `below` of the
+    other link's spheres: its own bound against the other link's ball (centre distance minus
+    both radii) is below it. Each such bound is at most every pair term of the sphere (the
+    ball holds the other link's spheres), so a pair of a sphere not near is at least `below`.
+    Returns whether both links have a sphere near: else no pair of theirs comes within
+    `below`. (The Panda's forearm ball overlaps the hand's and a wrist link's in most
+    configurations: each check went through 322 sphere pairs, near bookshelf shelves none of
+    them near. With this, sphere_collides took 0.75x and sphere_clearance 0.88x the time on
+    2000 configurations near bookshelf_small paths, the same answers.)"""
+    both = True
+    for side in range(2):
+        g, other = group_pairs[p, side], group_pairs[p, 1 - side]
+        some = False
+        for m in range(start[g], start[g + 1]):
+            k = members[m]
+            gap = (
+                (centres[k, 0] - balls[other, 0]) ** 2
+                + (centres[k, 1] - balls[other, 1]) ** 2
+                + (centres[k, 2] - balls[other, 2]) ** 2
+            )
+            near[k] = math.sqrt(gap) - radii[k] - ball_radii[other] < below
+            some = some or near[k]
+        both = both and some
+    return both
 
 
 @numba.njit(cache=True)
