@@ -2,11 +2,12 @@
 
     ccgp evaluate configs/experiments/linear_risk_mc.yaml --out runs/lr_rounds ...   # first
     python benchmarks/reachable_risk.py runs/lr_rounds [--planner "risk r4"] [--risk 0.01]
-        [--margins 0.5 0.55 ... 1.3] [--seeds 2] [--time 1] [--trials 2000] [--check 4000]
+        [--margins 0.5 0.55 ... 1.3] [--seeds 2] [--edges 2000] [--trials 2000] [--check 4000]
         [--workers 2]
 
 For each start/goal pair that `--planner` (a budgeted planner of the `ccgp evaluate` folder)
-left unsolved: RRT* with the plain collision check (`--time` s, plan seeds 0..`--seeds`-1) in the
+left unsolved: RRT* with the plain collision check (`--edges` edge checks, plan seeds
+0..`--seeds`-1; an edge budget gives the same paths on any machine, a time budget does not) in the
 run's world with the robot's disc grown by each `--margin` (a path at least that far from every
 obstacle; its start and goal must be), each path's failure observed in `--trials` executions in
 the true world (monte_carlo.execution_success, seed 0), and the least of them checked by
@@ -39,50 +40,43 @@ from ccgp_torch.robots import make_robot
 from ccgp_torch.stages import load_world_for
 
 
-def least_failure(config: Path, start, goal, margins, seeds: int, seconds: float, trials: int):
-    """(margin, seed, failure rate, states) of the searched path that fails least, or None
-    when no margin has a path."""
-    experiment = load_config(ExperimentConfig, config)
-    robot = make_robot(experiment.robot)
-    world = load_world_for(experiment.robot.kind, experiment.world)
-    ends = np.array([start, goal])
-    best = None
-    for margin in margins:
+def least_failure(experiment, robot, world, start, goal, args):
+    """(margin, seed, failure rate, states) of the searched path that fails least in
+    `args.trials` executions, or None when no margin has a path."""
+    ends, best = np.array([start, goal]), None
+    for margin in args.margins:
         grown = dataclasses.replace(world, robot_radius=world.robot_radius + margin)
         if grown.signed_distance(ends).min() < 0:
             continue
-        for seed in range(seeds):
+        for seed in range(args.seeds):
             result = plan_path(
                 GeometricValidator(grown, robot), world.bounds, ends[0], ends[1],
-                planner="RRTstar", time_limit=seconds, seed=seed,
+                planner="RRTstar", time_limit=60.0, max_edges=args.edges, seed=seed,
             )  # fmt: skip
             if not result.solved:
                 continue
-            spacing = experiment.waypoint_spacing
-            rate = 1 - execution_success(robot, world, result.states, spacing, trials, 0).mean()
+            flags = execution_success(
+                robot, world, result.states, experiment.waypoint_spacing, args.trials, 0
+            )
+            rate = 1 - float(flags.mean())
             if best is None or rate < best[2]:
-                best = (margin, seed, float(rate), result.states)
+                best = (margin, seed, rate, result.states)
     return best
 
 
-def check(config: Path, states: np.ndarray, trials: int) -> ObservedRisk:
-    """The path's failure in `trials` fresh executions (seed 1)."""
+def pair_task(config: Path, row: dict, args) -> dict:
+    """One unsolved pair's search, and its best path's failure in `args.check` fresh
+    executions (seed 1)."""
+    began = time.perf_counter()
     experiment = load_config(ExperimentConfig, config)
     robot = make_robot(experiment.robot)
     world = load_world_for(experiment.robot.kind, experiment.world)
-    spacing = experiment.waypoint_spacing
-    return ObservedRisk.of(execution_success(robot, world, states, spacing, trials, 1))
-
-
-def pair_task(config: Path, row: dict, args) -> dict:
-    """One unsolved pair's search and check."""
-    began = time.perf_counter()
-    best = least_failure(
-        config, row["start"], row["goal"], args.margins, args.seeds, args.time, args.trials
-    )
-    out = {"pair": row["pair"], "seconds": 0.0, "margin": None}
+    best = least_failure(experiment, robot, world, row["start"], row["goal"], args)
+    out = {"pair": row["pair"], "margin": None}
     if best is not None:
-        observed = check(config, best[3], args.check)
+        spacing = experiment.waypoint_spacing
+        flags = execution_success(robot, world, best[3], spacing, args.check, 1)
+        observed = ObservedRisk.of(flags)
         out |= {"margin": best[0], "seed": best[1], "searched": best[2], "failure": observed.rate}
         out["failures"], out["trials"] = observed.failures, observed.trials
     out["seconds"] = time.perf_counter() - began
@@ -98,7 +92,7 @@ def main() -> None:
         "--margins", type=float, nargs="+", default=[round(0.5 + 0.05 * k, 2) for k in range(17)]
     )
     parser.add_argument("--seeds", type=int, default=2)
-    parser.add_argument("--time", type=float, default=1.0)
+    parser.add_argument("--edges", type=int, default=2000)
     parser.add_argument("--trials", type=int, default=2000)
     parser.add_argument("--check", type=int, default=4000)
     parser.add_argument("--workers", type=int, default=1)
