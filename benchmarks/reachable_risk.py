@@ -58,7 +58,7 @@ def least_failure(experiment, robot, world, start, goal, args):
             flags = execution_success(
                 robot, world, result.states, experiment.waypoint_spacing, args.trials, 0
             )
-            rate = 1 - float(flags.mean())
+            rate = ObservedRisk.of(flags).rate
             if best is None or rate < best[2]:
                 best = (margin, seed, rate, result.states)
     return best
