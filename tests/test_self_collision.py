@@ -136,8 +136,9 @@ def test_the_pandas_self_distance_is_fcls_over_the_srdf_pairs():
 
 
 def test_the_pandas_pruned_clearance_is_the_least_of_all_its_terms():
-    """With obstacles and self pairs together, the pruned compiled pass returns exactly the
-    least sphere term (every sphere against every obstacle, every self pair), brute force."""
+    """With obstacles of each kind and self pairs together, the pruned compiled pass returns
+    exactly the least sphere term (every sphere against every obstacle, every self pair),
+    brute force."""
     arm = panda()
     rng = np.random.default_rng(3)
     turns = rng.normal(size=(3, 4))
@@ -150,8 +151,10 @@ def test_the_pandas_pruned_clearance_is_the_least_of_all_its_terms():
         )
     ]
     spheres = [{"type": "sphere", "center": [0.5, 0.0, 0.4], "radius": 0.1}]
+    post = {"type": "cylinder", "center": [0.3, 0.4, 0.5], "radius": 0.08, "length": 0.8}
+    post["orientation"] = (turns[0] / np.linalg.norm(turns[0])).tolist()
     config = validate_config(
-        SceneConfig, {"kind": "scene", "obstacles": boxes + spheres}, "t", None
+        SceneConfig, {"kind": "scene", "obstacles": boxes + spheres + [post]}, "t", None
     )
     world = Scene.from_config(config)
     lo, hi = arm.state_bounds(world).T

@@ -11,7 +11,7 @@ import fcl
 import numba
 import numpy as np
 
-from ccgp_torch.worlds.scene import distances_into, obstacle_distance
+from ccgp_torch.worlds.scene import distances_into, least_distance
 
 
 def distance_request() -> fcl.DistanceRequest:
@@ -82,10 +82,10 @@ def sphere_clearance(
                 continue
             if index < groups * obstacles:
                 g, o = index // obstacles, index % obstacles
-                nearest = _group_least(
-                    centres, g, o, members, start, radii, box_centers, box_half, box_rotations,
-                    sphere_centers, sphere_radii, cylinder_centers, cylinder_radii,
-                    cylinder_half_lengths, cylinder_rotations,
+                nearest = least_distance(
+                    centres, members, start[g], start[g + 1], radii, o, box_centers, box_half,
+                    box_rotations, sphere_centers, sphere_radii, cylinder_centers,
+                    cylinder_radii, cylinder_half_lengths, cylinder_rotations,
                 )  # fmt: skip
                 best = min(best, nearest)
             else:
@@ -129,10 +129,10 @@ def sphere_collides(
                 if ball_bounds[g, o] >= 0.0:
                     continue
                 _place_group(transforms, i, g, links, members, start, offsets, centres, placed)
-                least = _group_least(
-                    centres, g, o, members, start, radii, box_centers, box_half, box_rotations,
-                    sphere_centers, sphere_radii, cylinder_centers, cylinder_radii,
-                    cylinder_half_lengths, cylinder_rotations,
+                least = least_distance(
+                    centres, members, start[g], start[g + 1], radii, o, box_centers, box_half,
+                    box_rotations, sphere_centers, sphere_radii, cylinder_centers,
+                    cylinder_radii, cylinder_half_lengths, cylinder_rotations,
                 )  # fmt: skip
                 if least < 0.0:
                     return True
@@ -170,24 +170,6 @@ def _link_bounds(
     for g in range(len(links)):
         for o in range(out.shape[1]):
             out[g, o] -= ball_radii[g]
-
-
-@numba.njit(cache=True, inline="always")
-def _group_least(
-    centres, g, o, members, start, radii, box_centers, box_half, box_rotations,
-    sphere_centers, sphere_radii, cylinder_centers, cylinder_radii, cylinder_half_lengths,
-    cylinder_rotations,
-):  # fmt: skip
-    """The least signed distance of link group g's spheres (in `centres`) to obstacle o."""
-    least = np.inf
-    for m in range(start[g], start[g + 1]):
-        k = members[m]
-        d = obstacle_distance(
-            centres, k, o, box_centers, box_half, box_rotations, sphere_centers, sphere_radii,
-            cylinder_centers, cylinder_radii, cylinder_half_lengths, cylinder_rotations,
-        )  # fmt: skip
-        least = min(least, d - radii[k])
-    return least
 
 
 @numba.njit(cache=True, inline="always")

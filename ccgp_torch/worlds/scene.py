@@ -246,7 +246,7 @@ def distances_into(
     """out (P, O) <- the signed distance of each point to each obstacle (boxes, then spheres,
     then cylinders), the points in the inner loop: one obstacle's numbers stay in registers
     and the loop vectorises (point by point, with a branch on the kind, the arm's sphere
-    clearance spent 3.5x as long on its bounds). The same formulas as `obstacle_distance`."""
+    clearance spent 3.5x as long on its bounds). The same formulas as `least_distance`."""
     nb, ns = len(box_centers), len(sphere_centers)
     for j in range(nb):
         for i in range(len(points)):
@@ -263,22 +263,37 @@ def distances_into(
 
 
 @numba.njit(cache=True)
-def obstacle_distance(
-    points, i, j, box_centers, box_half, box_rotations, sphere_centers, sphere_radii,
-    cylinder_centers, cylinder_radii, cylinder_half_lengths, cylinder_rotations,
+def least_distance(
+    points, rows, begin, end, offsets, j, box_centers, box_half, box_rotations,
+    sphere_centers, sphere_radii, cylinder_centers, cylinder_radii, cylinder_half_lengths,
+    cylinder_rotations,
 ):  # fmt: skip
-    """The signed distance from points[i] to obstacle j (boxes, then spheres, then cylinders).
-    Written in scalars and indices: array views cost an atomic reference count each (numba's
-    inline="always" adds them too, where LLVM's own inlining does not)."""
+    """The least of obstacle j's signed distance (boxes, then spheres, then cylinders) minus
+    offsets[k] over the points k = rows[begin:end]: an arm link's spheres against one obstacle.
+    The kind is decided once, outside the loop (with a branch per point, as a distance per
+    call, the Panda's collision checks took 2.1x as long), and the loop is written in scalars
+    and indices: array views cost an atomic reference count each."""
     nb, ns = len(box_centers), len(sphere_centers)
+    least = np.inf
     if j < nb:
-        return _box_distance(points, i, j, box_centers, box_half, box_rotations)
-    if j < nb + ns:
-        return _sphere_distance(points, i, j - nb, sphere_centers, sphere_radii)
-    return _cylinder_distance(
-        points, i, j - nb - ns, cylinder_centers, cylinder_radii, cylinder_half_lengths,
-        cylinder_rotations,
-    )  # fmt: skip
+        for m in range(begin, end):
+            k = rows[m]
+            d = _box_distance(points, k, j, box_centers, box_half, box_rotations)
+            least = min(least, d - offsets[k])
+    elif j < nb + ns:
+        for m in range(begin, end):
+            k = rows[m]
+            d = _sphere_distance(points, k, j - nb, sphere_centers, sphere_radii)
+            least = min(least, d - offsets[k])
+    else:
+        for m in range(begin, end):
+            k = rows[m]
+            d = _cylinder_distance(
+                points, k, j - nb - ns, cylinder_centers, cylinder_radii,
+                cylinder_half_lengths, cylinder_rotations,
+            )  # fmt: skip
+            least = min(least, d - offsets[k])
+    return least
 
 
 @numba.njit(cache=True)
